@@ -1,0 +1,11 @@
+//! `body` — the robot and the world the skin sits in.
+//!
+//! Kinematic trees of revolute joints (built-ins and URDF), link geometry, skin mounting on link
+//! surfaces, objects and scripted touches, and the physics that turns them into per-cell stimuli
+//! (contact forces, proximity, acceleration, temperature). Knows nothing of networks, files or buses.
+
+pub mod error;
+pub mod robot;
+
+pub use error::BodyError;
+pub use robot::{Geometry, Inertial, Joint, JointKind, JointLimits, Link, Robot, Shape};

@@ -1,0 +1,288 @@
+//! Kinematic trees of revolute (and fixed) joints: links, joints, inertials, collision geometry,
+//! and forward kinematics.
+//!
+//! Conventions (URDF-like): `links[0]` is the root (the static reference body part: torso or base);
+//! every other link has exactly one parent joint; joints are stored in topological order (a joint's
+//! parent link is the root or the child of an earlier joint). A joint's `origin` is the pose of the
+//! joint frame in the parent link frame at q = 0; the child link frame coincides with the joint frame
+//! rotated by `q` about `axis`. Revolute joints are numbered 0..dof in joint order (`Joint::dof`).
+
+use nalgebra::{Isometry3, Matrix3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::BodyError;
+
+/// A geometric primitive in its own frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Shape {
+    /// A box centred at the origin with the given half extents.
+    Box { half_extents_m: Vector3<f64> },
+    /// A cylinder along z, centred at the origin.
+    Cylinder { radius_m: f64, length_m: f64 },
+    /// A capsule along z (cylinder of `length_m` plus two hemispheres), centred at the origin.
+    Capsule { radius_m: f64, length_m: f64 },
+    /// A sphere centred at the origin.
+    Sphere { radius_m: f64 },
+    /// A triangle mesh.
+    Mesh { vertices_m: Vec<Point3<f64>>, triangles: Vec<[u32; 3]> },
+}
+
+/// A shape placed in a link frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Geometry {
+    /// Pose of the shape frame in the link frame.
+    pub origin: Isometry3<f64>,
+    pub shape: Shape,
+}
+
+/// Mass properties of a link.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Inertial {
+    pub mass_kg: f64,
+    /// Centre of mass in the link frame.
+    pub com_m: Vector3<f64>,
+    /// Inertia tensor about the centre of mass, in link-frame axes.
+    pub inertia_kgm2: Matrix3<f64>,
+}
+
+impl Inertial {
+    /// A massless link (fixed frames, sensor frames).
+    pub fn massless() -> Self {
+        Self { mass_kg: 0.0, com_m: Vector3::zeros(), inertia_kgm2: Matrix3::zeros() }
+    }
+
+    /// A solid box of `mass_kg` with the given half extents, centred at `com_m`.
+    pub fn solid_box(mass_kg: f64, half_extents_m: Vector3<f64>, com_m: Vector3<f64>) -> Self {
+        let (a, b, c) = (2.0 * half_extents_m.x, 2.0 * half_extents_m.y, 2.0 * half_extents_m.z);
+        let k = mass_kg / 12.0;
+        Self {
+            mass_kg,
+            com_m,
+            inertia_kgm2: Matrix3::from_diagonal(&Vector3::new(
+                k * (b * b + c * c),
+                k * (a * a + c * c),
+                k * (a * a + b * b),
+            )),
+        }
+    }
+
+    /// A solid cylinder along z of `mass_kg`, centred at `com_m`.
+    pub fn solid_cylinder(mass_kg: f64, radius_m: f64, length_m: f64, com_m: Vector3<f64>) -> Self {
+        let ixx = mass_kg * (3.0 * radius_m * radius_m + length_m * length_m) / 12.0;
+        let izz = mass_kg * radius_m * radius_m / 2.0;
+        Self { mass_kg, com_m, inertia_kgm2: Matrix3::from_diagonal(&Vector3::new(ixx, ixx, izz)) }
+    }
+}
+
+/// A rigid body part.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Link {
+    pub name: String,
+    pub inertial: Inertial,
+    /// Collision geometry in the link frame; the skin is mounted on these surfaces.
+    pub collision: Vec<Geometry>,
+}
+
+/// Motion limits of a revolute joint.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct JointLimits {
+    pub lower_rad: f64,
+    pub upper_rad: f64,
+    pub max_velocity_rad_s: f64,
+    pub max_effort_nm: f64,
+}
+
+/// What a joint does.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum JointKind {
+    /// Rotation by q about `axis` (in the joint frame).
+    Revolute { axis: Unit<Vector3<f64>>, limits: JointLimits },
+    /// A rigid connection.
+    Fixed,
+}
+
+/// A joint between a parent and a child link.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Joint {
+    pub name: String,
+    pub parent: usize,
+    pub child: usize,
+    /// Pose of the joint frame in the parent link frame at q = 0.
+    pub origin: Isometry3<f64>,
+    pub kind: JointKind,
+    /// Index of this joint's degree of freedom in q (revolute joints only).
+    pub dof: Option<usize>,
+}
+
+/// A robot: a tree of links connected by joints, mounted at `base_pose` in the world.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Robot {
+    pub name: String,
+    pub links: Vec<Link>,
+    pub joints: Vec<Joint>,
+    /// Pose of the root link in the world (the static reference body part).
+    pub base_pose: Isometry3<f64>,
+    /// Gravity in the world frame.
+    pub gravity_mps2: Vector3<f64>,
+    /// For each link, the index of its parent joint (None for the root).
+    parent_joint: Vec<Option<usize>>,
+    dof_joint: Vec<usize>,
+}
+
+impl Robot {
+    /// Build and validate a robot. Links are referred to by index; `joints[i].dof` is assigned here.
+    pub fn new(name: impl Into<String>, links: Vec<Link>, mut joints: Vec<Joint>) -> Result<Self, BodyError> {
+        let name = name.into();
+        if links.is_empty() {
+            return Err(BodyError::Invalid(format!("robot `{name}` has no links")));
+        }
+        let mut parent_joint = vec![None; links.len()];
+        let mut reached = vec![false; links.len()];
+        reached[0] = true;
+        let mut dof_joint = Vec::new();
+        for (ji, j) in joints.iter_mut().enumerate() {
+            if j.parent >= links.len() || j.child >= links.len() {
+                return Err(BodyError::Invalid(format!("joint `{}` names a link that does not exist", j.name)));
+            }
+            if !reached[j.parent] {
+                return Err(BodyError::Invalid(format!(
+                    "joint `{}`: parent link `{}` is not reached from the root before it (joints must be in tree order)",
+                    j.name, links[j.parent].name
+                )));
+            }
+            if j.child == 0 || parent_joint[j.child].is_some() {
+                return Err(BodyError::Invalid(format!(
+                    "joint `{}`: link `{}` already has a parent (closed loop or second root)",
+                    j.name, links[j.child].name
+                )));
+            }
+            parent_joint[j.child] = Some(ji);
+            reached[j.child] = true;
+            j.dof = match j.kind {
+                JointKind::Revolute { .. } => {
+                    dof_joint.push(ji);
+                    Some(dof_joint.len() - 1)
+                }
+                JointKind::Fixed => None,
+            };
+        }
+        if let Some(i) = reached.iter().position(|r| !r) {
+            return Err(BodyError::Invalid(format!("link `{}` is not connected to the root", links[i].name)));
+        }
+        Ok(Self {
+            name,
+            links,
+            joints,
+            base_pose: Isometry3::identity(),
+            gravity_mps2: Vector3::new(0.0, 0.0, -9.81),
+            parent_joint,
+            dof_joint,
+        })
+    }
+
+    /// Number of revolute degrees of freedom.
+    pub fn dof(&self) -> usize {
+        self.dof_joint.len()
+    }
+
+    /// The joint that moves DoF `d`.
+    pub fn dof_joint(&self, d: usize) -> &Joint {
+        &self.joints[self.dof_joint[d]]
+    }
+
+    /// The parent joint of a link (None for the root).
+    pub fn parent_joint(&self, link: usize) -> Option<usize> {
+        self.parent_joint[link]
+    }
+
+    pub fn link_index(&self, name: &str) -> Option<usize> {
+        self.links.iter().position(|l| l.name == name)
+    }
+
+    pub fn joint_index(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.name == name)
+    }
+
+    /// Names of the DoF joints in q order.
+    pub fn dof_names(&self) -> Vec<&str> {
+        self.dof_joint.iter().map(|&j| self.joints[j].name.as_str()).collect()
+    }
+
+    /// Limits of DoF `d`.
+    pub fn limits(&self, d: usize) -> JointLimits {
+        match self.dof_joint(d).kind {
+            JointKind::Revolute { limits, .. } => limits,
+            JointKind::Fixed => unreachable!("dof joints are revolute"),
+        }
+    }
+
+    /// Is link `ancestor` on the path from the root to `link` (inclusive)?
+    pub fn is_ancestor(&self, ancestor: usize, mut link: usize) -> bool {
+        loop {
+            if link == ancestor {
+                return true;
+            }
+            match self.parent_joint[link] {
+                Some(j) => link = self.joints[j].parent,
+                None => return false,
+            }
+        }
+    }
+
+    /// Does DoF `d` move link `link` (is its joint between the root and the link)?
+    pub fn dof_moves_link(&self, d: usize, link: usize) -> bool {
+        self.is_ancestor(self.dof_joint(d).child, link)
+    }
+
+    /// The transform a joint applies at position `q_rad` (joint origin then rotation about the axis).
+    pub fn joint_transform(&self, joint: usize, q: &[f64]) -> Isometry3<f64> {
+        let j = &self.joints[joint];
+        match (&j.kind, j.dof) {
+            (JointKind::Revolute { axis, .. }, Some(d)) => {
+                j.origin * Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(axis, q[d]))
+            }
+            _ => j.origin,
+        }
+    }
+
+    /// World pose of every link for joint positions `q` (length `dof()`).
+    pub fn link_poses(&self, q: &[f64]) -> Vec<Isometry3<f64>> {
+        assert_eq!(q.len(), self.dof(), "q has {} entries, robot `{}` has {} DoF", q.len(), self.name, self.dof());
+        let mut poses = vec![self.base_pose; self.links.len()];
+        for (ji, j) in self.joints.iter().enumerate() {
+            poses[j.child] = poses[j.parent] * self.joint_transform(ji, q);
+        }
+        poses
+    }
+
+    /// World axis and a point on it for every DoF, from link poses computed by `link_poses`.
+    pub fn dof_axes_world(&self, poses: &[Isometry3<f64>]) -> Vec<(Unit<Vector3<f64>>, Point3<f64>)> {
+        self.dof_joint
+            .iter()
+            .map(|&ji| {
+                let j = &self.joints[ji];
+                let frame = poses[j.child];
+                let axis = match &j.kind {
+                    JointKind::Revolute { axis, .. } => *axis,
+                    JointKind::Fixed => Vector3::z_axis(),
+                };
+                (Unit::new_normalize(frame.rotation * axis.into_inner()), Point3::from(frame.translation.vector))
+            })
+            .collect()
+    }
+
+    /// Linear-velocity Jacobian (3 × dof, column-major rows x,y,z) of a point fixed on `link`, given
+    /// in world coordinates, at joint positions `q`.
+    pub fn point_jacobian(&self, q: &[f64], link: usize, point_world_m: &Point3<f64>) -> nalgebra::DMatrix<f64> {
+        let poses = self.link_poses(q);
+        let axes = self.dof_axes_world(&poses);
+        let mut jac = nalgebra::DMatrix::zeros(3, self.dof());
+        for (d, (axis, origin)) in axes.iter().enumerate() {
+            if self.dof_moves_link(d, link) {
+                let col = axis.cross(&(point_world_m - origin));
+                jac.set_column(d, &col);
+            }
+        }
+        jac
+    }
+}

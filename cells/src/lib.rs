@@ -1,0 +1,1 @@
+//! `cells` — one skin cell as sans-IO firmware.

@@ -1,0 +1,4 @@
+//! `control` — tactile events become behaviour (001 §5–6, 000, 002–004).
+//!
+//! Reaction primitives, touch areas, the trajectory generator, the grasp state machine, virtual
+//! buttons and sliders, and teaching motions by touching.

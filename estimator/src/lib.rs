@@ -1,0 +1,4 @@
+//! `estimator` — the intrinsic sense of touch (000).
+//!
+//! Sensor model (joint torques, base and wrist force-torque), momentum observer, contact
+//! localization, touch trajectories, unfolding and symbol recognition.

@@ -1,0 +1,1 @@
+//! `network` — topologies, link timing and the runtimes that drive the cells.

@@ -1,0 +1,76 @@
+//! The `hexskin` command line (SPEC §7.1): parse, dispatch to `cmd::*`, print, exit.
+//!
+//! Every subcommand takes `--seed N` and `--json` (one JSON object on stdout and nothing else);
+//! bad input is a one-line error on stderr and exit code 2.
+
+use clap::{Parser, Subcommand};
+
+use crate::{CliError, cmd};
+
+/// Options every subcommand shares.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Common {
+    /// Seed of every random draw: the same seed gives the same output.
+    #[arg(long, global = true, default_value_t = 1)]
+    pub seed: u64,
+    /// Print one JSON object on stdout and nothing else.
+    #[arg(long, global = true)]
+    pub json: bool,
+}
+
+/// What a subcommand hands back: the JSON report and the human-readable text.
+#[derive(Debug, Clone)]
+pub struct Output {
+    pub json: serde_json::Value,
+    pub human: String,
+}
+
+#[derive(Debug, Parser)]
+#[command(name = "hexskin", version, about = "Emulate a distributed robot skin and control a robot with it")]
+struct Cli {
+    #[command(flatten)]
+    common: Common,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Build, self-organize and load a skin network.
+    Topology(cmd::topology::Args),
+}
+
+/// Parse the process arguments, run, print; returns the exit code.
+pub fn main() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return code;
+        }
+    };
+    match dispatch(&cli) {
+        Ok(out) => {
+            if cli.common.json {
+                println!("{}", serde_json::to_string(&out.json).unwrap_or_else(|_| "{}".into()));
+            } else {
+                print!("{}", out.human);
+                if !out.human.ends_with('\n') {
+                    println!();
+                }
+            }
+            0
+        }
+        Err(e) => {
+            eprintln!("hexskin: error: {e}");
+            e.code
+        }
+    }
+}
+
+fn dispatch(cli: &Cli) -> Result<Output, CliError> {
+    match &cli.command {
+        Command::Topology(a) => cmd::topology::run(a, &cli.common),
+    }
+}

@@ -1,0 +1,14 @@
+//! `scenarios` — the `hexskin` binary: scenario files, the co-simulation loop, the CLI, the bus and
+//! the recorder. The only crate that does I/O.
+//!
+//! Each subcommand lives in `cmd/<name>.rs` and exposes `Args` (clap) and
+//! `run(&Args, &Common) -> Result<Output, CliError>`; `cli` parses, dispatches and prints.
+
+pub mod cli;
+pub mod cmd;
+pub mod config;
+pub mod error;
+pub mod progress;
+
+pub use cli::{Common, Output};
+pub use error::CliError;
