@@ -4,6 +4,7 @@
 //! surfaces, objects and scripted touches, and the physics that turns them into per-cell stimuli
 //! (contact forces, proximity, acceleration, temperature). Knows nothing of networks, files or buses.
 
+pub mod builtin;
 pub mod error;
 pub mod robot;
 

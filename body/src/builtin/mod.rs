@@ -1,0 +1,23 @@
+//! Built-in robots, by name: `hrp2-upper`, `sara`, `vision4g`.
+
+use crate::{BodyError, Robot};
+
+pub mod hrp2;
+pub mod sara;
+pub mod vision4g;
+
+/// Names of the built-in robots.
+pub const NAMES: [&str; 3] = ["hrp2-upper", "sara", "vision4g"];
+
+/// A built-in robot by name.
+pub fn builtin(name: &str) -> Result<Robot, BodyError> {
+    match name {
+        "hrp2-upper" => hrp2::hrp2_upper(),
+        "sara" => sara::sara(),
+        "vision4g" => vision4g::vision4g(),
+        other => Err(BodyError::Invalid(format!(
+            "unknown built-in robot `{other}` (known: {})",
+            NAMES.join(", ")
+        ))),
+    }
+}
