@@ -2,3 +2,31 @@
 //!
 //! Activity matrix, kinematic tree, exploration patterns and the sensory-motor map. Sees only what a
 //! real host sees: joint commands and positions, and cell data by cell ID — never the simulated world.
+//! Everything is sans-IO: drivers take the time and the samples as arguments and hand back commands.
+//!
+//! - [`StructuralExplorer`]: ±Δφ moves, settle, averaging → [`ActivityMatrix`] (eq. 4).
+//! - [`extract_tree`]: merge, sort, connect → [`KinematicTree`] (§4.2.2–4.2.4).
+//! - [`SmmExplorer`]: sine velocity patterns per pose → [`SensoryMotorMap`] (eq. 5–12).
+//! - [`SensoryMotorMap::decoupled`]: AM ∘ W, suppression, normalization (eq. 13); JSON save/load.
+
+pub mod activity;
+pub mod evaluate;
+pub mod explore;
+pub mod motion;
+pub mod smm;
+pub mod smm_explore;
+pub mod structure;
+
+pub use activity::{ActivityError, ActivityMatrix};
+pub use evaluate::{PatternResponse, evaluate_pattern, low_pass};
+pub use explore::{
+    ExplorationResult, ExploreError, ExplorerConfig, RunDirection, STANDARD_GRAVITY_MPS2,
+    StructuralExplorer, UnmeasuredEntry,
+};
+pub use motion::JointVelocityCommand;
+pub use smm::{MapStage, SMM_FORMAT_VERSION, SensoryMotorMap, SmmError, Tile};
+pub use smm_explore::{NamedPose, PatternConfig, SmmExplorer, SmmResult};
+pub use structure::{
+    BodyPart, CanonicalJoint, Joint, KinematicTree, Limb, StructureError, extract_tree,
+    is_strictly_lower_triangular,
+};

@@ -1,0 +1,549 @@
+//! Structural exploration driver (001 §4.2.1, §4.2.5): a sans-IO state machine that moves one DoF
+//! at a time by ±Δφ and turns the cells' averaged gravity vectors into the activity matrix (eq. 4).
+//!
+//! The driver owns no clock and no channel. The host calls [`StructuralExplorer::poll_command`]
+//! at its control rate with the measured joint positions and sends the returned joint velocities
+//! to the robot, and calls [`StructuralExplorer::handle_sample`] for every accelerometer sample
+//! that arrives from the skin network, in any order, at any rate, with gaps.
+//!
+//! Schedule (times relative to the first poll): settle, average (the reference measurement); then
+//! for every run (incremental, decremental, …) and every DoF in index order: move by ±Δφ with a
+//! raised-cosine velocity profile, settle, average. Each move is judged by comparing the averages
+//! just before and just after it; the runs are OR-ed (P = 2 in 001 §4.2.5).
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::activity::ActivityMatrix;
+use crate::motion::{JointVelocityCommand, raised_cosine, track};
+
+/// Standard gravity (m/s²), the length the normalized gravity vectors are scaled to so that the
+/// threshold `lth` is in m/s² as in 001 §4.2.5.
+pub const STANDARD_GRAVITY_MPS2: f64 = 9.80665;
+
+/// Direction of one exploration run over all DoFs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunDirection {
+    /// Every DoF moves by +Δφ and stays there.
+    Incremental,
+    /// Every DoF moves by −Δφ and stays there.
+    Decremental,
+}
+
+impl RunDirection {
+    fn sign(self) -> f64 {
+        match self {
+            RunDirection::Incremental => 1.0,
+            RunDirection::Decremental => -1.0,
+        }
+    }
+}
+
+/// Parameters of the structural exploration (defaults from 001 §4.2.5 and SPEC §3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ExplorerConfig {
+    /// Position step Δφ per move (rad); 0.1 in 001.
+    pub step_rad: f64,
+    /// Duration of one move (s).
+    pub move_s: f64,
+    /// Settle time after a move before averaging starts (s); 0.5 in 001.
+    pub settle_s: f64,
+    /// Averaging window of the gravity vector (s); 1.0 in 001.
+    pub averaging_s: f64,
+    /// Binarizing threshold lth (m/s²) on the distance of the normalized gravity vectors scaled
+    /// to standard gravity; 0.1 in 001 (10 % of the ≈1 m/s² change a 0.1 rad step causes).
+    pub threshold_mps2: f64,
+    /// The runs, OR-ed; 001 uses one incremental and one decremental run (P = 2).
+    pub runs: Vec<RunDirection>,
+    /// Proportional gain of the position tracking (1/s).
+    pub position_gain_per_s: f64,
+    /// Velocity limit of every command (rad/s).
+    pub max_velocity_rad_s: f64,
+    /// A window with fewer samples of a cell than this leaves the cell's entry unmeasured.
+    pub min_samples_per_window: usize,
+    /// Extra hold time after the last window, so that late samples can still arrive (s).
+    pub drain_s: f64,
+}
+
+impl Default for ExplorerConfig {
+    fn default() -> Self {
+        Self {
+            step_rad: 0.1,
+            move_s: 0.5,
+            settle_s: 0.5,
+            averaging_s: 1.0,
+            threshold_mps2: 0.1,
+            runs: vec![RunDirection::Incremental, RunDirection::Decremental],
+            position_gain_per_s: 5.0,
+            max_velocity_rad_s: 1.0,
+            min_samples_per_window: 3,
+            drain_s: 0.05,
+        }
+    }
+}
+
+/// Errors of the exploration drivers.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ExploreError {
+    /// A configuration value is out of range.
+    #[error("exploration config: {field} = {value} is invalid ({reason})")]
+    BadConfig {
+        field: &'static str,
+        value: f64,
+        reason: &'static str,
+    },
+    /// The robot reports no DoF.
+    #[error("exploration: the robot has no DoF")]
+    NoDofs,
+    /// The joint position vector has the wrong length.
+    #[error("exploration: got {found} joint positions, expected {expected} (one per DoF)")]
+    JointCount { found: usize, expected: usize },
+    /// A joint position is NaN or infinite.
+    #[error("exploration: joint position of DoF {dof} is not finite")]
+    NonFinitePosition { dof: usize },
+    /// An accelerometer sample is NaN or infinite.
+    #[error("exploration: accelerometer sample of cell {cell_id} at t = {time_s} s is not finite")]
+    NonFiniteSample { cell_id: u16, time_s: f64 },
+    /// The time went backwards between two polls.
+    #[error(
+        "exploration: poll at t = {now_s} s is earlier than the previous poll at {previous_s} s"
+    )]
+    TimeWentBack { now_s: f64, previous_s: f64 },
+    /// `finish` was called before the schedule ended.
+    #[error("exploration: not finished, {remaining_s:.3} s of the schedule remain")]
+    NotDone { remaining_s: f64 },
+    /// A pose of the sensory-motor exploration has the wrong length or is not finite.
+    #[error("exploration: pose '{name}' is invalid: {reason}")]
+    BadPose { name: String, reason: String },
+}
+
+pub(crate) fn check_positive(field: &'static str, value: f64) -> Result<(), ExploreError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ExploreError::BadConfig {
+            field,
+            value,
+            reason: "must be finite and > 0",
+        })
+    }
+}
+
+pub(crate) fn check_non_negative(field: &'static str, value: f64) -> Result<(), ExploreError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(ExploreError::BadConfig {
+            field,
+            value,
+            reason: "must be finite and >= 0",
+        })
+    }
+}
+
+pub(crate) fn check_positions(
+    joint_positions_rad: &[f64],
+    dof_count: usize,
+) -> Result<(), ExploreError> {
+    if joint_positions_rad.len() != dof_count {
+        return Err(ExploreError::JointCount {
+            found: joint_positions_rad.len(),
+            expected: dof_count,
+        });
+    }
+    if let Some(dof) = joint_positions_rad.iter().position(|q| !q.is_finite()) {
+        return Err(ExploreError::NonFinitePosition { dof });
+    }
+    Ok(())
+}
+
+impl ExplorerConfig {
+    fn validate(&self) -> Result<(), ExploreError> {
+        check_positive("step_rad", self.step_rad)?;
+        check_positive("move_s", self.move_s)?;
+        check_non_negative("settle_s", self.settle_s)?;
+        check_positive("averaging_s", self.averaging_s)?;
+        check_positive("threshold_mps2", self.threshold_mps2)?;
+        check_non_negative("position_gain_per_s", self.position_gain_per_s)?;
+        check_positive("max_velocity_rad_s", self.max_velocity_rad_s)?;
+        check_non_negative("drain_s", self.drain_s)?;
+        if self.runs.is_empty() {
+            return Err(ExploreError::BadConfig {
+                field: "runs",
+                value: 0.0,
+                reason: "at least one run is needed",
+            });
+        }
+        if self.min_samples_per_window == 0 {
+            return Err(ExploreError::BadConfig {
+                field: "min_samples_per_window",
+                value: 0.0,
+                reason: "must be >= 1",
+            });
+        }
+        Ok(())
+    }
+
+    /// Simulated duration of the whole schedule for `dof_count` DoFs (s), drain included:
+    /// settle + average + runs·D·(move + settle + average) + drain.
+    pub fn schedule_duration_s(&self, dof_count: usize) -> f64 {
+        let measure = self.settle_s + self.averaging_s;
+        measure + (self.runs.len() * dof_count) as f64 * (self.move_s + measure) + self.drain_s
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct PlannedMove {
+    dof: usize,
+    delta_rad: f64,
+    start_s: f64,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct WindowSum {
+    sum_mps2: Vector3<f64>,
+    count: usize,
+}
+
+/// An activity-matrix entry that could not be measured (too few samples in a window).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct UnmeasuredEntry {
+    pub cell_id: u16,
+    pub dof: usize,
+}
+
+/// What the structural exploration found.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExplorationResult {
+    /// The OR of all runs (001 eq. 4).
+    pub matrix: ActivityMatrix,
+    /// Per cell (rows in `matrix.cell_ids()` order) and DoF: the largest change of the normalized
+    /// gravity vector over the runs, scaled to standard gravity (m/s²); the margin to `lth`.
+    pub max_change_mps2: Vec<Vec<f64>>,
+    /// DoFs no cell noticed: axis aligned with gravity, or no cell behind them.
+    pub empty_dofs: Vec<usize>,
+    /// Entries left at 0 because a window held too few samples of the cell.
+    pub unmeasured: Vec<UnmeasuredEntry>,
+    /// Simulated duration of the schedule (s).
+    pub duration_s: f64,
+}
+
+impl ExplorationResult {
+    /// True when some DoF column stayed empty, so a second orientation of the static body part
+    /// should be explored and OR-ed in (001 §4.2.1).
+    pub fn needs_second_orientation(&self) -> bool {
+        !self.empty_dofs.is_empty()
+    }
+}
+
+/// Sans-IO driver of the structural self-exploration (001 §4.2.1).
+///
+/// Commands are joint **velocities** (rad/s) for every DoF: a raised-cosine feed-forward profile
+/// for the DoF that moves plus a proportional correction of all DoFs towards their planned
+/// positions, which are the positions measured at the first poll plus the steps done so far.
+#[derive(Debug, Clone)]
+pub struct StructuralExplorer {
+    config: ExplorerConfig,
+    dof_count: usize,
+    start_s: Option<f64>,
+    last_poll_s: Option<f64>,
+    base_rad: Vec<f64>,
+    moves: Vec<PlannedMove>,
+    /// Averaging windows: [start, end); window 0 precedes move 0, window m+1 follows move m.
+    windows: Vec<(f64, f64)>,
+    sums: std::collections::BTreeMap<u16, Vec<WindowSum>>,
+    end_s: f64,
+}
+
+impl StructuralExplorer {
+    /// A new explorer for a robot with `dof_count` DoFs.
+    pub fn new(config: ExplorerConfig, dof_count: usize) -> Result<Self, ExploreError> {
+        config.validate()?;
+        if dof_count == 0 {
+            return Err(ExploreError::NoDofs);
+        }
+        Ok(Self {
+            config,
+            dof_count,
+            start_s: None,
+            last_poll_s: None,
+            base_rad: Vec::new(),
+            moves: Vec::new(),
+            windows: Vec::new(),
+            sums: Default::default(),
+            end_s: f64::INFINITY,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &ExplorerConfig {
+        &self.config
+    }
+
+    /// Duration of the schedule (s), drain included.
+    pub fn schedule_duration_s(&self) -> f64 {
+        self.config.schedule_duration_s(self.dof_count)
+    }
+
+    fn plan(&mut self, now_s: f64, joint_positions_rad: &[f64]) {
+        let c = &self.config;
+        self.start_s = Some(now_s);
+        self.base_rad = joint_positions_rad.to_vec();
+        let first_window = now_s + c.settle_s;
+        self.windows
+            .push((first_window, first_window + c.averaging_s));
+        let mut t = first_window + c.averaging_s;
+        for run in &c.runs {
+            for dof in 0..self.dof_count {
+                self.moves.push(PlannedMove {
+                    dof,
+                    delta_rad: run.sign() * c.step_rad,
+                    start_s: t,
+                });
+                let w = t + c.move_s + c.settle_s;
+                self.windows.push((w, w + c.averaging_s));
+                t = w + c.averaging_s;
+            }
+        }
+        self.end_s = t + c.drain_s;
+    }
+
+    /// Next joint velocity command, given the simulated time and the measured joint positions.
+    /// The first call starts the schedule. Returns `None` once the schedule is over.
+    pub fn poll_command(
+        &mut self,
+        now_s: f64,
+        joint_positions_rad: &[f64],
+    ) -> Result<Option<JointVelocityCommand>, ExploreError> {
+        check_positions(joint_positions_rad, self.dof_count)?;
+        if let Some(previous_s) = self.last_poll_s {
+            if now_s < previous_s {
+                return Err(ExploreError::TimeWentBack { now_s, previous_s });
+            }
+        }
+        self.last_poll_s = Some(now_s);
+        if self.start_s.is_none() {
+            self.plan(now_s, joint_positions_rad);
+        }
+        if now_s >= self.end_s {
+            return Ok(None);
+        }
+        let mut reference = self.base_rad.clone();
+        let mut feedforward = vec![0.0; self.dof_count];
+        for m in &self.moves {
+            if now_s < m.start_s {
+                break;
+            }
+            let (offset, velocity) =
+                raised_cosine(m.delta_rad, self.config.move_s, now_s - m.start_s);
+            reference[m.dof] += offset;
+            feedforward[m.dof] += velocity;
+        }
+        let velocities_rad_s = (0..self.dof_count)
+            .map(|d| {
+                track(
+                    reference[d],
+                    feedforward[d],
+                    joint_positions_rad[d],
+                    self.config.position_gain_per_s,
+                    self.config.max_velocity_rad_s,
+                )
+            })
+            .collect();
+        Ok(Some(JointVelocityCommand { velocities_rad_s }))
+    }
+
+    /// Take one accelerometer sample of a cell, in the cell frame (m/s²), stamped with the time
+    /// it was measured (or received). Samples may come late, out of order or not at all. Returns
+    /// whether the sample fell into an averaging window.
+    pub fn handle_sample(
+        &mut self,
+        time_s: f64,
+        cell_id: u16,
+        accel_cell_frame_mps2: Vector3<f64>,
+    ) -> Result<bool, ExploreError> {
+        if !time_s.is_finite() || !accel_cell_frame_mps2.iter().all(|v| v.is_finite()) {
+            return Err(ExploreError::NonFiniteSample { cell_id, time_s });
+        }
+        let Some(k) = window_index(&self.windows, time_s) else {
+            return Ok(false);
+        };
+        let n = self.windows.len();
+        let sums = self
+            .sums
+            .entry(cell_id)
+            .or_insert_with(|| vec![WindowSum::default(); n]);
+        sums[k].sum_mps2 += accel_cell_frame_mps2;
+        sums[k].count += 1;
+        Ok(true)
+    }
+
+    /// True once the schedule (drain included) is over.
+    pub fn is_done(&self) -> bool {
+        self.last_poll_s.is_some_and(|t| t >= self.end_s)
+    }
+
+    /// Simulated time at which the schedule ends, once started.
+    pub fn end_time_s(&self) -> Option<f64> {
+        self.start_s.map(|_| self.end_s)
+    }
+
+    /// The activity matrix (001 eq. 4), OR-ed over the runs, with diagnostics.
+    pub fn finish(&self) -> Result<ExplorationResult, ExploreError> {
+        if !self.is_done() {
+            let remaining_s = match self.last_poll_s {
+                Some(t) if self.end_s.is_finite() => self.end_s - t,
+                _ => self.schedule_duration_s(),
+            };
+            return Err(ExploreError::NotDone { remaining_s });
+        }
+        let ids: Vec<u16> = self.sums.keys().copied().collect();
+        let mut matrix =
+            ActivityMatrix::zeros(&ids, self.dof_count).expect("cell IDs are unique keys of a map");
+        let mut max_change = vec![vec![0.0; self.dof_count]; ids.len()];
+        let mut unmeasured = Vec::new();
+        let min = self.config.min_samples_per_window;
+        for (row, (&cell_id, sums)) in self.sums.iter().enumerate() {
+            let direction = |w: &WindowSum| {
+                if w.count < min {
+                    return None;
+                }
+                (w.sum_mps2 / w.count as f64).try_normalize(1e-9)
+            };
+            for (m, mv) in self.moves.iter().enumerate() {
+                match (direction(&sums[m]), direction(&sums[m + 1])) {
+                    (Some(before), Some(after)) => {
+                        // 001 eq. 4: distance of the normalized gravity vectors, scaled to g.
+                        let change = (before - after).norm() * STANDARD_GRAVITY_MPS2;
+                        let cell = &mut max_change[row][mv.dof];
+                        *cell = f64::max(*cell, change);
+                        if change > self.config.threshold_mps2 {
+                            matrix
+                                .set(cell_id, mv.dof, true)
+                                .expect("row and DoF are in range");
+                        }
+                    }
+                    _ => {
+                        let e = UnmeasuredEntry {
+                            cell_id,
+                            dof: mv.dof,
+                        };
+                        if !unmeasured.contains(&e) {
+                            unmeasured.push(e);
+                        }
+                    }
+                }
+            }
+        }
+        let empty_dofs = matrix.empty_dofs();
+        Ok(ExplorationResult {
+            matrix,
+            max_change_mps2: max_change,
+            empty_dofs,
+            unmeasured,
+            duration_s: self.schedule_duration_s(),
+        })
+    }
+}
+
+/// Index of the window [start, end) holding `time_s`, windows sorted and disjoint.
+pub(crate) fn window_index(windows: &[(f64, f64)], time_s: f64) -> Option<usize> {
+    let k = windows.partition_point(|w| w.0 <= time_s);
+    if k == 0 {
+        return None;
+    }
+    let (start, end) = windows[k - 1];
+    (time_s >= start && time_s < end).then_some(k - 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_schedule_for_fourteen_dofs_is_under_seventy_seconds() {
+        let c = ExplorerConfig::default();
+        let t = c.schedule_duration_s(14);
+        // 1.5 s reference + 28 moves × (0.5 + 0.5 + 1.0) s + 0.05 s drain.
+        assert!((t - 57.55).abs() < 1e-9, "{t}");
+    }
+
+    #[test]
+    fn bad_config_and_inputs_are_typed_errors() {
+        let c = ExplorerConfig {
+            step_rad: -0.1,
+            ..Default::default()
+        };
+        let e = StructuralExplorer::new(c, 3).unwrap_err();
+        assert!(e.to_string().contains("step_rad"), "{e}");
+        assert_eq!(
+            StructuralExplorer::new(ExplorerConfig::default(), 0).unwrap_err(),
+            ExploreError::NoDofs
+        );
+        let mut x = StructuralExplorer::new(ExplorerConfig::default(), 2).unwrap();
+        assert_eq!(
+            x.poll_command(0.0, &[0.0]).unwrap_err(),
+            ExploreError::JointCount {
+                found: 1,
+                expected: 2
+            }
+        );
+        assert!(matches!(
+            x.handle_sample(0.0, 3, Vector3::new(f64::NAN, 0.0, 0.0)),
+            Err(ExploreError::NonFiniteSample { cell_id: 3, .. })
+        ));
+        x.poll_command(1.0, &[0.0, 0.0]).unwrap();
+        assert!(matches!(
+            x.poll_command(0.5, &[0.0, 0.0]),
+            Err(ExploreError::TimeWentBack { .. })
+        ));
+        assert!(matches!(x.finish(), Err(ExploreError::NotDone { .. })));
+    }
+
+    #[test]
+    fn commands_follow_the_planned_steps() {
+        let c = ExplorerConfig {
+            runs: vec![RunDirection::Incremental],
+            ..Default::default()
+        };
+        let mut x = StructuralExplorer::new(c.clone(), 2).unwrap();
+        // Integrate the commands of a perfect velocity-controlled robot.
+        let dt = 0.001;
+        let mut q = [0.3, -0.2];
+        let mut t = 0.0;
+        let mut after_first_move = None;
+        while let Some(cmd) = x.poll_command(t, &q).unwrap() {
+            for (qi, v) in q.iter_mut().zip(&cmd.velocities_rad_s) {
+                *qi += v * dt;
+            }
+            t += dt;
+            if after_first_move.is_none() && t > 1.5 + c.move_s + 0.2 {
+                after_first_move = Some(q);
+            }
+        }
+        let a = after_first_move.unwrap();
+        assert!(
+            (a[0] - 0.4).abs() < 1e-3 && (a[1] + 0.2).abs() < 1e-3,
+            "{a:?}"
+        );
+        assert!(
+            (q[0] - 0.4).abs() < 1e-3 && (q[1] + 0.1).abs() < 1e-3,
+            "{q:?}"
+        );
+        assert!(x.is_done());
+        assert!((t - x.schedule_duration_s()).abs() < 2.0 * dt);
+    }
+
+    #[test]
+    fn window_lookup_is_half_open() {
+        let w = [(1.0, 2.0), (3.0, 4.0)];
+        assert_eq!(window_index(&w, 0.5), None);
+        assert_eq!(window_index(&w, 1.0), Some(0));
+        assert_eq!(window_index(&w, 2.0), None);
+        assert_eq!(window_index(&w, 3.999), Some(1));
+        assert_eq!(window_index(&w, 4.0), None);
+    }
+}

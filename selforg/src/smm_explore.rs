@@ -1,0 +1,384 @@
+//! Sensory-motor exploration driver (001 §4.3.1): a sans-IO state machine that visits each pose
+//! and, in each, plays the windowed sine velocity pattern ω(t) = A·sin(2πft), one period
+//! (eq. 6, 9), on one DoF after the other, recording the cells' accelerometers by cell ID.
+//!
+//! Schedule, from the first poll: for every pose, a raised-cosine move from the previous pose
+//! target to this one, a settle (the tile's pose vector is the measured position at its end),
+//! then for every DoF: rest, pattern (T = 1/f), rest. Each pattern is evaluated over
+//! `evaluation_span_periods · T` from its start (eq. 10–12).
+//!
+//! Why not the whole period: with a rectangular window the acceleration 2πfA·cos(2πft) peaks at
+//! both ends of the period, so "which of max and min comes first" (eq. 11) would depend on noise.
+//! Over the first three quarters the start lobe and the middle lobe are each seen once.
+
+use std::collections::BTreeMap;
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::evaluate::evaluate_pattern;
+use crate::explore::{
+    ExploreError, check_non_negative, check_positions, check_positive, window_index,
+};
+use crate::motion::{JointVelocityCommand, raised_cosine, sine_pattern, track};
+use crate::smm::{SensoryMotorMap, Tile};
+
+/// A named joint-space pose (rad, one value per DoF).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NamedPose {
+    pub name: String,
+    pub joints_rad: Vec<f64>,
+}
+
+/// Parameters of the sensory-motor exploration (defaults from 001 §4.3.1–4.3.2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PatternConfig {
+    /// Velocity amplitude A (rad/s); 0.4 in 001.
+    pub amplitude_rad_s: f64,
+    /// Pattern frequency f (Hz); 2 in 001 (one period T = 0.5 s).
+    pub frequency_hz: f64,
+    /// Low-pass bandwidth B (Hz); must exceed 10 f.
+    pub bandwidth_hz: f64,
+    /// Part of the period evaluated, from the pattern start (see the module doc).
+    pub evaluation_span_periods: f64,
+    /// Rest before each pattern (s).
+    pub rest_before_s: f64,
+    /// Rest after each pattern (s).
+    pub rest_after_s: f64,
+    /// Settle time after reaching a pose (s).
+    pub pose_settle_s: f64,
+    /// Peak velocity of the moves between poses (rad/s).
+    pub pose_velocity_rad_s: f64,
+    /// Shortest move between poses (s).
+    pub min_pose_move_s: f64,
+    /// Proportional gain of the position tracking (1/s).
+    pub position_gain_per_s: f64,
+    /// Velocity limit of every command (rad/s).
+    pub max_velocity_rad_s: f64,
+    /// A pattern with fewer samples of a cell than this leaves its weight unmeasured (0).
+    pub min_samples: usize,
+    /// Extra hold after the last pattern for late samples (s).
+    pub drain_s: f64,
+}
+
+impl Default for PatternConfig {
+    fn default() -> Self {
+        Self {
+            amplitude_rad_s: 0.4,
+            frequency_hz: 2.0,
+            bandwidth_hz: 25.0,
+            evaluation_span_periods: 0.75,
+            rest_before_s: 0.3,
+            rest_after_s: 0.2,
+            pose_settle_s: 0.5,
+            pose_velocity_rad_s: 0.5,
+            min_pose_move_s: 0.5,
+            position_gain_per_s: 5.0,
+            max_velocity_rad_s: 1.5,
+            min_samples: 10,
+            drain_s: 0.05,
+        }
+    }
+}
+
+impl PatternConfig {
+    fn validate(&self) -> Result<(), ExploreError> {
+        check_positive("amplitude_rad_s", self.amplitude_rad_s)?;
+        check_positive("frequency_hz", self.frequency_hz)?;
+        check_positive("bandwidth_hz", self.bandwidth_hz)?;
+        if self.bandwidth_hz <= 10.0 * self.frequency_hz {
+            return Err(ExploreError::BadConfig {
+                field: "bandwidth_hz",
+                value: self.bandwidth_hz,
+                reason: "must exceed 10 × frequency_hz (001 §4.3.2)",
+            });
+        }
+        check_positive("evaluation_span_periods", self.evaluation_span_periods)?;
+        if self.evaluation_span_periods > 1.0 {
+            return Err(ExploreError::BadConfig {
+                field: "evaluation_span_periods",
+                value: self.evaluation_span_periods,
+                reason: "must be <= 1 (one period is played)",
+            });
+        }
+        check_non_negative("rest_before_s", self.rest_before_s)?;
+        check_non_negative("rest_after_s", self.rest_after_s)?;
+        check_non_negative("pose_settle_s", self.pose_settle_s)?;
+        check_positive("pose_velocity_rad_s", self.pose_velocity_rad_s)?;
+        check_non_negative("min_pose_move_s", self.min_pose_move_s)?;
+        check_non_negative("position_gain_per_s", self.position_gain_per_s)?;
+        check_positive("max_velocity_rad_s", self.max_velocity_rad_s)?;
+        check_non_negative("drain_s", self.drain_s)?;
+        Ok(())
+    }
+
+    /// Time spent in one pose after arriving: settle + D·(rest + T + rest) (s).
+    pub fn per_pose_s(&self, dof_count: usize) -> f64 {
+        self.pose_settle_s
+            + dof_count as f64 * (self.rest_before_s + 1.0 / self.frequency_hz + self.rest_after_s)
+    }
+}
+
+#[derive(Debug, Clone)]
+struct PosePlan {
+    from_rad: Vec<f64>,
+    move_start_s: f64,
+    move_s: f64,
+    /// End of the settle: the pose vector is taken at the first poll at or after it.
+    settled_s: f64,
+    /// Start of the pattern of every DoF.
+    pattern_start_s: Vec<f64>,
+}
+
+/// Sans-IO driver of the sensory-motor exploration (001 §4.3.1); commands are joint velocities.
+#[derive(Debug, Clone)]
+pub struct SmmExplorer {
+    config: PatternConfig,
+    dof_count: usize,
+    poses: Vec<NamedPose>,
+    plans: Vec<PosePlan>,
+    measured_pose_rad: Vec<Option<Vec<f64>>>,
+    /// Evaluation windows, index p·D + d.
+    windows: Vec<(f64, f64)>,
+    series: Vec<BTreeMap<u16, Vec<(f64, Vector3<f64>)>>>,
+    last_poll_s: Option<f64>,
+    end_s: f64,
+}
+
+/// What the sensory-motor exploration found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SmmResult {
+    /// The raw map (eq. 12 weights), one tile per pose.
+    pub map: SensoryMotorMap,
+    /// (tile, cell, DoF) whose weight could not be measured and was left at 0.
+    pub unmeasured: Vec<(String, u16, usize)>,
+    /// Simulated duration of the schedule (s).
+    pub duration_s: f64,
+}
+
+impl SmmExplorer {
+    /// A new explorer over `poses` (e.g. home, open, closed, pulled) for `dof_count` DoFs.
+    pub fn new(
+        config: PatternConfig,
+        dof_count: usize,
+        poses: Vec<NamedPose>,
+    ) -> Result<Self, ExploreError> {
+        config.validate()?;
+        if dof_count == 0 {
+            return Err(ExploreError::NoDofs);
+        }
+        if poses.is_empty() {
+            return Err(ExploreError::BadPose {
+                name: String::new(),
+                reason: "at least one pose is needed".into(),
+            });
+        }
+        for (i, p) in poses.iter().enumerate() {
+            let bad = |reason: String| ExploreError::BadPose {
+                name: p.name.clone(),
+                reason,
+            };
+            if p.name.is_empty() || poses[..i].iter().any(|q| q.name == p.name) {
+                return Err(bad("pose names must be non-empty and unique".into()));
+            }
+            if p.joints_rad.len() != dof_count {
+                return Err(bad(format!(
+                    "{} joint values, expected {dof_count}",
+                    p.joints_rad.len()
+                )));
+            }
+            if !p.joints_rad.iter().all(|v| v.is_finite()) {
+                return Err(bad("a joint value is not finite".into()));
+            }
+        }
+        let n = poses.len();
+        Ok(Self {
+            config,
+            dof_count,
+            measured_pose_rad: vec![None; n],
+            poses,
+            plans: Vec::new(),
+            windows: Vec::new(),
+            series: Vec::new(),
+            last_poll_s: None,
+            end_s: f64::INFINITY,
+        })
+    }
+
+    fn plan(&mut self, now_s: f64, joint_positions_rad: &[f64]) {
+        let c = &self.config;
+        let period_s = 1.0 / c.frequency_hz;
+        let mut t = now_s;
+        let mut from = joint_positions_rad.to_vec();
+        for pose in &self.poses {
+            let distance = from
+                .iter()
+                .zip(&pose.joints_rad)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            // Raised cosine: peak velocity 2Δ/T.
+            let move_s = (2.0 * distance / c.pose_velocity_rad_s).max(c.min_pose_move_s);
+            let settled_s = t + move_s + c.pose_settle_s;
+            let mut pattern_start_s = Vec::with_capacity(self.dof_count);
+            let mut u = settled_s;
+            for _ in 0..self.dof_count {
+                let start = u + c.rest_before_s;
+                pattern_start_s.push(start);
+                self.windows
+                    .push((start, start + c.evaluation_span_periods * period_s));
+                u = start + period_s + c.rest_after_s;
+            }
+            self.plans.push(PosePlan {
+                from_rad: from.clone(),
+                move_start_s: t,
+                move_s,
+                settled_s,
+                pattern_start_s,
+            });
+            from = pose.joints_rad.clone();
+            t = u;
+        }
+        self.series = vec![BTreeMap::new(); self.windows.len()];
+        self.end_s = t + c.drain_s;
+    }
+
+    /// Duration of the schedule once started (s).
+    pub fn duration_s(&self) -> Option<f64> {
+        self.plans.first().map(|p| self.end_s - p.move_start_s)
+    }
+
+    /// Next joint velocity command; the first call starts the schedule. `None` once it is over.
+    pub fn poll_command(
+        &mut self,
+        now_s: f64,
+        joint_positions_rad: &[f64],
+    ) -> Result<Option<JointVelocityCommand>, ExploreError> {
+        check_positions(joint_positions_rad, self.dof_count)?;
+        if let Some(previous_s) = self.last_poll_s {
+            if now_s < previous_s {
+                return Err(ExploreError::TimeWentBack { now_s, previous_s });
+            }
+        }
+        self.last_poll_s = Some(now_s);
+        if self.plans.is_empty() {
+            self.plan(now_s, joint_positions_rad);
+        }
+        if now_s >= self.end_s {
+            return Ok(None);
+        }
+        // The pose being visited: the last one whose move has started.
+        let p = self
+            .plans
+            .partition_point(|plan| plan.move_start_s <= now_s)
+            .saturating_sub(1);
+        let plan = &self.plans[p];
+        let target = &self.poses[p].joints_rad;
+        if now_s >= plan.settled_s && self.measured_pose_rad[p].is_none() {
+            self.measured_pose_rad[p] = Some(joint_positions_rad.to_vec());
+        }
+        let c = &self.config;
+        let mut reference = vec![0.0; self.dof_count];
+        let mut feedforward = vec![0.0; self.dof_count];
+        for d in 0..self.dof_count {
+            let (offset, v) = raised_cosine(
+                target[d] - plan.from_rad[d],
+                plan.move_s,
+                now_s - plan.move_start_s,
+            );
+            let (po, pv) = sine_pattern(
+                c.amplitude_rad_s,
+                c.frequency_hz,
+                now_s - plan.pattern_start_s[d],
+            );
+            reference[d] = plan.from_rad[d] + offset + po;
+            feedforward[d] = v + pv;
+        }
+        let velocities_rad_s = (0..self.dof_count)
+            .map(|d| {
+                track(
+                    reference[d],
+                    feedforward[d],
+                    joint_positions_rad[d],
+                    c.position_gain_per_s,
+                    c.max_velocity_rad_s,
+                )
+            })
+            .collect();
+        Ok(Some(JointVelocityCommand { velocities_rad_s }))
+    }
+
+    /// Take one accelerometer sample (cell frame, m/s²) stamped with its measurement time.
+    /// Returns whether it fell into an evaluation window.
+    pub fn handle_sample(
+        &mut self,
+        time_s: f64,
+        cell_id: u16,
+        accel_cell_frame_mps2: Vector3<f64>,
+    ) -> Result<bool, ExploreError> {
+        if !time_s.is_finite() || !accel_cell_frame_mps2.iter().all(|v| v.is_finite()) {
+            return Err(ExploreError::NonFiniteSample { cell_id, time_s });
+        }
+        let Some(k) = window_index(&self.windows, time_s) else {
+            return Ok(false);
+        };
+        self.series[k]
+            .entry(cell_id)
+            .or_default()
+            .push((time_s, accel_cell_frame_mps2));
+        Ok(true)
+    }
+
+    /// True once the schedule (drain included) is over.
+    pub fn is_done(&self) -> bool {
+        self.last_poll_s.is_some_and(|t| t >= self.end_s)
+    }
+
+    /// Evaluate every pattern (eq. 10–12) into a raw map, one tile per pose.
+    pub fn finish(&self) -> Result<SmmResult, ExploreError> {
+        if !self.is_done() {
+            let remaining_s = match self.last_poll_s {
+                Some(t) if self.end_s.is_finite() => self.end_s - t,
+                _ => f64::INFINITY,
+            };
+            return Err(ExploreError::NotDone { remaining_s });
+        }
+        let mut ids: Vec<u16> = self.series.iter().flat_map(|s| s.keys().copied()).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        let d_count = self.dof_count;
+        let mut unmeasured = Vec::new();
+        let mut tiles = Vec::with_capacity(self.poses.len());
+        for (p, pose) in self.poses.iter().enumerate() {
+            let mut weights = vec![vec![0.0; d_count]; ids.len()];
+            for d in 0..d_count {
+                let series = &self.series[p * d_count + d];
+                for (row, &id) in ids.iter().enumerate() {
+                    let response = series.get(&id).and_then(|s| {
+                        evaluate_pattern(s, self.config.bandwidth_hz, self.config.min_samples)
+                    });
+                    match response {
+                        Some(r) => weights[row][d] = r.weight_z,
+                        None => unmeasured.push((pose.name.clone(), id, d)),
+                    }
+                }
+            }
+            tiles.push(Tile {
+                name: pose.name.clone(),
+                pose_rad: self.measured_pose_rad[p]
+                    .clone()
+                    .unwrap_or_else(|| pose.joints_rad.clone()),
+                weights,
+            });
+        }
+        let map = SensoryMotorMap::new(d_count, ids, tiles).map_err(|e| ExploreError::BadPose {
+            name: String::new(),
+            reason: e.to_string(),
+        })?;
+        Ok(SmmResult {
+            map,
+            unmeasured,
+            duration_s: self.duration_s().unwrap_or(0.0),
+        })
+    }
+}
