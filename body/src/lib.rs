@@ -6,7 +6,15 @@
 
 pub mod builtin;
 pub mod error;
+pub mod humanoid;
 pub mod robot;
+pub mod skin;
 
 pub use error::BodyError;
-pub use robot::{Geometry, Inertial, Joint, JointKind, JointLimits, Link, Robot, Shape};
+pub use robot::{
+    Geometry, Inertial, Joint, JointKind, JointLimits, Link, LinkMotion, Robot, Shape,
+};
+pub use skin::{
+    InterfacePort, MountedCell, PatchConfig, Region, SkinConfig, SkinLayout, SkinPatch, Wire,
+    default_skin, mount_patches, mount_skin,
+};

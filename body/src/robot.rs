@@ -24,7 +24,10 @@ pub enum Shape {
     /// A sphere centred at the origin.
     Sphere { radius_m: f64 },
     /// A triangle mesh.
-    Mesh { vertices_m: Vec<Point3<f64>>, triangles: Vec<[u32; 3]> },
+    Mesh {
+        vertices_m: Vec<Point3<f64>>,
+        triangles: Vec<[u32; 3]>,
+    },
 }
 
 /// A shape placed in a link frame.
@@ -48,12 +51,20 @@ pub struct Inertial {
 impl Inertial {
     /// A massless link (fixed frames, sensor frames).
     pub fn massless() -> Self {
-        Self { mass_kg: 0.0, com_m: Vector3::zeros(), inertia_kgm2: Matrix3::zeros() }
+        Self {
+            mass_kg: 0.0,
+            com_m: Vector3::zeros(),
+            inertia_kgm2: Matrix3::zeros(),
+        }
     }
 
     /// A solid box of `mass_kg` with the given half extents, centred at `com_m`.
     pub fn solid_box(mass_kg: f64, half_extents_m: Vector3<f64>, com_m: Vector3<f64>) -> Self {
-        let (a, b, c) = (2.0 * half_extents_m.x, 2.0 * half_extents_m.y, 2.0 * half_extents_m.z);
+        let (a, b, c) = (
+            2.0 * half_extents_m.x,
+            2.0 * half_extents_m.y,
+            2.0 * half_extents_m.z,
+        );
         let k = mass_kg / 12.0;
         Self {
             mass_kg,
@@ -70,7 +81,11 @@ impl Inertial {
     pub fn solid_cylinder(mass_kg: f64, radius_m: f64, length_m: f64, com_m: Vector3<f64>) -> Self {
         let ixx = mass_kg * (3.0 * radius_m * radius_m + length_m * length_m) / 12.0;
         let izz = mass_kg * radius_m * radius_m / 2.0;
-        Self { mass_kg, com_m, inertia_kgm2: Matrix3::from_diagonal(&Vector3::new(ixx, ixx, izz)) }
+        Self {
+            mass_kg,
+            com_m,
+            inertia_kgm2: Matrix3::from_diagonal(&Vector3::new(ixx, ixx, izz)),
+        }
     }
 }
 
@@ -96,7 +111,10 @@ pub struct JointLimits {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum JointKind {
     /// Rotation by q about `axis` (in the joint frame).
-    Revolute { axis: Unit<Vector3<f64>>, limits: JointLimits },
+    Revolute {
+        axis: Unit<Vector3<f64>>,
+        limits: JointLimits,
+    },
     /// A rigid connection.
     Fixed,
 }
@@ -131,7 +149,11 @@ pub struct Robot {
 
 impl Robot {
     /// Build and validate a robot. Links are referred to by index; `joints[i].dof` is assigned here.
-    pub fn new(name: impl Into<String>, links: Vec<Link>, mut joints: Vec<Joint>) -> Result<Self, BodyError> {
+    pub fn new(
+        name: impl Into<String>,
+        links: Vec<Link>,
+        mut joints: Vec<Joint>,
+    ) -> Result<Self, BodyError> {
         let name = name.into();
         if links.is_empty() {
             return Err(BodyError::Invalid(format!("robot `{name}` has no links")));
@@ -142,7 +164,10 @@ impl Robot {
         let mut dof_joint = Vec::new();
         for (ji, j) in joints.iter_mut().enumerate() {
             if j.parent >= links.len() || j.child >= links.len() {
-                return Err(BodyError::Invalid(format!("joint `{}` names a link that does not exist", j.name)));
+                return Err(BodyError::Invalid(format!(
+                    "joint `{}` names a link that does not exist",
+                    j.name
+                )));
             }
             if !reached[j.parent] {
                 return Err(BodyError::Invalid(format!(
@@ -167,7 +192,10 @@ impl Robot {
             };
         }
         if let Some(i) = reached.iter().position(|r| !r) {
-            return Err(BodyError::Invalid(format!("link `{}` is not connected to the root", links[i].name)));
+            return Err(BodyError::Invalid(format!(
+                "link `{}` is not connected to the root",
+                links[i].name
+            )));
         }
         Ok(Self {
             name,
@@ -205,7 +233,10 @@ impl Robot {
 
     /// Names of the DoF joints in q order.
     pub fn dof_names(&self) -> Vec<&str> {
-        self.dof_joint.iter().map(|&j| self.joints[j].name.as_str()).collect()
+        self.dof_joint
+            .iter()
+            .map(|&j| self.joints[j].name.as_str())
+            .collect()
     }
 
     /// Limits of DoF `d`.
@@ -239,7 +270,11 @@ impl Robot {
         let j = &self.joints[joint];
         match (&j.kind, j.dof) {
             (JointKind::Revolute { axis, .. }, Some(d)) => {
-                j.origin * Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(axis, q[d]))
+                j.origin
+                    * Isometry3::from_parts(
+                        Translation3::identity(),
+                        UnitQuaternion::from_axis_angle(axis, q[d]),
+                    )
             }
             _ => j.origin,
         }
@@ -247,7 +282,14 @@ impl Robot {
 
     /// World pose of every link for joint positions `q` (length `dof()`).
     pub fn link_poses(&self, q: &[f64]) -> Vec<Isometry3<f64>> {
-        assert_eq!(q.len(), self.dof(), "q has {} entries, robot `{}` has {} DoF", q.len(), self.name, self.dof());
+        assert_eq!(
+            q.len(),
+            self.dof(),
+            "q has {} entries, robot `{}` has {} DoF",
+            q.len(),
+            self.name,
+            self.dof()
+        );
         let mut poses = vec![self.base_pose; self.links.len()];
         for (ji, j) in self.joints.iter().enumerate() {
             poses[j.child] = poses[j.parent] * self.joint_transform(ji, q);
@@ -256,7 +298,10 @@ impl Robot {
     }
 
     /// World axis and a point on it for every DoF, from link poses computed by `link_poses`.
-    pub fn dof_axes_world(&self, poses: &[Isometry3<f64>]) -> Vec<(Unit<Vector3<f64>>, Point3<f64>)> {
+    pub fn dof_axes_world(
+        &self,
+        poses: &[Isometry3<f64>],
+    ) -> Vec<(Unit<Vector3<f64>>, Point3<f64>)> {
         self.dof_joint
             .iter()
             .map(|&ji| {
@@ -266,14 +311,22 @@ impl Robot {
                     JointKind::Revolute { axis, .. } => *axis,
                     JointKind::Fixed => Vector3::z_axis(),
                 };
-                (Unit::new_normalize(frame.rotation * axis.into_inner()), Point3::from(frame.translation.vector))
+                (
+                    Unit::new_normalize(frame.rotation * axis.into_inner()),
+                    Point3::from(frame.translation.vector),
+                )
             })
             .collect()
     }
 
     /// Linear-velocity Jacobian (3 × dof, column-major rows x,y,z) of a point fixed on `link`, given
     /// in world coordinates, at joint positions `q`.
-    pub fn point_jacobian(&self, q: &[f64], link: usize, point_world_m: &Point3<f64>) -> nalgebra::DMatrix<f64> {
+    pub fn point_jacobian(
+        &self,
+        q: &[f64],
+        link: usize,
+        point_world_m: &Point3<f64>,
+    ) -> nalgebra::DMatrix<f64> {
         let poses = self.link_poses(q);
         let axes = self.dof_axes_world(&poses);
         let mut jac = nalgebra::DMatrix::zeros(3, self.dof());
@@ -284,5 +337,141 @@ impl Robot {
             }
         }
         jac
+    }
+}
+
+/// Spatial motion of a link frame, in world coordinates: angular velocity and acceleration of the
+/// link, linear velocity and acceleration of the link-frame origin.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LinkMotion {
+    pub omega_rad_s: Vector3<f64>,
+    pub alpha_rad_s2: Vector3<f64>,
+    pub vel_mps: Vector3<f64>,
+    pub accel_mps2: Vector3<f64>,
+}
+
+impl LinkMotion {
+    /// A link at rest.
+    pub fn rest() -> Self {
+        Self {
+            omega_rad_s: Vector3::zeros(),
+            alpha_rad_s2: Vector3::zeros(),
+            vel_mps: Vector3::zeros(),
+            accel_mps2: Vector3::zeros(),
+        }
+    }
+
+    /// Velocity of a point rigidly attached to the link; `r_m` is the world vector from the link
+    /// origin to the point.
+    pub fn point_velocity(&self, r_m: &Vector3<f64>) -> Vector3<f64> {
+        self.vel_mps + self.omega_rad_s.cross(r_m)
+    }
+
+    /// Acceleration of a point rigidly attached to the link (world frame): origin acceleration plus
+    /// the tangential term α×r (001 eq. 1) and the centripetal term ω×(ω×r) (001 eq. 2).
+    pub fn point_acceleration(&self, r_m: &Vector3<f64>) -> Vector3<f64> {
+        self.accel_mps2
+            + self.alpha_rad_s2.cross(r_m)
+            + self.omega_rad_s.cross(&self.omega_rad_s.cross(r_m))
+    }
+}
+
+impl Robot {
+    /// World pose of every link, written into `out` (no allocation once `out` has capacity).
+    pub fn link_poses_into(&self, q: &[f64], out: &mut Vec<Isometry3<f64>>) {
+        assert_eq!(
+            q.len(),
+            self.dof(),
+            "q has {} entries, robot `{}` has {} DoF",
+            q.len(),
+            self.name,
+            self.dof()
+        );
+        out.clear();
+        out.resize(self.links.len(), self.base_pose);
+        for (ji, j) in self.joints.iter().enumerate() {
+            out[j.child] = out[j.parent] * self.joint_transform(ji, q);
+        }
+    }
+
+    /// World axis of joint `joint` given link poses (the joint frame is the child link frame).
+    fn joint_axis_world(&self, joint: usize, poses: &[Isometry3<f64>]) -> Option<Vector3<f64>> {
+        let j = &self.joints[joint];
+        match &j.kind {
+            JointKind::Revolute { axis, .. } => Some(poses[j.child].rotation * axis.into_inner()),
+            JointKind::Fixed => None,
+        }
+    }
+
+    /// Link motions from joint positions, velocities and accelerations, propagated outward from the
+    /// static root (recursive Newton–Euler forward pass), written into `out`.
+    ///
+    /// For a revolute joint with world axis z between parent p and child c, r = o_c − o_p:
+    /// ω_c = ω_p + z q̇, α_c = α_p + z q̈ + ω_p × z q̇, v_c = v_p + ω_p × r,
+    /// a_c = a_p + α_p × r + ω_p × (ω_p × r). For one moving joint this reduces to 001 eq. 1–2.
+    pub fn link_motions_into(
+        &self,
+        poses: &[Isometry3<f64>],
+        qd: &[f64],
+        qdd: &[f64],
+        out: &mut Vec<LinkMotion>,
+    ) {
+        assert_eq!(
+            qd.len(),
+            self.dof(),
+            "qd has {} entries, robot has {} DoF",
+            qd.len(),
+            self.dof()
+        );
+        assert_eq!(
+            qdd.len(),
+            self.dof(),
+            "qdd has {} entries, robot has {} DoF",
+            qdd.len(),
+            self.dof()
+        );
+        out.clear();
+        out.resize(self.links.len(), LinkMotion::rest());
+        for (ji, j) in self.joints.iter().enumerate() {
+            let p = out[j.parent];
+            let r = poses[j.child].translation.vector - poses[j.parent].translation.vector;
+            let mut c = LinkMotion {
+                omega_rad_s: p.omega_rad_s,
+                alpha_rad_s2: p.alpha_rad_s2,
+                vel_mps: p.point_velocity(&r),
+                accel_mps2: p.point_acceleration(&r),
+            };
+            if let (Some(z), Some(d)) = (self.joint_axis_world(ji, poses), j.dof) {
+                let w_rel = z * qd[d];
+                c.omega_rad_s += w_rel;
+                c.alpha_rad_s2 += z * qdd[d] + p.omega_rad_s.cross(&w_rel);
+            }
+            out[j.child] = c;
+        }
+    }
+
+    /// Link motions for `(q, q̇, q̈)`; see [`Robot::link_motions_into`].
+    pub fn link_motions(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> Vec<LinkMotion> {
+        let poses = self.link_poses(q);
+        let mut out = Vec::new();
+        self.link_motions_into(&poses, qd, qdd, &mut out);
+        out
+    }
+
+    /// Children joints of a link.
+    pub fn child_joints(&self, link: usize) -> impl Iterator<Item = usize> + '_ {
+        self.joints
+            .iter()
+            .enumerate()
+            .filter(move |(_, j)| j.parent == link)
+            .map(|(i, _)| i)
+    }
+
+    /// Clamp a joint position vector into the joint limits.
+    pub fn clamp_to_limits(&self, q: &mut [f64]) {
+        for (d, qi) in q.iter_mut().enumerate() {
+            let l = self.limits(d);
+            *qi = qi.clamp(l.lower_rad, l.upper_rad);
+        }
     }
 }

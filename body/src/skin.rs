@@ -1,0 +1,913 @@
+//! Skin mounting: tiling link surfaces with hexagonal cells and wiring neighbouring cells.
+//!
+//! A patch is a piece of a hexagonal lattice in axial coordinates `(q, r)`. In the patch's flat
+//! frame a cell centre sits at `x = pitch·(q + r/2)`, `y = pitch·(√3/2)·r`; neighbour direction
+//! `k` (0..5) points at 60°·k from +x: (+1,0), (0,+1), (−1,+1), (−1,0), (0,−1), (+1,−1).
+//! A cell has four ports on the edges k0, k1, k3, k4 (port 0..3); the port opposite port p is
+//! (p + 2) mod 4; edges k2 and k5 carry none (001 Figure 6: four ports per cell). Two cells of a
+//! patch are wired iff they are lattice neighbours across a port edge.
+//!
+//! Cell frame: z = outward surface normal, x = the lattice +q direction laid on the surface,
+//! y = z × x. Its origin is on the outer skin surface: the link's collision surface plus
+//! [`MOUNT_HEIGHT_M`] (foam layer and cell). Cell size from 001 Table 1: 665 mm² hexagon
+//! (side 16.0 mm, 27.7 mm across flats); pitch = across flats + the 4.0 mm elastic gap = 31.7 mm.
+//! The three force sensors sit 120° apart, 8 mm from the centre (see [`force_sensor_points`]).
+
+use std::collections::HashMap;
+
+use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::BodyError;
+use crate::robot::{Robot, Shape};
+
+/// Hexagon width across flats (001 Table 1: 665 mm² cell surface).
+pub const CELL_ACROSS_FLATS_M: f64 = 0.0277;
+/// Hexagon side length (= across flats / √3).
+pub const CELL_SIDE_M: f64 = CELL_ACROSS_FLATS_M / 1.732_050_807_568_877_2;
+/// Elastic gap between neighbouring cells (001 Table 1).
+pub const ELASTIC_GAP_M: f64 = 0.004;
+/// Lattice pitch: centre-to-centre distance of neighbouring cells.
+pub const CELL_PITCH_M: f64 = CELL_ACROSS_FLATS_M + ELASTIC_GAP_M;
+/// Thickness of one cell (001 Table 1).
+pub const CELL_THICKNESS_M: f64 = 0.0033;
+/// Thickness of the compliant foam layer under the cells (001 §6.4 mentions the foam; our value).
+pub const FOAM_THICKNESS_M: f64 = 0.005;
+/// Height of the cell surface above the link's collision surface: foam plus cell.
+pub const MOUNT_HEIGHT_M: f64 = FOAM_THICKNESS_M + CELL_THICKNESS_M;
+/// Distance of each force sensor from the cell centre.
+pub const FORCE_SENSOR_RADIUS_M: f64 = 0.008;
+
+/// The six lattice neighbour directions, k = 0..5, at 60°·k from +x.
+pub const NEIGHBOR_DIRS: [(i32, i32); 6] = [(1, 0), (0, 1), (-1, 1), (-1, 0), (0, -1), (1, -1)];
+/// Lattice direction of each of the four ports (port 0 = k0, 1 = k1, 2 = k3, 3 = k4).
+pub const PORT_DIRS: [usize; 4] = [0, 1, 3, 4];
+/// Number of ports per cell.
+pub const PORTS: usize = 4;
+
+/// The port facing port `p` of the neighbour.
+pub fn opposite_port(p: u8) -> u8 {
+    (p + 2) % 4
+}
+
+/// Centre of cell `(q, r)` in the flat patch frame.
+pub fn axial_to_plane(q: i32, r: i32, pitch_m: f64) -> (f64, f64) {
+    let (q, r) = (q as f64, r as f64);
+    (pitch_m * (q + r / 2.0), pitch_m * (3f64.sqrt() / 2.0) * r)
+}
+
+/// The three force-sensor points in the cell frame: 120° apart at 90°, 210°, 330°, 8 mm out.
+pub fn force_sensor_points() -> [Point3<f64>; 3] {
+    let p = |deg: f64| {
+        let a = deg.to_radians();
+        Point3::new(
+            FORCE_SENSOR_RADIUS_M * a.cos(),
+            FORCE_SENSOR_RADIUS_M * a.sin(),
+            0.0,
+        )
+    };
+    [p(90.0), p(210.0), p(330.0)]
+}
+
+/// Is a point `(x, y)` of the cell plane inside the cell's hexagon (flats facing ±x, ±60°)?
+pub fn inside_hexagon(x: f64, y: f64) -> bool {
+    let apothem = CELL_ACROSS_FLATS_M / 2.0;
+    (0..3).all(|k| {
+        let a = std::f64::consts::FRAC_PI_3 * k as f64;
+        (x * a.cos() + y * a.sin()).abs() <= apothem
+    })
+}
+
+/// Split a normal force applied at `(x, y)` in the cell plane onto the three force sensors
+/// (lever rule: barycentric weights of the point in the sensor triangle; sensors cannot pull, so
+/// negative weights are clipped and the rest renormalized). The three parts sum to `force_n`.
+pub fn split_on_sensors(x: f64, y: f64, force_n: f64) -> [f64; 3] {
+    let s = force_sensor_points();
+    let (x1, y1, x2, y2, x3, y3) = (s[0].x, s[0].y, s[1].x, s[1].y, s[2].x, s[2].y);
+    let det = (y2 - y3) * (x1 - x3) + (x3 - x2) * (y1 - y3);
+    let l1 = ((y2 - y3) * (x - x3) + (x3 - x2) * (y - y3)) / det;
+    let l2 = ((y3 - y1) * (x - x3) + (x1 - x3) * (y - y3)) / det;
+    let w = [l1.max(0.0), l2.max(0.0), (1.0 - l1 - l2).max(0.0)];
+    let sum: f64 = w.iter().sum();
+    [
+        force_n * w[0] / sum,
+        force_n * w[1] / sum,
+        force_n * w[2] / sum,
+    ]
+}
+
+/// One cell glued onto a link.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MountedCell {
+    /// Index of the patch in [`SkinLayout::patches`].
+    pub patch: usize,
+    /// Axial lattice coordinates within the patch.
+    pub axial: (i32, i32),
+    /// Index of the link carrying the cell.
+    pub link: usize,
+    /// Cell frame in the link frame (z = outward normal, x = lattice +q).
+    pub pose_in_link: Isometry3<f64>,
+    /// The three force-sensor points, in the cell frame.
+    pub force_points_m: [Point3<f64>; 3],
+}
+
+/// A connected piece of skin on one link.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SkinPatch {
+    pub name: String,
+    pub link: usize,
+    /// Index of the link's collision geometry the patch lies on.
+    pub geometry: usize,
+    /// Number of lattice columns that close around a cylinder (q is taken modulo this within a
+    /// row), or None for a flat, unwrapped piece.
+    pub wrap_columns: Option<i32>,
+    pub cells: Vec<MountedCell>,
+}
+
+/// A port of a cell that connects to the host (an interface converting packets to UDP).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct InterfacePort {
+    /// Global cell index.
+    pub cell: usize,
+    pub port: u8,
+}
+
+/// A cable between two ports of two cells (global indices), `a < b`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Wire {
+    pub a: usize,
+    pub port_a: u8,
+    pub b: usize,
+    pub port_b: u8,
+}
+
+/// The whole skin of a robot: patches of cells and where it plugs into the host.
+///
+/// A cell's global index is its position in the flat list over patches (patch 0's cells first).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct SkinLayout {
+    pub patches: Vec<SkinPatch>,
+    pub interfaces: Vec<InterfacePort>,
+}
+
+/// Canonical column of `q` in row `r` of a wrapped patch (rows start at q = −⌊r/2⌋).
+fn wrap_q(q: i32, r: i32, cols: i32) -> i32 {
+    let start = -r.div_euclid(2);
+    start + (q - start).rem_euclid(cols)
+}
+
+impl SkinLayout {
+    /// Number of cells.
+    pub fn cell_count(&self) -> usize {
+        self.patches.iter().map(|p| p.cells.len()).sum()
+    }
+
+    /// All cells in global order.
+    pub fn cells(&self) -> impl Iterator<Item = &MountedCell> {
+        self.patches.iter().flat_map(|p| p.cells.iter())
+    }
+
+    /// Global index of the first cell of each patch.
+    pub fn patch_offsets(&self) -> Vec<usize> {
+        let mut acc = 0;
+        self.patches
+            .iter()
+            .map(|p| {
+                let o = acc;
+                acc += p.cells.len();
+                o
+            })
+            .collect()
+    }
+
+    /// Global index of a cell given its patch and axial coordinates.
+    pub fn find(&self, patch: usize, axial: (i32, i32)) -> Option<usize> {
+        let off = *self.patch_offsets().get(patch)?;
+        self.patches[patch]
+            .cells
+            .iter()
+            .position(|c| c.axial == axial)
+            .map(|i| off + i)
+    }
+
+    /// Neighbour (global index) behind each of the four ports of every cell.
+    pub fn neighbors(&self) -> Vec<[Option<usize>; PORTS]> {
+        let mut out = vec![[None; PORTS]; self.cell_count()];
+        for w in self.wires() {
+            out[w.a][w.port_a as usize] = Some(w.b);
+            out[w.b][w.port_b as usize] = Some(w.a);
+        }
+        out
+    }
+
+    /// Every cable of the skin, derived from the lattice: lattice neighbours across a port edge
+    /// (across the seam too on wrapped patches).
+    pub fn wires(&self) -> Vec<Wire> {
+        let mut wires = Vec::new();
+        for (patch, off) in self.patches.iter().zip(self.patch_offsets()) {
+            let index: HashMap<(i32, i32), usize> = patch
+                .cells
+                .iter()
+                .enumerate()
+                .map(|(i, c)| (c.axial, off + i))
+                .collect();
+            for (i, c) in patch.cells.iter().enumerate() {
+                let a = off + i;
+                for (p, &k) in PORT_DIRS.iter().enumerate() {
+                    let (dq, dr) = NEIGHBOR_DIRS[k];
+                    let (mut q, r) = (c.axial.0 + dq, c.axial.1 + dr);
+                    if let Some(cols) = patch.wrap_columns {
+                        q = wrap_q(q, r, cols);
+                    }
+                    if let Some(&b) = index.get(&(q, r)) {
+                        if a < b {
+                            wires.push(Wire {
+                                a,
+                                port_a: p as u8,
+                                b,
+                                port_b: opposite_port(p as u8),
+                            });
+                        }
+                    }
+                }
+            }
+        }
+        wires
+    }
+
+    /// Which link carries each cell, in global order.
+    pub fn cell_links(&self) -> Vec<usize> {
+        self.cells().map(|c| c.link).collect()
+    }
+}
+
+/// Box faces (and pole directions of caps): `"+x"`, `"-x"`, `"+y"`, `"-y"`, `"+z"`, `"-z"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Face {
+    #[serde(rename = "+x")]
+    PosX,
+    #[serde(rename = "-x")]
+    NegX,
+    #[serde(rename = "+y")]
+    PosY,
+    #[serde(rename = "-y")]
+    NegY,
+    #[serde(rename = "+z")]
+    PosZ,
+    #[serde(rename = "-z")]
+    NegZ,
+}
+
+impl Face {
+    pub const ALL: [Face; 6] = [
+        Face::PosX,
+        Face::NegX,
+        Face::PosY,
+        Face::NegY,
+        Face::PosZ,
+        Face::NegZ,
+    ];
+
+    /// Outward normal and the in-plane direction laid along lattice +q.
+    fn axes(self) -> (Vector3<f64>, Vector3<f64>) {
+        let (x, y, z) = (Vector3::x(), Vector3::y(), Vector3::z());
+        match self {
+            Face::PosX => (x, y),
+            Face::NegX => (-x, y),
+            Face::PosY => (y, z),
+            Face::NegY => (-y, z),
+            Face::PosZ => (z, x),
+            Face::NegZ => (-z, x),
+        }
+    }
+
+    fn label(self) -> &'static str {
+        match self {
+            Face::PosX => "+x",
+            Face::NegX => "-x",
+            Face::PosY => "+y",
+            Face::NegY => "-y",
+            Face::PosZ => "+z",
+            Face::NegZ => "-z",
+        }
+    }
+}
+
+fn default_pos_z() -> Face {
+    Face::PosZ
+}
+
+/// Where on a link's geometry a patch goes (config; `kind` selects the variant).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Region {
+    /// Rows of cells around a cylinder or the straight part of a capsule, stacked along its axis.
+    /// `cols = None` wraps the rows around the whole circumference (columns chosen so it closes);
+    /// otherwise `cols` columns centred at `angle_center_rad` (0 = shape +x, towards +y).
+    Band {
+        rows: u32,
+        #[serde(default)]
+        cols: Option<u32>,
+        /// Centre of the band along the shape axis.
+        #[serde(default)]
+        center_m: f64,
+        #[serde(default)]
+        angle_center_rad: f64,
+    },
+    /// A rows × cols piece of lattice on one face of a box, centred at `center_m` (face coordinates
+    /// along the lattice +q direction and the direction across it).
+    Face {
+        face: Face,
+        rows: u32,
+        cols: u32,
+        #[serde(default)]
+        center_m: [f64; 2],
+    },
+    /// A hexagonal cap on a sphere or a capsule end: a centre cell and `rings` rings around it.
+    Cap {
+        #[serde(default)]
+        rings: u32,
+        #[serde(default = "default_pos_z")]
+        pole: Face,
+    },
+}
+
+/// One interface of a patch: a cell of the patch (its index in the patch) and a free port.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InterfaceConfig {
+    pub cell: usize,
+    pub port: u8,
+}
+
+/// A skin patch described by config.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PatchConfig {
+    pub name: String,
+    pub link: String,
+    /// Which of the link's collision geometries (index) the patch lies on.
+    #[serde(default)]
+    pub geometry: usize,
+    pub region: Region,
+    /// Keep only the first `max_cells` cells (row by row).
+    #[serde(default)]
+    pub max_cells: Option<usize>,
+    /// Interfaces to the host; none given = one on the first free port of the first cell.
+    #[serde(default)]
+    pub interfaces: Vec<InterfaceConfig>,
+}
+
+/// The skin section of a scenario: patches, or (empty) the default skin.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SkinConfig {
+    #[serde(default)]
+    pub patches: Vec<PatchConfig>,
+}
+
+/// Build the skin for a robot: the configured patches, or the default skin when there are none.
+pub fn mount_skin(robot: &Robot, config: &SkinConfig) -> Result<SkinLayout, BodyError> {
+    if config.patches.is_empty() {
+        default_skin(robot)
+    } else {
+        mount_patches(robot, &config.patches)
+    }
+}
+
+/// Cells of a flat rows × cols lattice piece: axial coordinates and centred plane positions.
+fn rect_lattice(rows: u32, cols: u32, pitch_m: f64) -> Vec<((i32, i32), (f64, f64))> {
+    let mut cells = Vec::new();
+    for r in 0..rows as i32 {
+        for i in 0..cols as i32 {
+            let q = i - r.div_euclid(2);
+            cells.push(((q, r), axial_to_plane(q, r, pitch_m)));
+        }
+    }
+    let n = cells.len().max(1) as f64;
+    let cx = cells.iter().map(|c| c.1.0).sum::<f64>() / n;
+    let cy = cells.iter().map(|c| c.1.1).sum::<f64>() / n;
+    for c in &mut cells {
+        c.1 = (c.1.0 - cx, c.1.1 - cy);
+    }
+    cells
+}
+
+/// A frame from an outward normal `n` and a direction `x` (made tangent).
+fn frame(origin: Vector3<f64>, n: Vector3<f64>, x: Vector3<f64>) -> Isometry3<f64> {
+    let z = n.normalize();
+    let x = (x - z * x.dot(&z)).normalize();
+    let y = z.cross(&x);
+    let rot = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
+    Isometry3::from_parts(
+        Translation3::from(origin),
+        UnitQuaternion::from_rotation_matrix(&rot),
+    )
+}
+
+struct PatchCells {
+    wrap_columns: Option<i32>,
+    cells: Vec<((i32, i32), Isometry3<f64>)>,
+}
+
+fn band(
+    what: &str,
+    radius_m: f64,
+    length_m: f64,
+    rows: u32,
+    cols: Option<u32>,
+    center_m: f64,
+    angle_center_rad: f64,
+) -> Result<PatchCells, BodyError> {
+    let rs = radius_m + MOUNT_HEIGHT_M;
+    let circumference = 2.0 * std::f64::consts::PI * rs;
+    let (ncols, wrap) = match cols {
+        Some(c) => (c, None),
+        None => {
+            let n = (circumference / CELL_PITCH_M).floor() as i32;
+            if n < 3 {
+                return Err(BodyError::Invalid(format!(
+                    "{what}: a radius of {radius_m} m is too thin to wrap cells around; give `cols`"
+                )));
+            }
+            (n as u32, Some(n))
+        }
+    };
+    if rows == 0 || ncols == 0 {
+        return Err(BodyError::Invalid(format!(
+            "{what}: a band needs at least one row and one column"
+        )));
+    }
+    let lattice = rect_lattice(rows, ncols, CELL_PITCH_M);
+    let mut cells = Vec::new();
+    for ((q, r), (x, y)) in lattice {
+        let z = center_m + y;
+        if z.abs() > length_m / 2.0 + 1e-9 {
+            return Err(BodyError::Invalid(format!(
+                "{what}: {rows} rows at {center_m} m do not fit on the straight part ({length_m} m long)"
+            )));
+        }
+        let theta = match wrap {
+            // Columns close the circle: spread them evenly (x runs over one circumference).
+            Some(n) => {
+                angle_center_rad + 2.0 * std::f64::consts::PI * x / (n as f64 * CELL_PITCH_M)
+            }
+            None => angle_center_rad + x / rs,
+        };
+        let n = Vector3::new(theta.cos(), theta.sin(), 0.0);
+        let tangent = Vector3::new(-theta.sin(), theta.cos(), 0.0);
+        cells.push(((q, r), frame(n * rs + Vector3::z() * z, n, tangent)));
+    }
+    Ok(PatchCells {
+        wrap_columns: wrap,
+        cells,
+    })
+}
+
+fn face(
+    what: &str,
+    half: &Vector3<f64>,
+    f: Face,
+    rows: u32,
+    cols: u32,
+    center: [f64; 2],
+) -> Result<PatchCells, BodyError> {
+    let (n, u) = f.axes();
+    let v = n.cross(&u);
+    let half_u = u.abs().dot(half);
+    let half_v = v.abs().dot(half);
+    let half_n = n.abs().dot(half);
+    if rows == 0 || cols == 0 {
+        return Err(BodyError::Invalid(format!(
+            "{what}: a face patch needs at least one row and one column"
+        )));
+    }
+    let mut cells = Vec::new();
+    for ((q, r), (x, y)) in rect_lattice(rows, cols, CELL_PITCH_M) {
+        let (a, b) = (center[0] + x, center[1] + y);
+        if a.abs() > half_u + 1e-9 || b.abs() > half_v + 1e-9 {
+            return Err(BodyError::Invalid(format!(
+                "{what}: {rows}×{cols} cells do not fit on face {} ({:.3} m × {:.3} m)",
+                f.label(),
+                2.0 * half_u,
+                2.0 * half_v
+            )));
+        }
+        let origin = n * (half_n + MOUNT_HEIGHT_M) + u * a + v * b;
+        cells.push(((q, r), frame(origin, n, u)));
+    }
+    Ok(PatchCells {
+        wrap_columns: None,
+        cells,
+    })
+}
+
+fn cap(
+    what: &str,
+    radius_m: f64,
+    centre: Vector3<f64>,
+    pole: Face,
+    rings: u32,
+) -> Result<PatchCells, BodyError> {
+    let rs = radius_m + MOUNT_HEIGHT_M;
+    let (n0, u0) = pole.axes();
+    let v0 = n0.cross(&u0);
+    let rings = rings as i32;
+    let mut cells = Vec::new();
+    for r in -rings..=rings {
+        for q in -rings..=rings {
+            if (q + r).abs() > rings {
+                continue;
+            }
+            let (x, y) = axial_to_plane(q, r, CELL_PITCH_M);
+            let rho = (x * x + y * y).sqrt();
+            let phi = rho / rs;
+            if phi > 0.6 * std::f64::consts::PI {
+                return Err(BodyError::Invalid(format!(
+                    "{what}: {rings} rings wrap too far around a sphere of radius {radius_m} m"
+                )));
+            }
+            let psi = y.atan2(x);
+            let dir = n0 * phi.cos() + (u0 * psi.cos() + v0 * psi.sin()) * phi.sin();
+            // Lattice +q laid on the sphere: the tangent of the azimuthal map along plane +x.
+            let tangent = if rho < 1e-12 {
+                u0
+            } else {
+                u0 - dir * u0.dot(&dir)
+            };
+            cells.push(((q, r), frame(centre + dir * rs, dir, tangent)));
+        }
+    }
+    Ok(PatchCells {
+        wrap_columns: None,
+        cells,
+    })
+}
+
+fn patch_cells(
+    robot: &Robot,
+    link: usize,
+    geometry: usize,
+    region: &Region,
+    what: &str,
+) -> Result<PatchCells, BodyError> {
+    let l = &robot.links[link];
+    let geom = l.collision.get(geometry).ok_or_else(|| {
+        BodyError::Invalid(format!(
+            "{what}: link `{}` has no collision geometry {geometry} (it has {})",
+            l.name,
+            l.collision.len()
+        ))
+    })?;
+    let mismatch = |region: &str| {
+        BodyError::Invalid(format!(
+            "{what}: region `{region}` does not fit the {} of link `{}`",
+            shape_name(&geom.shape),
+            l.name
+        ))
+    };
+    let mut pc = match (region, &geom.shape) {
+        (
+            Region::Band {
+                rows,
+                cols,
+                center_m,
+                angle_center_rad,
+            },
+            Shape::Cylinder { radius_m, length_m },
+        )
+        | (
+            Region::Band {
+                rows,
+                cols,
+                center_m,
+                angle_center_rad,
+            },
+            Shape::Capsule { radius_m, length_m },
+        ) => band(
+            what,
+            *radius_m,
+            *length_m,
+            *rows,
+            *cols,
+            *center_m,
+            *angle_center_rad,
+        )?,
+        (
+            Region::Face {
+                face: f,
+                rows,
+                cols,
+                center_m,
+            },
+            Shape::Box { half_extents_m },
+        ) => face(what, half_extents_m, *f, *rows, *cols, *center_m)?,
+        (Region::Cap { rings, pole }, Shape::Sphere { radius_m }) => {
+            cap(what, *radius_m, Vector3::zeros(), *pole, *rings)?
+        }
+        (Region::Cap { rings, pole }, Shape::Capsule { radius_m, length_m }) => {
+            let centre = match pole {
+                Face::PosZ => Vector3::z() * (length_m / 2.0),
+                Face::NegZ => -Vector3::z() * (length_m / 2.0),
+                _ => return Err(mismatch("cap (a capsule cap needs pole +z or -z)")),
+            };
+            cap(what, *radius_m, centre, *pole, *rings)?
+        }
+        (Region::Band { .. }, _) => return Err(mismatch("band")),
+        (Region::Face { .. }, _) => return Err(mismatch("face")),
+        (Region::Cap { .. }, _) => return Err(mismatch("cap")),
+    };
+    for c in &mut pc.cells {
+        c.1 = geom.origin * c.1;
+    }
+    Ok(pc)
+}
+
+fn shape_name(s: &Shape) -> &'static str {
+    match s {
+        Shape::Box { .. } => "box",
+        Shape::Cylinder { .. } => "cylinder",
+        Shape::Capsule { .. } => "capsule",
+        Shape::Sphere { .. } => "sphere",
+        Shape::Mesh { .. } => "mesh",
+    }
+}
+
+/// Append a patch and its interfaces (given ones are checked; none = first free port of cell 0).
+fn push_patch(
+    layout: &mut SkinLayout,
+    name: String,
+    link: usize,
+    geometry: usize,
+    pc: PatchCells,
+    interfaces: &[InterfaceConfig],
+) -> Result<(), BodyError> {
+    let patch = layout.patches.len();
+    let offset = layout.cell_count();
+    let cells: Vec<MountedCell> = pc
+        .cells
+        .into_iter()
+        .map(|(axial, pose_in_link)| MountedCell {
+            patch,
+            axial,
+            link,
+            pose_in_link,
+            force_points_m: force_sensor_points(),
+        })
+        .collect();
+    let n = cells.len();
+    layout.patches.push(SkinPatch {
+        name: name.clone(),
+        link,
+        geometry,
+        wrap_columns: pc.wrap_columns,
+        cells,
+    });
+    let neighbors = layout.neighbors();
+    if interfaces.is_empty() {
+        if let Some(p) = (0..PORTS).find(|&p| neighbors[offset][p].is_none()) {
+            layout.interfaces.push(InterfacePort {
+                cell: offset,
+                port: p as u8,
+            });
+        }
+        // A fully wired patch with no free port (impossible on a finite lattice) gets none.
+    }
+    for i in interfaces {
+        if i.cell >= n || i.port as usize >= PORTS {
+            return Err(BodyError::Invalid(format!(
+                "patch `{name}`: interface at cell {} port {} does not exist ({n} cells, ports 0..3)",
+                i.cell, i.port
+            )));
+        }
+        if neighbors[offset + i.cell][i.port as usize].is_some() {
+            return Err(BodyError::Invalid(format!(
+                "patch `{name}`: interface at cell {} port {} is wired to a neighbour, not free",
+                i.cell, i.port
+            )));
+        }
+        layout.interfaces.push(InterfacePort {
+            cell: offset + i.cell,
+            port: i.port,
+        });
+    }
+    Ok(())
+}
+
+/// Mount patches described by config on a robot.
+pub fn mount_patches(robot: &Robot, patches: &[PatchConfig]) -> Result<SkinLayout, BodyError> {
+    let mut layout = SkinLayout::default();
+    for pcfg in patches {
+        let what = format!("skin patch `{}`", pcfg.name);
+        if layout.patches.iter().any(|p| p.name == pcfg.name) {
+            return Err(BodyError::Invalid(format!("{what} is defined twice")));
+        }
+        let link = robot.link_index(&pcfg.link).ok_or_else(|| {
+            BodyError::Invalid(format!(
+                "{what}: link `{}` does not exist on robot `{}`",
+                pcfg.link, robot.name
+            ))
+        })?;
+        let mut pc = patch_cells(robot, link, pcfg.geometry, &pcfg.region, &what)?;
+        if let Some(m) = pcfg.max_cells {
+            if m == 0 {
+                return Err(BodyError::Invalid(format!(
+                    "{what}: max_cells must be at least 1"
+                )));
+            }
+            pc.cells.truncate(m);
+        }
+        push_patch(
+            &mut layout,
+            pcfg.name.clone(),
+            link,
+            pcfg.geometry,
+            pc,
+            &pcfg.interfaces,
+        )?;
+    }
+    Ok(layout)
+}
+
+/// The default skin: every link's collision geometry tiled with as many cells as fit (cylinders
+/// and capsules wrapped, boxes per face, spheres a cap, meshes a few single-cell patches on their
+/// largest triangles), and at least one cell on every link that has collision geometry.
+pub fn default_skin(robot: &Robot) -> Result<SkinLayout, BodyError> {
+    let mut layout = SkinLayout::default();
+    let row_h = CELL_PITCH_M * 3f64.sqrt() / 2.0;
+    for (li, link) in robot.links.iter().enumerate() {
+        let before = layout.cell_count();
+        for (gi, g) in link.collision.iter().enumerate() {
+            let name = |suffix: &str| format!("{}/{gi}{suffix}", link.name);
+            let what = format!("default skin on link `{}`", link.name);
+            match &g.shape {
+                Shape::Cylinder { radius_m, length_m } | Shape::Capsule { radius_m, length_m } => {
+                    let rows = ((length_m / row_h).floor() as u32 + 1).max(1);
+                    let rows = if (rows - 1) as f64 * row_h > *length_m {
+                        1
+                    } else {
+                        rows
+                    };
+                    let circ = 2.0 * std::f64::consts::PI * (radius_m + MOUNT_HEIGHT_M);
+                    let cols = if circ / CELL_PITCH_M >= 3.0 {
+                        None
+                    } else {
+                        Some(1)
+                    };
+                    let region = Region::Band {
+                        rows,
+                        cols,
+                        center_m: 0.0,
+                        angle_center_rad: 0.0,
+                    };
+                    let pc = patch_cells(robot, li, gi, &region, &what)?;
+                    push_patch(&mut layout, name(""), li, gi, pc, &[])?;
+                }
+                Shape::Box { half_extents_m } => {
+                    for f in Face::ALL {
+                        let (n, u) = f.axes();
+                        let v = n.cross(&u);
+                        let (su, sv) = (
+                            2.0 * u.abs().dot(half_extents_m),
+                            2.0 * v.abs().dot(half_extents_m),
+                        );
+                        let rows = (sv / row_h).floor() as u32 + 1;
+                        let rows = if sv < row_h {
+                            1
+                        } else {
+                            rows.min((sv / row_h).floor() as u32 + 1)
+                        };
+                        // Odd rows are shifted by half a pitch: keep the widest row inside.
+                        let extra = if rows > 1 { 0.5 } else { 0.0 };
+                        let cols = ((su / CELL_PITCH_M - extra).floor() as i64 + 1).max(0) as u32;
+                        let fits = (rows - 1) as f64 * row_h <= sv
+                            && (cols as f64 - 1.0 + extra) * CELL_PITCH_M <= su;
+                        if cols == 0
+                            || !fits
+                            || su < CELL_ACROSS_FLATS_M
+                            || sv < CELL_ACROSS_FLATS_M
+                        {
+                            continue;
+                        }
+                        let region = Region::Face {
+                            face: f,
+                            rows,
+                            cols,
+                            center_m: [0.0, 0.0],
+                        };
+                        let pc = patch_cells(robot, li, gi, &region, &what)?;
+                        push_patch(
+                            &mut layout,
+                            name(&format!("/{}", f.label())),
+                            li,
+                            gi,
+                            pc,
+                            &[],
+                        )?;
+                    }
+                }
+                Shape::Sphere { radius_m } => {
+                    let rings =
+                        ((std::f64::consts::FRAC_PI_2 * radius_m) / CELL_PITCH_M).floor() as u32;
+                    let region = Region::Cap {
+                        rings,
+                        pole: Face::PosZ,
+                    };
+                    let pc = patch_cells(robot, li, gi, &region, &what)?;
+                    push_patch(&mut layout, name(""), li, gi, pc, &[])?;
+                }
+                Shape::Mesh {
+                    vertices_m,
+                    triangles,
+                } => {
+                    for (k, pose) in mesh_cells(vertices_m, triangles).into_iter().enumerate() {
+                        let pc = PatchCells {
+                            wrap_columns: None,
+                            cells: vec![((0, 0), g.origin * pose)],
+                        };
+                        push_patch(&mut layout, name(&format!("/t{k}")), li, gi, pc, &[])?;
+                    }
+                }
+            }
+        }
+        // Boxes too small for a whole cell on any face still get one cell on their largest face.
+        if layout.cell_count() == before {
+            if let Some((gi, g)) = link
+                .collision
+                .iter()
+                .enumerate()
+                .find(|(_, g)| matches!(g.shape, Shape::Box { .. }))
+            {
+                if let Shape::Box { half_extents_m } = &g.shape {
+                    let f = largest_face(half_extents_m);
+                    let (n, u) = f.axes();
+                    let origin = n * (n.abs().dot(half_extents_m) + MOUNT_HEIGHT_M);
+                    let pc = PatchCells {
+                        wrap_columns: None,
+                        cells: vec![((0, 0), g.origin * frame(origin, n, u))],
+                    };
+                    push_patch(
+                        &mut layout,
+                        format!("{}/{gi}/{}", link.name, f.label()),
+                        li,
+                        gi,
+                        pc,
+                        &[],
+                    )?;
+                }
+            }
+        }
+    }
+    Ok(layout)
+}
+
+fn largest_face(half: &Vector3<f64>) -> Face {
+    let areas = [half.y * half.z, half.x * half.z, half.x * half.y];
+    let k = (0..3)
+        .max_by(|&a, &b| areas[a].total_cmp(&areas[b]))
+        .unwrap_or(0);
+    [Face::PosX, Face::PosY, Face::PosZ][k]
+}
+
+/// Up to eight cells on a mesh: triangle centroids, largest triangles first, at least a pitch apart.
+fn mesh_cells(vertices: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<Isometry3<f64>> {
+    let mut tris: Vec<(f64, Point3<f64>, Vector3<f64>)> = triangles
+        .iter()
+        .filter_map(|t| {
+            let [a, b, c] = [
+                vertices.get(t[0] as usize)?,
+                vertices.get(t[1] as usize)?,
+                vertices.get(t[2] as usize)?,
+            ];
+            let n = (b - a).cross(&(c - a));
+            let area = n.norm() / 2.0;
+            (area > 1e-12).then(|| {
+                (
+                    area,
+                    Point3::from((a.coords + b.coords + c.coords) / 3.0),
+                    n.normalize(),
+                )
+            })
+        })
+        .collect();
+    tris.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut out: Vec<Isometry3<f64>> = Vec::new();
+    for (_, c, n) in tris {
+        if out.len() >= 8 {
+            break;
+        }
+        let p = c.coords + n * MOUNT_HEIGHT_M;
+        if out
+            .iter()
+            .all(|o| (o.translation.vector - p).norm() >= CELL_PITCH_M)
+        {
+            let helper = if n.x.abs() < 0.9 {
+                Vector3::x()
+            } else {
+                Vector3::y()
+            };
+            out.push(frame(p, n, helper));
+        }
+    }
+    out
+}
