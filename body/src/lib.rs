@@ -5,6 +5,7 @@
 //! (contact forces, proximity, acceleration, temperature). Knows nothing of networks, files or buses.
 
 pub mod builtin;
+pub mod dynamics;
 pub mod error;
 pub mod humanoid;
 pub mod robot;
