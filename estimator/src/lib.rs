@@ -2,3 +2,6 @@
 //!
 //! Sensor model (joint torques, base and wrist force-torque), momentum observer, contact
 //! localization, touch trajectories, unfolding and symbol recognition.
+
+pub mod recognize;
+pub mod touch;
