@@ -41,9 +41,10 @@ pub enum StructureError {
         cells: Vec<u16>,
         joints: Vec<Vec<usize>>,
     },
-    /// A body part moved by joints on two separate branches.
+    /// A body part moved through two or more separate branches; `branches` lists, per branch,
+    /// the DoFs of the joints the other branches do not share.
     #[error(
-        "structure: closed loop: body part with cells {cells:?} is moved by joints {branches:?}, which lie on separate branches"
+        "structure: closed loop: body part with cells {cells:?} is moved through separate branches with DoFs {branches:?}"
     )]
     ClosedLoop {
         cells: Vec<u16>,
@@ -244,8 +245,14 @@ pub fn extract_tree(am: &ActivityMatrix) -> Result<KinematicTree, StructureError
                     .filter(|&c| parent_row[c])
                     .map(|c| column_joints[c])
                     .collect();
+                let cells = part_cells[order[n]].clone();
+                if let Some(branches) =
+                    loop_branches(&other, &order[..n], &part_joints, &joint_dof_lists)
+                {
+                    return Err(StructureError::ClosedLoop { cells, branches });
+                }
                 return Err(StructureError::NoParent {
-                    cells: part_cells[order[n]].clone(),
+                    cells,
                     joint: joint_dof_lists[column_joints[n - 1]].clone(),
                     other_joints: joint_dofs(&joint_dof_lists, &other),
                 });
@@ -262,6 +269,59 @@ pub fn extract_tree(am: &ActivityMatrix) -> Result<KinematicTree, StructureError
     Ok(assemble(body_parts, joints, merged))
 }
 
+/// If the joint set `reach` is the union of the joint sets of two or more earlier body parts on
+/// separate branches (none containing another), the branches' own joints: a closed loop.
+fn loop_branches(
+    reach: &[usize],
+    earlier: &[usize],
+    part_joints: &[Vec<usize>],
+    columns: &[Vec<usize>],
+) -> Option<Vec<Vec<usize>>> {
+    let contains = |big: &[usize], small: &[usize]| small.iter().all(|j| big.contains(j));
+    let below: Vec<usize> = earlier
+        .iter()
+        .copied()
+        .filter(|&q| !part_joints[q].is_empty() && contains(reach, &part_joints[q]))
+        .collect();
+    // Maximal earlier body parts below `reach`: the ends of the branches that reach it.
+    let maximal: Vec<usize> = below
+        .iter()
+        .copied()
+        .filter(|&q| {
+            !below.iter().any(|&r| {
+                r != q
+                    && part_joints[r].len() > part_joints[q].len()
+                    && contains(&part_joints[r], &part_joints[q])
+            })
+        })
+        .collect();
+    let covered = reach
+        .iter()
+        .all(|j| maximal.iter().any(|&q| part_joints[q].contains(j)));
+    if maximal.len() < 2 || !covered {
+        return None;
+    }
+    // Name each branch by the DoFs of its joints that the other branches do not share.
+    Some(
+        maximal
+            .iter()
+            .map(|&q| {
+                let mut dofs: Vec<usize> = part_joints[q]
+                    .iter()
+                    .filter(|j| {
+                        !maximal
+                            .iter()
+                            .any(|&r| r != q && part_joints[r].contains(j))
+                    })
+                    .flat_map(|&j| columns[j].iter().copied())
+                    .collect();
+                dofs.sort_unstable();
+                dofs
+            })
+            .collect(),
+    )
+}
+
 /// The error for a body part whose joints were all brought in by earlier body parts.
 fn no_new_joint_error(
     p: usize,
@@ -270,51 +330,15 @@ fn no_new_joint_error(
     part_cells: &[Vec<u16>],
     columns: &[Vec<usize>],
 ) -> StructureError {
-    let mine = &part_joints[p];
-    let subset = |q: usize| part_joints[q].iter().all(|j| mine.contains(j));
-    let below: Vec<usize> = earlier.iter().copied().filter(|&q| subset(q)).collect();
-    // Maximal earlier body parts below this one: the ends of the branches that reach it.
-    let maximal: Vec<usize> = below
-        .iter()
-        .copied()
-        .filter(|&q| {
-            !below.iter().any(|&r| {
-                r != q
-                    && part_joints[r].len() > part_joints[q].len()
-                    && part_joints[q].iter().all(|j| part_joints[r].contains(j))
-            })
-        })
-        .filter(|&q| !part_joints[q].is_empty())
-        .collect();
-    let covered = mine
-        .iter()
-        .all(|j| maximal.iter().any(|&q| part_joints[q].contains(j)));
-    if maximal.len() >= 2 && covered {
-        // One branch per maximal body part, named by its own (deepest) joint.
-        let branches = maximal
-            .iter()
-            .map(|&q| {
-                let own = part_joints[q]
-                    .iter()
-                    .copied()
-                    .find(|j| {
-                        !maximal
-                            .iter()
-                            .any(|&r| r != q && part_joints[r].contains(j))
-                    })
-                    .unwrap_or(part_joints[q][0]);
-                columns[own].clone()
-            })
-            .collect();
-        StructureError::ClosedLoop {
+    match loop_branches(&part_joints[p], earlier, part_joints, columns) {
+        Some(branches) => StructureError::ClosedLoop {
             cells: part_cells[p].clone(),
             branches,
-        }
-    } else {
-        StructureError::Unsortable {
+        },
+        None => StructureError::Unsortable {
             cells: part_cells[p].clone(),
-            joints: joint_dofs(columns, mine),
-        }
+            joints: joint_dofs(columns, &part_joints[p]),
+        },
     }
 }
 
