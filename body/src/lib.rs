@@ -8,14 +8,23 @@ pub mod builtin;
 pub mod dynamics;
 pub mod error;
 pub mod humanoid;
+pub mod physics;
 pub mod robot;
 pub mod skin;
+pub mod urdf;
+pub mod world;
 
 pub use error::BodyError;
+pub use physics::{CellStimulus, Contact, ContactSource, World};
 pub use robot::{
     Geometry, Inertial, Joint, JointKind, JointLimits, Link, LinkMotion, Robot, Shape,
 };
 pub use skin::{
     InterfacePort, MountedCell, PatchConfig, Region, SkinConfig, SkinLayout, SkinPatch, Wire,
     default_skin, mount_patches, mount_skin,
+};
+pub use urdf::{robot_from_urdf, robot_from_urdf_with_meshes};
+pub use world::{
+    HumanConfig, ObjectConfig, PoseConfig, ShapeConfig, TableConfig, TouchConfig, TouchKey,
+    WorldConfig,
 };

@@ -1,0 +1,820 @@
+//! The world stepped at a fixed rate (default 1 kHz): a position-controlled robot, compliant
+//! contact between the skin and objects, objects moved quasi-statically, scripted touches, and the
+//! stimuli every cell sees (three normal forces, proximity, acceleration, temperature).
+//!
+//! Robot: joint velocity commands are clamped to the velocity limits and integrated; positions
+//! stop at their limits (the velocity becomes what was actually travelled); joint accelerations
+//! are finite differences of the velocities, so the accelerometers see tangential terms.
+//!
+//! Contact: each force sensor of a cell is a spring. Where an object's surface reaches into the
+//! cell surface by δ, the sensor carries k·δ/3 with k the object's stiffness in series with the
+//! foam under the cell (both per cell area). Parts of links without skin carry rigid probes (the
+//! object's stiffness alone) on the default-skin tiling, so objects are pushed by bare links too
+//! and are caught overlapping them. Friction is regularized Coulomb against the relative sliding
+//! velocity. Free objects translate quasi-statically each step by (net force)/(contact stiffness)
+//! after support (table or floor) and its friction; they do not rotate.
+
+pub mod sensors;
+pub mod touch;
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+pub use sensors::{CellStimulus, PROXIMITY_RANGE_M, accelerometer, vcnl4010_signal};
+pub use touch::{Touch, TouchSample};
+
+use crate::BodyError;
+use crate::robot::{LinkMotion, Robot, Shape};
+use crate::skin::{CELL_PITCH_M, MOUNT_HEIGHT_M, SkinLayout, default_skin, split_on_sensors};
+use crate::world::{Body, BodyKind, Motion, Primitive, WorldConfig};
+
+/// Penetration tolerated at the start before an object counts as overlapping the robot.
+pub const START_OVERLAP_TOLERANCE_M: f64 = 0.001;
+/// Sliding speed below which friction is proportionally reduced (regularized Coulomb).
+pub const FRICTION_SLIP_MPS: f64 = 0.001;
+/// Fastest quasi-static object motion per second.
+pub const MAX_OBJECT_SPEED_MPS: f64 = 1.0;
+/// Temperature of a human fingertip.
+pub const FINGER_TEMPERATURE_C: f64 = 34.0;
+
+/// What a contact is with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ContactSource {
+    /// A body of the world (index into [`World::bodies`]).
+    Body(usize),
+    /// A scripted touch (index in the config).
+    Touch(usize),
+}
+
+/// Ground truth of one contact: the force a body or touch applies to one link.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Contact {
+    pub link: usize,
+    pub source: ContactSource,
+    /// Force-weighted contact point in the world.
+    pub point_m: Point3<f64>,
+    /// Force applied to the robot, world frame.
+    pub force_n: Vector3<f64>,
+}
+
+/// A rigid contact probe on a bare link surface (link frame).
+#[derive(Debug, Clone, Copy)]
+struct Probe {
+    point: Point3<f64>,
+    normal: Vector3<f64>,
+}
+
+/// Per-link lists and bounds for the broad phase.
+#[derive(Debug, Clone, Default)]
+struct LinkSet {
+    cells: Vec<usize>,
+    probes: Vec<Probe>,
+    centre: Point3<f64>,
+    radius_m: f64,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Accum {
+    force: Vector3<f64>,
+    moment_point: Vector3<f64>,
+    weight: f64,
+}
+
+/// A finger seen by the proximity sensors.
+#[derive(Debug, Clone, Copy)]
+struct Finger {
+    centre: Point3<f64>,
+    radius_m: f64,
+}
+
+/// The simulated world: one robot with its skin, bodies and touches, in simulated time.
+#[derive(Debug, Clone)]
+pub struct World {
+    robot: Robot,
+    skin: SkinLayout,
+    config: WorldConfig,
+    rng: ChaCha8Rng,
+    time_s: f64,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    qdd: Vec<f64>,
+    poses: Vec<Isometry3<f64>>,
+    motions: Vec<LinkMotion>,
+    bodies: Vec<Body>,
+    touches: Vec<Touch>,
+    // per cell (global order)
+    cell_link: Vec<usize>,
+    cell_in_link: Vec<Isometry3<f64>>,
+    cell_points: Vec<[Point3<f64>; 3]>,
+    cell_world: Vec<Isometry3<f64>>,
+    cell_force: Vec<[f64; 3]>,
+    cell_warmth_c: Vec<f64>,
+    cell_temp_c: Vec<f64>,
+    cell_contact_temp_c: Vec<f64>,
+    links: Vec<LinkSet>,
+    // scratch, reused every step
+    contacts: Vec<Contact>,
+    accum: Vec<Accum>,
+    touched_links: Vec<usize>,
+    fingers: Vec<Finger>,
+}
+
+fn series(a: f64, b: f64) -> f64 {
+    a * b / (a + b)
+}
+
+impl World {
+    /// Build a world. Fails on bad config (naming the thing) and when a body overlaps a link.
+    pub fn new(
+        robot: Robot,
+        skin: SkinLayout,
+        config: WorldConfig,
+        seed: u64,
+    ) -> Result<Self, BodyError> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        if !(config.step_s > 0.0 && config.step_s.is_finite()) {
+            return Err(BodyError::Invalid(format!(
+                "world: `step_s` must be > 0 (got {})",
+                config.step_s
+            )));
+        }
+        let sp = &config.skin;
+        if !(sp.foam_stiffness_n_per_m > 0.0)
+            || !(sp.thermal_time_constant_s > 0.0)
+            || !(sp.joint_warmth_length_m > 0.0)
+        {
+            return Err(BodyError::Invalid(
+                "world skin: foam_stiffness_n_per_m, thermal_time_constant_s and joint_warmth_length_m must be > 0".into(),
+            ));
+        }
+        let n = robot.dof();
+        let mut q = match &config.initial_q_rad {
+            Some(q0) if q0.len() != n => {
+                return Err(BodyError::Invalid(format!(
+                    "world: initial_q_rad has {} entries, robot `{}` has {n} DoF",
+                    q0.len(),
+                    robot.name
+                )));
+            }
+            Some(q0) => q0.clone(),
+            None => vec![0.0; n],
+        };
+        robot.clamp_to_limits(&mut q);
+        for c in skin.cells() {
+            if c.link >= robot.links.len() {
+                return Err(BodyError::Invalid(format!(
+                    "skin: a cell names link {} of a robot with {} links",
+                    c.link,
+                    robot.links.len()
+                )));
+            }
+        }
+        // Bodies: objects, humans, the table.
+        let mut bodies = Vec::new();
+        for o in &config.objects {
+            bodies.push(Body::object(o)?);
+        }
+        for h in &config.humans {
+            bodies.push(Body::human(h, &mut rng)?);
+        }
+        if let Some(t) = &config.table {
+            bodies.push(Body::table(t)?);
+        }
+        for (i, b) in bodies.iter().enumerate() {
+            if bodies[..i].iter().any(|o| o.name == b.name) {
+                return Err(BodyError::Invalid(format!(
+                    "world: two bodies are named `{}`",
+                    b.name
+                )));
+            }
+        }
+        let mut touches = Vec::new();
+        for (i, t) in config.touches.iter().enumerate() {
+            let link = robot.link_index(&t.link).ok_or_else(|| {
+                BodyError::Invalid(format!(
+                    "touch `{}`: link `{}` does not exist on robot `{}`",
+                    t.name.clone().unwrap_or_else(|| format!("touch {i}")),
+                    t.link,
+                    robot.name
+                ))
+            })?;
+            touches.push(Touch::new(i, t, link)?);
+        }
+        // Cells, flat.
+        let cell_link: Vec<usize> = skin.cells().map(|c| c.link).collect();
+        let cell_in_link: Vec<Isometry3<f64>> = skin.cells().map(|c| c.pose_in_link).collect();
+        let cell_points: Vec<[Point3<f64>; 3]> = skin.cells().map(|c| c.force_points_m).collect();
+        let nc = cell_link.len();
+        // Joint warmth: motors at the joints next to each cell's link (fixed in the link frame).
+        let cell_warmth_c: Vec<f64> = (0..nc)
+            .map(|c| {
+                let l = cell_link[c];
+                let p = cell_in_link[c].translation.vector;
+                let mut spots: Vec<Vector3<f64>> = Vec::new();
+                if robot
+                    .parent_joint(l)
+                    .is_some_and(|j| robot.joints[j].dof.is_some())
+                {
+                    spots.push(Vector3::zeros());
+                }
+                for j in robot.child_joints(l) {
+                    if robot.joints[j].dof.is_some() {
+                        spots.push(robot.joints[j].origin.translation.vector);
+                    }
+                }
+                spots
+                    .iter()
+                    .map(|s| sp.joint_warmth_c * (-(p - s).norm() / sp.joint_warmth_length_m).exp())
+                    .sum()
+            })
+            .collect();
+        // Rigid probes on bare surfaces: the default tiling, minus places covered by cells.
+        let mut links = vec![LinkSet::default(); robot.links.len()];
+        for c in 0..nc {
+            links[cell_link[c]].cells.push(c);
+        }
+        let tiling = default_skin(&robot)?;
+        for t in tiling.cells() {
+            let p = t.pose_in_link.translation.vector;
+            let covered = links[t.link]
+                .cells
+                .iter()
+                .any(|&c| (cell_in_link[c].translation.vector - p).norm() < 0.6 * CELL_PITCH_M);
+            if !covered {
+                let normal = t.pose_in_link.rotation * Vector3::z();
+                links[t.link].probes.push(Probe {
+                    point: Point3::from(p - normal * MOUNT_HEIGHT_M),
+                    normal,
+                });
+            }
+        }
+        for (li, set) in links.iter_mut().enumerate() {
+            let mut pts: Vec<Point3<f64>> = set
+                .cells
+                .iter()
+                .map(|&c| Point3::from(cell_in_link[c].translation.vector))
+                .collect();
+            pts.extend(set.probes.iter().map(|p| p.point));
+            if pts.is_empty() {
+                continue;
+            }
+            let centre =
+                Point3::from(pts.iter().map(|p| p.coords).sum::<Vector3<f64>>() / pts.len() as f64);
+            set.centre = centre;
+            set.radius_m = pts.iter().map(|p| (p - centre).norm()).fold(0.0, f64::max) + 0.01;
+            let _ = li;
+        }
+        let ambient = config.ambient_c;
+        let cell_temp_c = cell_warmth_c.iter().map(|w| ambient + w).collect();
+        let mut world = Self {
+            robot,
+            skin,
+            rng,
+            time_s: 0.0,
+            qd: vec![0.0; n],
+            qdd: vec![0.0; n],
+            q,
+            poses: Vec::new(),
+            motions: Vec::new(),
+            bodies,
+            touches,
+            cell_link,
+            cell_world: vec![Isometry3::identity(); nc],
+            cell_in_link,
+            cell_points,
+            cell_force: vec![[0.0; 3]; nc],
+            cell_warmth_c,
+            cell_temp_c,
+            cell_contact_temp_c: vec![f64::NAN; nc],
+            links,
+            contacts: Vec::new(),
+            accum: Vec::new(),
+            touched_links: Vec::new(),
+            fingers: Vec::new(),
+            config,
+        };
+        world.update_kinematics();
+        world.check_start_overlap()?;
+        world.update_contacts(0.0);
+        Ok(world)
+    }
+
+    fn check_start_overlap(&self) -> Result<(), BodyError> {
+        for b in &self.bodies {
+            let bp = b.world_pose();
+            for (li, set) in self.links.iter().enumerate() {
+                if !self.near(li, b, &bp, 0.0) {
+                    continue;
+                }
+                let lp = &self.poses[li];
+                let mut depth: f64 = 0.0;
+                for &c in &set.cells {
+                    let p = Point3::from(self.cell_world[c].translation.vector);
+                    depth = depth.max(-b.signed_distance(&bp, &p));
+                }
+                for pr in &set.probes {
+                    depth = depth.max(-b.signed_distance(&bp, &(lp * pr.point)));
+                }
+                if depth > START_OVERLAP_TOLERANCE_M {
+                    return Err(BodyError::Overlap {
+                        object: b.name.clone(),
+                        link: self.robot.links[li].name.clone(),
+                        depth_m: depth,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Could body `b` (at `bp`) be within `margin_m` of link `li`'s skin or probes?
+    fn near(&self, li: usize, b: &Body, bp: &Isometry3<f64>, margin_m: f64) -> bool {
+        let set = &self.links[li];
+        if set.cells.is_empty() && set.probes.is_empty() {
+            return false;
+        }
+        let c = self.poses[li] * set.centre;
+        (c - Point3::from(bp.translation.vector)).norm()
+            <= set.radius_m + b.bound_radius_m + margin_m
+    }
+
+    fn update_kinematics(&mut self) {
+        self.robot.link_poses_into(&self.q, &mut self.poses);
+        self.robot
+            .link_motions_into(&self.poses, &self.qd, &self.qdd, &mut self.motions);
+        for c in 0..self.cell_link.len() {
+            self.cell_world[c] = self.poses[self.cell_link[c]] * self.cell_in_link[c];
+        }
+    }
+
+    /// Advance by `dt_s` with joint velocity commands (one per DoF, rad/s).
+    pub fn step(&mut self, dt_s: f64, joint_velocity_cmd_rad_s: &[f64]) -> Result<(), BodyError> {
+        let n = self.robot.dof();
+        if joint_velocity_cmd_rad_s.len() != n {
+            return Err(BodyError::Invalid(format!(
+                "joint velocity command has {} entries, robot `{}` has {n} DoF",
+                joint_velocity_cmd_rad_s.len(),
+                self.robot.name
+            )));
+        }
+        if !(dt_s > 0.0 && dt_s.is_finite()) {
+            return Err(BodyError::Invalid(format!(
+                "step: dt_s must be > 0 (got {dt_s})"
+            )));
+        }
+        if let Some(d) = joint_velocity_cmd_rad_s.iter().position(|v| !v.is_finite()) {
+            return Err(BodyError::Invalid(format!(
+                "joint velocity command for `{}` is not a number",
+                self.robot.dof_names()[d]
+            )));
+        }
+        for (d, &cmd) in joint_velocity_cmd_rad_s.iter().enumerate() {
+            let l = self.robot.limits(d);
+            let v = cmd.clamp(-l.max_velocity_rad_s, l.max_velocity_rad_s);
+            let q_new = (self.q[d] + v * dt_s).clamp(l.lower_rad, l.upper_rad);
+            let v_done = (q_new - self.q[d]) / dt_s;
+            self.qdd[d] = (v_done - self.qd[d]) / dt_s;
+            self.qd[d] = v_done;
+            self.q[d] = q_new;
+        }
+        self.time_s += dt_s;
+        self.update_kinematics();
+        let t = self.time_s;
+        for b in &mut self.bodies {
+            b.advance_script(t, dt_s, &mut self.rng);
+        }
+        self.update_contacts(dt_s);
+        self.update_temperature(dt_s);
+        Ok(())
+    }
+
+    /// Advance by the configured step (`WorldConfig::step_s`).
+    pub fn step_default(&mut self, joint_velocity_cmd_rad_s: &[f64]) -> Result<(), BodyError> {
+        self.step(self.config.step_s, joint_velocity_cmd_rad_s)
+    }
+
+    /// Contact forces on every cell and probe, ground-truth contacts, touches, object motion.
+    fn update_contacts(&mut self, dt_s: f64) {
+        for f in &mut self.cell_force {
+            *f = [0.0; 3];
+        }
+        for t in &mut self.cell_contact_temp_c {
+            *t = f64::NAN;
+        }
+        self.contacts.clear();
+        self.accum.clear();
+        self.accum.resize(self.robot.links.len(), Accum::default());
+        let foam = self.config.skin.foam_stiffness_n_per_m;
+        let gravity = self.robot.gravity_mps2;
+        for bi in 0..self.bodies.len() {
+            let b = &self.bodies[bi];
+            let bp = b.world_pose();
+            let k_cell = series(b.stiffness_n_per_m, foam);
+            let mut on_body = Vector3::zeros();
+            let mut k_sum = 0.0;
+            self.touched_links.clear();
+            for li in 0..self.links.len() {
+                if !self.near(li, b, &bp, 0.0) {
+                    continue;
+                }
+                let lp = self.poses[li];
+                let motion = self.motions[li];
+                let origin = lp.translation.vector;
+                let set = &self.links[li];
+                let add = |p: Point3<f64>, n: Vector3<f64>, f_n: f64, accum: &mut Accum| {
+                    let v_rel = motion.point_velocity(&(p.coords - origin)) - b.velocity_mps;
+                    let v_t = v_rel - n * n.dot(&v_rel);
+                    let friction = -v_t * (b.friction * f_n / (v_t.norm() + FRICTION_SLIP_MPS));
+                    let f = -n * f_n + friction;
+                    accum.force += f;
+                    accum.moment_point += p.coords * f_n;
+                    accum.weight += f_n;
+                };
+                let mut any = false;
+                for &c in &set.cells {
+                    let cw = self.cell_world[c];
+                    let n = cw.rotation * Vector3::z();
+                    for (s, fp) in self.cell_points[c].iter().enumerate() {
+                        let p = cw * fp;
+                        let sd = b.signed_distance(&bp, &p);
+                        if sd < 0.0 {
+                            let f_n = k_cell * (-sd) / 3.0;
+                            self.cell_force[c][s] += f_n;
+                            k_sum += k_cell / 3.0;
+                            add(p, n, f_n, &mut self.accum[li]);
+                            any = true;
+                            if let Some(tc) = b.temperature_c {
+                                self.cell_contact_temp_c[c] = tc;
+                            }
+                        }
+                    }
+                }
+                for pr in &set.probes {
+                    let p = lp * pr.point;
+                    let sd = b.signed_distance(&bp, &p);
+                    if sd < 0.0 {
+                        let n = lp.rotation * pr.normal;
+                        let f_n = b.stiffness_n_per_m * (-sd);
+                        k_sum += b.stiffness_n_per_m;
+                        add(p, n, f_n, &mut self.accum[li]);
+                        any = true;
+                    }
+                }
+                if any {
+                    self.touched_links.push(li);
+                }
+            }
+            for &li in &self.touched_links {
+                let a = std::mem::take(&mut self.accum[li]);
+                if a.weight > 0.0 {
+                    on_body -= a.force;
+                    self.contacts.push(Contact {
+                        link: li,
+                        source: ContactSource::Body(bi),
+                        point_m: Point3::from(a.moment_point / a.weight),
+                        force_n: a.force,
+                    });
+                }
+            }
+            if dt_s > 0.0 && self.bodies[bi].motion == Motion::Free {
+                self.move_free_body(bi, on_body, k_sum, dt_s, &gravity);
+            }
+        }
+        self.apply_touches();
+    }
+
+    /// Quasi-static step of a free body: net force (contacts, gravity, support with friction)
+    /// divided by the stiffness holding it, limited in speed.
+    fn move_free_body(
+        &mut self,
+        bi: usize,
+        on_body: Vector3<f64>,
+        k_sum: f64,
+        dt_s: f64,
+        gravity: &Vector3<f64>,
+    ) {
+        let support = self.support_height(bi);
+        let b = &self.bodies[bi];
+        let bp = b.world_pose();
+        let low = b.lowest_z(&bp);
+        let mut f = on_body + gravity * b.mass_kg;
+        let supported = low <= support + 1e-4;
+        if supported && f.z < 0.0 {
+            let normal = -f.z;
+            f.z = 0.0;
+            let h = Vector3::new(f.x, f.y, 0.0);
+            let limit = b.friction * normal;
+            f -= if h.norm() <= limit {
+                h
+            } else {
+                h * (limit / h.norm())
+            };
+        }
+        let max_step = MAX_OBJECT_SPEED_MPS * dt_s;
+        let mut delta = if k_sum > 0.0 {
+            f / k_sum
+        } else if !supported {
+            Vector3::new(0.0, 0.0, -(low - support).min(max_step))
+        } else {
+            Vector3::zeros()
+        };
+        if delta.norm() > max_step {
+            delta *= max_step / delta.norm();
+        }
+        // Never sink into the support.
+        if low + delta.z < support {
+            delta.z = support - low;
+        }
+        let b = &mut self.bodies[bi];
+        b.pose.translation.vector += delta;
+        b.velocity_mps = delta / dt_s;
+    }
+
+    /// Height of what body `bi` rests on: the table top if it is above the table, else the floor.
+    fn support_height(&self, bi: usize) -> f64 {
+        let b = &self.bodies[bi];
+        let c = b.pose.translation.vector;
+        let mut h = self.config.floor_z_m;
+        if let Some(t) = &self.config.table {
+            let inside = (c.x - t.center_m[0]).abs() <= t.size_m[0] / 2.0
+                && (c.y - t.center_m[1]).abs() <= t.size_m[1] / 2.0;
+            if inside && b.lowest_z(&b.world_pose()) >= t.top_height_m - 0.02 {
+                h = h.max(t.top_height_m);
+            }
+        }
+        h
+    }
+
+    /// Scripted touches: the force spread over a contact disc (7 samples), each sample carried by
+    /// the cell whose lattice cell (Voronoi region, radius pitch/√3) holds it and split onto its
+    /// three sensors by the lever rule; samples off the skin go to the bare structure.
+    fn apply_touches(&mut self) {
+        self.fingers.clear();
+        let t = self.time_s;
+        for ti in 0..self.touches.len() {
+            let touch = &self.touches[ti];
+            let Some(s) = touch.sample(t) else { continue };
+            let li = touch.link;
+            let lp = self.poses[li];
+            // The surface under the point: the nearest cell, else the link geometry.
+            let near = self.nearest_cell(li, &s.point_m);
+            let (surface_point, normal) = match near {
+                Some((c, x, y)) => {
+                    let cp = self.cell_in_link[c];
+                    (cp * Point3::new(x, y, 0.0), cp.rotation * Vector3::z())
+                }
+                None => link_surface(&self.robot, li, &s.point_m),
+            };
+            let pressing = s.force_n > 0.0;
+            let gap = if pressing { 0.0 } else { s.gap_m };
+            self.fingers.push(Finger {
+                centre: lp * (surface_point + normal * (gap + touch.finger_radius_m)),
+                radius_m: touch.finger_radius_m,
+            });
+            if !pressing {
+                continue;
+            }
+            let dir = touch.direction.unwrap_or(-normal);
+            let force_link = dir * s.force_n;
+            let f_normal = (-force_link.dot(&normal)).max(0.0);
+            // Sample points on the tangent plane at the contact.
+            let (tx, ty) = tangent_basis(&normal);
+            let r = 0.7 * touch.radius_m;
+            let mut samples = [surface_point; 7];
+            for (k, sp) in samples.iter_mut().enumerate().skip(1) {
+                let a = std::f64::consts::FRAC_PI_3 * (k - 1) as f64;
+                *sp = surface_point + (tx * a.cos() + ty * a.sin()) * r;
+            }
+            for sp in samples {
+                if let Some((c, x, y)) = self.nearest_cell(li, &sp) {
+                    let parts = split_on_sensors(x, y, f_normal / 7.0);
+                    for k in 0..3 {
+                        self.cell_force[c][k] += parts[k];
+                    }
+                    self.cell_contact_temp_c[c] = FINGER_TEMPERATURE_C;
+                }
+            }
+            self.contacts.push(Contact {
+                link: li,
+                source: ContactSource::Touch(ti),
+                point_m: lp * surface_point,
+                force_n: lp.rotation * force_link,
+            });
+        }
+    }
+
+    /// The cell of link `li` whose lattice cell holds a link-frame point (within pitch/√3 in its
+    /// plane and 3 cm of its surface), with the point's in-plane coordinates in the cell frame.
+    fn nearest_cell(&self, li: usize, p: &Point3<f64>) -> Option<(usize, f64, f64)> {
+        let mut best: Option<(usize, f64, f64, f64)> = None;
+        for &c in &self.links[li].cells {
+            let local = self.cell_in_link[c].inverse_transform_point(p);
+            let d2 = local.x * local.x + local.y * local.y;
+            if local.z.abs() > 0.03 || d2 > (CELL_PITCH_M / 3f64.sqrt()).powi(2) {
+                continue;
+            }
+            if best.is_none_or(|b| d2 < b.3) {
+                best = Some((c, local.x, local.y, d2));
+            }
+        }
+        best.map(|b| (b.0, b.1, b.2))
+    }
+
+    fn update_temperature(&mut self, dt_s: f64) {
+        let k = (dt_s / self.config.skin.thermal_time_constant_s).min(1.0);
+        let ambient = self.config.ambient_c;
+        for c in 0..self.cell_temp_c.len() {
+            let base = ambient + self.cell_warmth_c[c];
+            let contact = self.cell_contact_temp_c[c];
+            let target = if contact.is_nan() {
+                base
+            } else {
+                base + 0.8 * (contact - base)
+            };
+            self.cell_temp_c[c] += k * (target - self.cell_temp_c[c]);
+        }
+    }
+
+    /// The stimuli of every cell now, in global cell order (written into `out`).
+    pub fn cell_stimuli(&self, out: &mut Vec<CellStimulus>) {
+        out.clear();
+        out.extend((0..self.cell_link.len()).map(|c| self.cell_stimulus(c)));
+    }
+
+    /// The stimulus of one cell now.
+    pub fn cell_stimulus(&self, c: usize) -> CellStimulus {
+        let li = self.cell_link[c];
+        let cw = &self.cell_world[c];
+        let origin = Point3::from(self.poses[li].translation.vector);
+        let accel = accelerometer(&self.motions[li], &origin, cw, &self.robot.gravity_mps2);
+        let proximity = self.proximity(c);
+        CellStimulus {
+            force_n: self.cell_force[c],
+            proximity_m: proximity,
+            proximity_signal: vcnl4010_signal(proximity),
+            accel_mps2: accel,
+            temperature_c: self.cell_temp_c[c],
+        }
+    }
+
+    /// Distance along cell `c`'s normal to the nearest body or finger (None beyond range).
+    fn proximity(&self, c: usize) -> Option<f64> {
+        let cw = &self.cell_world[c];
+        let o = Point3::from(cw.translation.vector);
+        let d = cw.rotation * Vector3::z();
+        let li = self.cell_link[c];
+        let mut best: Option<f64> = None;
+        let mut consider = |t: Option<f64>| {
+            if let Some(t) = t {
+                if best.is_none_or(|b| t < b) {
+                    best = Some(t);
+                }
+            }
+        };
+        for b in &self.bodies {
+            let bp = b.world_pose();
+            if !self.near(li, b, &bp, PROXIMITY_RANGE_M) {
+                continue;
+            }
+            // The ray must pass within the bounding sphere.
+            let to_c = bp.translation.vector - o.coords;
+            let along = to_c.dot(&d).clamp(0.0, PROXIMITY_RANGE_M);
+            if (to_c - d * along).norm() > b.bound_radius_m {
+                continue;
+            }
+            consider(b.ray_cast(&bp, &o, &d, PROXIMITY_RANGE_M));
+        }
+        for f in &self.fingers {
+            let prim = Primitive::Sphere {
+                radius_m: f.radius_m,
+            };
+            consider(prim.ray_cast(&Point3::from(o - f.centre), &d, PROXIMITY_RANGE_M));
+        }
+        best
+    }
+
+    /// Simulated time.
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+    /// Joint positions.
+    pub fn q(&self) -> &[f64] {
+        &self.q
+    }
+    /// Joint velocities (as travelled in the last step).
+    pub fn qd(&self) -> &[f64] {
+        &self.qd
+    }
+    /// Joint accelerations (finite differences of the velocities).
+    pub fn qdd(&self) -> &[f64] {
+        &self.qdd
+    }
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+    pub fn skin(&self) -> &SkinLayout {
+        &self.skin
+    }
+    pub fn config(&self) -> &WorldConfig {
+        &self.config
+    }
+    /// World pose of every link.
+    pub fn link_poses(&self) -> &[Isometry3<f64>] {
+        &self.poses
+    }
+    /// Motion of every link (world frame).
+    pub fn link_motions(&self) -> &[LinkMotion] {
+        &self.motions
+    }
+    /// World pose of every cell (global order).
+    pub fn cell_poses(&self) -> &[Isometry3<f64>] {
+        &self.cell_world
+    }
+    /// Ground-truth contacts of the last step.
+    pub fn contacts(&self) -> &[Contact] {
+        &self.contacts
+    }
+    /// The bodies of the world (objects, then humans, then the table).
+    pub fn bodies(&self) -> &[Body] {
+        &self.bodies
+    }
+    /// Name and world pose of every body.
+    pub fn object_poses(&self) -> Vec<(&str, Isometry3<f64>)> {
+        self.bodies
+            .iter()
+            .map(|b| (b.name.as_str(), b.world_pose()))
+            .collect()
+    }
+    /// Kind of each body.
+    pub fn body_kinds(&self) -> Vec<BodyKind> {
+        self.bodies.iter().map(|b| b.kind).collect()
+    }
+
+    /// Move the robot's root (e.g. lying instead of standing, for self-exploration).
+    pub fn set_base_pose(&mut self, base_pose: Isometry3<f64>) {
+        self.robot.base_pose = base_pose;
+        self.update_kinematics();
+        self.update_contacts(0.0);
+    }
+
+    /// Put the joints at `q` at rest (clamped into the limits).
+    pub fn set_joint_positions(&mut self, q: &[f64]) -> Result<(), BodyError> {
+        if q.len() != self.robot.dof() {
+            return Err(BodyError::Invalid(format!(
+                "q has {} entries, robot `{}` has {} DoF",
+                q.len(),
+                self.robot.name,
+                self.robot.dof()
+            )));
+        }
+        self.q.copy_from_slice(q);
+        self.robot.clamp_to_limits(&mut self.q);
+        self.qd.iter_mut().for_each(|v| *v = 0.0);
+        self.qdd.iter_mut().for_each(|v| *v = 0.0);
+        self.update_kinematics();
+        self.update_contacts(0.0);
+        Ok(())
+    }
+}
+
+/// Two unit vectors spanning the plane normal to `n`.
+fn tangent_basis(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let helper = if n.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let tx = (helper - n * helper.dot(n)).normalize();
+    (tx, n.cross(&tx))
+}
+
+/// The nearest point of a link's collision surface (plus the skin height) to a link-frame point,
+/// and the outward normal there. Links without convex geometry use the point itself and +z.
+fn link_surface(robot: &Robot, li: usize, p: &Point3<f64>) -> (Point3<f64>, Vector3<f64>) {
+    let mut best: Option<(f64, Point3<f64>, Vector3<f64>)> = None;
+    for g in &robot.links[li].collision {
+        let prim = match g.shape {
+            Shape::Box { half_extents_m } => Primitive::Box { half_extents_m },
+            Shape::Cylinder { radius_m, length_m } => Primitive::Cylinder {
+                radius_m,
+                half_length_m: length_m / 2.0,
+            },
+            Shape::Capsule { radius_m, length_m } => Primitive::Capsule {
+                radius_m,
+                half_length_m: length_m / 2.0,
+            },
+            Shape::Sphere { radius_m } => Primitive::Sphere { radius_m },
+            Shape::Mesh { .. } => continue,
+        };
+        let local = g.origin.inverse_transform_point(p);
+        let sd = prim.signed_distance(&local) - MOUNT_HEIGHT_M;
+        let n_local = prim.normal(&local);
+        let on = local - n_local * sd;
+        if best.as_ref().is_none_or(|b| sd.abs() < b.0) {
+            best = Some((sd.abs(), g.origin * on, g.origin.rotation * n_local));
+        }
+    }
+    best.map(|b| (b.1, b.2)).unwrap_or((*p, Vector3::z()))
+}

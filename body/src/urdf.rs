@@ -1,0 +1,240 @@
+//! URDF import (via `urdf-rs`): kinematics, joint limits, inertials and collision geometry.
+//!
+//! The text is parsed from a string (the `scenarios` crate reads the file). Supported joints:
+//! revolute, continuous (revolute without position limits) and fixed; other types are an error.
+//! Collision meshes name files this crate cannot read: [`robot_from_urdf`] leaves them out, and
+//! [`robot_from_urdf_with_meshes`] asks the caller to supply them.
+
+use std::collections::HashMap;
+
+use nalgebra::{Isometry3, Matrix3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
+
+use crate::BodyError;
+use crate::robot::{Geometry, Inertial, Joint, JointKind, JointLimits, Link, Robot, Shape};
+
+fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(p.xyz[0], p.xyz[1], p.xyz[2]),
+        UnitQuaternion::from_euler_angles(p.rpy[0], p.rpy[1], p.rpy[2]),
+    )
+}
+
+fn first_line(s: &str) -> &str {
+    s.lines()
+        .map(str::trim)
+        .find(|l| !l.is_empty())
+        .unwrap_or("")
+}
+
+/// A robot from URDF text; collision meshes are left out (see [`robot_from_urdf_with_meshes`]).
+pub fn robot_from_urdf(text: &str) -> Result<Robot, BodyError> {
+    robot_from_urdf_with_meshes(text, |_, _| Ok(None))
+}
+
+/// A robot from URDF text. `mesh(filename, scale)` supplies the shape of a collision mesh (e.g.
+/// read by the caller), or None to leave it out.
+pub fn robot_from_urdf_with_meshes(
+    text: &str,
+    mut mesh: impl FnMut(&str, Vector3<f64>) -> Result<Option<Shape>, BodyError>,
+) -> Result<Robot, BodyError> {
+    let u = urdf_rs::read_from_string(text).map_err(|e| {
+        BodyError::Urdf(format!(
+            "URDF does not parse: {}",
+            first_line(&e.to_string())
+        ))
+    })?;
+    let bad = |m: String| BodyError::Urdf(format!("URDF robot `{}`: {m}", u.name));
+    if u.links.is_empty() {
+        return Err(bad("has no links".into()));
+    }
+    let mut by_name: HashMap<&str, usize> = HashMap::new();
+    for (i, l) in u.links.iter().enumerate() {
+        if by_name.insert(l.name.as_str(), i).is_some() {
+            return Err(bad(format!("link `{}` is defined twice", l.name)));
+        }
+    }
+    let mut has_parent = vec![false; u.links.len()];
+    for j in &u.joints {
+        for end in [&j.parent.link, &j.child.link] {
+            if !by_name.contains_key(end.as_str()) {
+                return Err(bad(format!(
+                    "joint `{}` names link `{end}`, which does not exist",
+                    j.name
+                )));
+            }
+        }
+        has_parent[by_name[j.child.link.as_str()]] = true;
+    }
+    let roots: Vec<usize> = (0..u.links.len()).filter(|&i| !has_parent[i]).collect();
+    if roots.len() != 1 {
+        let names: Vec<&str> = roots.iter().map(|&i| u.links[i].name.as_str()).collect();
+        return Err(bad(format!(
+            "needs exactly one root link, found {} ({})",
+            roots.len(),
+            names.join(", ")
+        )));
+    }
+    // Order links root first, joints in tree order (breadth first from the root).
+    let mut link_order = vec![roots[0]];
+    let mut joint_order = Vec::new();
+    let mut k = 0;
+    while k < link_order.len() {
+        let l = &u.links[link_order[k]].name;
+        for (ji, j) in u.joints.iter().enumerate() {
+            if &j.parent.link == l {
+                joint_order.push(ji);
+                link_order.push(by_name[j.child.link.as_str()]);
+            }
+        }
+        k += 1;
+        if link_order.len() > u.links.len() {
+            return Err(bad("has a kinematic loop".into()));
+        }
+    }
+    let mut new_index = vec![usize::MAX; u.links.len()];
+    for (n, &o) in link_order.iter().enumerate() {
+        new_index[o] = n;
+    }
+    let mut links = Vec::with_capacity(link_order.len());
+    for &o in &link_order {
+        let l = &u.links[o];
+        let i = &l.inertial;
+        let rot =
+            UnitQuaternion::from_euler_angles(i.origin.rpy[0], i.origin.rpy[1], i.origin.rpy[2]);
+        let r = rot.to_rotation_matrix().into_inner();
+        let it = &i.inertia;
+        let local = Matrix3::new(
+            it.ixx, it.ixy, it.ixz, it.ixy, it.iyy, it.iyz, it.ixz, it.iyz, it.izz,
+        );
+        if i.mass.value < 0.0 || !i.mass.value.is_finite() {
+            return Err(bad(format!(
+                "link `{}` has mass {} kg",
+                l.name, i.mass.value
+            )));
+        }
+        let inertial = Inertial {
+            mass_kg: i.mass.value,
+            com_m: Vector3::new(i.origin.xyz[0], i.origin.xyz[1], i.origin.xyz[2]),
+            inertia_kgm2: r * local * r.transpose(),
+        };
+        let mut collision = Vec::new();
+        for c in &l.collision {
+            let shape = match &c.geometry {
+                urdf_rs::Geometry::Box { size } => Some(Shape::Box {
+                    half_extents_m: Vector3::new(size[0], size[1], size[2]) / 2.0,
+                }),
+                urdf_rs::Geometry::Cylinder { radius, length } => Some(Shape::Cylinder {
+                    radius_m: *radius,
+                    length_m: *length,
+                }),
+                urdf_rs::Geometry::Capsule { radius, length } => Some(Shape::Capsule {
+                    radius_m: *radius,
+                    length_m: *length,
+                }),
+                urdf_rs::Geometry::Sphere { radius } => Some(Shape::Sphere { radius_m: *radius }),
+                urdf_rs::Geometry::Mesh { filename, scale } => {
+                    let s = scale
+                        .as_ref()
+                        .map(|s| Vector3::new(s[0], s[1], s[2]))
+                        .unwrap_or(Vector3::repeat(1.0));
+                    mesh(filename, s)?
+                }
+            };
+            if let Some(shape) = shape {
+                check_shape(&shape)
+                    .map_err(|m| bad(format!("link `{}`: collision {m}", l.name)))?;
+                collision.push(Geometry {
+                    origin: pose(&c.origin),
+                    shape,
+                });
+            }
+        }
+        links.push(Link {
+            name: l.name.clone(),
+            inertial,
+            collision,
+        });
+    }
+    let mut joints = Vec::with_capacity(joint_order.len());
+    for &ji in &joint_order {
+        let j = &u.joints[ji];
+        let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
+        let kind = match j.joint_type {
+            urdf_rs::JointType::Fixed => JointKind::Fixed,
+            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+                if axis.norm() < 1e-9 {
+                    return Err(bad(format!("joint `{}` has a zero axis", j.name)));
+                }
+                let lim = &j.limit;
+                let continuous = j.joint_type == urdf_rs::JointType::Continuous;
+                let (lower_rad, upper_rad) = if continuous {
+                    (f64::NEG_INFINITY, f64::INFINITY)
+                } else {
+                    (lim.lower, lim.upper)
+                };
+                if lower_rad > upper_rad {
+                    return Err(bad(format!(
+                        "joint `{}`: lower limit {lower_rad} > upper limit {upper_rad}",
+                        j.name
+                    )));
+                }
+                if !(lim.velocity > 0.0) {
+                    return Err(bad(format!(
+                        "joint `{}`: velocity limit must be > 0 (got {})",
+                        j.name, lim.velocity
+                    )));
+                }
+                JointKind::Revolute {
+                    axis: Unit::new_normalize(axis),
+                    limits: JointLimits {
+                        lower_rad,
+                        upper_rad,
+                        max_velocity_rad_s: lim.velocity,
+                        max_effort_nm: lim.effort,
+                    },
+                }
+            }
+            ref other => {
+                return Err(bad(format!(
+                    "joint `{}` is {other:?}, which is not supported (revolute, continuous, fixed)",
+                    j.name
+                )));
+            }
+        };
+        joints.push(Joint {
+            name: j.name.clone(),
+            parent: new_index[by_name[j.parent.link.as_str()]],
+            child: new_index[by_name[j.child.link.as_str()]],
+            origin: pose(&j.origin),
+            kind,
+            dof: None,
+        });
+    }
+    Robot::new(u.name.clone(), links, joints).map_err(|e| bad(e.to_string()))
+}
+
+fn check_shape(s: &Shape) -> Result<(), String> {
+    let pos = |v: f64| v.is_finite() && v > 0.0;
+    let ok = match s {
+        Shape::Box { half_extents_m } => half_extents_m.iter().all(|&v| pos(v)),
+        Shape::Cylinder { radius_m, length_m } => pos(*radius_m) && pos(*length_m),
+        Shape::Capsule { radius_m, length_m } => pos(*radius_m) && *length_m >= 0.0,
+        Shape::Sphere { radius_m } => pos(*radius_m),
+        Shape::Mesh {
+            vertices_m,
+            triangles,
+        } => {
+            triangles
+                .iter()
+                .all(|t| t.iter().all(|&i| (i as usize) < vertices_m.len()))
+                && vertices_m
+                    .iter()
+                    .all(|p: &Point3<f64>| p.coords.iter().all(|v| v.is_finite()))
+        }
+    };
+    if ok {
+        Ok(())
+    } else {
+        Err("geometry has a non-positive or invalid size".to_string())
+    }
+}
