@@ -12,6 +12,37 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
+/// How the sign s^z of a weight is found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SignMethod {
+    /// 001 eq. 11 as written: the order of the first maximum and the first minimum of the
+    /// normal axis over the evaluation span.
+    FirstExtremum,
+    /// From the acceleration jumps at the pattern's edges, where the rectangular window (eq. 9)
+    /// switches α between 0 and 2πfA while the DoF is still at its start position: the jump is
+    /// tangential acceleration only. Inside the period the rotated gravity vector adds a term
+    /// ∝ φ(t) = A/(2πf)(1 − cos 2πft), which after mean removal is collinear with α(t) and of
+    /// opposite sign; near a DoF axis (lever arm below g/(2πf)² ≈ 6 cm at f = 2 Hz) it flips the
+    /// eq. 11 sign. The jumps see that term reduced about tenfold. Same sign convention as eq. 11.
+    EdgeJump,
+}
+
+/// Timing of one played pattern, for [`evaluate_pattern`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PatternTiming {
+    /// Start of the pattern (s).
+    pub start_s: f64,
+    /// Period T = 1/f (s).
+    pub period_s: f64,
+    /// Evaluation span for eq. 10–11 from the start, in periods.
+    pub evaluation_span_periods: f64,
+    /// Rest recorded before the start (s).
+    pub rest_before_s: f64,
+    /// Rest recorded after the end (s).
+    pub rest_after_s: f64,
+}
+
 /// Response of one cell to one DoF pattern.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PatternResponse {
@@ -23,6 +54,83 @@ pub struct PatternResponse {
     pub weight_z: f64,
     /// Number of samples used.
     pub samples: usize,
+    /// Mean acceleration jump at the pattern edges (m/s²), for [`SignMethod::EdgeJump`].
+    pub edge_jump_mps2: Option<Vector3<f64>>,
+}
+
+fn mean_in(samples: &[(f64, Vector3<f64>)], from_s: f64, to_s: f64) -> Option<Vector3<f64>> {
+    let (sum, n) = samples
+        .iter()
+        .filter(|s| s.0 >= from_s && s.0 < to_s)
+        .fold((Vector3::zeros(), 0usize), |(sum, n), s| (sum + s.1, n + 1));
+    (n > 0).then(|| sum / n as f64)
+}
+
+/// Acceleration jump at the edges of a pattern: (mean over the first eighth of the period −
+/// mean of the rest before) and (mean over the last eighth − mean of the settled rest after),
+/// averaged over the edges that have samples.
+pub fn edge_jump(samples: &[(f64, Vector3<f64>)], timing: &PatternTiming) -> Option<Vector3<f64>> {
+    let t0 = timing.start_s;
+    let t1 = t0 + timing.period_s;
+    let edge = timing.period_s / 8.0;
+    let before = timing.rest_before_s.min(0.2);
+    let after = timing.rest_after_s.min(0.2);
+    let start = match (
+        mean_in(samples, t0 - before, t0),
+        mean_in(samples, t0, t0 + edge),
+    ) {
+        (Some(rest), Some(early)) => Some(early - rest),
+        _ => None,
+    };
+    let end = match (
+        mean_in(samples, t1 - edge, t1),
+        mean_in(samples, t1 + after / 2.0, t1 + after),
+    ) {
+        (Some(late), Some(rest)) if after > 0.0 => Some(late - rest),
+        _ => None,
+    };
+    match (start, end) {
+        (Some(a), Some(b)) => Some((a + b) / 2.0),
+        (a, b) => a.or(b),
+    }
+}
+
+/// Evaluate one played pattern (001 eq. 10–12) from the samples of one cell recorded around it,
+/// in any order: eq. 10 amplitudes over the evaluation span, the sign by `sign_method`, eq. 12.
+pub fn evaluate_pattern(
+    samples: &[(f64, Vector3<f64>)],
+    timing: &PatternTiming,
+    bandwidth_hz: f64,
+    sign_method: SignMethod,
+    min_samples: usize,
+) -> Option<PatternResponse> {
+    let span_end = timing.start_s + timing.evaluation_span_periods * timing.period_s;
+    let span: Vec<(f64, Vector3<f64>)> = samples
+        .iter()
+        .copied()
+        .filter(|s| s.0 >= timing.start_s && s.0 < span_end)
+        .collect();
+    let mut r = evaluate_series(&span, bandwidth_hz, min_samples)?;
+    if sign_method == SignMethod::EdgeJump {
+        if let Some(jump) = edge_jump(samples, timing) {
+            r.edge_jump_mps2 = Some(jump);
+            // In phase along +z: positive jump, s = −1 as in eq. 11.
+            r.sign_z = if jump.z > 0.0 {
+                -1.0
+            } else if jump.z < 0.0 {
+                1.0
+            } else {
+                0.0
+            };
+            let total = r.amplitude_mps2.sum();
+            r.weight_z = if total > 0.0 {
+                r.sign_z * r.amplitude_mps2.z / total
+            } else {
+                0.0
+            };
+        }
+    }
+    Some(r)
 }
 
 /// Gaussian σ (s) whose −3 dB frequency is `bandwidth_hz`.
@@ -60,14 +168,14 @@ pub fn low_pass(times_s: &[f64], values: &[Vector3<f64>], bandwidth_hz: f64) -> 
     filtered
 }
 
-/// Evaluate one pattern (001 eq. 10–12) from `(time_s, accel_cell_frame_mps2)` samples of one
-/// cell, in any order. Returns `None` with fewer than `min_samples` samples.
+/// Evaluate a series as one pattern (001 eq. 10–12) from `(time_s, accel_cell_frame_mps2)`
+/// samples of one cell, in any order. Returns `None` with fewer than `min_samples` samples.
 ///
 /// Sign convention (eq. 11 as written): s = sign(first index of max − first index of min). For an
 /// acceleration that follows the pattern's α(t) = 2πfA·cos(2πft) in phase along +z the maximum
 /// comes first, so s = −1: a positive weight means a positive DoF velocity moves the cell against
 /// its surface normal, i.e. away from a pressing object (evasive with a positive gain, eq. 14).
-pub fn evaluate_pattern(
+pub fn evaluate_series(
     samples: &[(f64, Vector3<f64>)],
     bandwidth_hz: f64,
     min_samples: usize,
@@ -117,6 +225,7 @@ pub fn evaluate_pattern(
         sign_z,
         weight_z,
         samples: n,
+        edge_jump_mps2: None,
     })
 }
 
@@ -147,7 +256,7 @@ mod tests {
             250.0,
             0.375,
         );
-        let r = evaluate_pattern(&s, 25.0, 5).unwrap();
+        let r = evaluate_series(&s, 25.0, 5).unwrap();
         assert_eq!(r.sign_z, -1.0);
         assert!(r.weight_z < -0.99, "{r:?}");
         assert!((r.amplitude_mps2.z - 1.6).abs() < 0.15, "{r:?}");
@@ -161,7 +270,7 @@ mod tests {
             250.0,
             0.375,
         );
-        let r = evaluate_pattern(&s, 25.0, 5).unwrap();
+        let r = evaluate_series(&s, 25.0, 5).unwrap();
         assert_eq!(r.sign_z, 1.0);
         assert!((r.weight_z - 2.0 / 3.0).abs() < 0.05, "{r:?}");
     }
@@ -174,11 +283,11 @@ mod tests {
             200.0,
             0.375,
         );
-        let a = evaluate_pattern(&s, 25.0, 5).unwrap();
+        let a = evaluate_series(&s, 25.0, 5).unwrap();
         s.reverse();
-        let b = evaluate_pattern(&s, 25.0, 5).unwrap();
+        let b = evaluate_series(&s, 25.0, 5).unwrap();
         assert_eq!(a, b);
-        assert!(evaluate_pattern(&s[..3], 25.0, 5).is_none());
+        assert!(evaluate_series(&s[..3], 25.0, 5).is_none());
     }
 
     #[test]

@@ -18,7 +18,10 @@ pub mod smm_explore;
 pub mod structure;
 
 pub use activity::{ActivityError, ActivityMatrix};
-pub use evaluate::{PatternResponse, evaluate_pattern, low_pass};
+pub use evaluate::{
+    PatternResponse, PatternTiming, SignMethod, edge_jump, evaluate_pattern, evaluate_series,
+    low_pass,
+};
 pub use explore::{
     ExplorationResult, ExploreError, ExplorerConfig, RunDirection, STANDARD_GRAVITY_MPS2,
     StructuralExplorer, UnmeasuredEntry,

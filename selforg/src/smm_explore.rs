@@ -4,8 +4,9 @@
 //!
 //! Schedule, from the first poll: for every pose, a raised-cosine move from the previous pose
 //! target to this one, a settle (the tile's pose vector is the measured position at its end),
-//! then for every DoF: rest, pattern (T = 1/f), rest. Each pattern is evaluated over
-//! `evaluation_span_periods · T` from its start (eq. 10–12).
+//! then for every DoF: rest, pattern (T = 1/f), rest. Samples are recorded from the rest before
+//! to the end of the rest after; the amplitudes (eq. 10) come from `evaluation_span_periods · T`
+//! from the start, the sign from eq. 11 or the edge jumps ([`SignMethod`]), the weight from eq. 12.
 //!
 //! Why not the whole period: with a rectangular window the acceleration 2πfA·cos(2πft) peaks at
 //! both ends of the period, so "which of max and min comes first" (eq. 11) would depend on noise.
@@ -16,7 +17,7 @@ use std::collections::BTreeMap;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::evaluate::evaluate_pattern;
+use crate::evaluate::{PatternTiming, SignMethod, evaluate_pattern};
 use crate::explore::{
     ExploreError, check_non_negative, check_positions, check_positive, window_index,
 };
@@ -42,6 +43,8 @@ pub struct PatternConfig {
     pub bandwidth_hz: f64,
     /// Part of the period evaluated, from the pattern start (see the module doc).
     pub evaluation_span_periods: f64,
+    /// How the sign of a weight is found.
+    pub sign_method: SignMethod,
     /// Rest before each pattern (s).
     pub rest_before_s: f64,
     /// Rest after each pattern (s).
@@ -69,6 +72,7 @@ impl Default for PatternConfig {
             frequency_hz: 2.0,
             bandwidth_hz: 25.0,
             evaluation_span_periods: 0.75,
+            sign_method: SignMethod::EdgeJump,
             rest_before_s: 0.3,
             rest_after_s: 0.2,
             pose_settle_s: 0.5,
@@ -225,9 +229,8 @@ impl SmmExplorer {
             for _ in 0..self.dof_count {
                 let start = u + c.rest_before_s;
                 pattern_start_s.push(start);
-                self.windows
-                    .push((start, start + c.evaluation_span_periods * period_s));
                 u = start + period_s + c.rest_after_s;
+                self.windows.push((start - c.rest_before_s, u));
             }
             self.plans.push(PosePlan {
                 from_rad: from.clone(),
@@ -353,9 +356,22 @@ impl SmmExplorer {
             let mut weights = vec![vec![0.0; d_count]; ids.len()];
             for d in 0..d_count {
                 let series = &self.series[p * d_count + d];
+                let timing = PatternTiming {
+                    start_s: self.plans[p].pattern_start_s[d],
+                    period_s: 1.0 / self.config.frequency_hz,
+                    evaluation_span_periods: self.config.evaluation_span_periods,
+                    rest_before_s: self.config.rest_before_s,
+                    rest_after_s: self.config.rest_after_s,
+                };
                 for (row, &id) in ids.iter().enumerate() {
                     let response = series.get(&id).and_then(|s| {
-                        evaluate_pattern(s, self.config.bandwidth_hz, self.config.min_samples)
+                        evaluate_pattern(
+                            s,
+                            &timing,
+                            self.config.bandwidth_hz,
+                            self.config.sign_method,
+                            self.config.min_samples,
+                        )
                     });
                     match response {
                         Some(r) => weights[row][d] = r.weight_z,

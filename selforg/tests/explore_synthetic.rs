@@ -1,0 +1,237 @@
+//! End-to-end checks of the exploration drivers against a small analytic robot written in the
+//! test (tests/common/robot.rs): velocity servo with lag, accelerometer noise, 10-bit
+//! quantization, random latency, 2 % sample loss, arrival out of sampling order.
+
+mod common;
+
+use common::robot::{Robot, SimSettings, run, torso_head_arms, vertical_first_axis_arm};
+use nalgebra::{UnitQuaternion, Vector3};
+use selforg::{
+    ActivityMatrix, ExplorerConfig, KinematicTree, NamedPose, PatternConfig, SensoryMotorMap,
+    SignMethod, SmmExplorer, StructuralExplorer, StructureError, extract_tree,
+};
+
+/// Ground truth from the model: which DoF moves which cell, then the same extraction.
+fn true_activity(robot: &Robot) -> ActivityMatrix {
+    let rows: Vec<(u16, Vec<bool>)> = robot
+        .cells
+        .iter()
+        .map(|c| {
+            (
+                c.id,
+                (0..robot.dofs.len())
+                    .map(|d| robot.moves(d, c.link))
+                    .collect(),
+            )
+        })
+        .collect();
+    ActivityMatrix::from_rows(robot.dofs.len(), &rows).unwrap()
+}
+
+fn true_tree(robot: &Robot) -> KinematicTree {
+    extract_tree(&true_activity(robot)).unwrap()
+}
+
+fn explore(robot: &Robot, seed: u64) -> (selforg::ExplorationResult, f64) {
+    let n = robot.dofs.len();
+    let mut x = StructuralExplorer::new(ExplorerConfig::default(), n).unwrap();
+    let settings = SimSettings {
+        seed,
+        ..Default::default()
+    };
+    let (t_end, _) = run(robot, &vec![0.0; n], &mut x, &settings);
+    (x.finish().unwrap(), t_end)
+}
+
+#[test]
+fn torso_with_head_and_two_arms_is_recovered_exactly() {
+    let robot = torso_head_arms(7);
+    let truth = true_tree(&robot);
+    assert_eq!((truth.body_parts.len(), truth.joints.len()), (7, 6));
+    for seed in 1..=3 {
+        let (result, t_end) = explore(&robot, seed);
+        assert!(
+            result.empty_dofs.is_empty(),
+            "seed {seed}: {:?}",
+            result.empty_dofs
+        );
+        assert!(
+            result.unmeasured.is_empty(),
+            "seed {seed}: {:?}",
+            result.unmeasured
+        );
+        assert_eq!(
+            result.matrix,
+            true_activity(&robot),
+            "seed {seed}:\n{}",
+            result.matrix.to_text()
+        );
+        let tree = extract_tree(&result.matrix).unwrap();
+        assert!(tree.same_structure(&truth), "seed {seed}:\n{tree}");
+        // 1.5 s + 16 moves × 2 s + drain.
+        assert!((result.duration_s - 33.55).abs() < 1e-9);
+        assert!((t_end - result.duration_s).abs() < 0.01, "{t_end}");
+    }
+    let tree = truth;
+    // The shoulders' two DoFs merge into one joint each; the torso is an inner node.
+    assert!(tree.joints.iter().any(|j| j.dofs == vec![2, 3]));
+    assert!(tree.joints.iter().any(|j| j.dofs == vec![5, 6]));
+    assert_eq!(tree.leaves.len(), 3);
+    assert_eq!(tree.inner.len(), 1);
+    assert_eq!(tree.limbs.len(), 4);
+}
+
+#[test]
+fn the_margin_to_the_threshold_is_wide_on_moved_cells_and_small_on_still_ones() {
+    let robot = torso_head_arms(7);
+    let (result, _) = explore(&robot, 11);
+    let truth = true_activity(&robot);
+    let (mut lowest_moved, mut highest_still) = (f64::INFINITY, 0.0f64);
+    for (row, &id) in result.matrix.cell_ids().iter().enumerate() {
+        for d in 0..robot.dofs.len() {
+            let change = result.max_change_mps2[row][d];
+            if truth.get(id, d) == Some(true) {
+                lowest_moved = lowest_moved.min(change);
+            } else {
+                highest_still = highest_still.max(change);
+            }
+        }
+    }
+    // A 0.1 rad step about a horizontal axis changes the gravity direction by ≈ 0.98 m/s².
+    assert!(lowest_moved > 0.5, "{lowest_moved}");
+    assert!(highest_still < 0.05, "{highest_still}");
+}
+
+#[test]
+fn a_first_axis_aligned_with_gravity_is_detected_and_solved_by_lying() {
+    let mut robot = vertical_first_axis_arm(3);
+    let truth = true_tree(&robot);
+    let (standing, _) = explore(&robot, 5);
+    assert_eq!(standing.empty_dofs, vec![0]);
+    assert!(standing.needs_second_orientation());
+    assert_eq!(
+        extract_tree(&standing.matrix).unwrap_err(),
+        StructureError::EmptyColumns { dofs: vec![0] }
+    );
+    // Lay the static base on its side: now DoF 0 is horizontal, DoFs 1 and 2 are vertical.
+    robot.base = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
+    let (lying, _) = explore(&robot, 6);
+    // DoF 0 now shows on every cell it moves. (DoFs 1 and 2 are vertical at the start, but the
+    // incremental run tilts them by the step of DoF 0, so their columns may be partly filled.)
+    assert!(!lying.empty_dofs.contains(&0));
+    let truth_am = true_activity(&robot);
+    for &id in lying.matrix.cell_ids() {
+        assert_eq!(lying.matrix.get(id, 0), truth_am.get(id, 0), "cell {id}");
+    }
+    let both = standing.matrix.or(&lying.matrix).unwrap();
+    assert!(both.empty_dofs().is_empty());
+    let tree = extract_tree(&both).unwrap();
+    assert!(tree.same_structure(&truth), "{tree}");
+    assert_eq!(tree.joints.len(), 3);
+    assert_eq!(tree.limbs.len(), 1);
+}
+
+#[test]
+fn the_same_seed_gives_the_same_result() {
+    let robot = vertical_first_axis_arm(3);
+    let (a, _) = explore(&robot, 9);
+    let (b, _) = explore(&robot, 9);
+    assert_eq!(a, b);
+    let (c, _) = explore(&robot, 10);
+    assert_ne!(a.max_change_mps2, c.max_change_mps2);
+}
+
+/// Explore the map of the torso robot in two poses; returns the raw map, the sign agreement
+/// and the mean absolute error against the Jacobian truth over entries with |truth| > 0.2.
+fn explore_map(sign_method: SignMethod) -> (SensoryMotorMap, Robot, f64, f64, usize) {
+    let robot = torso_head_arms(7);
+    let n = robot.dofs.len();
+    let poses = vec![
+        NamedPose {
+            name: "home".into(),
+            joints_rad: vec![0.0; n],
+        },
+        NamedPose {
+            name: "open".into(),
+            joints_rad: vec![0.1, 0.2, -0.4, -0.6, -0.5, -0.4, 0.6, -0.5],
+        },
+    ];
+    let config = PatternConfig {
+        sign_method,
+        ..Default::default()
+    };
+    let mut x = SmmExplorer::new(config, n, poses).unwrap();
+    let settings = SimSettings {
+        seed: 21,
+        sample_period_s: 0.004,
+        ..Default::default()
+    };
+    run(&robot, &vec![0.0; n], &mut x, &settings);
+    let result = x.finish().unwrap();
+    assert!(result.unmeasured.is_empty(), "{:?}", result.unmeasured);
+    let map = result.map;
+    assert_eq!(map.tiles.len(), 2);
+    let (mut agree, mut total, mut abs_error) = (0usize, 0usize, 0.0);
+    for tile in &map.tiles {
+        let truth = robot.true_weights(&tile.pose_rad);
+        for (i, cell) in robot.cells.iter().enumerate() {
+            let row = map.row_of(cell.id).unwrap();
+            for d in 0..n {
+                let t = truth[i][d];
+                if t.abs() > 0.2 {
+                    total += 1;
+                    let ok = tile.weights[row][d].signum() == t.signum();
+                    agree += usize::from(ok);
+                    abs_error += (tile.weights[row][d] - t).abs();
+                }
+            }
+        }
+    }
+    let agreement = agree as f64 / total as f64;
+    let mean_abs_error = abs_error / total as f64;
+    eprintln!(
+        "SMM {sign_method:?}: {agree}/{total} signs agree ({:.1} %), mean |error| {mean_abs_error:.3}",
+        100.0 * agreement
+    );
+    (map, robot, agreement, mean_abs_error, total)
+}
+
+#[test]
+fn eq_11_sign_is_right_far_from_the_axes_but_flips_near_them() {
+    let (_, _, agreement, _, total) = explore_map(SignMethod::FirstExtremum);
+    assert!(total > 40, "{total}");
+    // Documented weakness: near an axis the rotated gravity term outweighs the tangential one.
+    assert!(agreement > 0.8, "{agreement}");
+}
+
+#[test]
+fn sensory_motor_map_signs_agree_with_the_jacobian() {
+    let (map, robot, agreement, mean_abs_error, total) = explore_map(SignMethod::EdgeJump);
+    let n = robot.dofs.len();
+    let am = true_activity(&robot);
+    assert!(total > 40, "{total}");
+    assert!(mean_abs_error < 0.15, "{mean_abs_error}");
+    assert!(agreement >= 0.95, "{agreement}");
+    // The tile poses are the measured poses, close to the targets.
+    let open = map.tile("open").unwrap();
+    assert!((open.pose_rad[3] + 0.6).abs() < 0.01, "{:?}", open.pose_rad);
+    assert_eq!(map.nearest_tile(&[0.05; 8]).unwrap().name, "home");
+
+    // Decoupled (eq. 13): base cells and cells not moved by a DoF carry no weight for it; every
+    // row is cut or has unit length.
+    let decoupled = map.decoupled(&am, 0.2).unwrap();
+    for tile in &decoupled.tiles {
+        for (row, &id) in decoupled.cell_ids.iter().enumerate() {
+            let w = &tile.weights[row];
+            for d in 0..n {
+                if am.get(id, d) == Some(false) {
+                    assert_eq!(w[d], 0.0);
+                }
+            }
+            let norm = w.iter().map(|v| v * v).sum::<f64>().sqrt();
+            assert!(norm == 0.0 || (norm - 1.0).abs() < 1e-9, "{norm}");
+        }
+    }
+    let text = decoupled.to_json();
+    assert_eq!(SensoryMotorMap::from_json(&text).unwrap(), decoupled);
+}
