@@ -8,7 +8,9 @@ pub mod cli;
 pub mod cmd;
 pub mod config;
 pub mod error;
+pub mod locate;
 pub mod progress;
+pub mod scenario;
 
 pub use cli::{Common, Output};
 pub use error::CliError;

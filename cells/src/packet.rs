@@ -1,0 +1,503 @@
+//! The 20-byte cell-to-cell packet (001 Table 2) and its codec.
+//!
+//! Byte layout (little-endian):
+//!
+//! | bytes  | field    | meaning                                                              |
+//! |--------|----------|----------------------------------------------------------------------|
+//! | 0      | kind     | [`Kind`] code                                                        |
+//! | 1..3   | addr     | source cell ID (upward), new ID (`IdAssign`), broadcast number (down) |
+//! | 3      | seq      | per-source sequence number (wraps)                                   |
+//! | 4..19  | payload  | 15 bytes, layout per kind (see [`Body`])                             |
+//! | 19     | check    | CRC-8 (polynomial 0x07, init 0x00) over bytes 0..19                  |
+//!
+//! ID 0 means "no ID yet"; [`ID_INTERFACE`] marks an interface in neighbour lists.
+//! Decoding never panics: any 20 bytes either decode or give a [`DecodeError`].
+
+/// Length of every packet on the wire.
+pub const PACKET_LEN: usize = 20;
+/// Payload bytes per packet.
+pub const PAYLOAD_LEN: usize = 15;
+/// Cell ID meaning "not assigned".
+pub const ID_NONE: u16 = 0;
+/// Neighbour-list marker for a port wired to an interface.
+pub const ID_INTERFACE: u16 = 0xFFFE;
+/// Largest assignable cell ID.
+pub const ID_MAX: u16 = 0xFFFD;
+/// Hops a source route can hold (2 bits per hop in 10 bytes).
+pub const MAX_ROUTE_HOPS: usize = 40;
+
+/// Raw bytes of one packet.
+pub type Wire = [u8; PACKET_LEN];
+
+/// Packet kinds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum Kind {
+    Probe = 0x01,
+    ProbeAck = 0x02,
+    Tree = 0x03,
+    Poison = 0x04,
+    TreeQuery = 0x05,
+    IdRequest = 0x06,
+    IdAssign = 0x07,
+    Hello = 0x08,
+    NeighborReport = 0x09,
+    Sample = 0x10,
+    Event = 0x11,
+    Start = 0x20,
+    Sync = 0x21,
+}
+
+impl Kind {
+    fn from_u8(b: u8) -> Option<Kind> {
+        use Kind::*;
+        Some(match b {
+            0x01 => Probe,
+            0x02 => ProbeAck,
+            0x03 => Tree,
+            0x04 => Poison,
+            0x05 => TreeQuery,
+            0x06 => IdRequest,
+            0x07 => IdAssign,
+            0x08 => Hello,
+            0x09 => NeighborReport,
+            0x10 => Sample,
+            0x11 => Event,
+            0x20 => Start,
+            0x21 => Sync,
+            _ => return None,
+        })
+    }
+
+    /// Does a packet of this kind travel towards the interface (to the master port)?
+    pub fn is_upward(self) -> bool {
+        matches!(self, Kind::IdRequest | Kind::NeighborReport | Kind::Sample | Kind::Event)
+    }
+}
+
+/// Streaming mode a `Start` packet sets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// A sample packet at every sampling instant.
+    Periodic,
+    /// Packets only when a tactile level changes (001 §5.2).
+    Events,
+}
+
+/// A source route: the ports a packet took, from the interface inwards (2 bits per hop).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Route {
+    pub len: u8,
+    pub hops: [u8; 10],
+}
+
+impl Route {
+    /// Port of hop `i` (0 = the cell next to the interface).
+    pub fn get(&self, i: usize) -> u8 {
+        (self.hops[i / 4] >> ((i % 4) * 2)) & 0b11
+    }
+
+    /// Append a hop; false if the route is full.
+    pub fn push(&mut self, port: u8) -> bool {
+        let i = self.len as usize;
+        if i >= MAX_ROUTE_HOPS {
+            return false;
+        }
+        self.hops[i / 4] &= !(0b11 << ((i % 4) * 2));
+        self.hops[i / 4] |= (port & 0b11) << ((i % 4) * 2);
+        self.len += 1;
+        true
+    }
+
+    /// Remove and return the first hop (the port to forward on, as a packet travels down).
+    pub fn pop_front(&mut self) -> Option<u8> {
+        if self.len == 0 {
+            return None;
+        }
+        let first = self.get(0);
+        let mut out = Route::default();
+        for i in 1..self.len as usize {
+            out.push(self.get(i));
+        }
+        *self = out;
+        Some(first)
+    }
+
+    /// Prepend a hop (used while a request travels up: each cell adds the port it came in on,
+    /// which is one hop further from the interface than the ones already recorded).
+    pub fn prepend(&mut self, port: u8) -> bool {
+        let n = self.len as usize;
+        if n >= MAX_ROUTE_HOPS {
+            return false;
+        }
+        let mut out = Route::default();
+        out.push(port);
+        for i in 0..n {
+            out.push(self.get(i));
+        }
+        *self = out;
+        true
+    }
+}
+
+/// Sensor values carried by a `Sample` packet: raw ADC codes, bit-packed (001 Table 1 widths).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SampleBody {
+    /// Local timestamp, in cell ticks of 64 µs (wraps).
+    pub ticks: u16,
+    /// Bit 0 force, 1 proximity, 2 acceleration, 3 temperature: which values are fresh.
+    pub fresh: u8,
+    /// Three 12-bit force codes.
+    pub force: [u16; 3],
+    /// 16-bit proximity code.
+    pub proximity: u16,
+    /// Three signed 10-bit accelerometer codes.
+    pub accel: [i16; 3],
+    /// Signed 14-bit temperature code.
+    pub temperature: i16,
+}
+
+/// Decoded payload, per kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Body {
+    /// Port discovery (phase 1). `serial` is the sender's factory serial number.
+    Probe { serial: u32 },
+    /// Answer to a probe; `interface` is set when an interface answers.
+    ProbeAck { serial: u32, interface: bool },
+    /// Distance advertisement (phase 2): the sender is `hops` from interface `sink` in tree
+    /// generation `epoch` (the host starts a new generation to re-organize after a failure).
+    Tree { hops: u16, sink: u16, epoch: u16 },
+    /// The sender lost its way to the interface; receivers whose master is the sender detach.
+    Poison,
+    /// Ask neighbours to advertise their distance.
+    TreeQuery,
+    /// Ask the host for an ID (phase 3); the route records the ports taken so far.
+    IdRequest { serial: u32, route: Route },
+    /// The host's answer, travelling down the recorded route; `addr` carries the ID.
+    IdAssign { serial: u32, route: Route },
+    /// Tell neighbours our ID (phase 4).
+    Hello,
+    /// Neighbour IDs per port, sent to the host (phase 4).
+    NeighborReport { neighbors: [u16; 4], hops: u16, master: u8, serial: u32 },
+    Sample(SampleBody),
+    /// A tactile level change (001 §5.2): modality 0 force, 1 proximity.
+    Event { modality: u8, level: u8, value: u16, ticks: u16 },
+    /// Start streaming (host broadcast).
+    Start { mode: Mode, rate_hz: u16, temp_rate_hz: u8 },
+    /// A host broadcast with no effect but load (synchronization / command traffic).
+    Sync { host_time_us: u32 },
+}
+
+/// A decoded packet.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Packet {
+    pub addr: u16,
+    pub seq: u8,
+    pub body: Body,
+}
+
+/// Why 20 bytes are not a packet.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum DecodeError {
+    #[error("check byte mismatch")]
+    Check,
+    #[error("unknown packet kind 0x{0:02x}")]
+    Kind(u8),
+    #[error("invalid field in a {0:?} packet")]
+    Field(Kind),
+}
+
+/// CRC-8, polynomial x⁸ + x² + x + 1 (0x07), init 0.
+pub fn crc8(bytes: &[u8]) -> u8 {
+    let mut crc = 0u8;
+    for &b in bytes {
+        crc ^= b;
+        for _ in 0..8 {
+            crc = if crc & 0x80 != 0 { (crc << 1) ^ 0x07 } else { crc << 1 };
+        }
+    }
+    crc
+}
+
+struct BitWriter<'a> {
+    buf: &'a mut [u8],
+    bit: usize,
+}
+
+impl BitWriter<'_> {
+    fn put(&mut self, value: u32, bits: usize) {
+        for i in 0..bits {
+            if value >> i & 1 == 1 {
+                self.buf[self.bit / 8] |= 1 << (self.bit % 8);
+            }
+            self.bit += 1;
+        }
+    }
+}
+
+struct BitReader<'a> {
+    buf: &'a [u8],
+    bit: usize,
+}
+
+impl BitReader<'_> {
+    fn get(&mut self, bits: usize) -> u32 {
+        let mut v = 0u32;
+        for i in 0..bits {
+            if self.buf[self.bit / 8] >> (self.bit % 8) & 1 == 1 {
+                v |= 1 << i;
+            }
+            self.bit += 1;
+        }
+        v
+    }
+    fn get_signed(&mut self, bits: usize) -> i16 {
+        let v = self.get(bits);
+        let shift = 32 - bits;
+        (((v << shift) as i32) >> shift) as i16
+    }
+}
+
+impl Packet {
+    pub fn new(addr: u16, seq: u8, body: Body) -> Self {
+        Self { addr, seq, body }
+    }
+
+    pub fn kind(&self) -> Kind {
+        match self.body {
+            Body::Probe { .. } => Kind::Probe,
+            Body::ProbeAck { .. } => Kind::ProbeAck,
+            Body::Tree { .. } => Kind::Tree,
+            Body::Poison => Kind::Poison,
+            Body::TreeQuery => Kind::TreeQuery,
+            Body::IdRequest { .. } => Kind::IdRequest,
+            Body::IdAssign { .. } => Kind::IdAssign,
+            Body::Hello => Kind::Hello,
+            Body::NeighborReport { .. } => Kind::NeighborReport,
+            Body::Sample(_) => Kind::Sample,
+            Body::Event { .. } => Kind::Event,
+            Body::Start { .. } => Kind::Start,
+            Body::Sync { .. } => Kind::Sync,
+        }
+    }
+
+    /// Encode to the 20 wire bytes. Values wider than their field are truncated to it.
+    pub fn encode(&self) -> Wire {
+        let mut w = [0u8; PACKET_LEN];
+        w[0] = self.kind() as u8;
+        w[1..3].copy_from_slice(&self.addr.to_le_bytes());
+        w[3] = self.seq;
+        let p = &mut w[4..19];
+        match self.body {
+            Body::Probe { serial } => p[0..4].copy_from_slice(&serial.to_le_bytes()),
+            Body::ProbeAck { serial, interface } => {
+                p[0..4].copy_from_slice(&serial.to_le_bytes());
+                p[4] = interface as u8;
+            }
+            Body::Tree { hops, sink, epoch } => {
+                p[0..2].copy_from_slice(&hops.to_le_bytes());
+                p[2..4].copy_from_slice(&sink.to_le_bytes());
+                p[4..6].copy_from_slice(&epoch.to_le_bytes());
+            }
+            Body::Poison | Body::TreeQuery | Body::Hello => {}
+            Body::IdRequest { serial, route } | Body::IdAssign { serial, route } => {
+                p[0..4].copy_from_slice(&serial.to_le_bytes());
+                p[4] = route.len;
+                p[5..15].copy_from_slice(&route.hops);
+            }
+            Body::NeighborReport { neighbors, hops, master, serial } => {
+                for (i, n) in neighbors.iter().enumerate() {
+                    p[2 * i..2 * i + 2].copy_from_slice(&n.to_le_bytes());
+                }
+                p[8..10].copy_from_slice(&hops.to_le_bytes());
+                p[10] = master;
+                p[11..15].copy_from_slice(&serial.to_le_bytes());
+            }
+            Body::Sample(s) => {
+                p[0..2].copy_from_slice(&s.ticks.to_le_bytes());
+                p[2] = s.fresh & 0x0F;
+                let mut bw = BitWriter { buf: &mut p[3..15], bit: 0 };
+                for f in s.force {
+                    bw.put(f as u32 & 0xFFF, 12);
+                }
+                bw.put(s.proximity as u32, 16);
+                for a in s.accel {
+                    bw.put(a as u16 as u32 & 0x3FF, 10);
+                }
+                bw.put(s.temperature as u16 as u32 & 0x3FFF, 14);
+            }
+            Body::Event { modality, level, value, ticks } => {
+                p[0] = modality;
+                p[1] = level;
+                p[2..4].copy_from_slice(&value.to_le_bytes());
+                p[4..6].copy_from_slice(&ticks.to_le_bytes());
+            }
+            Body::Start { mode, rate_hz, temp_rate_hz } => {
+                p[0] = match mode {
+                    Mode::Periodic => 0,
+                    Mode::Events => 1,
+                };
+                p[1..3].copy_from_slice(&rate_hz.to_le_bytes());
+                p[3] = temp_rate_hz;
+            }
+            Body::Sync { host_time_us } => p[0..4].copy_from_slice(&host_time_us.to_le_bytes()),
+        }
+        w[19] = crc8(&w[..19]);
+        w
+    }
+
+    /// Decode 20 wire bytes; never panics.
+    pub fn decode(w: &Wire) -> Result<Packet, DecodeError> {
+        if crc8(&w[..19]) != w[19] {
+            return Err(DecodeError::Check);
+        }
+        let kind = Kind::from_u8(w[0]).ok_or(DecodeError::Kind(w[0]))?;
+        let addr = u16::from_le_bytes([w[1], w[2]]);
+        let seq = w[3];
+        let p = &w[4..19];
+        let u16_at = |i: usize| u16::from_le_bytes([p[i], p[i + 1]]);
+        let u32_at = |i: usize| u32::from_le_bytes([p[i], p[i + 1], p[i + 2], p[i + 3]]);
+        let body = match kind {
+            Kind::Probe => Body::Probe { serial: u32_at(0) },
+            Kind::ProbeAck => {
+                if p[4] > 1 {
+                    return Err(DecodeError::Field(kind));
+                }
+                Body::ProbeAck { serial: u32_at(0), interface: p[4] == 1 }
+            }
+            Kind::Tree => Body::Tree { hops: u16_at(0), sink: u16_at(2), epoch: u16_at(4) },
+            Kind::Poison => Body::Poison,
+            Kind::TreeQuery => Body::TreeQuery,
+            Kind::Hello => Body::Hello,
+            Kind::IdRequest | Kind::IdAssign => {
+                if p[4] as usize > MAX_ROUTE_HOPS {
+                    return Err(DecodeError::Field(kind));
+                }
+                let mut hops = [0u8; 10];
+                hops.copy_from_slice(&p[5..15]);
+                let route = Route { len: p[4], hops };
+                let serial = u32_at(0);
+                if kind == Kind::IdRequest {
+                    Body::IdRequest { serial, route }
+                } else {
+                    Body::IdAssign { serial, route }
+                }
+            }
+            Kind::NeighborReport => {
+                if p[10] > 4 {
+                    return Err(DecodeError::Field(kind));
+                }
+                Body::NeighborReport {
+                    neighbors: [u16_at(0), u16_at(2), u16_at(4), u16_at(6)],
+                    hops: u16_at(8),
+                    master: p[10],
+                    serial: u32_at(11),
+                }
+            }
+            Kind::Sample => {
+                if p[2] & 0xF0 != 0 {
+                    return Err(DecodeError::Field(kind));
+                }
+                let mut br = BitReader { buf: &p[3..15], bit: 0 };
+                let force = [br.get(12) as u16, br.get(12) as u16, br.get(12) as u16];
+                let proximity = br.get(16) as u16;
+                let accel = [br.get_signed(10), br.get_signed(10), br.get_signed(10)];
+                let temperature = br.get_signed(14);
+                Body::Sample(SampleBody { ticks: u16_at(0), fresh: p[2], force, proximity, accel, temperature })
+            }
+            Kind::Event => {
+                if p[0] > 1 || p[1] > 4 {
+                    return Err(DecodeError::Field(kind));
+                }
+                Body::Event { modality: p[0], level: p[1], value: u16_at(2), ticks: u16_at(4) }
+            }
+            Kind::Start => {
+                let mode = match p[0] {
+                    0 => Mode::Periodic,
+                    1 => Mode::Events,
+                    _ => return Err(DecodeError::Field(kind)),
+                };
+                Body::Start { mode, rate_hz: u16_at(1), temp_rate_hz: p[3] }
+            }
+            Kind::Sync => Body::Sync { host_time_us: u32_at(0) },
+        };
+        Ok(Packet { addr, seq, body })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn arb_route() -> impl Strategy<Value = Route> {
+        (0usize..=MAX_ROUTE_HOPS, proptest::collection::vec(0u8..4, MAX_ROUTE_HOPS)).prop_map(|(n, ports)| {
+            let mut r = Route::default();
+            for &p in &ports[..n] {
+                r.push(p);
+            }
+            r
+        })
+    }
+
+    fn arb_body() -> impl Strategy<Value = Body> {
+        prop_oneof![
+            any::<u32>().prop_map(|serial| Body::Probe { serial }),
+            (any::<u32>(), any::<bool>()).prop_map(|(serial, interface)| Body::ProbeAck { serial, interface }),
+            (any::<u16>(), any::<u16>(), any::<u16>()).prop_map(|(hops, sink, epoch)| Body::Tree { hops, sink, epoch }),
+            Just(Body::Poison),
+            Just(Body::TreeQuery),
+            Just(Body::Hello),
+            (any::<u32>(), arb_route()).prop_map(|(serial, route)| Body::IdRequest { serial, route }),
+            (any::<u32>(), arb_route()).prop_map(|(serial, route)| Body::IdAssign { serial, route }),
+            (any::<[u16; 4]>(), any::<u16>(), 0u8..=4, any::<u32>())
+                .prop_map(|(neighbors, hops, master, serial)| Body::NeighborReport { neighbors, hops, master, serial }),
+            (any::<u16>(), 0u8..16, [0u16..4096, 0u16..4096, 0u16..4096], any::<u16>(),
+             [-512i16..512, -512i16..512, -512i16..512], -8192i16..8192)
+                .prop_map(|(ticks, fresh, force, proximity, accel, temperature)| Body::Sample(SampleBody {
+                    ticks, fresh, force, proximity, accel, temperature
+                })),
+            (0u8..2, 0u8..5, any::<u16>(), any::<u16>())
+                .prop_map(|(modality, level, value, ticks)| Body::Event { modality, level, value, ticks }),
+            (prop_oneof![Just(Mode::Periodic), Just(Mode::Events)], any::<u16>(), any::<u8>())
+                .prop_map(|(mode, rate_hz, temp_rate_hz)| Body::Start { mode, rate_hz, temp_rate_hz }),
+            any::<u32>().prop_map(|host_time_us| Body::Sync { host_time_us }),
+        ]
+    }
+
+    proptest! {
+        #[test]
+        fn roundtrip(addr in any::<u16>(), seq in any::<u8>(), body in arb_body()) {
+            let p = Packet::new(addr, seq, body);
+            let w = p.encode();
+            prop_assert_eq!(Packet::decode(&w), Ok(p));
+        }
+
+        #[test]
+        fn random_bytes_never_panic(bytes in any::<[u8; 20]>()) {
+            let _ = Packet::decode(&bytes);
+        }
+
+        #[test]
+        fn single_bit_flips_are_caught(addr in any::<u16>(), seq in any::<u8>(), body in arb_body(), bit in 0usize..160) {
+            let mut w = Packet::new(addr, seq, body).encode();
+            w[bit / 8] ^= 1 << (bit % 8);
+            prop_assert!(Packet::decode(&w).is_err());
+        }
+    }
+
+    #[test]
+    fn route_prepend_orders_from_interface() {
+        let mut r = Route::default();
+        r.prepend(2); // the deepest hop is recorded first ...
+        r.prepend(1); // ... and the hop nearer the interface goes in front
+        assert_eq!((r.len, r.get(0), r.get(1)), (2, 1, 2));
+        let mut full = Route::default();
+        for _ in 0..MAX_ROUTE_HOPS {
+            assert!(full.push(3));
+        }
+        assert!(!full.push(0));
+        assert!(!full.prepend(0));
+    }
+}
