@@ -41,6 +41,30 @@ impl RunDirection {
     }
 }
 
+/// A threshold per move: `max(floor_mps2, fraction × the largest change of any cell in that
+/// move)`. A rotation changes the normalized gravity vector of every cell behind the DoF by the
+/// same amount, 2·sin(Δφ/2)·sin θ with θ the angle between axis and gravity, so all moved cells
+/// share one change and the unmoved ones see only noise. A relative cut separates them even
+/// when θ is small (an axis a few degrees off vertical), where the fixed lth may split a body
+/// part; the floor keeps a truly vertical axis' column empty.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RelativeThreshold {
+    /// Fraction of the move's largest change (0.1 = "10 % of the maximum change", 001 §4.2.5).
+    pub fraction: f64,
+    /// Lowest threshold (m/s²), a few times the noise of the averaged vectors.
+    pub floor_mps2: f64,
+}
+
+impl Default for RelativeThreshold {
+    fn default() -> Self {
+        Self {
+            fraction: 0.1,
+            floor_mps2: 0.03,
+        }
+    }
+}
+
 /// Parameters of the structural exploration (defaults from 001 §4.2.5 and SPEC §3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -56,6 +80,9 @@ pub struct ExplorerConfig {
     /// Binarizing threshold lth (m/s²) on the distance of the normalized gravity vectors scaled
     /// to standard gravity; 0.1 in 001 (10 % of the ≈1 m/s² change a 0.1 rad step causes).
     pub threshold_mps2: f64,
+    /// Optional per-move threshold relative to the largest change that move caused (see
+    /// [`RelativeThreshold`]); `None` keeps the fixed `threshold_mps2` of 001.
+    pub relative_threshold: Option<RelativeThreshold>,
     /// The runs, OR-ed; 001 uses one incremental and one decremental run (P = 2).
     pub runs: Vec<RunDirection>,
     /// Proportional gain of the position tracking (1/s).
@@ -76,6 +103,7 @@ impl Default for ExplorerConfig {
             settle_s: 0.5,
             averaging_s: 1.0,
             threshold_mps2: 0.1,
+            relative_threshold: None,
             runs: vec![RunDirection::Incremental, RunDirection::Decremental],
             position_gain_per_s: 5.0,
             max_velocity_rad_s: 1.0,
@@ -167,6 +195,10 @@ impl ExplorerConfig {
         check_non_negative("settle_s", self.settle_s)?;
         check_positive("averaging_s", self.averaging_s)?;
         check_positive("threshold_mps2", self.threshold_mps2)?;
+        if let Some(r) = self.relative_threshold {
+            check_positive("relative_threshold.fraction", r.fraction)?;
+            check_positive("relative_threshold.floor_mps2", r.floor_mps2)?;
+        }
         check_non_negative("position_gain_per_s", self.position_gain_per_s)?;
         check_positive("max_velocity_rad_s", self.max_velocity_rad_s)?;
         check_non_negative("drain_s", self.drain_s)?;
@@ -403,30 +435,53 @@ impl StructuralExplorer {
         let ids: Vec<u16> = self.sums.keys().copied().collect();
         let mut matrix =
             ActivityMatrix::zeros(&ids, self.dof_count).expect("cell IDs are unique keys of a map");
+        let min = self.config.min_samples_per_window;
+        let direction = |w: &WindowSum| {
+            if w.count < min {
+                return None;
+            }
+            (w.sum_mps2 / w.count as f64).try_normalize(1e-9)
+        };
+        // 001 eq. 4: distance of the normalized gravity vectors before and after each move,
+        // scaled to standard gravity; `None` where a window lacks samples.
+        let changes: Vec<Vec<Option<f64>>> = self
+            .sums
+            .values()
+            .map(|sums| {
+                (0..self.moves.len())
+                    .map(|m| match (direction(&sums[m]), direction(&sums[m + 1])) {
+                        (Some(before), Some(after)) => {
+                            Some((before - after).norm() * STANDARD_GRAVITY_MPS2)
+                        }
+                        _ => None,
+                    })
+                    .collect()
+            })
+            .collect();
+        let thresholds: Vec<f64> = (0..self.moves.len())
+            .map(|m| match self.config.relative_threshold {
+                None => self.config.threshold_mps2,
+                Some(r) => {
+                    let largest = changes.iter().filter_map(|c| c[m]).fold(0.0, f64::max);
+                    f64::max(r.floor_mps2, r.fraction * largest)
+                }
+            })
+            .collect();
         let mut max_change = vec![vec![0.0; self.dof_count]; ids.len()];
         let mut unmeasured = Vec::new();
-        let min = self.config.min_samples_per_window;
-        for (row, (&cell_id, sums)) in self.sums.iter().enumerate() {
-            let direction = |w: &WindowSum| {
-                if w.count < min {
-                    return None;
-                }
-                (w.sum_mps2 / w.count as f64).try_normalize(1e-9)
-            };
+        for (row, &cell_id) in ids.iter().enumerate() {
             for (m, mv) in self.moves.iter().enumerate() {
-                match (direction(&sums[m]), direction(&sums[m + 1])) {
-                    (Some(before), Some(after)) => {
-                        // 001 eq. 4: distance of the normalized gravity vectors, scaled to g.
-                        let change = (before - after).norm() * STANDARD_GRAVITY_MPS2;
+                match changes[row][m] {
+                    Some(change) => {
                         let cell = &mut max_change[row][mv.dof];
                         *cell = f64::max(*cell, change);
-                        if change > self.config.threshold_mps2 {
+                        if change > thresholds[m] {
                             matrix
                                 .set(cell_id, mv.dof, true)
                                 .expect("row and DoF are in range");
                         }
                     }
-                    _ => {
+                    None => {
                         let e = UnmeasuredEntry {
                             cell_id,
                             dof: mv.dof,

@@ -23,8 +23,8 @@ pub use evaluate::{
     low_pass,
 };
 pub use explore::{
-    ExplorationResult, ExploreError, ExplorerConfig, RunDirection, STANDARD_GRAVITY_MPS2,
-    StructuralExplorer, UnmeasuredEntry,
+    ExplorationResult, ExploreError, ExplorerConfig, RelativeThreshold, RunDirection,
+    STANDARD_GRAVITY_MPS2, StructuralExplorer, UnmeasuredEntry,
 };
 pub use motion::JointVelocityCommand;
 pub use smm::{MapStage, SMM_FORMAT_VERSION, SensoryMotorMap, SmmError, Tile};

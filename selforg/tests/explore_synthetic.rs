@@ -7,8 +7,8 @@ mod common;
 use common::robot::{Robot, SimSettings, run, torso_head_arms, vertical_first_axis_arm};
 use nalgebra::{UnitQuaternion, Vector3};
 use selforg::{
-    ActivityMatrix, ExplorerConfig, KinematicTree, NamedPose, PatternConfig, SensoryMotorMap,
-    SignMethod, SmmExplorer, StructuralExplorer, StructureError, extract_tree,
+    ActivityMatrix, ExplorerConfig, KinematicTree, NamedPose, PatternConfig, RelativeThreshold,
+    SensoryMotorMap, SignMethod, SmmExplorer, StructuralExplorer, StructureError, extract_tree,
 };
 
 /// Ground truth from the model: which DoF moves which cell, then the same extraction.
@@ -33,8 +33,16 @@ fn true_tree(robot: &Robot) -> KinematicTree {
 }
 
 fn explore(robot: &Robot, seed: u64) -> (selforg::ExplorationResult, f64) {
+    explore_with(robot, seed, ExplorerConfig::default())
+}
+
+fn explore_with(
+    robot: &Robot,
+    seed: u64,
+    config: ExplorerConfig,
+) -> (selforg::ExplorationResult, f64) {
     let n = robot.dofs.len();
-    let mut x = StructuralExplorer::new(ExplorerConfig::default(), n).unwrap();
+    let mut x = StructuralExplorer::new(config, n).unwrap();
     let settings = SimSettings {
         seed,
         ..Default::default()
@@ -129,6 +137,31 @@ fn a_first_axis_aligned_with_gravity_is_detected_and_solved_by_lying() {
     assert!(tree.same_structure(&truth), "{tree}");
     assert_eq!(tree.joints.len(), 3);
     assert_eq!(tree.limbs.len(), 1);
+}
+
+#[test]
+fn a_relative_threshold_fills_slightly_tilted_columns_cleanly() {
+    // Lying, DoFs 1 and 2 are vertical at the start and tilted only by the 0.1 rad step of DoF 0
+    // during the incremental run: a change of ≈ 0.1 m/s², right at the fixed lth.
+    let mut robot = vertical_first_axis_arm(3);
+    robot.base = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
+    let config = ExplorerConfig {
+        relative_threshold: Some(RelativeThreshold::default()),
+        ..Default::default()
+    };
+    for seed in 1..=3 {
+        let (lying, _) = explore_with(&robot, seed, config.clone());
+        assert_eq!(
+            lying.matrix,
+            true_activity(&robot),
+            "seed {seed}:\n{}",
+            lying.matrix.to_text()
+        );
+    }
+    // Standing, the floor keeps the truly vertical DoF 0 empty.
+    robot.base = UnitQuaternion::identity();
+    let (standing, _) = explore_with(&robot, 4, config);
+    assert_eq!(standing.empty_dofs, vec![0]);
 }
 
 #[test]
