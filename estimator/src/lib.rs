@@ -5,3 +5,4 @@
 
 pub mod recognize;
 pub mod touch;
+pub mod intrinsic;
