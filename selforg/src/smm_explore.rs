@@ -24,6 +24,9 @@ use crate::explore::{
 use crate::motion::{JointVelocityCommand, raised_cosine, sine_pattern, track};
 use crate::smm::{SensoryMotorMap, Tile};
 
+/// Time-stamped accelerometer samples of one cell (s, m/s² in the cell frame).
+type Series = Vec<(f64, Vector3<f64>)>;
+
 /// A named joint-space pose (rad, one value per DoF).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct NamedPose {
@@ -145,7 +148,7 @@ pub struct SmmExplorer {
     measured_pose_rad: Vec<Option<Vec<f64>>>,
     /// Evaluation windows, index p·D + d.
     windows: Vec<(f64, f64)>,
-    series: Vec<BTreeMap<u16, Vec<(f64, Vector3<f64>)>>>,
+    series: Vec<BTreeMap<u16, Series>>,
     last_poll_s: Option<f64>,
     end_s: f64,
 }
@@ -354,10 +357,10 @@ impl SmmExplorer {
         let mut tiles = Vec::with_capacity(self.poses.len());
         for (p, pose) in self.poses.iter().enumerate() {
             let mut weights = vec![vec![0.0; d_count]; ids.len()];
-            for d in 0..d_count {
+            for (d, &start_s) in self.plans[p].pattern_start_s.iter().enumerate() {
                 let series = &self.series[p * d_count + d];
                 let timing = PatternTiming {
-                    start_s: self.plans[p].pattern_start_s[d],
+                    start_s,
                     period_s: 1.0 / self.config.frequency_hz,
                     evaluation_span_periods: self.config.evaluation_span_periods,
                     rest_before_s: self.config.rest_before_s,

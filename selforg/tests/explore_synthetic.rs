@@ -209,8 +209,7 @@ fn explore_map(sign_method: SignMethod) -> (SensoryMotorMap, Robot, f64, f64, us
         let truth = robot.true_weights(&tile.pose_rad);
         for (i, cell) in robot.cells.iter().enumerate() {
             let row = map.row_of(cell.id).unwrap();
-            for d in 0..n {
-                let t = truth[i][d];
+            for (d, &t) in truth[i].iter().enumerate() {
                 if t.abs() > 0.2 {
                     total += 1;
                     let ok = tile.weights[row][d].signum() == t.signum();
@@ -240,7 +239,6 @@ fn eq_11_sign_is_right_far_from_the_axes_but_flips_near_them() {
 #[test]
 fn sensory_motor_map_signs_agree_with_the_jacobian() {
     let (map, robot, agreement, mean_abs_error, total) = explore_map(SignMethod::EdgeJump);
-    let n = robot.dofs.len();
     let am = true_activity(&robot);
     assert!(total > 40, "{total}");
     assert!(mean_abs_error < 0.15, "{mean_abs_error}");
@@ -256,9 +254,9 @@ fn sensory_motor_map_signs_agree_with_the_jacobian() {
     for tile in &decoupled.tiles {
         for (row, &id) in decoupled.cell_ids.iter().enumerate() {
             let w = &tile.weights[row];
-            for d in 0..n {
+            for (d, &wd) in w.iter().enumerate() {
                 if am.get(id, d) == Some(false) {
-                    assert_eq!(w[d], 0.0);
+                    assert_eq!(wd, 0.0);
                 }
             }
             let norm = w.iter().map(|v| v * v).sum::<f64>().sqrt();
