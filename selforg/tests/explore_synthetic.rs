@@ -4,7 +4,9 @@
 
 mod common;
 
-use common::robot::{Robot, SimSettings, run, torso_head_arms, vertical_first_axis_arm};
+use common::robot::{
+    Robot, SimSettings, hrp2_like_arms, run, torso_head_arms, vertical_first_axis_arm,
+};
 use nalgebra::{UnitQuaternion, Vector3};
 use selforg::{
     ActivityMatrix, ExplorerConfig, KinematicTree, NamedPose, PatternConfig, RelativeThreshold,
@@ -87,6 +89,46 @@ fn torso_with_head_and_two_arms_is_recovered_exactly() {
     assert_eq!(tree.leaves.len(), 3);
     assert_eq!(tree.inner.len(), 1);
     assert_eq!(tree.limbs.len(), 4);
+}
+
+#[test]
+fn hrp2_like_upper_body_tree_is_exact_in_ten_seeds_within_seventy_seconds() {
+    let robot = hrp2_like_arms(1);
+    assert_eq!((robot.cells.len(), robot.dofs.len()), (74, 14));
+    let truth = true_tree(&robot);
+    // Torso, and per arm: upper arm, forearm, hand; joints {0,1,2} {3} {4,5,6} per arm.
+    assert_eq!((truth.body_parts.len(), truth.joints.len()), (7, 6));
+    assert!(truth.joints.iter().any(|j| j.dofs == vec![7, 8, 9]));
+    let truth_am = true_activity(&robot);
+    let mut exact = 0;
+    let (mut lowest_moved, mut highest_still) = (f64::INFINITY, 0.0f64);
+    for seed in 1..=10 {
+        let (result, t_end) = explore(&robot, 100 + seed);
+        assert!(t_end <= 70.0, "{t_end}");
+        for (row, &id) in result.matrix.cell_ids().iter().enumerate() {
+            for d in 0..14 {
+                let change = result.max_change_mps2[row][d];
+                if truth_am.get(id, d) == Some(true) {
+                    lowest_moved = lowest_moved.min(change);
+                } else {
+                    highest_still = highest_still.max(change);
+                }
+            }
+        }
+        let ok = extract_tree(&result.matrix).is_ok_and(|t| t.same_structure(&truth));
+        if !ok {
+            eprintln!(
+                "seed {seed}: {:?}\n{}",
+                extract_tree(&result.matrix).err(),
+                result.matrix.to_text()
+            );
+        }
+        exact += usize::from(ok);
+    }
+    eprintln!(
+        "hrp2-like: {exact}/10 exact; smallest change of a moved cell {lowest_moved:.3} m/s², largest of a still one {highest_still:.3} m/s² (lth 0.1)"
+    );
+    assert_eq!(exact, 10);
 }
 
 #[test]

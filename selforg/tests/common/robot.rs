@@ -386,3 +386,76 @@ pub fn run(robot: &Robot, q0: &[f64], host: &mut dyn Host, s: &SimSettings) -> (
     }
     (step as f64 * s.world_dt_s, q)
 }
+
+/// An HRP-2-like upper body in the proportions of the `hrp2-upper` description (001 §4.2.5:
+/// U = 74, D = 14): a static torso with 14 chest cells and two 7-DoF arms (shoulder pitch y,
+/// roll x, yaw z; elbow y; wrist yaw z, pitch y, roll x), 10 cells each on the upper arm, forearm
+/// and hand. At q = 0 the arms hang 0.35 rad forward and 0.25 rad outward with the elbows bent by
+/// 0.6 rad. Right arm DoFs 0..7, left arm 7..14.
+pub fn hrp2_like_arms(seed: u64) -> Robot {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let rot = |roll: f64, pitch: f64| UnitQuaternion::from_euler_angles(roll, pitch, 0.0);
+    let at = |x: f64, y: f64, z: f64, r: UnitQuaternion<f64>| {
+        Isometry3::from_parts(Translation3::new(x, y, z), r)
+    };
+    let mut dofs = Vec::new();
+    let mut cells = Vec::new();
+    // Chest: 2 × 7 cells on the torso front (x = +0.12), normals along +x.
+    let front = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::FRAC_PI_2);
+    for k in 0..14u16 {
+        let (row, col) = (f64::from(k / 7), f64::from(k % 7));
+        cells.push(Cell {
+            id: 1 + k,
+            link: 0,
+            pose: at(0.12, -0.15 + 0.05 * col, 0.05 - 0.1 * row, front),
+        });
+    }
+    let mut next_id = 15u16;
+    for (side, y) in [(-1.0, -0.25), (1.0, 0.25)] {
+        let base_link = 0;
+        let first = dofs.len();
+        let mut push = |parent: usize, origin: Isometry3<f64>, axis: Unit<Vector3<f64>>| {
+            dofs.push(Dof {
+                parent_link: parent,
+                origin,
+                axis,
+            });
+            dofs.len() // the new link's index
+        };
+        let l_sp = push(
+            base_link,
+            at(0.0, y, 0.2, rot(side * 0.25, -0.35)),
+            Vector3::y_axis(),
+        );
+        let l_sr = push(l_sp, Isometry3::identity(), Vector3::x_axis());
+        let upper = push(l_sr, Isometry3::identity(), Vector3::z_axis());
+        let fore = push(
+            upper,
+            at(0.0, 0.0, -0.25, rot(0.0, -0.6)),
+            Vector3::y_axis(),
+        );
+        let l_wy = push(
+            fore,
+            at(0.0, 0.0, -0.25, UnitQuaternion::identity()),
+            Vector3::z_axis(),
+        );
+        let l_wp = push(l_wy, Isometry3::identity(), Vector3::y_axis());
+        let hand = push(l_wp, Isometry3::identity(), Vector3::x_axis());
+        debug_assert_eq!(dofs.len() - first, 7);
+        for (link, length, radius) in [
+            (upper, 0.25, 0.055),
+            (fore, 0.25, 0.045),
+            (hand, 0.15, 0.03),
+        ] {
+            let mut new =
+                cells_on_segment(&mut rng, next_id, 10, link, -Vector3::z(), length, radius);
+            cells.append(&mut new);
+            next_id += 10;
+        }
+    }
+    Robot {
+        dofs,
+        cells,
+        base: UnitQuaternion::identity(),
+    }
+}
