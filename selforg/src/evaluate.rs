@@ -290,6 +290,52 @@ mod tests {
         assert!(evaluate_series(&s[..3], 25.0, 5).is_none());
     }
 
+    /// Accelerometer z of a cell with lever `j_m` along its normal and a gravity derivative
+    /// `g_mps2_per_rad` on z, playing the pattern from t = 0 (ideal servo): eq. 3 with eq. 5, 7.
+    fn pattern_z(t: f64, j_m: f64, g_mps2_per_rad: f64) -> f64 {
+        let (a, f) = (0.4, 2.0);
+        let w = std::f64::consts::TAU * f;
+        if !(0.0..0.5).contains(&t) {
+            return 9.0;
+        }
+        9.0 + j_m * w * a * (w * t).cos() + g_mps2_per_rad * a / w * (1.0 - (w * t).cos())
+    }
+
+    #[test]
+    fn edge_jump_keeps_the_sign_where_rotated_gravity_flips_eq_11() {
+        let timing = PatternTiming {
+            start_s: 0.0,
+            period_s: 0.5,
+            evaluation_span_periods: 0.75,
+            rest_before_s: 0.3,
+            rest_after_s: 0.2,
+        };
+        // 3 cm lever along +z, gravity derivative 9 m/s² per rad: the rotated-gravity term
+        // (9 · 0.0637 = 0.57 m/s² peak to peak) outweighs the tangential one (0.03 · 5.03 · 2 = 0.30).
+        let s: Vec<(f64, Vector3<f64>)> = (-75..175)
+            .map(|i| {
+                let t = i as f64 * 0.004;
+                (t, Vector3::new(0.0, 0.0, pattern_z(t, 0.03, 9.0)))
+            })
+            .collect();
+        let eq11 = evaluate_pattern(&s, &timing, 25.0, SignMethod::FirstExtremum, 5).unwrap();
+        let edge = evaluate_pattern(&s, &timing, 25.0, SignMethod::EdgeJump, 5).unwrap();
+        // In phase along +z should give s = −1 (eq. 11 convention).
+        assert_eq!(eq11.sign_z, 1.0, "eq. 11 is fooled here");
+        assert_eq!(edge.sign_z, -1.0);
+        assert!(edge.edge_jump_mps2.unwrap().z > 0.0);
+        // Far from the axis both agree.
+        let far: Vec<(f64, Vector3<f64>)> = (-75..175)
+            .map(|i| {
+                let t = i as f64 * 0.004;
+                (t, Vector3::new(0.0, 0.0, pattern_z(t, 0.3, 9.0)))
+            })
+            .collect();
+        let eq11 = evaluate_pattern(&far, &timing, 25.0, SignMethod::FirstExtremum, 5).unwrap();
+        let edge = evaluate_pattern(&far, &timing, 25.0, SignMethod::EdgeJump, 5).unwrap();
+        assert_eq!((eq11.sign_z, edge.sign_z), (-1.0, -1.0));
+    }
+
     #[test]
     fn the_filter_attenuates_by_three_decibels_at_the_bandwidth() {
         let b = 25.0;

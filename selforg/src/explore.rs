@@ -240,7 +240,7 @@ struct WindowSum {
     count: usize,
 }
 
-/// An activity-matrix entry that could not be measured (too few samples in a window).
+/// An activity-matrix entry that a run could not measure (too few samples in a window).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct UnmeasuredEntry {
     pub cell_id: u16,
@@ -257,7 +257,8 @@ pub struct ExplorationResult {
     pub max_change_mps2: Vec<Vec<f64>>,
     /// DoFs no cell noticed: axis aligned with gravity, or no cell behind them.
     pub empty_dofs: Vec<usize>,
-    /// Entries left at 0 because a window held too few samples of the cell.
+    /// Entries that at least one run could not measure (a window held too few samples of the
+    /// cell); the entry is the OR of the runs that could.
     pub unmeasured: Vec<UnmeasuredEntry>,
     /// Simulated duration of the schedule (s).
     pub duration_s: f64,
@@ -590,6 +591,65 @@ mod tests {
         );
         assert!(x.is_done());
         assert!((t - x.schedule_duration_s()).abs() < 2.0 * dt);
+    }
+
+    /// Drive a perfect robot; `gravity` gives a cell's reading from the joint positions.
+    fn drive(
+        x: &mut StructuralExplorer,
+        cells: &[u16],
+        gravity: impl Fn(u16, f64, &[f64]) -> Option<Vector3<f64>>,
+    ) {
+        let dt = 0.005;
+        let mut q = vec![0.0; 2];
+        let mut t = 0.0;
+        while let Some(cmd) = x.poll_command(t, &q).unwrap() {
+            for &c in cells {
+                if let Some(g) = gravity(c, t, &q) {
+                    x.handle_sample(t, c, g).unwrap();
+                }
+            }
+            for (qi, v) in q.iter_mut().zip(&cmd.velocities_rad_s) {
+                *qi += v * dt;
+            }
+            t += dt;
+        }
+    }
+
+    #[test]
+    fn a_planar_chain_gives_its_activity_and_gaps_are_reported() {
+        // Two pitch DoFs in a chain: cell 1 on the base, 2 after DoF 0, 3 after DoF 1.
+        // Cell 3 goes silent between 4 s and 6 s, losing the window [4.5 s, 5.5 s) that follows
+        // the incremental move of DoF 1 and precedes the decremental move of DoF 0.
+        let mut x = StructuralExplorer::new(ExplorerConfig::default(), 2).unwrap();
+        // A sample before the first poll falls in no window.
+        assert!(!x.handle_sample(0.0, 1, Vector3::z()).unwrap());
+        let g = |angle: f64| Vector3::new(-angle.sin(), 0.0, angle.cos()) * 9.81;
+        drive(&mut x, &[1, 2, 3], |c, now, q| match c {
+            1 => Some(g(0.0)),
+            2 => Some(g(q[0])),
+            _ if (4.0..6.0).contains(&now) => None,
+            _ => Some(g(q[0] + q[1])),
+        });
+        let r = x.finish().unwrap();
+        assert_eq!(r.matrix.row_by_cell(1), Some(&[false, false][..]));
+        assert_eq!(r.matrix.row_by_cell(2), Some(&[true, false][..]));
+        // Both entries are still found by the other run.
+        assert_eq!(r.matrix.row_by_cell(3), Some(&[true, true][..]));
+        assert_eq!(
+            r.unmeasured,
+            vec![
+                UnmeasuredEntry { cell_id: 3, dof: 1 },
+                UnmeasuredEntry { cell_id: 3, dof: 0 }
+            ]
+        );
+        assert!(r.empty_dofs.is_empty() && !r.needs_second_orientation());
+        // A 0.1 rad pitch step changes the normalized gravity by 2 sin(0.05) g ≈ 0.98 m/s².
+        let row = r.matrix.row_of(2).unwrap();
+        assert!(
+            (r.max_change_mps2[row][0] - 0.980).abs() < 0.01,
+            "{:?}",
+            r.max_change_mps2
+        );
     }
 
     #[test]

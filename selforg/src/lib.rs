@@ -27,7 +27,7 @@ pub use explore::{
     STANDARD_GRAVITY_MPS2, StructuralExplorer, UnmeasuredEntry,
 };
 pub use motion::JointVelocityCommand;
-pub use smm::{MapStage, SMM_FORMAT_VERSION, SensoryMotorMap, SmmError, Tile};
+pub use smm::{MapStage, SMM_FORMAT_VERSION, SensoryMotorMap, SmmError, SmmScores, Tile};
 pub use smm_explore::{NamedPose, PatternConfig, SmmExplorer, SmmResult};
 pub use structure::{
     BodyPart, CanonicalJoint, Joint, KinematicTree, Limb, StructureError, extract_tree,

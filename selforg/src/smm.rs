@@ -58,6 +58,17 @@ pub enum SmmError {
     BadThreshold(f64),
 }
 
+/// Agreement of a map with a ground truth, see [`SensoryMotorMap::score`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SmmScores {
+    /// Number of compared entries.
+    pub entries: usize,
+    /// Fraction of compared entries with the true sign (a zero weight counts as wrong).
+    pub sign_agreement: f64,
+    /// Mean |w − w_true| over the compared entries.
+    pub mean_abs_error: f64,
+}
+
 /// Processing stage of a map.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", tag = "stage", deny_unknown_fields)]
@@ -287,6 +298,57 @@ impl SensoryMotorMap {
         Ok(out)
     }
 
+    /// Compare the weights with a ground truth, one `truth[tile][row][dof]` matrix per tile (rows
+    /// in `cell_ids` order), over the entries whose true magnitude exceeds `min_true_magnitude`.
+    ///
+    /// The truth that matches eq. 10–12 with the eq. 11 sign convention is
+    /// w = −J_z / (|J_x| + |J_y| + |J_z|), J = ∂(cell position)/∂q_d in the cell frame (z = normal):
+    /// the tangential acceleration J·α is what the pattern makes the accelerometer see.
+    pub fn score(
+        &self,
+        truth: &[Vec<Vec<f64>>],
+        min_true_magnitude: f64,
+    ) -> Result<SmmScores, SmmError> {
+        if truth.len() != self.tiles.len() {
+            return Err(SmmError::Shape {
+                tile: String::from("(truth)"),
+                what: format!("{} truth tiles, expected {}", truth.len(), self.tiles.len()),
+            });
+        }
+        let (mut entries, mut agree, mut abs_error) = (0usize, 0usize, 0.0);
+        for (tile, truth) in self.tiles.iter().zip(truth) {
+            if truth.len() != tile.weights.len() || truth.iter().any(|r| r.len() != self.dof_count)
+            {
+                return Err(SmmError::Shape {
+                    tile: tile.name.clone(),
+                    what: String::from("truth matrix does not match the tile's cells × DoFs"),
+                });
+            }
+            for (row, truth_row) in tile.weights.iter().zip(truth) {
+                for (&w, &t) in row.iter().zip(truth_row) {
+                    if t.abs() > min_true_magnitude {
+                        entries += 1;
+                        agree += usize::from(w.signum() == t.signum() && w != 0.0);
+                        abs_error += (w - t).abs();
+                    }
+                }
+            }
+        }
+        Ok(SmmScores {
+            entries,
+            sign_agreement: if entries > 0 {
+                agree as f64 / entries as f64
+            } else {
+                0.0
+            },
+            mean_abs_error: if entries > 0 {
+                abs_error / entries as f64
+            } else {
+                0.0
+            },
+        })
+    }
+
     /// The map as pretty JSON text (the file I/O is the caller's).
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).unwrap_or_default()
@@ -366,6 +428,25 @@ mod tests {
         assert!(matches!(
             m.decoupled(&wrong, 0.2),
             Err(SmmError::DofCountMismatch { .. })
+        ));
+    }
+
+    #[test]
+    fn scores_count_signs_and_errors_above_the_magnitude() {
+        let m = sample_map();
+        let mut truth: Vec<Vec<Vec<f64>>> = m.tiles.iter().map(|t| t.weights.clone()).collect();
+        let s = m.score(&truth, 0.2).unwrap();
+        // home: 0.3, −0.2 (not > 0.2), 0.9, −0.6, 0.6; open: −0.4, 0.3, −1.0.
+        assert_eq!(s.entries, 7);
+        assert_eq!(s.sign_agreement, 1.0);
+        assert_eq!(s.mean_abs_error, 0.0);
+        truth[0][1][0] = -0.9;
+        let s = m.score(&truth, 0.2).unwrap();
+        assert!((s.sign_agreement - 6.0 / 7.0).abs() < 1e-12);
+        assert!((s.mean_abs_error - 1.8 / 7.0).abs() < 1e-12);
+        assert!(matches!(
+            m.score(&truth[..1], 0.2),
+            Err(SmmError::Shape { .. })
         ));
     }
 

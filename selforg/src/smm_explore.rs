@@ -401,3 +401,74 @@ impl SmmExplorer {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pose(name: &str, q: &[f64]) -> NamedPose {
+        NamedPose {
+            name: name.into(),
+            joints_rad: q.to_vec(),
+        }
+    }
+
+    #[test]
+    fn bad_configs_and_poses_are_typed_errors() {
+        let c = PatternConfig {
+            bandwidth_hz: 15.0,
+            ..Default::default()
+        };
+        let e = SmmExplorer::new(c, 1, vec![pose("home", &[0.0])]).unwrap_err();
+        assert!(e.to_string().contains("bandwidth_hz"), "{e}");
+        let c = PatternConfig::default;
+        let e = SmmExplorer::new(c(), 2, vec![pose("home", &[0.0])]).unwrap_err();
+        assert!(e.to_string().contains("'home'"), "{e}");
+        let e = SmmExplorer::new(c(), 1, vec![pose("a", &[0.0]), pose("a", &[1.0])]).unwrap_err();
+        assert!(matches!(e, ExploreError::BadPose { .. }));
+        assert!(SmmExplorer::new(c(), 1, vec![]).is_err());
+        assert!(SmmExplorer::new(c(), 1, vec![pose("n", &[f64::NAN])]).is_err());
+    }
+
+    #[test]
+    fn the_schedule_visits_each_pose_and_plays_one_period_per_dof() {
+        let c = PatternConfig::default();
+        let poses = vec![pose("home", &[0.0, 0.0]), pose("open", &[0.5, -0.25])];
+        let mut x = SmmExplorer::new(c.clone(), 2, poses).unwrap();
+        let dt = 0.001;
+        let mut q = vec![0.0, 0.0];
+        let mut t = 0.0;
+        let mut peak_dof1: f64 = 0.0;
+        let mut in_open = None;
+        while let Some(cmd) = x.poll_command(t, &q).unwrap() {
+            for (qi, v) in q.iter_mut().zip(&cmd.velocities_rad_s) {
+                *qi += v * dt;
+            }
+            t += dt;
+            let p1 = &x.plans[1];
+            if t > p1.settled_s && t < p1.pattern_start_s[0] {
+                in_open = Some(q.clone());
+            }
+            if t > p1.pattern_start_s[1] && t < p1.pattern_start_s[1] + 0.5 {
+                peak_dof1 = peak_dof1.max(q[1] + 0.25);
+            }
+        }
+        let open = in_open.unwrap();
+        assert!(
+            (open[0] - 0.5).abs() < 1e-3 && (open[1] + 0.25).abs() < 1e-3,
+            "{open:?}"
+        );
+        // eq. 5: the pattern's peak displacement is 2A/(2πf).
+        let expected = 2.0 * 0.4 / (std::f64::consts::TAU * 2.0);
+        assert!((peak_dof1 - expected).abs() < 2e-3, "{peak_dof1}");
+        // Back at the pose after the pattern.
+        assert!((q[1] + 0.25).abs() < 1e-3, "{q:?}");
+        let per_pose = c.per_pose_s(2);
+        let moves = 0.5 + 2.0 * 0.5 / 0.5;
+        assert!((x.duration_s().unwrap() - (2.0 * per_pose + moves + c.drain_s)).abs() < 1e-9);
+        // No samples: every weight is unmeasured, the map still has both tiles.
+        let r = x.finish().unwrap();
+        assert_eq!(r.map.tiles.len(), 2);
+        assert!(r.map.cell_ids.is_empty());
+    }
+}
