@@ -308,3 +308,56 @@ fn sensory_motor_map_signs_agree_with_the_jacobian() {
     let text = decoupled.to_json();
     assert_eq!(SensoryMotorMap::from_json(&text).unwrap(), decoupled);
 }
+
+#[test]
+fn hrp2_like_map_over_four_key_poses_agrees_with_the_jacobian() {
+    let robot = hrp2_like_arms(1);
+    let arm = |sp: f64, sr: f64, e: f64| [sp, sr, 0.0, e, 0.0, 0.0, 0.0];
+    let both =
+        |r: [f64; 7], l: [f64; 7]| -> Vec<f64> { r.iter().chain(l.iter()).copied().collect() };
+    let poses = vec![
+        NamedPose {
+            name: "home".into(),
+            joints_rad: vec![0.0; 14],
+        },
+        NamedPose {
+            name: "open".into(),
+            joints_rad: both(arm(-0.6, -0.5, -0.2), arm(-0.6, 0.5, -0.2)),
+        },
+        NamedPose {
+            name: "closed".into(),
+            joints_rad: both(arm(-0.9, 0.3, -0.6), arm(-0.9, -0.3, -0.6)),
+        },
+        NamedPose {
+            name: "pulled".into(),
+            joints_rad: both(arm(-0.5, 0.2, -1.2), arm(-0.5, -0.2, -1.2)),
+        },
+    ];
+    let mut x = SmmExplorer::new(PatternConfig::default(), 14, poses).unwrap();
+    let settings = SimSettings {
+        seed: 5,
+        sample_period_s: 0.004,
+        ..Default::default()
+    };
+    run(&robot, &[0.0; 14], &mut x, &settings);
+    let result = x.finish().unwrap();
+    let map = result.map;
+    // Truth rows in the map's cell order (the model's cells are in ascending ID order).
+    let ids: Vec<u16> = robot.cells.iter().map(|c| c.id).collect();
+    assert_eq!(map.cell_ids, ids);
+    let truth: Vec<Vec<Vec<f64>>> = map
+        .tiles
+        .iter()
+        .map(|t| robot.true_weights(&t.pose_rad))
+        .collect();
+    let scores = map.score(&truth, 0.2).unwrap();
+    eprintln!(
+        "hrp2-like SMM, 4 poses, {:.1} s: {} entries, sign agreement {:.1} %, mean |error| {:.3}",
+        result.duration_s,
+        scores.entries,
+        100.0 * scores.sign_agreement,
+        scores.mean_abs_error
+    );
+    assert!(scores.entries > 500, "{scores:?}");
+    assert!(scores.sign_agreement >= 0.95, "{scores:?}");
+}
