@@ -1,0 +1,461 @@
+//! Per-cell stimuli: accelerometer (001 eq. 1–3), contact forces, proximity, temperature and
+//! determinism.
+
+mod common;
+
+use body::builtin::builtin;
+use body::builtin::hrp2::hrp2_skin_config;
+use body::physics::{CellStimulus, ContactSource, World};
+use body::skin::mount_skin;
+use body::world::{
+    HumanConfig, ObjectConfig, PathPoint, PoseConfig, ShapeConfig, TouchConfig, TouchKey,
+    WorldConfig,
+};
+use nalgebra::{Point3, Vector3};
+
+const G: f64 = 9.81;
+
+/// ω(t) = A sin(2π f t), the exploration pattern of 001 §4.3 (A = 0.4 rad/s, f = 2 Hz).
+fn pattern(t: f64) -> f64 {
+    0.4 * (2.0 * std::f64::consts::PI * 2.0 * t).sin()
+}
+
+#[test]
+fn accelerometer_matches_analytic_value_for_one_rotating_joint() {
+    // Joint about the horizontal y axis; the cell sits at r = 0.3 m along the rod (link x), its
+    // frame parallel to the link frame. Analytic reading in the cell frame (001 eq. 1–3):
+    // gravity Ry(q)ᵀ(0,0,g) = (−g sin q, 0, g cos q), centripetal (−ω² r, 0, 0) and
+    // tangential α ŷ × r x̂ = (0, 0, −α r).
+    let r = 0.3;
+    let robot = common::one_joint_robot(Vector3::y());
+    let skin = common::one_cell_skin(1, Vector3::new(r, 0.0, 0.0));
+    let mut world = World::new(robot, skin, WorldConfig::default(), 1).unwrap();
+    let dt = 0.001;
+    let mut max_tangential: f64 = 0.0;
+    let mut out = Vec::new();
+    for k in 1..=500 {
+        let t = k as f64 * dt;
+        world.step(dt, &[pattern(t)]).unwrap();
+        world.cell_stimuli(&mut out);
+        let a = out[0].accel_mps2;
+        let (q, w, alpha) = (world.q()[0], world.qd()[0], world.qdd()[0]);
+        let expected = Vector3::new(-G * q.sin() - w * w * r, 0.0, G * q.cos() - alpha * r);
+        assert!(
+            (a - expected).norm() < 1e-9,
+            "t = {t}: read {a}, analytic {expected}"
+        );
+        // The finite-differenced α follows the true derivative of the pattern.
+        let alpha_true =
+            0.4 * 4.0 * std::f64::consts::PI * (4.0 * std::f64::consts::PI * (t - dt / 2.0)).cos();
+        assert!(
+            (alpha - alpha_true).abs() < 1e-3,
+            "t = {t}: α {alpha} vs {alpha_true}"
+        );
+        max_tangential = max_tangential.max((alpha * r).abs());
+    }
+    // The tangential term is really exercised: |α r| reaches 2π f A r ≈ 1.5 m/s².
+    assert!(
+        max_tangential > 1.4,
+        "tangential acceleration peaked at {max_tangential}"
+    );
+}
+
+#[test]
+fn accelerometer_vertical_axis_sees_centripetal_and_tangential_only() {
+    // Joint about z: gravity stays on the cell z axis; x reads −ω² r, y reads α r.
+    let r = 0.25;
+    let robot = common::one_joint_robot(Vector3::z());
+    let skin = common::one_cell_skin(1, Vector3::new(r, 0.0, 0.0));
+    let mut world = World::new(robot, skin, WorldConfig::default(), 1).unwrap();
+    let mut out = Vec::new();
+    for k in 1..=300 {
+        world
+            .step(0.001, &[pattern(k as f64 * 0.001) * 5.0])
+            .unwrap();
+        world.cell_stimuli(&mut out);
+        let (w, alpha) = (world.qd()[0], world.qdd()[0]);
+        let expected = Vector3::new(-w * w * r, alpha * r, G);
+        assert!((out[0].accel_mps2 - expected).norm() < 1e-9);
+    }
+}
+
+fn hrp2_world(config: WorldConfig, seed: u64) -> World {
+    let robot = builtin("hrp2-upper").unwrap();
+    let skin = mount_skin(&robot, &hrp2_skin_config()).unwrap();
+    World::new(robot, skin, config, seed).unwrap()
+}
+
+#[test]
+fn a_cell_at_rest_reads_gravity_in_its_own_frame() {
+    let mut world = hrp2_world(WorldConfig::default(), 3);
+    world.step(0.001, &[0.0; 14]).unwrap();
+    let mut out = Vec::new();
+    world.cell_stimuli(&mut out);
+    let torso = world.robot().link_index("torso").unwrap();
+    for (c, s) in out.iter().enumerate() {
+        // |specific force| = g for every cell at rest; its world direction is straight up.
+        let up = world.cell_poses()[c].rotation * s.accel_mps2;
+        assert!(
+            (up - Vector3::new(0.0, 0.0, G)).norm() < 1e-9,
+            "cell {c}: {up}"
+        );
+        // Chest cells face +x with their x along +y, so gravity appears on their y axis.
+        if world.skin().cells().nth(c).unwrap().link == torso {
+            assert!(
+                (s.accel_mps2 - Vector3::new(0.0, G, 0.0)).norm() < 1e-9,
+                "chest cell {c}: {}",
+                s.accel_mps2
+            );
+        }
+    }
+}
+
+fn touch(link: &str, point: Point3<f64>, force_n: f64) -> TouchConfig {
+    TouchConfig {
+        name: Some("finger".into()),
+        link: link.into(),
+        keys: vec![
+            TouchKey {
+                t_s: 0.0,
+                force_n,
+                point_m: Some([point.x, point.y, point.z]),
+                gap_m: 0.0,
+            },
+            TouchKey {
+                t_s: 10.0,
+                force_n,
+                point_m: None,
+                gap_m: 0.0,
+            },
+        ],
+        radius_m: 0.006,
+        finger_radius_m: 0.008,
+        direction: None,
+    }
+}
+
+fn total(s: &CellStimulus) -> f64 {
+    s.force_n.iter().sum()
+}
+
+#[test]
+fn known_force_at_known_point_lands_on_the_cells_under_it() {
+    let robot = builtin("hrp2-upper").unwrap();
+    let skin = mount_skin(&robot, &hrp2_skin_config()).unwrap();
+    // Cell 3 of the chest, a forearm cell (curved surface), and the midpoint of two wired cells.
+    let chest = skin.cells().nth(3).unwrap().pose_in_link.translation.vector;
+    let forearm_link = robot.link_index("l_forearm").unwrap();
+    let (fi, forearm) = skin
+        .cells()
+        .enumerate()
+        .find(|(_, c)| c.link == forearm_link)
+        .unwrap();
+    let wire = skin.wires()[0];
+    let cells: Vec<_> = skin.cells().cloned().collect();
+    let mid = (cells[wire.a].pose_in_link.translation.vector
+        + cells[wire.b].pose_in_link.translation.vector)
+        / 2.0;
+    let cases = [
+        ("torso", Point3::from(chest), vec![3]),
+        (
+            "l_forearm",
+            Point3::from(forearm.pose_in_link.translation.vector),
+            vec![fi],
+        ),
+        (
+            robot.links[cells[wire.a].link].name.as_str(),
+            Point3::from(mid),
+            vec![wire.a, wire.b],
+        ),
+    ];
+    for (link, point, under) in cases {
+        let force = 4.0;
+        let config = WorldConfig {
+            touches: vec![touch(link, point, force)],
+            ..WorldConfig::default()
+        };
+        let mut world = World::new(robot.clone(), skin.clone(), config, 1).unwrap();
+        world.step(0.001, &[0.0; 14]).unwrap();
+        let mut out = Vec::new();
+        world.cell_stimuli(&mut out);
+        let sum: f64 = under.iter().map(|&c| total(&out[c])).sum();
+        assert!(
+            (sum - force).abs() < 1e-9,
+            "{link}: cells {under:?} carry {sum} N of {force} N"
+        );
+        for &c in &under {
+            assert!(
+                total(&out[c]) > 0.0,
+                "{link}: cell {c} under the contact reads nothing"
+            );
+            assert!(out[c].force_n.iter().all(|&f| f >= 0.0));
+        }
+        for (c, s) in out.iter().enumerate() {
+            if !under.contains(&c) {
+                assert_eq!(
+                    total(s),
+                    0.0,
+                    "{link}: cell {c} away from the contact reads {}",
+                    total(s)
+                );
+            }
+        }
+        let contact = world
+            .contacts()
+            .iter()
+            .find(|k| k.source == ContactSource::Touch(0))
+            .unwrap();
+        assert!((contact.force_n.norm() - force).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn off_centre_press_shifts_load_to_the_nearer_sensors() {
+    let robot = builtin("hrp2-upper").unwrap();
+    let skin = mount_skin(&robot, &hrp2_skin_config()).unwrap();
+    let cell = skin.cells().nth(3).unwrap().clone();
+    let sensor0 = cell.pose_in_link * (cell.force_points_m[0] * 1.2);
+    let config = WorldConfig {
+        touches: vec![touch("torso", sensor0, 3.0)],
+        ..WorldConfig::default()
+    };
+    let mut world = World::new(robot, skin, config, 1).unwrap();
+    world.step(0.001, &[0.0; 14]).unwrap();
+    let s = world.cell_stimulus(3);
+    assert!((total(&s) - 3.0).abs() < 1e-9);
+    assert!(
+        s.force_n[0] > s.force_n[1] && s.force_n[0] > s.force_n[2],
+        "{:?}",
+        s.force_n
+    );
+}
+
+/// A fixed sphere scripted to move from 0.3 m in front of chest cell 3 to 5 mm into it.
+fn approaching_sphere(world_cell: &nalgebra::Isometry3<f64>) -> ObjectConfig {
+    let n = world_cell.rotation * Vector3::z();
+    let p = world_cell.translation.vector;
+    let radius = 0.03;
+    let at = |d: f64| {
+        let c = p + n * (d + radius);
+        [c.x, c.y, c.z]
+    };
+    ObjectConfig {
+        name: "ball".into(),
+        shape: ShapeConfig::Sphere { radius_m: radius },
+        pose: PoseConfig::default(),
+        mass_kg: 0.2,
+        stiffness_n_per_m: 5000.0,
+        friction: 0.5,
+        fixed: false,
+        path: vec![
+            PathPoint {
+                t_s: 0.0,
+                xyz_m: at(0.3),
+                rpy_rad: None,
+            },
+            PathPoint {
+                t_s: 0.3,
+                xyz_m: at(-0.005),
+                rpy_rad: None,
+            },
+            PathPoint {
+                t_s: 0.4,
+                xyz_m: at(-0.005),
+                rpy_rad: None,
+            },
+        ],
+        temperature_c: None,
+    }
+}
+
+#[test]
+fn proximity_rises_monotonically_on_approach_and_saturates_at_contact() {
+    let probe = hrp2_world(WorldConfig::default(), 1);
+    let cell_pose = probe.cell_poses()[3];
+    let config = WorldConfig {
+        objects: vec![approaching_sphere(&cell_pose)],
+        ..WorldConfig::default()
+    };
+    let mut world = hrp2_world(config, 1);
+    let mut last_signal = -1.0;
+    let mut saw_none = false;
+    let mut saw_in_range = false;
+    let mut contact_steps = 0;
+    for _ in 0..400 {
+        world.step(0.001, &[0.0; 14]).unwrap();
+        let s = world.cell_stimulus(3);
+        match s.proximity_m {
+            None => {
+                saw_none = true;
+                assert_eq!(s.proximity_signal, 0.0);
+            }
+            Some(d) => {
+                saw_in_range = true;
+                assert!(d <= 0.2 + 1e-12);
+            }
+        }
+        assert!(
+            s.proximity_signal >= last_signal - 1e-12,
+            "signal fell from {last_signal} to {}",
+            s.proximity_signal
+        );
+        last_signal = s.proximity_signal;
+        if total(&s) > 0.0 {
+            contact_steps += 1;
+            assert_eq!(s.proximity_m, Some(0.0), "in contact the distance is 0");
+            assert!(
+                (s.proximity_signal - 1.0).abs() < 1e-12,
+                "saturated at contact"
+            );
+        }
+    }
+    assert!(
+        saw_none && saw_in_range && contact_steps > 50,
+        "{saw_none} {saw_in_range} {contact_steps}"
+    );
+    // Pressed 5 mm into the cell by a sphere: force ≈ k_series · δ with the object on the cell.
+    let s = world.cell_stimulus(3);
+    let k = 5000.0 * 10_000.0 / (5000.0 + 10_000.0);
+    assert!(
+        total(&s) > 0.0 && total(&s) <= k * 0.005 + 1e-9,
+        "force {}",
+        total(&s)
+    );
+}
+
+#[test]
+fn object_pressing_the_chest_loads_only_cells_it_touches() {
+    // A fixed box pushed 4 mm into the chest's centre: total cell force equals the ground-truth
+    // contact force's normal part, and cells under the box are the only loaded ones.
+    let probe = hrp2_world(WorldConfig::default(), 1);
+    let c3 = probe.cell_poses()[3];
+    let face_x = c3.translation.vector.x;
+    let p = c3.translation.vector;
+    let object = ObjectConfig {
+        name: "plate".into(),
+        shape: ShapeConfig::Box {
+            size_m: [0.1, 0.05, 0.05],
+        },
+        pose: PoseConfig {
+            xyz_m: [face_x + 0.05 - 0.004, p.y, p.z],
+            rpy_rad: [0.0; 3],
+        },
+        mass_kg: 1.0,
+        stiffness_n_per_m: 20_000.0,
+        friction: 0.5,
+        fixed: true,
+        path: vec![],
+        temperature_c: None,
+    };
+    let config = WorldConfig {
+        objects: vec![object],
+        ..WorldConfig::default()
+    };
+    // A 4 mm press is more than the start tolerance: the world refuses to start overlapped.
+    let err = World::new(
+        probe.robot().clone(),
+        probe.skin().clone(),
+        config.clone(),
+        1,
+    )
+    .unwrap_err();
+    assert!(
+        err.to_string().contains("plate") && err.to_string().contains("torso"),
+        "{err}"
+    );
+    // Start clear, then move the plate in along a path.
+    let mut moving = config.objects[0].clone();
+    moving.fixed = false;
+    moving.path = vec![
+        PathPoint {
+            t_s: 0.0,
+            xyz_m: [face_x + 0.06, p.y, p.z],
+            rpy_rad: None,
+        },
+        PathPoint {
+            t_s: 0.05,
+            xyz_m: [face_x + 0.05 - 0.004, p.y, p.z],
+            rpy_rad: None,
+        },
+    ];
+    let config = WorldConfig {
+        objects: vec![moving],
+        ..WorldConfig::default()
+    };
+    let mut world = World::new(probe.robot().clone(), probe.skin().clone(), config, 1).unwrap();
+    for _ in 0..100 {
+        world.step(0.001, &[0.0; 14]).unwrap();
+    }
+    let mut out = Vec::new();
+    world.cell_stimuli(&mut out);
+    let sum: f64 = out.iter().map(total).sum();
+    let truth: f64 = world.contacts().iter().map(|c| c.force_n.x.abs()).sum();
+    assert!(
+        sum > 0.0 && (sum - truth).abs() < 1e-9 * sum.max(1.0),
+        "cells {sum} N, ground truth {truth} N"
+    );
+    for (c, s) in out.iter().enumerate() {
+        let q = world.cell_poses()[c].translation.vector;
+        let under =
+            (q.y - p.y).abs() < 0.025 + 0.009 && (q.z - p.z).abs() < 0.025 + 0.009 && q.x > 0.0;
+        if !under {
+            assert_eq!(
+                total(s),
+                0.0,
+                "cell {c} outside the plate reads {}",
+                total(s)
+            );
+        }
+    }
+    assert!(total(&out[3]) > 0.0);
+    // Warmth: cells near joints are warmer than ambient; chest cells are near none.
+    assert!(out[3].temperature_c >= 25.0);
+}
+
+#[test]
+fn same_seed_gives_same_stimuli_and_another_seed_differs() {
+    let run = |seed: u64| -> String {
+        let human = HumanConfig {
+            name: "alice".into(),
+            pose: PoseConfig {
+                xyz_m: [0.45, 0.0, 0.0],
+                rpy_rad: [0.0, 0.0, std::f64::consts::PI],
+            },
+            height_m: 1.7,
+            stiffness_n_per_m: 2000.0,
+            friction: 0.6,
+            breathing_m: 0.004,
+            breathing_hz: 0.25,
+            sway_m: 0.002,
+            skin_temperature_c: 34.0,
+            path: vec![],
+        };
+        let config = WorldConfig {
+            humans: vec![human],
+            ..WorldConfig::default()
+        };
+        let mut world = hrp2_world(config, seed);
+        let mut log = String::new();
+        let mut out = Vec::new();
+        for k in 0..200 {
+            let v = pattern(k as f64 * 0.001);
+            let mut cmd = [0.0; 14];
+            cmd[0] = v;
+            cmd[7] = -v;
+            world.step(0.001, &cmd).unwrap();
+            world.cell_stimuli(&mut out);
+            log.push_str(&serde_json::to_string(&out).unwrap());
+        }
+        log
+    };
+    let a = run(7);
+    assert!(
+        a.contains("\"proximity_m\":0.1"),
+        "the human is in proximity range"
+    );
+    assert!(a == run(7), "same seed, same stimuli");
+    assert!(
+        a != run(8),
+        "the human's sway and breathing depend on the seed"
+    );
+}
