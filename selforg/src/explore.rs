@@ -17,6 +17,7 @@ use thiserror::Error;
 
 use crate::activity::ActivityMatrix;
 use crate::motion::{JointVelocityCommand, raised_cosine, track};
+use crate::progress::{Phase, Progress};
 
 /// Standard gravity (m/s²), the length the normalized gravity vectors are scaled to so that the
 /// threshold `lth` is in m/s² as in 001 §4.2.5.
@@ -424,6 +425,37 @@ impl StructuralExplorer {
         self.start_s.map(|_| self.end_s)
     }
 
+    /// What the schedule is doing at the last poll.
+    pub fn progress(&self) -> Progress {
+        let total_s = self.schedule_duration_s();
+        let (Some(start), Some(now)) = (self.start_s, self.last_poll_s) else {
+            return Progress::new("structure", 0.0, total_s);
+        };
+        let mut p = Progress::new("structure", now - start, total_s);
+        let c = &self.config;
+        p.phase = if now >= self.end_s - c.drain_s {
+            Phase::Done
+        } else {
+            match self.moves.iter().rposition(|m| m.start_s <= now) {
+                None => Phase::Reference,
+                Some(m) => {
+                    let mv = self.moves[m];
+                    p.dof = Some(mv.dof);
+                    p.run_or_pose = Some(m / self.dof_count);
+                    let tau = now - mv.start_s;
+                    if tau < c.move_s {
+                        Phase::Move
+                    } else if tau < c.move_s + c.settle_s {
+                        Phase::Settle
+                    } else {
+                        Phase::Average
+                    }
+                }
+            }
+        };
+        p
+    }
+
     /// The activity matrix (001 eq. 4), OR-ed over the runs, with diagnostics.
     pub fn finish(&self) -> Result<ExplorationResult, ExploreError> {
         if !self.is_done() {
@@ -566,6 +598,8 @@ mod tests {
             ..Default::default()
         };
         let mut x = StructuralExplorer::new(c.clone(), 2).unwrap();
+        assert_eq!(x.progress().phase, Phase::NotStarted);
+        let mut phases = Vec::new();
         // Integrate the commands of a perfect velocity-controlled robot.
         let dt = 0.001;
         let mut q = [0.3, -0.2];
@@ -576,10 +610,26 @@ mod tests {
                 *qi += v * dt;
             }
             t += dt;
+            let p = x.progress();
+            if phases.last() != Some(&(p.phase, p.dof)) {
+                phases.push((p.phase, p.dof));
+            }
             if after_first_move.is_none() && t > 1.5 + c.move_s + 0.2 {
                 after_first_move = Some(q);
             }
         }
+        use Phase::*;
+        let expected = [
+            (Reference, None),
+            (Move, Some(0)),
+            (Settle, Some(0)),
+            (Average, Some(0)),
+            (Move, Some(1)),
+            (Settle, Some(1)),
+            (Average, Some(1)),
+            (Done, None),
+        ];
+        assert_eq!(phases, expected);
         let a = after_first_move.unwrap();
         assert!(
             (a[0] - 0.4).abs() < 1e-3 && (a[1] + 0.2).abs() < 1e-3,
@@ -590,6 +640,8 @@ mod tests {
             "{q:?}"
         );
         assert!(x.is_done());
+        assert_eq!(x.progress().phase, Phase::Done);
+        assert!((x.progress().fraction - 1.0).abs() < 1e-9);
         assert!((t - x.schedule_duration_s()).abs() < 2.0 * dt);
     }
 

@@ -13,6 +13,7 @@ pub mod activity;
 pub mod evaluate;
 pub mod explore;
 pub mod motion;
+pub mod progress;
 pub mod smm;
 pub mod smm_explore;
 pub mod structure;
@@ -27,6 +28,7 @@ pub use explore::{
     STANDARD_GRAVITY_MPS2, StructuralExplorer, UnmeasuredEntry,
 };
 pub use motion::JointVelocityCommand;
+pub use progress::{Phase, Progress};
 pub use smm::{MapStage, SMM_FORMAT_VERSION, SensoryMotorMap, SmmError, SmmScores, Tile};
 pub use smm_explore::{NamedPose, PatternConfig, SmmExplorer, SmmResult};
 pub use structure::{

@@ -22,6 +22,7 @@ use crate::explore::{
     ExploreError, check_non_negative, check_positions, check_positive, window_index,
 };
 use crate::motion::{JointVelocityCommand, raised_cosine, sine_pattern, track};
+use crate::progress::{Phase, Progress};
 use crate::smm::{SensoryMotorMap, Tile};
 
 /// Time-stamped accelerometer samples of one cell (s, m/s² in the cell frame).
@@ -314,6 +315,46 @@ impl SmmExplorer {
         Ok(Some(JointVelocityCommand { velocities_rad_s }))
     }
 
+    /// What the schedule is doing at the last poll.
+    pub fn progress(&self) -> Progress {
+        let (Some(first), Some(now)) = (self.plans.first(), self.last_poll_s) else {
+            return Progress::new("smm", 0.0, 0.0);
+        };
+        let total_s = self.end_s - first.move_start_s;
+        let mut progress = Progress::new("smm", now - first.move_start_s, total_s);
+        if now >= self.end_s - self.config.drain_s {
+            progress.phase = Phase::Done;
+            return progress;
+        }
+        let p = self
+            .plans
+            .partition_point(|plan| plan.move_start_s <= now)
+            .saturating_sub(1);
+        let plan = &self.plans[p];
+        progress.run_or_pose = Some(p);
+        progress.pose = Some(self.poses[p].name.clone());
+        let period_s = 1.0 / self.config.frequency_hz;
+        progress.phase = if now < plan.move_start_s + plan.move_s {
+            Phase::PoseMove
+        } else if now < plan.settled_s {
+            Phase::PoseSettle
+        } else {
+            let d = plan
+                .pattern_start_s
+                .iter()
+                .rposition(|&s| s - self.config.rest_before_s <= now)
+                .unwrap_or(0);
+            progress.dof = Some(d);
+            let tau = now - plan.pattern_start_s[d];
+            if (0.0..period_s).contains(&tau) {
+                Phase::Pattern
+            } else {
+                Phase::Rest
+            }
+        };
+        progress
+    }
+
     /// Take one accelerometer sample (cell frame, m/s²) stamped with its measurement time.
     /// Returns whether it fell into an evaluation window.
     pub fn handle_sample(
@@ -440,11 +481,17 @@ mod tests {
         let mut t = 0.0;
         let mut peak_dof1: f64 = 0.0;
         let mut in_open = None;
+        let mut phases: Vec<(Phase, Option<String>, Option<usize>)> = Vec::new();
         while let Some(cmd) = x.poll_command(t, &q).unwrap() {
             for (qi, v) in q.iter_mut().zip(&cmd.velocities_rad_s) {
                 *qi += v * dt;
             }
             t += dt;
+            let p = x.progress();
+            let key = (p.phase, p.pose.clone(), p.dof);
+            if phases.last() != Some(&key) {
+                phases.push(key);
+            }
             let p1 = &x.plans[1];
             if t > p1.settled_s && t < p1.pattern_start_s[0] {
                 in_open = Some(q.clone());
@@ -454,6 +501,11 @@ mod tests {
             }
         }
         let open = in_open.unwrap();
+        let pattern_count = phases.iter().filter(|p| p.0 == Phase::Pattern).count();
+        assert_eq!(pattern_count, 4, "{phases:?}");
+        assert_eq!(phases.iter().filter(|p| p.0 == Phase::PoseMove).count(), 2);
+        assert_eq!(phases.last().map(|p| p.0), Some(Phase::Done));
+        assert!(phases.contains(&(Phase::Pattern, Some("open".into()), Some(1))));
         assert!(
             (open[0] - 0.5).abs() < 1e-3 && (open[1] + 0.25).abs() < 1e-3,
             "{open:?}"
