@@ -185,8 +185,11 @@ pub struct Cell {
     probe_due_ns: Option<u64>,
     mode: Option<Mode>,
     sample_period_ns: u64,
+    accel_period_ns: u64,
     temp_period_ns: u64,
     next_sample_ns: Option<u64>,
+    next_fp_ns: u64,
+    next_accel_ns: u64,
     next_temp_ns: u64,
     ticks_origin_ns: u64,
     last_broadcast: Option<u16>,
@@ -224,8 +227,11 @@ impl Cell {
             probe_due_ns: None,
             mode: None,
             sample_period_ns: 4_000_000,
+            accel_period_ns: 4_000_000,
             temp_period_ns: 1_000_000_000 / 7,
             next_sample_ns: None,
+            next_fp_ns: 0,
+            next_accel_ns: 0,
             next_temp_ns: 0,
             ticks_origin_ns: 0,
             last_broadcast: None,
@@ -459,9 +465,9 @@ impl Cell {
             Body::NeighborReport { .. } | Body::Sample(_) | Body::Event { .. } => {
                 self.route_up(now_ns, port, *wire, trace);
             }
-            Body::Start { mode, rate_hz, temp_rate_hz } => {
+            Body::Start { mode, rate_hz, temp_rate_hz, accel_rate_hz } => {
                 if self.accept_broadcast(port, pkt.addr) {
-                    self.start(now_ns, mode, rate_hz, temp_rate_hz);
+                    self.start(now_ns, mode, rate_hz, temp_rate_hz, accel_rate_hz);
                     let down = self.active_mask() & !(1 << port) & !self.interface_mask();
                     self.forward(now_ns, port, down, *wire, trace);
                 }
@@ -542,15 +548,19 @@ impl Cell {
             return; // an advertisement from an older tree
         }
         let changed = self.master != Some(port) || self.hops != offered;
+        let new_epoch = epoch != self.epoch;
         self.master = Some(port);
         self.hops = offered;
         self.sink = sink;
         self.epoch = epoch;
+        if changed || new_epoch {
+            // a new epoch floods the whole network even where the tree stays the same
+            let others = self.active_mask() & !(1 << port);
+            self.advertise(now_ns, others);
+        }
         if changed {
             self.stats.tree_changes += 1;
             self.tree_changed_ns = Some(now_ns);
-            let others = self.active_mask() & !(1 << port);
-            self.advertise(now_ns, others);
             if !self.id_confirmed {
                 // settle, plus a jitter fixed by the serial so that requests do not all arrive at once
                 let due = now_ns + self.cfg.id_settle_ns + self.jitter_ns(self.cfg.id_settle_ns);
@@ -633,16 +643,20 @@ impl Cell {
         self.neighbors_changed(now_ns);
     }
 
-    fn start(&mut self, now_ns: u64, mode: Mode, rate_hz: u16, temp_rate_hz: u8) {
+    fn start(&mut self, now_ns: u64, mode: Mode, rate_hz: u16, temp_rate_hz: u8, accel_rate_hz: u16) {
         self.mode = Some(mode);
         let drift = 1.0 + self.cfg.drift_ppm * 1e-6;
-        let rate = f64::from(rate_hz.max(1));
-        self.sample_period_ns = ((1e9 / rate) * drift).round() as u64;
-        self.temp_period_ns = ((1e9 / f64::from(temp_rate_hz.max(1))) * drift).round() as u64;
+        let period = |hz: f64| ((1e9 / hz.max(1.0)) * drift).round() as u64;
+        self.sample_period_ns = period(f64::from(rate_hz));
+        self.accel_period_ns = if accel_rate_hz == 0 { self.sample_period_ns } else { period(f64::from(accel_rate_hz)) };
+        self.temp_period_ns = period(f64::from(temp_rate_hz));
         // a phase within one period, fixed by the serial number, spreads the cells' samples
-        let phase = (u64::from(self.nvm.serial).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) % self.sample_period_ns;
-        self.next_sample_ns = Some(now_ns + phase);
+        let shortest = self.sample_period_ns.min(self.accel_period_ns);
+        let phase = (u64::from(self.nvm.serial).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) % shortest;
+        self.next_fp_ns = now_ns + phase;
+        self.next_accel_ns = now_ns + phase;
         self.next_temp_ns = now_ns + phase;
+        self.next_sample_ns = Some(now_ns + phase);
     }
 
     fn ticks(&self, now_ns: u64) -> u16 {
@@ -654,14 +668,23 @@ impl Cell {
         if now_ns < due {
             return;
         }
-        self.next_sample_ns = Some(due + self.sample_period_ns);
-        let codes = self.adc.convert(s, &self.nvm.calibration);
-        self.last_codes = codes;
-        self.stats.samples += 1;
+        // which modalities are due (each has its own rate)
+        let fp_fresh = now_ns >= self.next_fp_ns;
+        let accel_fresh = now_ns >= self.next_accel_ns;
         let temp_fresh = now_ns >= self.next_temp_ns;
+        if fp_fresh {
+            self.next_fp_ns += self.sample_period_ns;
+        }
+        if accel_fresh {
+            self.next_accel_ns += self.accel_period_ns;
+        }
         if temp_fresh {
             self.next_temp_ns += self.temp_period_ns;
         }
+        self.next_sample_ns = Some(self.next_fp_ns.min(self.next_accel_ns).min(self.next_temp_ns));
+        let codes = self.adc.convert(s, &self.nvm.calibration);
+        self.last_codes = codes;
+        self.stats.samples += 1;
         if !self.id_confirmed || self.master.is_none() {
             return;
         }
@@ -669,7 +692,9 @@ impl Cell {
         let ticks = self.ticks(now_ns);
         match self.mode {
             Some(Mode::Periodic) => {
-                let fresh = 0b0111 | if temp_fresh { 0b1000 } else { 0 };
+                let fresh = if fp_fresh { 0b0011 } else { 0 }
+                    | if accel_fresh { 0b0100 } else { 0 }
+                    | if temp_fresh { 0b1000 } else { 0 };
                 let body = Body::Sample(SampleBody {
                     ticks,
                     fresh,
@@ -681,7 +706,7 @@ impl Cell {
                 let m = self.master.map_or(0, |m| 1 << m);
                 self.send_own(now_ns, m, id, body);
             }
-            Some(Mode::Events) => {
+            Some(Mode::Events) if fp_fresh => {
                 let force_rho = codes.force.iter().map(|&c| force_normalized(force_from_code(c))).fold(0.0, f64::max);
                 let prox_rho = proximity_from_code(codes.proximity);
                 let m = self.master.map_or(0, |m| 1 << m);
@@ -696,7 +721,7 @@ impl Cell {
                     self.send_own(now_ns, m, id, Body::Event { modality: 1, level, value, ticks });
                 }
             }
-            None => {}
+            _ => {}
         }
     }
 

@@ -183,8 +183,9 @@ pub enum Body {
     Sample(SampleBody),
     /// A tactile level change (001 §5.2): modality 0 force, 1 proximity.
     Event { modality: u8, level: u8, value: u16, ticks: u16 },
-    /// Start streaming (host broadcast).
-    Start { mode: Mode, rate_hz: u16, temp_rate_hz: u8 },
+    /// Start streaming (host broadcast): force and proximity at `rate_hz`, the accelerometer at
+    /// `accel_rate_hz` (0 = same as `rate_hz`), temperature at `temp_rate_hz`.
+    Start { mode: Mode, rate_hz: u16, temp_rate_hz: u8, accel_rate_hz: u16 },
     /// A host broadcast with no effect but load (synchronization / command traffic).
     Sync { host_time_us: u32 },
 }
@@ -333,13 +334,14 @@ impl Packet {
                 p[2..4].copy_from_slice(&value.to_le_bytes());
                 p[4..6].copy_from_slice(&ticks.to_le_bytes());
             }
-            Body::Start { mode, rate_hz, temp_rate_hz } => {
+            Body::Start { mode, rate_hz, temp_rate_hz, accel_rate_hz } => {
                 p[0] = match mode {
                     Mode::Periodic => 0,
                     Mode::Events => 1,
                 };
                 p[1..3].copy_from_slice(&rate_hz.to_le_bytes());
                 p[3] = temp_rate_hz;
+                p[4..6].copy_from_slice(&accel_rate_hz.to_le_bytes());
             }
             Body::Sync { host_time_us } => p[0..4].copy_from_slice(&host_time_us.to_le_bytes()),
         }
@@ -418,7 +420,7 @@ impl Packet {
                     1 => Mode::Events,
                     _ => return Err(DecodeError::Field(kind)),
                 };
-                Body::Start { mode, rate_hz: u16_at(1), temp_rate_hz: p[3] }
+                Body::Start { mode, rate_hz: u16_at(1), temp_rate_hz: p[3], accel_rate_hz: u16_at(4) }
             }
             Kind::Sync => Body::Sync { host_time_us: u32_at(0) },
         };
@@ -460,8 +462,8 @@ mod tests {
                 })),
             (0u8..2, 0u8..5, any::<u16>(), any::<u16>())
                 .prop_map(|(modality, level, value, ticks)| Body::Event { modality, level, value, ticks }),
-            (prop_oneof![Just(Mode::Periodic), Just(Mode::Events)], any::<u16>(), any::<u8>())
-                .prop_map(|(mode, rate_hz, temp_rate_hz)| Body::Start { mode, rate_hz, temp_rate_hz }),
+            (prop_oneof![Just(Mode::Periodic), Just(Mode::Events)], any::<u16>(), any::<u8>(), any::<u16>())
+                .prop_map(|(mode, rate_hz, temp_rate_hz, accel_rate_hz)| Body::Start { mode, rate_hz, temp_rate_hz, accel_rate_hz }),
             any::<u32>().prop_map(|host_time_us| Body::Sync { host_time_us }),
         ]
     }

@@ -125,7 +125,11 @@ impl LinkConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct StreamConfig {
     pub mode: Mode,
+    /// Force and proximity sampling rate (001 Table 1: up to 250 Hz for proximity).
     pub rate_hz: f64,
+    /// Accelerometer rate (up to 1 kHz); unset = the same as `rate_hz`.
+    pub accel_rate_hz: Option<f64>,
+    /// Temperature rate (up to 7 Hz).
     pub temp_rate_hz: f64,
     /// Simulated streaming time after organization.
     pub duration_s: f64,
@@ -135,7 +139,7 @@ pub struct StreamConfig {
 
 impl Default for StreamConfig {
     fn default() -> Self {
-        Self { mode: Mode::Periodic, rate_hz: 250.0, temp_rate_hz: 7.0, duration_s: 1.0, organize_timeout_s: 1.0 }
+        Self { mode: Mode::Periodic, rate_hz: 250.0, accel_rate_hz: None, temp_rate_hz: 7.0, duration_s: 1.0, organize_timeout_s: 1.0 }
     }
 }
 

@@ -14,6 +14,8 @@ pub struct HostConfig {
     pub mode: Mode,
     pub rate_hz: u16,
     pub temp_rate_hz: u8,
+    /// Accelerometer rate (0 = the same as `rate_hz`).
+    pub accel_rate_hz: u16,
     /// Start streaming when the neighbour map has been complete for this long.
     pub start_quiet_ns: u64,
     /// Give up waiting for a complete map (start anyway) after this time.
@@ -32,6 +34,7 @@ impl Default for HostConfig {
             mode: Mode::Periodic,
             rate_hz: 250,
             temp_rate_hz: 7,
+            accel_rate_hz: 0,
             start_quiet_ns: 2_000_000,
             organize_timeout_ns: 1_000_000_000,
             reorg_hold_ns: 1_000_000,
@@ -372,8 +375,9 @@ impl Host {
 
     fn start(&mut self, now_ns: u64) {
         self.started_ns = Some(now_ns);
-        let (mode, rate_hz, temp_rate_hz) = (self.cfg.mode, self.cfg.rate_hz, self.cfg.temp_rate_hz);
-        self.broadcast(now_ns, Body::Start { mode, rate_hz, temp_rate_hz });
+        let (mode, rate_hz, temp_rate_hz, accel_rate_hz) =
+            (self.cfg.mode, self.cfg.rate_hz, self.cfg.temp_rate_hz, self.cfg.accel_rate_hz);
+        self.broadcast(now_ns, Body::Start { mode, rate_hz, temp_rate_hz, accel_rate_hz });
         if self.cfg.sync_rate_hz > 0.0 {
             self.next_sync_ns = Some(now_ns + (1e9 / self.cfg.sync_rate_hz) as u64);
         }

@@ -94,6 +94,11 @@ fn validate(cfg: &NetworkConfig) -> Result<(), ConfigError> {
     if !(s.duration_s.is_finite() && s.duration_s > 0.0 && s.duration_s <= 3600.0) {
         return e("stream.duration_s", format!("must be > 0 and ≤ 3600 s, got {}", s.duration_s));
     }
+    if let Some(a) = s.accel_rate_hz
+        && !(a.is_finite() && (1.0..=1000.0).contains(&a))
+    {
+        return e("stream.accel_rate_hz", format!("must be between 1 and 1000 Hz (BMA250), got {a}"));
+    }
     if !(s.temp_rate_hz.is_finite() && s.temp_rate_hz >= 1.0 && s.temp_rate_hz <= 255.0) {
         return e("stream.temp_rate_hz", format!("must be between 1 and 255 Hz, got {}", s.temp_rate_hz));
     }
@@ -219,7 +224,9 @@ fn measure(sim: &Sim, cfg: &NetworkConfig, seed: u64, start: u64, end: u64, pres
     let deadline_us = 1e6 / rate;
     let deadline_met = organized && !overloaded && worst_case_e2e_us <= deadline_us;
     let streaming_cells = (0..n).filter(|&i| reach[i] && sim.cells[i].mode().is_some()).count();
-    let periodic_equivalent = (streaming_cells as f64 * rate * window_ns * 1e-9).round() as u64;
+    // periodic streaming sends one packet per sampling instant of the fastest modality
+    let packet_rate = rate.max(cfg.stream.accel_rate_hz.unwrap_or(rate));
+    let periodic_equivalent = (streaming_cells as f64 * packet_rate * window_ns * 1e-9).round() as u64;
     let recovery_time_us = if sim.m.recovery_ns.is_empty() {
         None
     } else {

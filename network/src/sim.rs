@@ -33,6 +33,7 @@ enum Ev {
     InterfaceDown(u16),
 }
 
+#[derive(Clone)]
 struct Entry {
     t: u64,
     seq: u64,
@@ -122,6 +123,7 @@ pub fn host_config(cfg: &NetworkConfig) -> HostConfig {
         mode: cfg.stream.mode,
         rate_hz: cfg.stream.rate_hz.round().clamp(1.0, 65_535.0) as u16,
         temp_rate_hz: cfg.stream.temp_rate_hz.round().clamp(1.0, 255.0) as u8,
+        accel_rate_hz: cfg.stream.accel_rate_hz.map_or(0, |r| r.round().clamp(1.0, 65_535.0) as u16),
         organize_timeout_ns: (cfg.stream.organize_timeout_s * 1e9) as u64,
         sync_rate_hz: cfg.load.sync_rate_hz,
         ..HostConfig::default()
@@ -129,6 +131,7 @@ pub fn host_config(cfg: &NetworkConfig) -> HostConfig {
 }
 
 /// The simulated network.
+#[derive(Clone)]
 pub struct Sim {
     pub topo: Topology,
     pub cells: Vec<Cell>,
@@ -339,6 +342,16 @@ impl Sim {
         if self.streaming_since.is_some_and(|s| trace.born_ns >= s) && Self::is_data(wire) {
             self.m.per_hop.record(self.now_ns - trace.hop_start_ns);
         }
+    }
+
+    /// Run until the host starts streaming (the network is organized) or `timeout_ns` passes.
+    pub fn organize(&mut self, timeout_ns: u64) -> Option<u64> {
+        let mut t = self.now_ns;
+        while self.streaming_since.is_none() && t < timeout_ns {
+            t += 1_000_000;
+            self.run_until(t, &mut crate::stimulus::AtRest);
+        }
+        self.streaming_since
     }
 
     /// Process events until simulated time `until_ns` (inclusive) or until nothing is left.

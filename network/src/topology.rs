@@ -112,6 +112,50 @@ impl Topology {
         d
     }
 
+    /// Build from explicit wiring (e.g. a skin mounted on a robot): each cell's site, the cell behind
+    /// each of its ports, and the interface ports. The wiring must be symmetric and use free ports.
+    pub fn from_wiring(
+        patch_names: Vec<String>,
+        sites: Vec<Site>,
+        neighbors: &[[Option<usize>; 4]],
+        interfaces: &[PortAt],
+    ) -> Result<Topology, ConfigError> {
+        if sites.len() != neighbors.len() {
+            return Err(err("skin", "one neighbour list per cell is needed"));
+        }
+        let n = sites.len();
+        let mut peers = vec![[Peer::None; 4]; n];
+        for (c, ns) in neighbors.iter().enumerate() {
+            for (p, nb) in ns.iter().enumerate() {
+                if let Some(j) = *nb {
+                    if j >= n || j == c {
+                        return Err(err(format!("skin.cells[{c}].port{p}"), "wired to a cell that does not exist"));
+                    }
+                    // the far end is the port of j that points back at c
+                    let back = neighbors[j].iter().position(|&x| x == Some(c)).ok_or_else(|| {
+                        err(format!("skin.cells[{c}].port{p}"), format!("cell {j} is not wired back"))
+                    })?;
+                    peers[c][p] = Peer::Cell { cell: j as u32, port: back as u8 };
+                }
+            }
+        }
+        let mut ifs = Vec::new();
+        for (k, at) in interfaces.iter().enumerate() {
+            if at.cell as usize >= n || at.port > 3 {
+                return Err(err(format!("interfaces[{k}]"), "names a cell or port that does not exist"));
+            }
+            if peers[at.cell as usize][at.port as usize] != Peer::None {
+                return Err(err(format!("interfaces[{k}]"), "that port faces another cell; an interface needs a free boundary port"));
+            }
+            peers[at.cell as usize][at.port as usize] = Peer::Interface(k as u16);
+            ifs.push(*at);
+        }
+        if ifs.is_empty() {
+            return Err(err("interfaces", "no interface"));
+        }
+        Ok(Topology { patch_names, sites, peers, interfaces: ifs, faults: Vec::new() })
+    }
+
     /// Build from a configuration; `seed` fixes cell serial numbers and seeded faults.
     pub fn from_config(cfg: &NetworkConfig, seed: u64) -> Result<Topology, ConfigError> {
         if cfg.patches.is_empty() {

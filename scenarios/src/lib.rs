@@ -9,6 +9,7 @@ pub mod cmd;
 pub mod config;
 pub mod error;
 pub mod locate;
+pub mod observe;
 pub mod progress;
 pub mod scenario;
 

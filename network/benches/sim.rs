@@ -1,0 +1,50 @@
+//! Speed of the discrete-event runtime: simulated hop events per wall second, and the real-time
+//! factor of periodic streaming at 250 Hz for 1,000 and 10,000 cells (organization done once in
+//! setup, outside the measurement). Run: `cargo bench -p network --bench sim`.
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use network::config::*;
+use network::stimulus::AtRest;
+
+fn skin(cells: i64) -> NetworkConfig {
+    NetworkConfig {
+        patches: vec![PatchConfig { name: "skin".into(), shape: PatchShape::Compact, rows: None, cols: None, cells: Some(cells), holes: vec![] }],
+        joins: vec![],
+        interfaces: InterfacesConfig { ports: vec![], auto: Some((cells + 63) / 64) },
+        link: LinkConfig::default(),
+        stream: StreamConfig::default(),
+        faults: vec![],
+        load: LoadConfig::default(),
+    }
+}
+
+fn streaming(c: &mut Criterion) {
+    let mut g = c.benchmark_group("stream_250hz");
+    g.sample_size(10);
+    for cells in [1_000i64, 10_000] {
+        let cfg = skin(cells);
+        let topo = network::Topology::from_config(&cfg, 1).expect("valid");
+        let mut base = network::Sim::new(topo, &cfg, 1);
+        base.boot();
+        let start = base.organize(2_000_000_000).expect("organizes");
+        // warm up one sample period so every cell is streaming
+        base.run_until(start + 4_000_000, &mut AtRest);
+        let slice_ns = 20_000_000; // 20 ms of simulated time per iteration
+        g.throughput(Throughput::Elements(slice_ns / 1000)); // simulated µs per iteration
+        g.bench_with_input(BenchmarkId::from_parameter(cells), &cells, |b, _| {
+            b.iter_batched(
+                || base.clone(),
+                |mut sim| {
+                    let t = sim.now_ns();
+                    sim.run_until(t + slice_ns, &mut AtRest);
+                    sim.events_processed()
+                },
+                criterion::BatchSize::LargeInput,
+            )
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, streaming);
+criterion_main!(benches);

@@ -1,0 +1,165 @@
+//! What a run lets the outside see: one stream of timestamped observations that the zenoh bus
+//! publishes and the MCAP recorder writes. The co-simulation produces them in simulated-time order;
+//! `t_ns` is simulated time in nanoseconds.
+//!
+//! Field names are part of the contract: the JSON encoding on the bus and in recordings uses them as
+//! they are here (serde), and the bincode encoding serializes the same structs in field order.
+
+use serde::{Deserialize, Serialize};
+
+/// A raw 20-byte cell packet as it reached an interface.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RawPacket {
+    pub t_ns: u64,
+    pub interface: u16,
+    pub bytes: Vec<u8>,
+}
+
+/// A decoded cell sample (host side), in physical units.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CellSample {
+    pub t_ns: u64,
+    pub cell_id: u16,
+    /// Which values are fresh: bit 0 force, 1 proximity, 2 acceleration, 3 temperature.
+    pub fresh: u8,
+    pub force_n: [f64; 3],
+    /// Normalized proximity reading in [0, 1] (1 = contact).
+    pub proximity: f64,
+    pub accel_mps2: [f64; 3],
+    pub temperature_c: f64,
+}
+
+/// A tactile event (001 §5.2): a level change of force or proximity at one cell.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TactileEvent {
+    pub t_ns: u64,
+    pub cell_id: u16,
+    /// `force` or `proximity`.
+    pub modality: String,
+    /// Level index (0 = none … 4 = pain / close contact) and its name.
+    pub level: u8,
+    pub level_name: String,
+    /// Normalized reading that caused it.
+    pub value: f64,
+}
+
+/// The network topology as the host knows it: per cell ID, the neighbour ID on each port
+/// (0 = none, 65534 = an interface).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TopologySnapshot {
+    pub t_ns: u64,
+    pub epoch: u16,
+    pub organized: bool,
+    pub cells: Vec<CellNeighbors>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CellNeighbors {
+    pub cell_id: u16,
+    pub neighbors: [u16; 4],
+    pub hops: u16,
+    pub interface: u16,
+}
+
+/// A pose: translation in metres, rotation as a unit quaternion (x, y, z, w).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Pose {
+    pub position: [f64; 3],
+    pub orientation: [f64; 4],
+}
+
+impl Pose {
+    pub fn from_isometry(iso: &nalgebra::Isometry3<f64>) -> Self {
+        let t = iso.translation.vector;
+        let q = iso.rotation.coords; // (i, j, k, w)
+        Self { position: [t.x, t.y, t.z], orientation: [q.x, q.y, q.z, q.w] }
+    }
+}
+
+/// Ground truth of the simulated world at one instant.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WorldState {
+    pub t_ns: u64,
+    pub robot: String,
+    /// Joint positions (rad) and velocities (rad/s) in DoF order, with their names.
+    pub joint_names: Vec<String>,
+    pub q_rad: Vec<f64>,
+    pub qd_rad_s: Vec<f64>,
+    /// World pose of every link, with link names (parent frame `world`).
+    pub link_names: Vec<String>,
+    pub link_poses: Vec<Pose>,
+    /// World pose of every cell, by cell index (the co-simulation's index, not the network ID).
+    pub cell_poses: Vec<Pose>,
+    /// Total normal force per cell (N) and proximity distance (m, or null beyond range), ground truth.
+    pub cell_force_n: Vec<f64>,
+    pub cell_proximity_m: Vec<Option<f64>>,
+    /// Objects: name, pose, and shape for drawing.
+    pub objects: Vec<ObjectState>,
+    /// Contacts: link name, point (world, m), force on the robot (N).
+    pub contacts: Vec<ContactState>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ObjectState {
+    pub name: String,
+    pub pose: Pose,
+    /// `box` (size = full extents), `sphere` (size[0] = diameter), `cylinder` (size = [d, d, length]).
+    pub shape: String,
+    pub size_m: [f64; 3],
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ContactState {
+    pub link: String,
+    pub point_m: [f64; 3],
+    pub force_n: [f64; 3],
+}
+
+/// A state change of a controller or a self-organization stage (free-form name and detail).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StateChange {
+    pub t_ns: u64,
+    pub source: String,
+    pub state: String,
+    pub detail: String,
+}
+
+/// One observation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Observation {
+    Packet(RawPacket),
+    Sample(CellSample),
+    Event(TactileEvent),
+    Topology(TopologySnapshot),
+    World(WorldState),
+    State(StateChange),
+}
+
+impl Observation {
+    pub fn t_ns(&self) -> u64 {
+        match self {
+            Observation::Packet(x) => x.t_ns,
+            Observation::Sample(x) => x.t_ns,
+            Observation::Event(x) => x.t_ns,
+            Observation::Topology(x) => x.t_ns,
+            Observation::World(x) => x.t_ns,
+            Observation::State(x) => x.t_ns,
+        }
+    }
+}
+
+/// Where observations go (the bus, the recorder, a test's vector).
+pub trait ObservationSink {
+    fn observe(&mut self, o: &Observation) -> Result<(), crate::CliError>;
+    /// Called once at the end of a run (flush, close).
+    fn finish(&mut self) -> Result<(), crate::CliError> {
+        Ok(())
+    }
+}
+
+impl ObservationSink for Vec<Observation> {
+    fn observe(&mut self, o: &Observation) -> Result<(), crate::CliError> {
+        self.push(o.clone());
+        Ok(())
+    }
+}
