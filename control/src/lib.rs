@@ -2,3 +2,5 @@
 //!
 //! Reaction primitives, touch areas, the trajectory generator, the grasp state machine, virtual
 //! buttons and sliders, and teaching motions by touching.
+
+pub mod teach;
