@@ -61,7 +61,7 @@ impl Default for RelativeThreshold {
     fn default() -> Self {
         Self {
             fraction: 0.1,
-            floor_mps2: 0.03,
+            floor_mps2: 0.05,
         }
     }
 }

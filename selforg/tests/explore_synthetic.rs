@@ -5,7 +5,8 @@
 mod common;
 
 use common::robot::{
-    Robot, SimSettings, hrp2_like_arms, run, torso_head_arms, vertical_first_axis_arm,
+    Robot, SimSettings, hrp2_like_arms, run, sara_like_arm, torso_head_arms,
+    vertical_first_axis_arm,
 };
 use nalgebra::{UnitQuaternion, Vector3};
 use selforg::{
@@ -204,6 +205,38 @@ fn a_relative_threshold_fills_slightly_tilted_columns_cleanly() {
     robot.base = UnitQuaternion::identity();
     let (standing, _) = explore_with(&robot, 4, config);
     assert_eq!(standing.empty_dofs, vec![0]);
+}
+
+#[test]
+fn sara_like_arm_standing_up_needs_the_relative_threshold_and_a_lying_run() {
+    let mut robot = sara_like_arm(2);
+    let truth_am = true_activity(&robot);
+    let truth = true_tree(&robot);
+    assert_eq!(truth.joints.len(), 7);
+    let config = ExplorerConfig {
+        relative_threshold: Some(RelativeThreshold::default()),
+        ..Default::default()
+    };
+    // Standing: DoF 0 is vertical; the other columns are found (DoF 2 only through the tilt
+    // of the incremental run, a change of ≈ 0.1 m/s²).
+    let (standing, _) = explore_with(&robot, 31, config.clone());
+    assert_eq!(standing.empty_dofs, vec![0]);
+    for &id in standing.matrix.cell_ids() {
+        for d in 1..7 {
+            assert_eq!(
+                standing.matrix.get(id, d),
+                truth_am.get(id, d),
+                "cell {id} DoF {d}"
+            );
+        }
+    }
+    // Lying on the side, about an axis parallel to the pitch axes: every axis is horizontal.
+    robot.base = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::FRAC_PI_2);
+    let (lying, _) = explore_with(&robot, 32, config);
+    assert_eq!(lying.matrix, truth_am);
+    let tree = extract_tree(&standing.matrix.or(&lying.matrix).unwrap()).unwrap();
+    assert!(tree.same_structure(&truth), "{tree}");
+    assert_eq!((tree.leaves.len(), tree.limbs.len()), (1, 1));
 }
 
 #[test]

@@ -459,3 +459,41 @@ pub fn hrp2_like_arms(seed: u64) -> Robot {
         base: UnitQuaternion::identity(),
     }
 }
+
+/// A 7-DoF arm in the layout of `sara` (axes z, y, z, y, z, y, z; all joint frames along the
+/// link's z axis), standing straight up at q = 0: DoF 0 is vertical, and so are DoFs 2, 4 and 6
+/// until the pitch DoFs below them tilt the arm. 3 cells on every moving link, 2 on the base.
+pub fn sara_like_arm(seed: u64) -> Robot {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let lengths = [0.2, 0.16, 0.26, 0.16, 0.24, 0.126, 0.08];
+    let mut dofs = Vec::new();
+    let mut cells = cells_on_segment(&mut rng, 1, 2, 0, Vector3::z(), 0.15, 0.08);
+    let mut offset = 0.15;
+    for (d, &len) in lengths.iter().enumerate() {
+        let axis = if d % 2 == 0 {
+            Vector3::z_axis()
+        } else {
+            Vector3::y_axis()
+        };
+        dofs.push(Dof {
+            parent_link: d,
+            origin: Isometry3::translation(0.0, 0.0, offset),
+            axis,
+        });
+        cells.extend(cells_on_segment(
+            &mut rng,
+            10 * (d as u16 + 1),
+            3,
+            d + 1,
+            Vector3::z(),
+            len,
+            0.06,
+        ));
+        offset = len;
+    }
+    Robot {
+        dofs,
+        cells,
+        base: UnitQuaternion::identity(),
+    }
+}
