@@ -4,12 +4,24 @@
 //! arm for comparison, and the touch experiment that compares both.
 
 pub mod error;
+pub mod experiment;
 pub mod geometry;
+pub mod localize;
 pub mod observer;
+pub mod pipeline;
 pub mod sensors;
+pub mod skin;
+pub mod trajectory;
 
 pub use error::IntrinsicError;
+pub use experiment::{Motion, RandomTouches, Report, Touch, random_touches, run_experiment};
+pub use localize::{ContactEstimate, ContactRegion, Localizer, LocalizerConfig};
 pub use observer::{MomentumObserver, ObserverGain, Residual};
+pub use pipeline::{IntrinsicConfig, IntrinsicTouch};
 pub use sensors::{
     ContactSource, IntrinsicSensors, Measurement, SensorConfig, SensorLayout, Wrench,
 };
+pub use skin::{SkinEstimate, SkinModel, SkinSensing};
+pub use trajectory::{ContactTracker, TrackerConfig};
+#[cfg(test)]
+mod tests;

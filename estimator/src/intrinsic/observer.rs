@@ -167,10 +167,10 @@ impl MomentumObserver {
 
     /// Stop averaging and subtract the average from every later residual.
     pub fn end_tare(&mut self) {
-        if let Some((sum, k)) = self.calibration.take() {
-            if k > 0 {
-                self.bias = sum / k as f64;
-            }
+        if let Some((sum, k)) = self.calibration.take()
+            && k > 0
+        {
+            self.bias = sum / k as f64;
         }
     }
 

@@ -247,13 +247,13 @@ impl SensorConfig {
         if !(2..=32).contains(&self.bits) {
             return bad("bits must be in 2..=32");
         }
-        if let Some(r) = &self.joint_range_nm {
-            if r.len() != dof {
-                return bad(&format!(
-                    "joint_range_nm has {} entries, the robot has {dof} DoF",
-                    r.len()
-                ));
-            }
+        if let Some(r) = &self.joint_range_nm
+            && r.len() != dof
+        {
+            return bad(&format!(
+                "joint_range_nm has {} entries, the robot has {dof} DoF",
+                r.len()
+            ));
         }
         let all = [
             self.base_force_range_n,
@@ -319,7 +319,7 @@ impl IntrinsicSensors {
         });
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let o = config.offsets;
-        let mut v3 = |s: f64, rng: &mut ChaCha8Rng| {
+        let v3 = |s: f64, rng: &mut ChaCha8Rng| {
             let n = normal(s);
             Vector3::new(n.sample(rng), n.sample(rng), n.sample(rng))
         };

@@ -1,0 +1,830 @@
+//! The touch experiment: scripted touches on the arm (at rest or moving), sensed intrinsically
+//! (joint torques + base/wrist F/T → observer → localization) and by the skin on the same arm, in
+//! simulated time, with per-touch outcomes and the summary of both methods.
+//!
+//! Timeline: the intrinsic sensors are tared (offsets averaged) from 0.1 s to 0.3 s while nothing
+//! touches the robot; touches start at ≥ 0.35 s. Every touch ramps up and down over `ramp_s`
+//! (raised cosine). A touch is scored over its steady window, from `settle_s` after its start to
+//! `ramp_s` before its end: it is detected when a method reports a contact matched to it in at
+//! least half of the window's samples; its localization and force errors are the means over those
+//! samples; its latency is the time from its start to the first matched report.
+
+use body::Robot;
+use body::builtin::sara::{FtSensorFrames, HOME_Q_RAD};
+use body::dynamics::PointForce;
+use body::skin::SkinLayout;
+use nalgebra::{Isometry3, Point3, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::IntrinsicError;
+use super::geometry::{area, contains, sample_surface};
+use super::pipeline::{IntrinsicConfig, IntrinsicTouch};
+use super::sensors::{IntrinsicSensors, SensorConfig, SensorLayout};
+use super::skin::{SkinModel, SkinSensing, project_on_link};
+use super::trajectory::{ContactTracker, TrackerConfig};
+use crate::touch::TouchFile;
+
+/// One touch (the `--touches-file` format): link, point and force in the base frame at `t0`
+/// (the point is projected onto the link's surface), start time and duration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Touch {
+    pub link: String,
+    pub p: [f64; 3],
+    pub f: [f64; 3],
+    pub t0: f64,
+    pub duration_s: f64,
+}
+
+/// How the robot moves during the experiment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Motion {
+    /// Standing still at `q_rad`.
+    Rest { q_rad: Vec<f64> },
+    /// q_i(t) = q0_i + A_i sin(2π f_i t + φ_i).
+    Sines {
+        q0_rad: Vec<f64>,
+        amplitude_rad: Vec<f64>,
+        frequency_hz: Vec<f64>,
+        phase_rad: Vec<f64>,
+    },
+}
+
+impl Motion {
+    /// `sara` at rest in its home pose.
+    pub fn sara_rest() -> Self {
+        Motion::Rest {
+            q_rad: HOME_Q_RAD.to_vec(),
+        }
+    }
+
+    /// `sara` swinging every joint around its home pose (0.15–0.25 rad, 0.2–0.4 Hz; peak joint
+    /// speed ≈ 0.4 rad/s).
+    pub fn sara_sines() -> Self {
+        Motion::Sines {
+            q0_rad: HOME_Q_RAD.to_vec(),
+            amplitude_rad: vec![0.25, 0.2, 0.25, 0.2, 0.25, 0.2, 0.25],
+            frequency_hz: vec![0.2, 0.25, 0.3, 0.22, 0.35, 0.28, 0.4],
+            phase_rad: vec![0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+        }
+    }
+
+    fn validate(&self, dof: usize) -> Result<(), IntrinsicError> {
+        let lens: Vec<usize> = match self {
+            Motion::Rest { q_rad } => vec![q_rad.len()],
+            Motion::Sines {
+                q0_rad,
+                amplitude_rad,
+                frequency_hz,
+                phase_rad,
+            } => {
+                vec![
+                    q0_rad.len(),
+                    amplitude_rad.len(),
+                    frequency_hz.len(),
+                    phase_rad.len(),
+                ]
+            }
+        };
+        if lens.iter().any(|&l| l != dof) {
+            return Err(IntrinsicError::BadParameter(format!(
+                "motion: every joint vector needs {dof} entries"
+            )));
+        }
+        Ok(())
+    }
+
+    /// (q, q̇, q̈) at time `t_s`.
+    pub fn state(&self, t_s: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        match self {
+            Motion::Rest { q_rad } => (
+                q_rad.clone(),
+                vec![0.0; q_rad.len()],
+                vec![0.0; q_rad.len()],
+            ),
+            Motion::Sines {
+                q0_rad,
+                amplitude_rad,
+                frequency_hz,
+                phase_rad,
+            } => {
+                let n = q0_rad.len();
+                let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+                for i in 0..n {
+                    let w = 2.0 * std::f64::consts::PI * frequency_hz[i];
+                    let a = w * t_s + phase_rad[i];
+                    q[i] = q0_rad[i] + amplitude_rad[i] * a.sin();
+                    qd[i] = amplitude_rad[i] * w * a.cos();
+                    qdd[i] = -amplitude_rad[i] * w * w * a.sin();
+                }
+                (q, qd, qdd)
+            }
+        }
+    }
+}
+
+/// Everything the experiment needs besides the touches.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExperimentConfig {
+    pub sensors: SensorConfig,
+    pub intrinsic: IntrinsicConfig,
+    pub skin: SkinSensing,
+    /// Skin sampling rate (001: 250 Hz cell data).
+    pub skin_rate_hz: f64,
+    pub ramp_s: f64,
+    pub settle_s: f64,
+    pub tracker: TrackerConfig,
+    /// Keep the intrinsic contact estimates as touch trajectories.
+    pub record_trajectories: bool,
+}
+
+impl Default for ExperimentConfig {
+    fn default() -> Self {
+        Self {
+            sensors: SensorConfig::default(),
+            intrinsic: IntrinsicConfig::default(),
+            skin: SkinSensing::default(),
+            skin_rate_hz: 250.0,
+            ramp_s: 0.02,
+            settle_s: 0.2,
+            tracker: TrackerConfig::default(),
+            record_trajectories: false,
+        }
+    }
+}
+
+/// Time before which no touch may start (the tare window ends at 0.3 s).
+pub const FIRST_TOUCH_S: f64 = 0.35;
+const TARE_S: [f64; 2] = [0.1, 0.3];
+/// After a touch ends, reports within this long still count as that touch (not as false reports).
+const TAIL_S: f64 = 0.1;
+
+/// Parameters of random touches (the `--touches N` mode).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RandomTouches {
+    pub count: usize,
+    /// 1: one contact anywhere on the arm; 2: one on the structure and one beyond the wrist at once.
+    pub contacts: usize,
+    pub force_range_n: [f64; 2],
+    pub max_angle_deg: f64,
+    pub duration_s: f64,
+    pub gap_s: f64,
+}
+
+impl RandomTouches {
+    pub fn new(count: usize, contacts: usize) -> Self {
+        Self {
+            count,
+            contacts,
+            force_range_n: [0.3, 30.0],
+            max_angle_deg: 30.0,
+            duration_s: 0.5,
+            gap_s: 0.15,
+        }
+    }
+}
+
+/// Touchable links: (structure, beyond the wrist), links with collision geometry.
+fn touchable(
+    robot: &Robot,
+    frames: &FtSensorFrames,
+) -> Result<(Vec<usize>, Vec<usize>), IntrinsicError> {
+    let layout = SensorLayout::new(robot, frames)?;
+    let (mut s, mut e) = (Vec::new(), Vec::new());
+    for (li, l) in robot.links.iter().enumerate() {
+        if !l.collision.is_empty() && robot.is_ancestor(layout.base_link, li) {
+            if layout.beyond_wrist(li) {
+                e.push(li)
+            } else {
+                s.push(li)
+            }
+        }
+    }
+    Ok((s, e))
+}
+
+fn link_area(robot: &Robot, li: usize) -> f64 {
+    robot.links[li]
+        .collision
+        .iter()
+        .map(|g| area(&g.shape))
+        .sum()
+}
+
+/// Is a world point on link `li`'s surface free (not buried in another link, not under the floor)?
+fn exposed(robot: &Robot, poses: &[Isometry3<f64>], li: usize, p: &Point3<f64>) -> bool {
+    if p.z < 0.02 {
+        return false;
+    }
+    robot.links.iter().enumerate().all(|(lj, l)| {
+        lj == li
+            || l.collision.iter().all(|g| {
+                let frame = poses[lj] * g.origin;
+                !contains(&g.shape, &frame.inverse_transform_point(p), -0.002)
+            })
+    })
+}
+
+fn random_surface_point(
+    robot: &Robot,
+    poses: &[Isometry3<f64>],
+    li: usize,
+    rng: &mut ChaCha8Rng,
+) -> Option<(Point3<f64>, Vector3<f64>)> {
+    let geoms = &robot.links[li].collision;
+    let total = link_area(robot, li);
+    for _ in 0..200 {
+        let mut pick = rng.random_range(0.0..total);
+        let g = geoms
+            .iter()
+            .find(|g| {
+                let a = area(&g.shape);
+                if pick < a {
+                    true
+                } else {
+                    pick -= a;
+                    false
+                }
+            })
+            .unwrap_or(&geoms[0]);
+        let (p, n) = sample_surface(&g.shape, rng);
+        let frame = poses[li] * g.origin;
+        let (pw, nw) = (frame * p, frame.rotation * n);
+        if exposed(robot, poses, li, &pw) {
+            return Some((pw, nw));
+        }
+    }
+    None
+}
+
+fn pick_by_area(robot: &Robot, links: &[usize], rng: &mut ChaCha8Rng) -> usize {
+    let total: f64 = links.iter().map(|&l| link_area(robot, l)).sum();
+    let mut pick = rng.random_range(0.0..total);
+    for &l in links {
+        let a = link_area(robot, l);
+        if pick < a {
+            return l;
+        }
+        pick -= a;
+    }
+    links[links.len() - 1]
+}
+
+/// Random touches anywhere on the arm: points uniform over the exposed surface, force magnitude
+/// log-uniform in the range, direction within `max_angle_deg` of the inward normal.
+pub fn random_touches(
+    robot: &Robot,
+    frames: &FtSensorFrames,
+    motion: &Motion,
+    plan: &RandomTouches,
+    seed: u64,
+) -> Result<Vec<Touch>, IntrinsicError> {
+    if !(1..=2).contains(&plan.contacts) {
+        return Err(IntrinsicError::BadParameter(format!(
+            "contacts must be 1 or 2, not {}",
+            plan.contacts
+        )));
+    }
+    let [lo, hi] = plan.force_range_n;
+    if !(lo > 0.0 && hi >= lo) {
+        return Err(IntrinsicError::BadParameter(
+            "force range must be 0 < low ≤ high".into(),
+        ));
+    }
+    motion.validate(robot.dof())?;
+    let (structure, ee) = touchable(robot, frames)?;
+    if structure.is_empty() || (plan.contacts == 2 && ee.is_empty()) {
+        return Err(IntrinsicError::BadParameter(format!(
+            "robot `{}` has no touchable links for this plan",
+            robot.name
+        )));
+    }
+    let all: Vec<usize> = structure.iter().chain(&ee).copied().collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x07ac_70e5);
+    let mut out = Vec::new();
+    let mut t0 = FIRST_TOUCH_S + 0.05;
+    let cos_max = plan.max_angle_deg.to_radians().cos();
+    while out.len() < plan.count {
+        let (q, _, _) = motion.state(t0);
+        let poses = robot.link_poses(&q);
+        let links = if plan.contacts == 2 {
+            vec![
+                pick_by_area(robot, &structure, &mut rng),
+                pick_by_area(robot, &ee, &mut rng),
+            ]
+        } else {
+            vec![pick_by_area(robot, &all, &mut rng)]
+        };
+        for li in links {
+            if out.len() >= plan.count {
+                break;
+            }
+            let Some((p, n)) = random_surface_point(robot, &poses, li, &mut rng) else {
+                continue;
+            };
+            let mag = (lo.ln() + rng.random_range(0.0..=1.0) * (hi.ln() - lo.ln())).exp();
+            let cos_t = rng.random_range(cos_max..=1.0);
+            let phi = rng.random_range(0.0..2.0 * std::f64::consts::PI);
+            let sin_t = (1.0 - cos_t * cos_t).sqrt();
+            let inward = -n;
+            let u = inward
+                .cross(&if inward.x.abs() < 0.9 {
+                    Vector3::x()
+                } else {
+                    Vector3::y()
+                })
+                .normalize();
+            let v = inward.cross(&u);
+            let dir = inward * cos_t + u * (sin_t * phi.cos()) + v * (sin_t * phi.sin());
+            let f = dir * mag;
+            out.push(Touch {
+                link: robot.links[li].name.clone(),
+                p: [p.x, p.y, p.z],
+                f: [f.x, f.y, f.z],
+                t0,
+                duration_s: plan.duration_s,
+            });
+        }
+        t0 += plan.duration_s + plan.gap_s;
+    }
+    Ok(out)
+}
+
+/// A touch bound to its link: point and force in the link frame (they move with the link).
+#[derive(Debug, Clone)]
+struct Bound {
+    link: usize,
+    point_link: Point3<f64>,
+    force_link: Vector3<f64>,
+    t0: f64,
+    duration_s: f64,
+    magnitude_n: f64,
+    simultaneous: usize,
+}
+
+fn bind(robot: &Robot, motion: &Motion, touches: &[Touch]) -> Result<Vec<Bound>, IntrinsicError> {
+    let mut out = Vec::with_capacity(touches.len());
+    for (i, t) in touches.iter().enumerate() {
+        let link = robot
+            .link_index(&t.link)
+            .ok_or_else(|| IntrinsicError::UnknownLink {
+                robot: robot.name.clone(),
+                link: t.link.clone(),
+            })?;
+        let bad = |what: String| {
+            IntrinsicError::BadParameter(format!("touch {i} (link `{}`): {what}", t.link))
+        };
+        if robot.links[link].collision.is_empty() {
+            return Err(bad("the link has no surface".into()));
+        }
+        if !(t.p.iter().chain(&t.f).all(|x| x.is_finite())
+            && t.t0.is_finite()
+            && t.duration_s.is_finite())
+        {
+            return Err(bad("numbers must be finite".into()));
+        }
+        if t.t0 < FIRST_TOUCH_S {
+            return Err(bad(format!(
+                "t0 = {} s is before {FIRST_TOUCH_S} s (the sensors are tared before)",
+                t.t0
+            )));
+        }
+        if t.duration_s <= 0.1 {
+            return Err(bad(format!(
+                "duration_s = {} s must exceed 0.1 s",
+                t.duration_s
+            )));
+        }
+        let (q, _, _) = motion.state(t.t0);
+        let pose = robot.link_poses(&q)[link];
+        let p = project_on_link(robot, link, &pose, &Point3::from(t.p));
+        let f = Vector3::from(t.f);
+        out.push(Bound {
+            link,
+            point_link: pose.inverse_transform_point(&p),
+            force_link: pose.inverse_transform_vector(&f),
+            t0: t.t0,
+            duration_s: t.duration_s,
+            magnitude_n: f.norm(),
+            simultaneous: touches.iter().filter(|o| o.t0 == t.t0).count(),
+        });
+    }
+    Ok(out)
+}
+
+/// What one method made of one touch.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct MethodOutcome {
+    pub detected: bool,
+    pub loc_err_m: Option<f64>,
+    pub force_err_n: Option<f64>,
+    pub latency_s: Option<f64>,
+    /// Fraction of the window's samples with the right link reported.
+    pub right_link: f64,
+}
+
+/// Both methods on one touch.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TouchOutcome {
+    pub link: String,
+    pub force_n: f64,
+    pub contacts: usize,
+    pub skin: MethodOutcome,
+    pub intrinsic: MethodOutcome,
+}
+
+/// p50 and p95 (nearest rank; null when there is nothing to rank).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Percentiles {
+    pub p50: Option<f64>,
+    pub p95: Option<f64>,
+}
+
+impl Percentiles {
+    pub fn of(values: &[f64]) -> Self {
+        let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+        v.sort_by(f64::total_cmp);
+        let rank = |p: f64| {
+            (!v.is_empty()).then(|| v[((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1])
+        };
+        Self {
+            p50: rank(0.5),
+            p95: rank(0.95),
+        }
+    }
+}
+
+/// Per force bin.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ForceBin {
+    pub lo_n: f64,
+    pub hi_n: Option<f64>,
+    pub touches: usize,
+    pub detection_rate: Option<f64>,
+    pub loc_err_mm: Percentiles,
+}
+
+/// Per number of simultaneous contacts.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ContactsBin {
+    pub contacts: usize,
+    pub touches: usize,
+    pub detection_rate: Option<f64>,
+    pub loc_err_mm: Percentiles,
+}
+
+/// Summary of one method (the `M` of `hexskin localize --json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MethodReport {
+    pub detection_rate: Option<f64>,
+    pub loc_err_mm: Percentiles,
+    pub force_err_n: Percentiles,
+    /// Median latency of the detected touches.
+    pub latency_ms: Option<f64>,
+    pub by_force: Vec<ForceBin>,
+    pub by_contacts: Vec<ContactsBin>,
+}
+
+/// Both methods.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Methods {
+    pub skin: MethodReport,
+    pub intrinsic: MethodReport,
+}
+
+/// The summary of an experiment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    pub touches: usize,
+    pub methods: Methods,
+}
+
+/// Force bin edges of the report (the last bin is open).
+pub const FORCE_BINS_N: [f64; 4] = [0.3, 1.0, 3.0, 10.0];
+
+fn summarize(
+    outcomes: &[TouchOutcome],
+    pick: impl Fn(&TouchOutcome) -> &MethodOutcome,
+) -> MethodReport {
+    let rate = |set: &[&TouchOutcome]| {
+        (!set.is_empty())
+            .then(|| set.iter().filter(|o| pick(o).detected).count() as f64 / set.len() as f64)
+    };
+    let loc = |set: &[&TouchOutcome]| {
+        Percentiles::of(
+            &set.iter()
+                .filter_map(|o| pick(o).loc_err_m.map(|e| e * 1000.0))
+                .collect::<Vec<_>>(),
+        )
+    };
+    let all: Vec<&TouchOutcome> = outcomes.iter().collect();
+    let mut latencies: Vec<f64> = outcomes
+        .iter()
+        .filter_map(|o| pick(o).latency_s.map(|l| l * 1000.0))
+        .collect();
+    latencies.sort_by(f64::total_cmp);
+    let by_force = (0..FORCE_BINS_N.len())
+        .map(|b| {
+            let (lo, hi) = (FORCE_BINS_N[b], FORCE_BINS_N.get(b + 1).copied());
+            let set: Vec<&TouchOutcome> = outcomes
+                .iter()
+                .filter(|o| o.force_n >= lo && hi.is_none_or(|h| o.force_n < h))
+                .collect();
+            ForceBin {
+                lo_n: lo,
+                hi_n: hi,
+                touches: set.len(),
+                detection_rate: rate(&set),
+                loc_err_mm: loc(&set),
+            }
+        })
+        .collect();
+    let mut counts: Vec<usize> = outcomes.iter().map(|o| o.contacts).collect();
+    counts.sort_unstable();
+    counts.dedup();
+    let by_contacts = counts
+        .into_iter()
+        .map(|c| {
+            let set: Vec<&TouchOutcome> = outcomes.iter().filter(|o| o.contacts == c).collect();
+            ContactsBin {
+                contacts: c,
+                touches: set.len(),
+                detection_rate: rate(&set),
+                loc_err_mm: loc(&set),
+            }
+        })
+        .collect();
+    MethodReport {
+        detection_rate: rate(&all),
+        loc_err_mm: loc(&all),
+        force_err_n: Percentiles::of(
+            &outcomes
+                .iter()
+                .filter_map(|o| pick(o).force_err_n)
+                .collect::<Vec<_>>(),
+        ),
+        latency_ms: Percentiles::of(&latencies).p50,
+        by_force,
+        by_contacts,
+    }
+}
+
+/// Everything an experiment produced.
+#[derive(Debug, Clone)]
+pub struct ExperimentResult {
+    pub outcomes: Vec<TouchOutcome>,
+    pub report: Report,
+    /// The intrinsic contact estimates as touch trajectories (when recorded).
+    pub trajectories: Vec<TouchFile>,
+    /// Samples at which the intrinsic method reported a contact while nothing touched the robot.
+    pub intrinsic_false_reports: usize,
+    pub skin_false_reports: usize,
+}
+
+#[derive(Debug, Clone, Default)]
+struct Tally {
+    window: usize,
+    hits: usize,
+    right_link: usize,
+    loc_sum: f64,
+    force_sum: f64,
+    first: Option<f64>,
+}
+
+impl Tally {
+    fn outcome(&self) -> MethodOutcome {
+        let detected = self.window > 0 && 2 * self.hits >= self.window;
+        let mean = |s: f64| (self.hits > 0).then(|| s / self.hits as f64);
+        MethodOutcome {
+            detected,
+            loc_err_m: if detected { mean(self.loc_sum) } else { None },
+            force_err_n: if detected { mean(self.force_sum) } else { None },
+            latency_s: if detected { self.first } else { None },
+            right_link: if self.window > 0 {
+                self.right_link as f64 / self.window as f64
+            } else {
+                0.0
+            },
+        }
+    }
+}
+
+/// An estimate of either method, reduced to what scoring needs.
+struct Est<'a> {
+    link: &'a str,
+    point: Vector3<f64>,
+    force: Vector3<f64>,
+}
+
+/// Match estimates to the active touches (at most two: try every assignment), then tally.
+#[allow(clippy::too_many_arguments)]
+fn score(
+    t: f64,
+    robot: &Robot,
+    active: &[(usize, Vector3<f64>, Vector3<f64>)],
+    ests: &[Est],
+    bound: &[Bound],
+    tallies: &mut [Tally],
+    settle_s: f64,
+    ramp_s: f64,
+) -> usize {
+    if active.is_empty() {
+        return usize::from(!ests.is_empty());
+    }
+    // Greedy by distance (exact for ≤ 2 × 2 when done over all pairs sorted).
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for (ai, (_, p, _)) in active.iter().enumerate() {
+        for (ei, e) in ests.iter().enumerate() {
+            pairs.push(((e.point - p).norm(), ai, ei));
+        }
+    }
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (mut used_a, mut used_e) = (vec![false; active.len()], vec![false; ests.len()]);
+    let mut matched: Vec<Option<usize>> = vec![None; active.len()];
+    for (_, ai, ei) in pairs {
+        if !used_a[ai] && !used_e[ei] {
+            used_a[ai] = true;
+            used_e[ei] = true;
+            matched[ai] = Some(ei);
+        }
+    }
+    for (ai, (ti, p, f)) in active.iter().enumerate() {
+        let b = &bound[*ti];
+        let tally = &mut tallies[*ti];
+        if matched[ai].is_some() && tally.first.is_none() && t <= b.t0 + b.duration_s {
+            tally.first = Some(t - b.t0);
+        }
+        let in_window = t >= b.t0 + settle_s && t <= b.t0 + b.duration_s - ramp_s;
+        if !in_window {
+            continue;
+        }
+        tally.window += 1;
+        if let Some(ei) = matched[ai] {
+            let e = &ests[ei];
+            tally.hits += 1;
+            tally.loc_sum += (e.point - p).norm();
+            tally.force_sum += (e.force - f).norm();
+            if e.link == robot.links[b.link].name {
+                tally.right_link += 1;
+            }
+        }
+    }
+    0
+}
+
+/// Run both methods on the same touches.
+pub fn run_experiment(
+    robot: &Robot,
+    frames: &FtSensorFrames,
+    skin_layout: &SkinLayout,
+    touches: &[Touch],
+    motion: &Motion,
+    config: &ExperimentConfig,
+    seed: u64,
+) -> Result<ExperimentResult, IntrinsicError> {
+    motion.validate(robot.dof())?;
+    if !(config.skin_rate_hz > 0.0 && config.ramp_s > 0.0 && config.settle_s >= config.ramp_s) {
+        return Err(IntrinsicError::BadParameter(
+            "experiment: skin_rate_hz > 0 and settle_s ≥ ramp_s > 0".into(),
+        ));
+    }
+    let bound = bind(robot, motion, touches)?;
+    let layout = SensorLayout::new(robot, frames)?;
+    let mut sensors = IntrinsicSensors::new(layout, config.sensors.clone(), seed)?;
+    let mut intrinsic =
+        IntrinsicTouch::new(robot, frames, config.intrinsic, config.sensors.rate_hz)?;
+    let skin = SkinModel::new(robot, skin_layout, config.skin)?;
+    let mut skin_rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5_c1e);
+    let mut tracker = ContactTracker::new(config.tracker);
+    let dt = config.sensors.dt_s();
+    let skin_every = ((config.sensors.rate_hz / config.skin_rate_hz).round() as usize).max(1);
+    let end_s = bound
+        .iter()
+        .map(|b| b.t0 + b.duration_s)
+        .fold(TARE_S[1], f64::max)
+        + TAIL_S;
+    let steps = (end_s / dt).ceil() as usize;
+    let mut tally_i = vec![Tally::default(); bound.len()];
+    let mut tally_s = vec![Tally::default(); bound.len()];
+    let (mut false_i, mut false_s) = (0, 0);
+    let ramp = |b: &Bound, t: f64| -> f64 {
+        let (a, e) = (t - b.t0, b.t0 + b.duration_s - t);
+        if a < 0.0 || e < 0.0 {
+            0.0
+        } else {
+            let s = a.min(e).min(config.ramp_s) / config.ramp_s;
+            0.5 * (1.0 - (std::f64::consts::PI * s).cos())
+        }
+    };
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        if (t - TARE_S[0]).abs() < 0.5 * dt {
+            intrinsic.observer.begin_tare();
+        }
+        if (t - TARE_S[1]).abs() < 0.5 * dt {
+            intrinsic.observer.end_tare();
+        }
+        let (q, qd, qdd) = motion.state(t);
+        let poses = robot.link_poses(&q);
+        let mut contacts: Vec<PointForce> = Vec::new();
+        // (touch index, world point, full force) of touches in progress.
+        let mut active: Vec<(usize, Vector3<f64>, Vector3<f64>)> = Vec::new();
+        for (ti, b) in bound.iter().enumerate() {
+            let s = ramp(b, t);
+            // A touch stays matchable for a short tail after it ends (the observer's filter decays).
+            if t >= b.t0 && t <= b.t0 + b.duration_s + TAIL_S {
+                let pose = poses[b.link];
+                let p = (pose * b.point_link).coords;
+                let f = pose.rotation * b.force_link;
+                active.push((ti, p, f * s));
+                if s > 0.0 {
+                    contacts.push(PointForce {
+                        link: b.link,
+                        point_m: p,
+                        force_n: f * s,
+                    });
+                }
+            }
+        }
+        let m = sensors.sample(t, &q, &qd, &qdd, &contacts)?;
+        let est = intrinsic.step(&m);
+        if config.record_trajectories {
+            tracker.push(t, &est);
+        }
+        if t > TARE_S[1] {
+            let e: Vec<Est> = est
+                .iter()
+                .map(|e| Est {
+                    link: &e.link,
+                    point: e.point_m,
+                    force: e.force_n,
+                })
+                .collect();
+            false_i += score(
+                t,
+                robot,
+                &active,
+                &e,
+                &bound,
+                &mut tally_i,
+                config.settle_s,
+                config.ramp_s,
+            );
+        }
+        if k % skin_every == 0 {
+            let readings = skin.readings(&poses, &contacts, &mut skin_rng);
+            let sk = skin.localize(&poses, &readings);
+            let e: Vec<Est> = sk
+                .iter()
+                .map(|e| Est {
+                    link: &e.link,
+                    point: e.point_m,
+                    force: e.force_n,
+                })
+                .collect();
+            false_s += score(
+                t,
+                robot,
+                &active,
+                &e,
+                &bound,
+                &mut tally_s,
+                config.settle_s,
+                config.ramp_s,
+            );
+        }
+    }
+    let outcomes: Vec<TouchOutcome> = bound
+        .iter()
+        .enumerate()
+        .map(|(i, b)| TouchOutcome {
+            link: robot.links[b.link].name.clone(),
+            force_n: b.magnitude_n,
+            contacts: b.simultaneous,
+            skin: tally_s[i].outcome(),
+            intrinsic: tally_i[i].outcome(),
+        })
+        .collect();
+    let report = Report {
+        touches: outcomes.len(),
+        methods: Methods {
+            skin: summarize(&outcomes, |o| &o.skin),
+            intrinsic: summarize(&outcomes, |o| &o.intrinsic),
+        },
+    };
+    let trajectories = if config.record_trajectories {
+        tracker.finish()
+    } else {
+        Vec::new()
+    };
+    Ok(ExperimentResult {
+        outcomes,
+        report,
+        trajectories,
+        intrinsic_false_reports: false_i,
+        skin_false_reports: false_s,
+    })
+}
