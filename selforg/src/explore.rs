@@ -346,7 +346,8 @@ impl StructuralExplorer {
     }
 
     /// Next joint velocity command, given the simulated time and the measured joint positions.
-    /// The first call starts the schedule. Returns `None` once the schedule is over.
+    /// The first call starts the schedule (its positions are the reference pose). Returns `None`
+    /// once the schedule is over: the host then commands zero velocity or hands over.
     pub fn poll_command(
         &mut self,
         now_s: f64,

@@ -8,6 +8,26 @@
 //! - [`extract_tree`]: merge, sort, connect → [`KinematicTree`] (§4.2.2–4.2.4).
 //! - [`SmmExplorer`]: sine velocity patterns per pose → [`SensoryMotorMap`] (eq. 5–12).
 //! - [`SensoryMotorMap::decoupled`]: AM ∘ W, suppression, normalization (eq. 13); JSON save/load.
+//!
+//! A host drives an explorer like this (here a one-DoF pitch joint and one cell behind it):
+//!
+//! ```
+//! use nalgebra::Vector3;
+//! use selforg::{ExplorerConfig, StructuralExplorer};
+//!
+//! let mut explorer = StructuralExplorer::new(ExplorerConfig::default(), 1)?;
+//! let (mut t, dt, mut q) = (0.0, 0.005, [0.0]);
+//! while let Some(cmd) = explorer.poll_command(t, &q)? {
+//!     // The cell's accelerometer at rest reads gravity, rotated by the joint.
+//!     let reading = Vector3::new(-q[0].sin(), 0.0, q[0].cos()) * 9.81;
+//!     explorer.handle_sample(t, 7, reading)?;
+//!     q[0] += cmd.velocities_rad_s[0] * dt;
+//!     t += dt;
+//! }
+//! let result = explorer.finish()?;
+//! assert_eq!(result.matrix.get(7, 0), Some(true));
+//! # Ok::<(), selforg::ExploreError>(())
+//! ```
 
 pub mod activity;
 pub mod evaluate;
