@@ -7,9 +7,12 @@ use thiserror::Error;
 /// Errors building or combining activity matrices.
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
 pub enum ActivityError {
-    /// The same cell ID was given twice.
-    #[error("activity matrix: cell {cell_id} appears twice")]
+    /// The same cell ID was given twice (or, when loading, the IDs are not ascending).
+    #[error("activity matrix: cell {cell_id} appears twice or out of ascending order")]
     DuplicateCell { cell_id: u16 },
+    /// A loaded matrix whose entry count is not cells × DoFs.
+    #[error("activity matrix: {found} entries, expected {expected} (cells × DoFs)")]
+    EntryCount { found: usize, expected: usize },
     /// A row does not have one entry per DoF.
     #[error(
         "activity matrix: row of cell {cell_id} has {found} entries, expected {expected} (one per DoF)"
@@ -42,12 +45,43 @@ pub enum ActivityError {
 /// Binary activity matrix AM ∈ {0,1}^{U×D} (001 eq. 4).
 ///
 /// Rows are identified by network cell IDs (any set of `u16`, kept in ascending order), columns
-/// by DoF index `0..dof_count`. The matrix keeps the cell ID ↔ row map.
+/// by DoF index `0..dof_count`. The matrix keeps the cell ID ↔ row map. Deserialization checks
+/// the shape and the ID order.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "RawActivityMatrix")]
 pub struct ActivityMatrix {
     cell_ids: Vec<u16>,
     dof_count: usize,
     entries: Vec<bool>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawActivityMatrix {
+    cell_ids: Vec<u16>,
+    dof_count: usize,
+    entries: Vec<bool>,
+}
+
+impl TryFrom<RawActivityMatrix> for ActivityMatrix {
+    type Error = ActivityError;
+
+    fn try_from(raw: RawActivityMatrix) -> Result<Self, Self::Error> {
+        if let Some(w) = raw.cell_ids.windows(2).find(|w| w[0] >= w[1]) {
+            return Err(ActivityError::DuplicateCell { cell_id: w[1] });
+        }
+        if raw.entries.len() != raw.cell_ids.len() * raw.dof_count {
+            return Err(ActivityError::EntryCount {
+                found: raw.entries.len(),
+                expected: raw.cell_ids.len() * raw.dof_count,
+            });
+        }
+        Ok(Self {
+            cell_ids: raw.cell_ids,
+            dof_count: raw.dof_count,
+            entries: raw.entries,
+        })
+    }
 }
 
 impl ActivityMatrix {
@@ -244,6 +278,18 @@ mod tests {
         );
         let e = ActivityMatrix::from_strings(2, &[(4, "0x")]).unwrap_err();
         assert!(e.to_string().contains("cell 4"), "{e}");
+    }
+
+    #[test]
+    fn json_round_trip_is_validated() {
+        let am = ActivityMatrix::from_strings(2, &[(3, "01"), (1, "10")]).unwrap();
+        let text = serde_json::to_string(&am).unwrap();
+        assert_eq!(serde_json::from_str::<ActivityMatrix>(&text).unwrap(), am);
+        let bad = text.replace("\"dof_count\":2", "\"dof_count\":3");
+        let e = serde_json::from_str::<ActivityMatrix>(&bad).unwrap_err();
+        assert!(e.to_string().contains("expected 6"), "{e}");
+        let bad = text.replace("[1,3]", "[3,1]");
+        assert!(serde_json::from_str::<ActivityMatrix>(&bad).is_err());
     }
 
     #[test]

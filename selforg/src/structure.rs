@@ -99,8 +99,9 @@ pub struct Limb {
 /// The explored kinematic tree (001 §4.2.4).
 ///
 /// Body parts are numbered in the order of the lower triangular form: part 0 is the root and
-/// joint `k` always moves part `k + 1`.
+/// joint `k` always moves part `k + 1`. Deserialization checks that every index is in range.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "RawKinematicTree")]
 pub struct KinematicTree {
     pub body_parts: Vec<BodyPart>,
     pub joints: Vec<Joint>,
@@ -114,6 +115,58 @@ pub struct KinematicTree {
     /// The merged activity matrix in strictly lower triangular form, rows = body parts,
     /// columns = joints (Figure 9).
     pub merged: Vec<Vec<bool>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawKinematicTree {
+    body_parts: Vec<BodyPart>,
+    joints: Vec<Joint>,
+    root: usize,
+    leaves: Vec<usize>,
+    inner: Vec<usize>,
+    limbs: Vec<Limb>,
+    merged: Vec<Vec<bool>>,
+}
+
+impl TryFrom<RawKinematicTree> for KinematicTree {
+    type Error = String;
+
+    fn try_from(r: RawKinematicTree) -> Result<Self, Self::Error> {
+        let s = r.body_parts.len();
+        let part_ok = |p: &usize| *p < s;
+        if s == 0 || r.joints.len() + 1 != s {
+            return Err(format!(
+                "kinematic tree: {s} body parts and {} joints, expected S = J + 1 >= 1",
+                r.joints.len()
+            ));
+        }
+        let joints_ok = r
+            .joints
+            .iter()
+            .all(|j| part_ok(&j.parent_part) && part_ok(&j.child_part));
+        let limbs_ok = r
+            .limbs
+            .iter()
+            .all(|l| l.parts.iter().all(part_ok) && l.joints.iter().all(|k| *k < r.joints.len()));
+        if !part_ok(&r.root)
+            || !joints_ok
+            || !limbs_ok
+            || !r.leaves.iter().all(part_ok)
+            || !r.inner.iter().all(part_ok)
+        {
+            return Err("kinematic tree: a body part or joint index is out of range".into());
+        }
+        Ok(Self {
+            body_parts: r.body_parts,
+            joints: r.joints,
+            root: r.root,
+            leaves: r.leaves,
+            inner: r.inner,
+            limbs: r.limbs,
+            merged: r.merged,
+        })
+    }
 }
 
 /// A joint described by its DoFs and the cells on both sides: independent of numbering, for

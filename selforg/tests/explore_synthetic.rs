@@ -208,7 +208,7 @@ fn a_relative_threshold_fills_slightly_tilted_columns_cleanly() {
 }
 
 #[test]
-fn sara_like_arm_standing_up_needs_the_relative_threshold_and_a_lying_run() {
+fn sara_like_arm_standing_up_is_solved_by_a_lying_run() {
     let mut robot = sara_like_arm(2);
     let truth_am = true_activity(&robot);
     let truth = true_tree(&robot);
@@ -217,8 +217,9 @@ fn sara_like_arm_standing_up_needs_the_relative_threshold_and_a_lying_run() {
         relative_threshold: Some(RelativeThreshold::default()),
         ..Default::default()
     };
-    // Standing: DoF 0 is vertical; the other columns are found (DoF 2 only through the tilt
-    // of the incremental run, a change of ≈ 0.1 m/s²).
+    // Standing: DoF 0 is vertical; the other columns are found, DoF 2 only through the tilt of
+    // the incremental run, a change of ≈ 0.1 m/s² (with the fixed lth its column is partial:
+    // 4–9 of its 15 cells in 5 seeds tried), hence the relative threshold here.
     let (standing, _) = explore_with(&robot, 31, config.clone());
     assert_eq!(standing.empty_dofs, vec![0]);
     for &id in standing.matrix.cell_ids() {

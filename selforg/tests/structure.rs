@@ -94,6 +94,18 @@ fn branching_hand_has_the_palm_as_inner_node_and_four_limbs() {
 }
 
 #[test]
+fn a_tree_survives_json_and_a_broken_one_is_refused() {
+    let tree = extract_tree(&hand().activity()).unwrap();
+    let text = serde_json::to_string(&tree).unwrap();
+    let back: selforg::KinematicTree = serde_json::from_str(&text).unwrap();
+    assert_eq!(back, tree);
+    let broken = text.replacen("\"child_part\":1", "\"child_part\":99", 1);
+    assert_ne!(broken, text);
+    let e = serde_json::from_str::<selforg::KinematicTree>(&broken).unwrap_err();
+    assert!(e.to_string().contains("out of range"), "{e}");
+}
+
+#[test]
 fn a_body_part_without_cells_is_named() {
     // root --0--> X (no cells) --1--> A, X --2--> B.
     let am = ActivityMatrix::from_strings(3, &[(1, "000"), (2, "110"), (3, "101")]).unwrap();
