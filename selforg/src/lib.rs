@@ -52,6 +52,6 @@ pub use progress::{Phase, Progress};
 pub use smm::{MapStage, SMM_FORMAT_VERSION, SensoryMotorMap, SmmError, SmmScores, Tile};
 pub use smm_explore::{NamedPose, PatternConfig, SmmExplorer, SmmResult};
 pub use structure::{
-    BodyPart, CanonicalJoint, Joint, KinematicTree, Limb, StructureError, extract_tree,
+    BodyPart, CanonicalJoint, Joint, KinematicTree, Limb, StructureError, TreeRow, extract_tree,
     is_strictly_lower_triangular,
 };

@@ -441,7 +441,30 @@ fn assemble(
     }
 }
 
+/// One joint as a row of a report: `{joint, dofs, parent, child}`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TreeRow {
+    pub joint: usize,
+    pub dofs: Vec<usize>,
+    pub parent: usize,
+    pub child: usize,
+}
+
 impl KinematicTree {
+    /// The joints as report rows, in joint order.
+    pub fn rows(&self) -> Vec<TreeRow> {
+        self.joints
+            .iter()
+            .enumerate()
+            .map(|(k, j)| TreeRow {
+                joint: k,
+                dofs: j.dofs.clone(),
+                parent: j.parent_part,
+                child: j.child_part,
+            })
+            .collect()
+    }
+
     /// Joints incident to a body part (its parent joint first, if any, then its child joints).
     pub fn joints_of_part(&self, part: usize) -> Vec<usize> {
         let mut out: Vec<usize> = self
