@@ -395,3 +395,10 @@ fn hrp2_like_map_over_four_key_poses_agrees_with_the_jacobian() {
     assert!(scores.entries > 500, "{scores:?}");
     assert!(scores.sign_agreement >= 0.95, "{scores:?}");
 }
+
+#[test]
+fn the_same_seed_gives_the_same_map_bytes() {
+    let (a, ..) = explore_map(SignMethod::EdgeJump);
+    let (b, ..) = explore_map(SignMethod::EdgeJump);
+    assert_eq!(a.to_json(), b.to_json());
+}
