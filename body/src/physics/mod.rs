@@ -66,9 +66,11 @@ struct Probe {
     normal: Vector3<f64>,
 }
 
-/// Per-link lists and bounds for the broad phase.
+/// A cluster of contact points on one link (one skin patch, or one patch of bare-surface probes)
+/// with its bounding sphere in the link frame, for the broad phase.
 #[derive(Debug, Clone, Default)]
 struct LinkSet {
+    link: usize,
     cells: Vec<usize>,
     probes: Vec<Probe>,
     centre: Point3<f64>,
@@ -80,6 +82,40 @@ struct Accum {
     force: Vector3<f64>,
     moment_point: Vector3<f64>,
     weight: f64,
+}
+
+/// A convex part of a body placed in the world, with its bounding sphere (broad phase).
+#[derive(Debug, Clone, Copy)]
+struct PartWorld {
+    pose: Isometry3<f64>,
+    prim: Primitive,
+    centre: Point3<f64>,
+    radius_m: f64,
+}
+
+impl PartWorld {
+    /// Could any point within `radius_m` of `centre` be within the part? (Bounding spheres, then
+    /// the signed distance at the centre: it changes by at most the distance moved.)
+    fn may_reach(&self, centre: &Point3<f64>, radius_m: f64) -> bool {
+        let reach = self.radius_m + radius_m;
+        if (self.centre - centre).norm_squared() > reach * reach {
+            return false;
+        }
+        self.prim
+            .signed_distance(&self.pose.inverse_transform_point(centre))
+            <= radius_m
+    }
+
+    /// Signed distance, or None when the point is outside the bounding sphere (so not inside).
+    fn penetration(&self, p: &Point3<f64>) -> Option<f64> {
+        if (p - self.centre).norm_squared() > self.radius_m * self.radius_m {
+            return None;
+        }
+        let sd = self
+            .prim
+            .signed_distance(&self.pose.inverse_transform_point(p));
+        (sd < 0.0).then_some(-sd)
+    }
 }
 
 /// A finger seen by the proximity sensors.
@@ -114,11 +150,15 @@ pub struct World {
     cell_temp_c: Vec<f64>,
     cell_contact_temp_c: Vec<f64>,
     links: Vec<LinkSet>,
+    link_cells: Vec<Vec<usize>>,
     // scratch, reused every step
     contacts: Vec<Contact>,
     accum: Vec<Accum>,
     touched_links: Vec<usize>,
     fingers: Vec<Finger>,
+    parts: Vec<PartWorld>,
+    body_parts: Vec<std::ops::Range<usize>>,
+    candidates: Vec<usize>,
 }
 
 fn series(a: f64, b: f64) -> f64 {
@@ -230,27 +270,52 @@ impl World {
                     .sum()
             })
             .collect();
-        // Rigid probes on bare surfaces: the default tiling, minus places covered by cells.
-        let mut links = vec![LinkSet::default(); robot.links.len()];
+        // Clusters: one per skin patch, and rigid probes on bare surfaces (the default tiling minus
+        // places covered by cells), one cluster per tiling patch.
+        let mut link_cells = vec![Vec::new(); robot.links.len()];
         for c in 0..nc {
-            links[cell_link[c]].cells.push(c);
+            link_cells[cell_link[c]].push(c);
         }
+        let mut links: Vec<LinkSet> = Vec::new();
+        let mut link_probes: Vec<Vec<Probe>> = vec![Vec::new(); robot.links.len()];
         let tiling = default_skin(&robot)?;
         for t in tiling.cells() {
             let p = t.pose_in_link.translation.vector;
-            let covered = links[t.link]
-                .cells
+            let covered = link_cells[t.link]
                 .iter()
                 .any(|&c| (cell_in_link[c].translation.vector - p).norm() < 0.6 * CELL_PITCH_M);
             if !covered {
                 let normal = t.pose_in_link.rotation * Vector3::z();
-                links[t.link].probes.push(Probe {
+                link_probes[t.link].push(Probe {
                     point: Point3::from(p - normal * MOUNT_HEIGHT_M),
                     normal,
                 });
             }
         }
-        for (li, set) in links.iter_mut().enumerate() {
+        for li in 0..robot.links.len() {
+            let cell_pts: Vec<Point3<f64>> = link_cells[li]
+                .iter()
+                .map(|&c| Point3::from(cell_in_link[c].translation.vector))
+                .collect();
+            for group in cluster_points(&cell_pts) {
+                let cells = group.iter().map(|&i| link_cells[li][i]).collect();
+                links.push(LinkSet {
+                    link: li,
+                    cells,
+                    ..LinkSet::default()
+                });
+            }
+            let probe_pts: Vec<Point3<f64>> = link_probes[li].iter().map(|p| p.point).collect();
+            for group in cluster_points(&probe_pts) {
+                let probes = group.iter().map(|&i| link_probes[li][i]).collect();
+                links.push(LinkSet {
+                    link: li,
+                    probes,
+                    ..LinkSet::default()
+                });
+            }
+        }
+        for set in links.iter_mut() {
             let mut pts: Vec<Point3<f64>> = set
                 .cells
                 .iter()
@@ -264,7 +329,6 @@ impl World {
                 Point3::from(pts.iter().map(|p| p.coords).sum::<Vector3<f64>>() / pts.len() as f64);
             set.centre = centre;
             set.radius_m = pts.iter().map(|p| (p - centre).norm()).fold(0.0, f64::max) + 0.01;
-            let _ = li;
         }
         let ambient = config.ambient_c;
         let cell_temp_c = cell_warmth_c.iter().map(|w| ambient + w).collect();
@@ -289,10 +353,14 @@ impl World {
             cell_temp_c,
             cell_contact_temp_c: vec![f64::NAN; nc],
             links,
+            link_cells,
             contacts: Vec::new(),
             accum: Vec::new(),
             touched_links: Vec::new(),
             fingers: Vec::new(),
+            parts: Vec::new(),
+            body_parts: Vec::new(),
+            candidates: Vec::new(),
             config,
         };
         world.update_kinematics();
@@ -304,10 +372,11 @@ impl World {
     fn check_start_overlap(&self) -> Result<(), BodyError> {
         for b in &self.bodies {
             let bp = b.world_pose();
-            for (li, set) in self.links.iter().enumerate() {
-                if !self.near(li, b, &bp, 0.0) {
+            for (si, set) in self.links.iter().enumerate() {
+                if !self.near(si, b, &bp, 0.0) {
                     continue;
                 }
+                let li = set.link;
                 let lp = &self.poses[li];
                 let mut depth: f64 = 0.0;
                 for &c in &set.cells {
@@ -329,13 +398,13 @@ impl World {
         Ok(())
     }
 
-    /// Could body `b` (at `bp`) be within `margin_m` of link `li`'s skin or probes?
-    fn near(&self, li: usize, b: &Body, bp: &Isometry3<f64>, margin_m: f64) -> bool {
-        let set = &self.links[li];
+    /// Could body `b` (at `bp`) be within `margin_m` of cluster `si`?
+    fn near(&self, si: usize, b: &Body, bp: &Isometry3<f64>, margin_m: f64) -> bool {
+        let set = &self.links[si];
         if set.cells.is_empty() && set.probes.is_empty() {
             return false;
         }
-        let c = self.poses[li] * set.centre;
+        let c = self.poses[set.link] * set.centre;
         (c - Point3::from(bp.translation.vector)).norm()
             <= set.radius_m + b.bound_radius_m + margin_m
     }
@@ -395,8 +464,37 @@ impl World {
         self.step(self.config.step_s, joint_velocity_cmd_rad_s)
     }
 
+    /// Place every body part in the world for the broad phase.
+    fn refresh_parts(&mut self) {
+        self.parts.clear();
+        self.body_parts.clear();
+        for b in &self.bodies {
+            let bp = b.world_pose();
+            let start = self.parts.len();
+            for (pp, prim) in &b.parts {
+                let pose = bp * pp;
+                self.parts.push(PartWorld {
+                    pose,
+                    prim: *prim,
+                    centre: Point3::from(pose.translation.vector),
+                    radius_m: prim.bounding_radius(),
+                });
+            }
+            self.body_parts.push(start..self.parts.len());
+        }
+    }
+
+    /// Deepest penetration of a point into any candidate part (None when outside all).
+    fn penetration(&self, p: &Point3<f64>) -> Option<f64> {
+        self.candidates
+            .iter()
+            .filter_map(|&i| self.parts[i].penetration(p))
+            .reduce(f64::max)
+    }
+
     /// Contact forces on every cell and probe, ground-truth contacts, touches, object motion.
     fn update_contacts(&mut self, dt_s: f64) {
+        self.refresh_parts();
         for f in &mut self.cell_force {
             *f = [0.0; 3];
         }
@@ -410,19 +508,29 @@ impl World {
         let gravity = self.robot.gravity_mps2;
         for bi in 0..self.bodies.len() {
             let b = &self.bodies[bi];
-            let bp = b.world_pose();
             let k_cell = series(b.stiffness_n_per_m, foam);
             let mut on_body = Vector3::zeros();
             let mut k_sum = 0.0;
             self.touched_links.clear();
-            for li in 0..self.links.len() {
-                if !self.near(li, b, &bp, 0.0) {
+            for si in 0..self.links.len() {
+                let set = &self.links[si];
+                if set.cells.is_empty() && set.probes.is_empty() {
                     continue;
                 }
+                let li = set.link;
                 let lp = self.poses[li];
+                let link_centre = lp * set.centre;
+                self.candidates.clear();
+                for pi in self.body_parts[bi].clone() {
+                    if self.parts[pi].may_reach(&link_centre, set.radius_m) {
+                        self.candidates.push(pi);
+                    }
+                }
+                if self.candidates.is_empty() {
+                    continue;
+                }
                 let motion = self.motions[li];
                 let origin = lp.translation.vector;
-                let set = &self.links[li];
                 let add = |p: Point3<f64>, n: Vector3<f64>, f_n: f64, accum: &mut Accum| {
                     let v_rel = motion.point_velocity(&(p.coords - origin)) - b.velocity_mps;
                     let v_t = v_rel - n * n.dot(&v_rel);
@@ -438,9 +546,8 @@ impl World {
                     let n = cw.rotation * Vector3::z();
                     for (s, fp) in self.cell_points[c].iter().enumerate() {
                         let p = cw * fp;
-                        let sd = b.signed_distance(&bp, &p);
-                        if sd < 0.0 {
-                            let f_n = k_cell * (-sd) / 3.0;
+                        if let Some(depth) = self.penetration(&p) {
+                            let f_n = k_cell * depth / 3.0;
                             self.cell_force[c][s] += f_n;
                             k_sum += k_cell / 3.0;
                             add(p, n, f_n, &mut self.accum[li]);
@@ -453,16 +560,15 @@ impl World {
                 }
                 for pr in &set.probes {
                     let p = lp * pr.point;
-                    let sd = b.signed_distance(&bp, &p);
-                    if sd < 0.0 {
+                    if let Some(depth) = self.penetration(&p) {
                         let n = lp.rotation * pr.normal;
-                        let f_n = b.stiffness_n_per_m * (-sd);
+                        let f_n = b.stiffness_n_per_m * depth;
                         k_sum += b.stiffness_n_per_m;
                         add(p, n, f_n, &mut self.accum[li]);
                         any = true;
                     }
                 }
-                if any {
+                if any && !self.touched_links.contains(&li) {
                     self.touched_links.push(li);
                 }
             }
@@ -482,6 +588,7 @@ impl World {
                 self.move_free_body(bi, on_body, k_sum, dt_s, &gravity);
             }
         }
+        self.refresh_parts();
         self.apply_touches();
     }
 
@@ -609,7 +716,7 @@ impl World {
     /// plane and 3 cm of its surface), with the point's in-plane coordinates in the cell frame.
     fn nearest_cell(&self, li: usize, p: &Point3<f64>) -> Option<(usize, f64, f64)> {
         let mut best: Option<(usize, f64, f64, f64)> = None;
-        for &c in &self.links[li].cells {
+        for &c in &self.link_cells[li] {
             let local = self.cell_in_link[c].inverse_transform_point(p);
             let d2 = local.x * local.x + local.y * local.y;
             if local.z.abs() > 0.03 || d2 > (CELL_PITCH_M / 3f64.sqrt()).powi(2) {
@@ -637,19 +744,51 @@ impl World {
         }
     }
 
-    /// The stimuli of every cell now, in global cell order (written into `out`).
+    /// The stimuli of every cell now, in global cell order (written into `out`). Bodies are culled
+    /// per cluster of cells, so this is cheaper than asking cell by cell.
     pub fn cell_stimuli(&self, out: &mut Vec<CellStimulus>) {
+        let blank = CellStimulus {
+            force_n: [0.0; 3],
+            proximity_m: None,
+            proximity_signal: 0.0,
+            accel_mps2: Vector3::zeros(),
+            temperature_c: 0.0,
+        };
         out.clear();
-        out.extend((0..self.cell_link.len()).map(|c| self.cell_stimulus(c)));
+        out.resize(self.cell_link.len(), blank);
+        let mut near: Vec<usize> = Vec::with_capacity(self.parts.len());
+        for set in &self.links {
+            if set.cells.is_empty() {
+                continue;
+            }
+            let centre = self.poses[set.link] * set.centre;
+            near.clear();
+            near.extend(
+                (0..self.parts.len()).filter(|&i| {
+                    self.parts[i].may_reach(&centre, set.radius_m + PROXIMITY_RANGE_M)
+                }),
+            );
+            for &c in &set.cells {
+                out[c] = self.stimulus_with(c, near.iter().map(|&i| &self.parts[i]));
+            }
+        }
     }
 
     /// The stimulus of one cell now.
     pub fn cell_stimulus(&self, c: usize) -> CellStimulus {
+        self.stimulus_with(c, self.parts.iter())
+    }
+
+    fn stimulus_with<'a>(
+        &self,
+        c: usize,
+        parts: impl Iterator<Item = &'a PartWorld>,
+    ) -> CellStimulus {
         let li = self.cell_link[c];
         let cw = &self.cell_world[c];
         let origin = Point3::from(self.poses[li].translation.vector);
         let accel = accelerometer(&self.motions[li], &origin, cw, &self.robot.gravity_mps2);
-        let proximity = self.proximity(c);
+        let proximity = self.proximity(c, parts);
         CellStimulus {
             force_n: self.cell_force[c],
             proximity_m: proximity,
@@ -659,12 +798,11 @@ impl World {
         }
     }
 
-    /// Distance along cell `c`'s normal to the nearest body or finger (None beyond range).
-    fn proximity(&self, c: usize) -> Option<f64> {
+    /// Distance along cell `c`'s normal to the nearest of `parts` or a finger (None beyond range).
+    fn proximity<'a>(&self, c: usize, parts: impl Iterator<Item = &'a PartWorld>) -> Option<f64> {
         let cw = &self.cell_world[c];
         let o = Point3::from(cw.translation.vector);
         let d = cw.rotation * Vector3::z();
-        let li = self.cell_link[c];
         let mut best: Option<f64> = None;
         let mut consider = |t: Option<f64>| {
             if let Some(t) = t {
@@ -673,18 +811,16 @@ impl World {
                 }
             }
         };
-        for b in &self.bodies {
-            let bp = b.world_pose();
-            if !self.near(li, b, &bp, PROXIMITY_RANGE_M) {
-                continue;
-            }
-            // The ray must pass within the bounding sphere.
-            let to_c = bp.translation.vector - o.coords;
+        for part in parts {
+            // The ray must pass within the part's bounding sphere.
+            let to_c = part.centre - o;
             let along = to_c.dot(&d).clamp(0.0, PROXIMITY_RANGE_M);
-            if (to_c - d * along).norm() > b.bound_radius_m {
+            if (to_c - d * along).norm_squared() > part.radius_m * part.radius_m {
                 continue;
             }
-            consider(b.ray_cast(&bp, &o, &d, PROXIMITY_RANGE_M));
+            let lo = part.pose.inverse_transform_point(&o);
+            let ld = part.pose.inverse_transform_vector(&d);
+            consider(part.prim.ray_cast(&lo, &ld, PROXIMITY_RANGE_M));
         }
         for f in &self.fingers {
             let prim = Primitive::Sphere {
@@ -817,4 +953,27 @@ fn link_surface(robot: &Robot, li: usize, p: &Point3<f64>) -> (Point3<f64>, Vect
         }
     }
     best.map(|b| (b.1, b.2)).unwrap_or((*p, Vector3::z()))
+}
+
+/// Radius of the spatial clusters of contact points used by the broad phase.
+const CLUSTER_RADIUS_M: f64 = 0.06;
+
+/// Greedy spatial clusters: each takes the first unassigned point and every unassigned point
+/// within [`CLUSTER_RADIUS_M`] of it (indices into `points`).
+fn cluster_points(points: &[Point3<f64>]) -> Vec<Vec<usize>> {
+    let mut assigned = vec![false; points.len()];
+    let mut groups = Vec::new();
+    for i in 0..points.len() {
+        if assigned[i] {
+            continue;
+        }
+        let group: Vec<usize> = (i..points.len())
+            .filter(|&j| !assigned[j] && (points[j] - points[i]).norm() <= CLUSTER_RADIUS_M)
+            .collect();
+        for &j in &group {
+            assigned[j] = true;
+        }
+        groups.push(group);
+    }
+    groups
 }
