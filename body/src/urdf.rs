@@ -38,10 +38,14 @@ pub fn robot_from_urdf_with_meshes(
     mut mesh: impl FnMut(&str, Vector3<f64>) -> Result<Option<Shape>, BodyError>,
 ) -> Result<Robot, BodyError> {
     let u = urdf_rs::read_from_string(text).map_err(|e| {
-        BodyError::Urdf(format!(
-            "URDF does not parse: {}",
-            first_line(&e.to_string())
-        ))
+        let msg = e.to_string();
+        let msg = first_line(&msg).trim_start_matches("custom: ");
+        let hint = if msg == "No elements found" {
+            " (the XML is malformed or has no <robot> element)"
+        } else {
+            ""
+        };
+        BodyError::Urdf(format!("URDF does not parse: {msg}{hint}"))
     })?;
     let bad = |m: String| BodyError::Urdf(format!("URDF robot `{}`: {m}", u.name));
     if u.links.is_empty() {
@@ -178,7 +182,7 @@ pub fn robot_from_urdf_with_meshes(
                         j.name
                     )));
                 }
-                if !(lim.velocity > 0.0) {
+                if !lim.velocity.is_finite() || lim.velocity <= 0.0 {
                     return Err(bad(format!(
                         "joint `{}`: velocity limit must be > 0 (got {})",
                         j.name, lim.velocity

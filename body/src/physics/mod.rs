@@ -181,9 +181,10 @@ impl World {
             )));
         }
         let sp = &config.skin;
-        if !(sp.foam_stiffness_n_per_m > 0.0)
-            || !(sp.thermal_time_constant_s > 0.0)
-            || !(sp.joint_warmth_length_m > 0.0)
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        if !positive(sp.foam_stiffness_n_per_m)
+            || !positive(sp.thermal_time_constant_s)
+            || !positive(sp.joint_warmth_length_m)
         {
             return Err(BodyError::Invalid(
                 "world skin: foam_stiffness_n_per_m, thermal_time_constant_s and joint_warmth_length_m must be > 0".into(),
@@ -697,8 +698,8 @@ impl World {
             for sp in samples {
                 if let Some((c, x, y)) = self.nearest_cell(li, &sp) {
                     let parts = split_on_sensors(x, y, f_normal / 7.0);
-                    for k in 0..3 {
-                        self.cell_force[c][k] += parts[k];
+                    for (f, part) in self.cell_force[c].iter_mut().zip(parts) {
+                        *f += part;
                     }
                     self.cell_contact_temp_c[c] = FINGER_TEMPERATURE_C;
                 }
@@ -716,7 +717,11 @@ impl World {
     /// plane and 3 cm of its surface), with the point's in-plane coordinates in the cell frame.
     fn nearest_cell(&self, li: usize, p: &Point3<f64>) -> Option<(usize, f64, f64)> {
         let mut best: Option<(usize, f64, f64, f64)> = None;
+        let reach2 = (CELL_PITCH_M / 3f64.sqrt()).powi(2) + 0.03f64.powi(2);
         for &c in &self.link_cells[li] {
+            if (self.cell_in_link[c].translation.vector - p.coords).norm_squared() > reach2 {
+                continue;
+            }
             let local = self.cell_in_link[c].inverse_transform_point(p);
             let d2 = local.x * local.x + local.y * local.y;
             if local.z.abs() > 0.03 || d2 > (CELL_PITCH_M / 3f64.sqrt()).powi(2) {

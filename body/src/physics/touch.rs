@@ -5,6 +5,14 @@ use nalgebra::{Point3, Vector3};
 use crate::BodyError;
 use crate::world::{TouchConfig, TouchKey};
 
+fn positive(v: f64) -> bool {
+    v.is_finite() && v > 0.0
+}
+
+fn non_negative(v: f64) -> bool {
+    v.is_finite() && v >= 0.0
+}
+
 /// A touch ready to run: keys checked, every key with its point.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Touch {
@@ -36,12 +44,12 @@ impl Touch {
         let mut keys = Vec::with_capacity(c.keys.len());
         let mut last: Option<Point3<f64>> = None;
         for (i, k) in c.keys.iter().enumerate() {
-            if i > 0 && !(k.t_s > c.keys[i - 1].t_s) {
+            if i > 0 && k.t_s.partial_cmp(&c.keys[i - 1].t_s) != Some(std::cmp::Ordering::Greater) {
                 return Err(BodyError::Invalid(format!(
                     "{what}: key times must increase (key {i})"
                 )));
             }
-            if !(k.force_n >= 0.0 && k.force_n.is_finite()) || !(k.gap_m >= 0.0) {
+            if !non_negative(k.force_n) || !non_negative(k.gap_m) {
                 return Err(BodyError::Invalid(format!(
                     "{what}: key {i} needs force_n ≥ 0 and gap_m ≥ 0"
                 )));
@@ -58,7 +66,7 @@ impl Touch {
             last = Some(p);
             keys.push((*k, p));
         }
-        if !(c.radius_m > 0.0) || !(c.finger_radius_m > 0.0) {
+        if !positive(c.radius_m) || !positive(c.finger_radius_m) {
             return Err(BodyError::Invalid(format!(
                 "{what}: radius_m and finger_radius_m must be > 0"
             )));
@@ -66,7 +74,7 @@ impl Touch {
         let direction = match c.direction {
             Some(d) => {
                 let v = Vector3::from(d);
-                if !(v.norm() > 1e-9) {
+                if !v.norm().is_finite() || v.norm() <= 1e-9 {
                     return Err(BodyError::Invalid(format!(
                         "{what}: direction must not be zero"
                     )));

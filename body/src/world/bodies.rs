@@ -115,7 +115,7 @@ fn primitive(what: &str, p: &PrimitiveConfig) -> Result<Primitive, BodyError> {
 
 fn check_path(what: &str, path: &[PathPoint]) -> Result<(), BodyError> {
     for w in path.windows(2) {
-        if !(w[1].t_s > w[0].t_s) {
+        if w[1].t_s.partial_cmp(&w[0].t_s) != Some(std::cmp::Ordering::Greater) {
             return Err(BodyError::Invalid(format!(
                 "{what}: path times must increase (t_s {} after {})",
                 w[1].t_s, w[0].t_s
