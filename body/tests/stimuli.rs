@@ -459,3 +459,90 @@ fn same_seed_gives_same_stimuli_and_another_seed_differs() {
         "the human's sway and breathing depend on the seed"
     );
 }
+
+#[test]
+fn a_sweeping_rod_pushes_a_free_box_quasi_statically() {
+    // A 0.5 m rod 0.05 m above the floor turns about the vertical; a 0.1 m box sits on the
+    // floor in its way. The box must slide away (staying on the floor) instead of letting the
+    // rod pass through it, and the contact must show up in the ground truth.
+    let mut robot = common::one_joint_robot(Vector3::z());
+    robot.base_pose = nalgebra::Isometry3::translation(0.0, 0.0, 0.05);
+    let skin = body::skin::default_skin(&robot).unwrap();
+    let config: WorldConfig = toml::from_str(
+        r#"
+        [[objects]]
+        name = "box"
+        shape = { kind = "box", size_m = [0.1, 0.1, 0.1] }
+        pose = { xyz_m = [0.35, 0.12, 0.05] }
+        mass_kg = 0.2
+        friction = 0.3
+        "#,
+    )
+    .unwrap();
+    let mut world = World::new(robot, skin, config, 1).unwrap();
+    let start = world.object_poses()[0].1.translation.vector;
+    let mut max_force: f64 = 0.0;
+    for _ in 0..1500 {
+        world.step(0.001, &[0.5]).unwrap();
+        for c in world.contacts() {
+            max_force = max_force.max(c.force_n.norm());
+        }
+    }
+    let end = world.object_poses()[0].1.translation.vector;
+    // The rod swept 0.75 rad; the box was pushed along +y (and outward), not passed through.
+    assert!(end.y > start.y + 0.1, "box moved from {start} to {end}");
+    assert!((end.z - start.z).abs() < 1e-9, "box left the floor: {end}");
+    assert!(max_force > 0.0, "no contact force seen");
+    // The rod's tip now points past the box's original place, and the box is clear of it.
+    let tip = world.link_poses()[1] * nalgebra::Point3::new(0.35, 0.0, 0.0);
+    assert!(tip.y > start.y, "rod turned to {tip}");
+}
+
+#[test]
+fn temperature_is_warmer_near_joints_and_follows_a_warm_touch() {
+    let probe = hrp2_world(WorldConfig::default(), 1);
+    let mut out = Vec::new();
+    probe.cell_stimuli(&mut out);
+    let skin: Vec<_> = probe.skin().cells().cloned().collect();
+    let link = |c: usize| probe.robot().links[skin[c].link].name.clone();
+    // Forearm cells sit between the elbow and the wrist motors; chest cells near no motor.
+    let chest = out
+        .iter()
+        .enumerate()
+        .filter(|(c, _)| link(*c) == "torso")
+        .map(|(_, s)| s.temperature_c);
+    let forearm = out
+        .iter()
+        .enumerate()
+        .filter(|(c, _)| link(*c) == "l_forearm")
+        .map(|(_, s)| s.temperature_c);
+    let chest_max = chest.fold(f64::MIN, f64::max);
+    let forearm_min = forearm.fold(f64::MAX, f64::min);
+    assert!(
+        forearm_min > chest_max,
+        "forearm {forearm_min} °C vs chest {chest_max} °C"
+    );
+    // A finger (34 °C) resting on chest cell 3 for 5 s warms it towards skin temperature.
+    let p = skin[3].pose_in_link.translation.vector;
+    let config = WorldConfig {
+        touches: vec![touch("torso", Point3::from(p), 1.0)],
+        ..WorldConfig::default()
+    };
+    let mut world = hrp2_world(config, 1);
+    let before = world.cell_stimulus(3).temperature_c;
+    let mut last = before;
+    for _ in 0..5000 {
+        world.step(0.001, &[0.0; 14]).unwrap();
+        let t = world.cell_stimulus(3).temperature_c;
+        assert!(t >= last - 1e-12, "temperature fell while touched");
+        last = t;
+    }
+    assert!(
+        last > before + 5.0 && last < 34.0,
+        "{before} °C -> {last} °C"
+    );
+    assert!(
+        (world.cell_stimulus(20).temperature_c - out[20].temperature_c).abs() < 1e-9,
+        "untouched cells stay"
+    );
+}
