@@ -546,3 +546,61 @@ fn temperature_is_warmer_near_joints_and_follows_a_warm_touch() {
         "untouched cells stay"
     );
 }
+
+#[test]
+fn proximity_sensors_see_the_robots_own_arm_swing_past() {
+    use body::robot::{Geometry, Inertial, Joint, Link, Robot, Shape};
+    use body::skin::{Face, PatchConfig, Region, mount_patches};
+    // A fixed box with one cell facing +y, and a rod turning about z at (0.15, 0, 0) that swings
+    // in front of that cell at q = 3π/4 (closest surface ≈ 0.06 m away along the cell normal).
+    let base = Link {
+        name: "base".into(),
+        inertial: Inertial::massless(),
+        collision: vec![Geometry {
+            origin: nalgebra::Isometry3::identity(),
+            shape: Shape::Box {
+                half_extents_m: Vector3::new(0.05, 0.05, 0.05),
+            },
+        }],
+    };
+    let mut robot = common::one_joint_robot(Vector3::z());
+    robot = Robot::new(
+        "swing",
+        vec![base, robot.links[1].clone()],
+        vec![Joint {
+            origin: nalgebra::Isometry3::translation(0.15, 0.0, 0.0),
+            ..robot.joints[0].clone()
+        }],
+    )
+    .unwrap();
+    let patch = PatchConfig {
+        name: "side".into(),
+        link: "base".into(),
+        geometry: 0,
+        region: Region::Face {
+            face: Face::PosY,
+            rows: 1,
+            cols: 1,
+            center_m: [0.0, 0.0],
+        },
+        max_cells: None,
+        interfaces: vec![],
+    };
+    let skin = mount_patches(&robot, &[patch]).unwrap();
+    let run = |self_proximity: bool| {
+        let mut config = WorldConfig::default();
+        config.skin.self_proximity = self_proximity;
+        let mut world = World::new(robot.clone(), skin.clone(), config, 1).unwrap();
+        world
+            .set_joint_positions(&[3.0 * std::f64::consts::FRAC_PI_4])
+            .unwrap();
+        world.cell_stimulus(0).proximity_m
+    };
+    let seen = run(true).expect("the rod is in range");
+    assert!((0.04..0.09).contains(&seen), "rod seen at {seen} m");
+    assert_eq!(run(false), None);
+    // At q = 0 the rod points away: nothing in range.
+    let mut world = World::new(robot.clone(), skin.clone(), WorldConfig::default(), 1).unwrap();
+    world.step(0.001, &[0.0]).unwrap();
+    assert_eq!(world.cell_stimulus(0).proximity_m, None);
+}

@@ -158,6 +158,13 @@ pub struct World {
     fingers: Vec<Finger>,
     parts: Vec<PartWorld>,
     body_parts: Vec<std::ops::Range<usize>>,
+    // self-proximity: the robot's own (inflated) collision geometry
+    self_part_defs: Vec<(usize, Isometry3<f64>, Primitive)>,
+    self_parts: Vec<PartWorld>,
+    /// `link_blind[a * n + b]`: cells on link a do not see link b (their own link).
+    link_blind: Vec<bool>,
+    /// Self parts a cell does not see because it starts inside or against them.
+    cell_blind_parts: Vec<Vec<usize>>,
     candidates: Vec<usize>,
 }
 
@@ -331,6 +338,24 @@ impl World {
             set.centre = centre;
             set.radius_m = pts.iter().map(|p| (p - centre).norm()).fold(0.0, f64::max) + 0.01;
         }
+        // Self-proximity: the robot's own collision geometry, inflated by the skin height.
+        let mut self_part_defs = Vec::new();
+        if config.skin.self_proximity {
+            for (li, link) in robot.links.iter().enumerate() {
+                for g in &link.collision {
+                    if let Some(prim) = inflated(&g.shape, MOUNT_HEIGHT_M) {
+                        self_part_defs.push((li, g.origin, prim));
+                    }
+                }
+            }
+        }
+        let nl = robot.links.len();
+        let mut link_blind = vec![false; nl * nl];
+        for a in 0..nl {
+            for b in 0..nl {
+                link_blind[a * nl + b] = a == b;
+            }
+        }
         let ambient = config.ambient_c;
         let cell_temp_c = cell_warmth_c.iter().map(|w| ambient + w).collect();
         let mut world = Self {
@@ -361,10 +386,26 @@ impl World {
             fingers: Vec::new(),
             parts: Vec::new(),
             body_parts: Vec::new(),
+            self_part_defs,
+            self_parts: Vec::new(),
+            link_blind,
+            cell_blind_parts: vec![Vec::new(); nc],
             candidates: Vec::new(),
             config,
         };
         world.update_kinematics();
+        for c in 0..nc {
+            let p = Point3::from(world.cell_world[c].translation.vector);
+            let blind: Vec<usize> = (0..world.self_parts.len())
+                .filter(|&i| {
+                    world.self_parts[i]
+                        .prim
+                        .signed_distance(&world.self_parts[i].pose.inverse_transform_point(&p))
+                        < 0.01
+                })
+                .collect();
+            world.cell_blind_parts[c] = blind;
+        }
         world.check_start_overlap()?;
         world.update_contacts(0.0);
         Ok(world)
@@ -412,6 +453,16 @@ impl World {
 
     fn update_kinematics(&mut self) {
         self.robot.link_poses_into(&self.q, &mut self.poses);
+        self.self_parts.clear();
+        for (li, origin, prim) in &self.self_part_defs {
+            let pose = self.poses[*li] * origin;
+            self.self_parts.push(PartWorld {
+                pose,
+                prim: *prim,
+                centre: Point3::from(pose.translation.vector),
+                radius_m: prim.bounding_radius(),
+            });
+        }
         self.robot
             .link_motions_into(&self.poses, &self.qd, &self.qdd, &mut self.motions);
         for c in 0..self.cell_link.len() {
@@ -762,6 +813,7 @@ impl World {
         out.clear();
         out.resize(self.cell_link.len(), blank);
         let mut near: Vec<usize> = Vec::with_capacity(self.parts.len());
+        let mut near_self: Vec<usize> = Vec::with_capacity(self.self_parts.len());
         for set in &self.links {
             if set.cells.is_empty() {
                 continue;
@@ -773,15 +825,34 @@ impl World {
                     self.parts[i].may_reach(&centre, set.radius_m + PROXIMITY_RANGE_M)
                 }),
             );
+            near_self.clear();
+            near_self.extend((0..self.self_parts.len()).filter(|&i| {
+                !self.blind(set.link, i)
+                    && self.self_parts[i].may_reach(&centre, set.radius_m + PROXIMITY_RANGE_M)
+            }));
             for &c in &set.cells {
-                out[c] = self.stimulus_with(c, near.iter().map(|&i| &self.parts[i]));
+                let own = near_self
+                    .iter()
+                    .filter(|i| !self.cell_blind_parts[c].contains(i))
+                    .map(|&i| &self.self_parts[i]);
+                out[c] = self.stimulus_with(c, near.iter().map(|&i| &self.parts[i]).chain(own));
             }
         }
     }
 
     /// The stimulus of one cell now.
     pub fn cell_stimulus(&self, c: usize) -> CellStimulus {
-        self.stimulus_with(c, self.parts.iter())
+        let li = self.cell_link[c];
+        let own = (0..self.self_parts.len())
+            .filter(|&i| !self.blind(li, i) && !self.cell_blind_parts[c].contains(&i))
+            .map(|i| &self.self_parts[i]);
+        self.stimulus_with(c, self.parts.iter().chain(own))
+    }
+
+    /// Do cells on link `li` ignore self part `i` (a part of their own link)?
+    fn blind(&self, li: usize, i: usize) -> bool {
+        let n = self.robot.links.len();
+        self.link_blind[li * n + self.self_part_defs[i].0]
     }
 
     fn stimulus_with<'a>(
@@ -981,4 +1052,26 @@ fn cluster_points(points: &[Point3<f64>]) -> Vec<Vec<usize>> {
         groups.push(group);
     }
     groups
+}
+
+/// A collision shape grown by `h` (None for meshes): what the proximity sensors of other body
+/// parts see of a link covered by skin.
+fn inflated(shape: &Shape, h: f64) -> Option<Primitive> {
+    Some(match *shape {
+        Shape::Box { half_extents_m } => Primitive::Box {
+            half_extents_m: half_extents_m.add_scalar(h),
+        },
+        Shape::Cylinder { radius_m, length_m } => Primitive::Cylinder {
+            radius_m: radius_m + h,
+            half_length_m: length_m / 2.0 + h,
+        },
+        Shape::Capsule { radius_m, length_m } => Primitive::Capsule {
+            radius_m: radius_m + h,
+            half_length_m: length_m / 2.0,
+        },
+        Shape::Sphere { radius_m } => Primitive::Sphere {
+            radius_m: radius_m + h,
+        },
+        Shape::Mesh { .. } => return None,
+    })
 }

@@ -272,6 +272,14 @@ pub struct SkinPhysicsConfig {
     /// Time constant with which a cell's temperature follows its surroundings.
     #[serde(default = "thermal_tau")]
     pub thermal_time_constant_s: f64,
+    /// Proximity sensors also see the robot's own body parts (except their own link, and parts a
+    /// cell starts inside or within 1 cm of, such as a neighbour overlapping at a joint).
+    #[serde(default = "yes")]
+    pub self_proximity: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Default for SkinPhysicsConfig {
@@ -281,6 +289,7 @@ impl Default for SkinPhysicsConfig {
             joint_warmth_c: warmth(),
             joint_warmth_length_m: warmth_len(),
             thermal_time_constant_s: thermal_tau(),
+            self_proximity: true,
         }
     }
 }
