@@ -604,3 +604,79 @@ fn proximity_sensors_see_the_robots_own_arm_swing_past() {
     world.step(0.001, &[0.0]).unwrap();
     assert_eq!(world.cell_stimulus(0).proximity_m, None);
 }
+
+#[test]
+fn a_moving_touch_slides_its_load_from_cell_to_cell() {
+    let robot = builtin("hrp2-upper").unwrap();
+    let skin = mount_skin(&robot, &hrp2_skin_config()).unwrap();
+    // Chest cells 0 and 6 lie on the same row, 6 pitches apart.
+    let at = |c: usize| skin.cells().nth(c).unwrap().pose_in_link.translation.vector;
+    let (a, b) = (at(0), at(6));
+    let config = WorldConfig {
+        touches: vec![TouchConfig {
+            name: Some("stroke".into()),
+            link: "torso".into(),
+            keys: vec![
+                TouchKey {
+                    t_s: 0.0,
+                    force_n: 3.0,
+                    point_m: Some([a.x, a.y, a.z]),
+                    gap_m: 0.0,
+                },
+                TouchKey {
+                    t_s: 0.6,
+                    force_n: 3.0,
+                    point_m: Some([b.x, b.y, b.z]),
+                    gap_m: 0.0,
+                },
+            ],
+            radius_m: 0.006,
+            finger_radius_m: 0.008,
+            direction: None,
+        }],
+        ..WorldConfig::default()
+    };
+    let mut world = World::new(robot, skin, config, 1).unwrap();
+    let mut loaded_order = Vec::new();
+    // Steps up to t = 0.599 s (the touch ends after its last key).
+    for _ in 0..599 {
+        world.step(0.001, &[0.0; 14]).unwrap();
+        let mut out = Vec::new();
+        world.cell_stimuli(&mut out);
+        let sum: f64 = out.iter().map(total).sum();
+        assert!(
+            (sum - 3.0).abs() < 1e-9,
+            "the stroke stays on the skin: {sum} N"
+        );
+        let top = (0..out.len())
+            .max_by(|&i, &j| total(&out[i]).total_cmp(&total(&out[j])))
+            .unwrap();
+        if loaded_order.last() != Some(&top) {
+            loaded_order.push(top);
+        }
+    }
+    assert_eq!(
+        loaded_order,
+        vec![0, 1, 2, 3, 4, 5, 6],
+        "the load moves cell by cell along the row"
+    );
+}
+
+#[test]
+fn a_lying_robot_at_rest_reads_gravity_along_its_new_frame() {
+    let mut world = hrp2_world(WorldConfig::default(), 1);
+    // Lie the torso on its back: rotate the base by −90° about y (the chest now faces up).
+    let lying = nalgebra::Isometry3::from_parts(
+        nalgebra::Translation3::new(0.0, 0.0, 0.4),
+        nalgebra::UnitQuaternion::from_euler_angles(0.0, -std::f64::consts::FRAC_PI_2, 0.0),
+    );
+    world.set_base_pose(lying);
+    world.step(0.001, &[0.0; 14]).unwrap();
+    let s = world.cell_stimulus(3);
+    // Chest cells' normals (z) now point up: the whole 1 g lies on the cell z axis.
+    assert!(
+        (s.accel_mps2 - Vector3::new(0.0, 0.0, G)).norm() < 1e-9,
+        "{}",
+        s.accel_mps2
+    );
+}

@@ -165,6 +165,8 @@ pub struct World {
     link_blind: Vec<bool>,
     /// Self parts a cell does not see because it starts inside or against them.
     cell_blind_parts: Vec<Vec<usize>>,
+    /// Reused lists of parts near a cluster (so reading stimuli does not allocate).
+    stimuli_scratch: std::cell::RefCell<(Vec<usize>, Vec<usize>)>,
     candidates: Vec<usize>,
 }
 
@@ -390,6 +392,7 @@ impl World {
             self_parts: Vec::new(),
             link_blind,
             cell_blind_parts: vec![Vec::new(); nc],
+            stimuli_scratch: std::cell::RefCell::new((Vec::new(), Vec::new())),
             candidates: Vec::new(),
             config,
         };
@@ -812,8 +815,8 @@ impl World {
         };
         out.clear();
         out.resize(self.cell_link.len(), blank);
-        let mut near: Vec<usize> = Vec::with_capacity(self.parts.len());
-        let mut near_self: Vec<usize> = Vec::with_capacity(self.self_parts.len());
+        let mut scratch = self.stimuli_scratch.borrow_mut();
+        let (near, near_self) = &mut *scratch;
         for set in &self.links {
             if set.cells.is_empty() {
                 continue;
