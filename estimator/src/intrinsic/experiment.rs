@@ -685,6 +685,31 @@ pub fn run_experiment(
     config: &ExperimentConfig,
     seed: u64,
 ) -> Result<ExperimentResult, IntrinsicError> {
+    run_experiment_with_progress(
+        robot,
+        frames,
+        skin_layout,
+        touches,
+        motion,
+        config,
+        seed,
+        &mut |_, _| {},
+    )
+}
+
+/// [`run_experiment`], calling `progress(done, total)` with simulated steps every 0.1 s of
+/// simulated time.
+#[allow(clippy::too_many_arguments)]
+pub fn run_experiment_with_progress(
+    robot: &Robot,
+    frames: &FtSensorFrames,
+    skin_layout: &SkinLayout,
+    touches: &[Touch],
+    motion: &Motion,
+    config: &ExperimentConfig,
+    seed: u64,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<ExperimentResult, IntrinsicError> {
     motion.validate(robot.dof())?;
     if !(config.skin_rate_hz > 0.0 && config.ramp_s > 0.0 && config.settle_s >= config.ramp_s) {
         return Err(IntrinsicError::BadParameter(
@@ -719,8 +744,12 @@ pub fn run_experiment(
             0.5 * (1.0 - (std::f64::consts::PI * s).cos())
         }
     };
+    let progress_every = ((0.1 / dt) as usize).max(1);
     for k in 0..steps {
         let t = k as f64 * dt;
+        if k % progress_every == 0 {
+            progress(k, steps);
+        }
         if (t - TARE_S[0]).abs() < 0.5 * dt {
             intrinsic.observer.begin_tare();
         }
