@@ -38,6 +38,8 @@ struct Cli {
 enum Command {
     /// Build, self-organize and load a skin network.
     Topology(cmd::topology::Args),
+    /// Print what arrives on the zenoh bus, one line per sample.
+    Watch(cmd::watch::Args),
 }
 
 /// Parse the process arguments, run, print; returns the exit code.
@@ -72,5 +74,6 @@ pub fn main() -> i32 {
 fn dispatch(cli: &Cli) -> Result<Output, CliError> {
     match &cli.command {
         Command::Topology(a) => cmd::topology::run(a, &cli.common),
+        Command::Watch(a) => cmd::watch::run(a, &cli.common),
     }
 }

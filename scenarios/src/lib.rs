@@ -4,6 +4,7 @@
 //! Each subcommand lives in `cmd/<name>.rs` and exposes `Args` (clap) and
 //! `run(&Args, &Common) -> Result<Output, CliError>`; `cli` parses, dispatches and prints.
 
+pub mod bus;
 pub mod cli;
 pub mod cmd;
 pub mod config;
