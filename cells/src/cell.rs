@@ -79,6 +79,12 @@ pub struct CellConfig {
     pub probe_interval_ns: u64,
     /// Quiet time of the tree before asking for an ID.
     pub id_settle_ns: u64,
+    /// Spread of ID requests after the settle time (a serial-derived delay in [0, jitter)), so the
+    /// requests of a whole patch do not arrive at the interface cell at once.
+    pub id_jitter_ns: u64,
+    /// Until streaming starts, repeat the neighbour report this often (a lost report would
+    /// otherwise leave the host's map incomplete for ever).
+    pub report_refresh_ns: u64,
     /// Time before an unanswered ID request is repeated.
     pub id_retry_ns: u64,
     /// Longest wait for neighbours' IDs before reporting the neighbour list anyway.
@@ -94,11 +100,13 @@ impl Default for CellConfig {
         Self {
             airtime_ns: 50_000,
             processing_ns: 25_000,
-            queue_capacity: 8,
+            queue_capacity: 32,
             drift_ppm: 0.0,
             probes: 3,
             probe_interval_ns: 200_000,
             id_settle_ns: 1_000_000,
+            id_jitter_ns: 4_000_000,
+            report_refresh_ns: 50_000_000,
             id_retry_ns: 10_000_000,
             report_wait_ns: 5_000_000,
             report_debounce_ns: 300_000,
@@ -180,6 +188,9 @@ pub struct Cell {
     id_request_due_ns: Option<u64>,
     report_due_ns: Option<u64>,
     report_deadline_ns: Option<u64>,
+    refresh_due_ns: Option<u64>,
+    link_lost_pending: bool,
+    lost_retry_due_ns: Option<u64>,
     reported: Option<([u16; PORTS], u16, Option<u8>)>,
     probes_left: u8,
     probe_due_ns: Option<u64>,
@@ -222,6 +233,9 @@ impl Cell {
             id_request_due_ns: None,
             report_due_ns: None,
             report_deadline_ns: None,
+            refresh_due_ns: None,
+            link_lost_pending: false,
+            lost_retry_due_ns: None,
             reported: None,
             probes_left: 0,
             probe_due_ns: None,
@@ -324,7 +338,7 @@ impl Cell {
             return None;
         }
         let engine = self.sched.next_eligible_ns().map(|t| t.max(self.busy_until_ns));
-        [engine, self.probe_due_ns, self.id_request_due_ns, self.report_due_ns, self.report_deadline_ns]
+        [engine, self.probe_due_ns, self.id_request_due_ns, self.report_due_ns, self.report_deadline_ns, self.refresh_due_ns, self.lost_retry_due_ns]
             .into_iter()
             .flatten()
             .min()
@@ -558,12 +572,25 @@ impl Cell {
             let others = self.active_mask() & !(1 << port);
             self.advertise(now_ns, others);
         }
+        if new_epoch {
+            // the host has re-organized: our link-lost flag has been heard
+            self.link_lost_pending = false;
+            self.lost_retry_due_ns = None;
+        }
+        if new_epoch && self.id_confirmed {
+            // a re-organization: reports sent while the old trees were broken may have been lost,
+            // so every cell tells the host its neighbours again
+            self.reported = None;
+            // spread over 10 ms: every cell of the network reports at once otherwise
+            let due = now_ns + self.cfg.report_debounce_ns + self.jitter_ns(10_000_000);
+            self.report_due_ns = Some(self.report_due_ns.map_or(due, |d| d.min(due)));
+        }
         if changed {
             self.stats.tree_changes += 1;
             self.tree_changed_ns = Some(now_ns);
             if !self.id_confirmed {
                 // settle, plus a jitter fixed by the serial so that requests do not all arrive at once
-                let due = now_ns + self.cfg.id_settle_ns + self.jitter_ns(self.cfg.id_settle_ns);
+                let due = now_ns + self.cfg.id_settle_ns + self.jitter_ns(self.cfg.id_jitter_ns);
                 self.id_request_due_ns = Some(due);
             } else {
                 self.neighbors_changed(now_ns);
@@ -616,11 +643,22 @@ impl Cell {
             };
         }
         let key = (neighbors, self.hops, self.master);
-        if self.reported == Some(key) {
+        let refresh = self.mode.is_none() && self.refresh_due_ns.is_some_and(|t| now_ns >= t);
+        let lost_retry = self.link_lost_pending && self.lost_retry_due_ns.is_some_and(|t| now_ns >= t);
+        if self.reported == Some(key) && !refresh && !lost_retry {
             return;
         }
+        if self.link_lost_pending {
+            // repeat until the host answers with a new epoch
+            self.lost_retry_due_ns = Some(now_ns + 20_000_000 + self.jitter_ns(5_000_000));
+        }
         self.reported = Some(key);
-        let body = Body::NeighborReport { neighbors, hops: self.hops, master: m, serial: self.nvm.serial };
+        self.refresh_due_ns = self
+            .mode
+            .is_none()
+            .then(|| now_ns + self.cfg.report_refresh_ns + self.jitter_ns(self.cfg.report_refresh_ns / 4));
+        let link_lost = self.link_lost_pending;
+        let body = Body::NeighborReport { neighbors, hops: self.hops, master: m, serial: self.nvm.serial, link_lost };
         let id = self.nvm.id;
         self.send_own(now_ns, 1 << m, id, body);
     }
@@ -632,6 +670,9 @@ impl Cell {
         }
         self.ports[p] = PortState::Down;
         self.neighbor_ids[p] = ID_NONE;
+        if self.id_confirmed {
+            self.link_lost_pending = true;
+        }
         self.stats.purged += self.sched.purge_port(port) as u64;
         if self.master == Some(port) {
             // detached: wait for a new tree epoch from the host (the cell on the other side reports)
@@ -645,6 +686,7 @@ impl Cell {
 
     fn start(&mut self, now_ns: u64, mode: Mode, rate_hz: u16, temp_rate_hz: u8, accel_rate_hz: u16) {
         self.mode = Some(mode);
+        self.refresh_due_ns = None;
         let drift = 1.0 + self.cfg.drift_ppm * 1e-6;
         let period = |hz: f64| ((1e9 / hz.max(1.0)) * drift).round() as u64;
         self.sample_period_ns = period(f64::from(rate_hz));
@@ -681,7 +723,9 @@ impl Cell {
         if temp_fresh {
             self.next_temp_ns += self.temp_period_ns;
         }
-        self.next_sample_ns = Some(self.next_fp_ns.min(self.next_accel_ns).min(self.next_temp_ns));
+        // packets go out at the instants of the fast modalities; temperature rides along in the first
+        // packet after it is due rather than causing packets of its own
+        self.next_sample_ns = Some(self.next_fp_ns.min(self.next_accel_ns));
         let codes = self.adc.convert(s, &self.nvm.calibration);
         self.last_codes = codes;
         self.stats.samples += 1;
@@ -690,8 +734,14 @@ impl Cell {
         }
         let id = self.nvm.id;
         let ticks = self.ticks(now_ns);
-        match self.mode {
-            Some(Mode::Periodic) => {
+        let (periodic, events) = match self.mode {
+            Some(Mode::Periodic) => (true, false),
+            Some(Mode::Events) => (false, true),
+            Some(Mode::Both) => (true, true),
+            None => (false, false),
+        };
+        {
+            if periodic {
                 let fresh = if fp_fresh { 0b0011 } else { 0 }
                     | if accel_fresh { 0b0100 } else { 0 }
                     | if temp_fresh { 0b1000 } else { 0 };
@@ -706,7 +756,7 @@ impl Cell {
                 let m = self.master.map_or(0, |m| 1 << m);
                 self.send_own(now_ns, m, id, body);
             }
-            Some(Mode::Events) if fp_fresh => {
+            if events && fp_fresh {
                 let force_rho = codes.force.iter().map(|&c| force_normalized(force_from_code(c))).fold(0.0, f64::max);
                 let prox_rho = proximity_from_code(codes.proximity);
                 let m = self.master.map_or(0, |m| 1 << m);
@@ -721,7 +771,6 @@ impl Cell {
                     self.send_own(now_ns, m, id, Body::Event { modality: 1, level, value, ticks });
                 }
             }
-            _ => {}
         }
     }
 
@@ -764,6 +813,9 @@ impl Cell {
         {
             // waiting for neighbours' IDs: look again at the deadline
             self.report_due_ns = self.report_deadline_ns;
+        }
+        if self.refresh_due_ns.is_some_and(|t| now_ns >= t) || self.lost_retry_due_ns.is_some_and(|t| now_ns >= t) {
+            self.send_report(now_ns);
         }
     }
 

@@ -83,6 +83,8 @@ pub enum Mode {
     Periodic,
     /// Packets only when a tactile level changes (001 §5.2).
     Events,
+    /// Periodic samples and tactile events.
+    Both,
 }
 
 /// A source route: the ports a packet took, from the interface inwards (2 bits per hop).
@@ -178,8 +180,9 @@ pub enum Body {
     IdAssign { serial: u32, route: Route },
     /// Tell neighbours our ID (phase 4).
     Hello,
-    /// Neighbour IDs per port, sent to the host (phase 4).
-    NeighborReport { neighbors: [u16; 4], hops: u16, master: u8, serial: u32 },
+    /// Neighbour IDs per port, sent to the host (phase 4). `link_lost` stays set from a broken link
+    /// until the host answers with a new tree epoch (it asks the host to re-organize).
+    NeighborReport { neighbors: [u16; 4], hops: u16, master: u8, serial: u32, link_lost: bool },
     Sample(SampleBody),
     /// A tactile level change (001 §5.2): modality 0 force, 1 proximity.
     Event { modality: u8, level: u8, value: u16, ticks: u16 },
@@ -307,12 +310,12 @@ impl Packet {
                 p[4] = route.len;
                 p[5..15].copy_from_slice(&route.hops);
             }
-            Body::NeighborReport { neighbors, hops, master, serial } => {
+            Body::NeighborReport { neighbors, hops, master, serial, link_lost } => {
                 for (i, n) in neighbors.iter().enumerate() {
                     p[2 * i..2 * i + 2].copy_from_slice(&n.to_le_bytes());
                 }
                 p[8..10].copy_from_slice(&hops.to_le_bytes());
-                p[10] = master;
+                p[10] = (master & 0x07) | if link_lost { 0x80 } else { 0 };
                 p[11..15].copy_from_slice(&serial.to_le_bytes());
             }
             Body::Sample(s) => {
@@ -338,6 +341,7 @@ impl Packet {
                 p[0] = match mode {
                     Mode::Periodic => 0,
                     Mode::Events => 1,
+                    Mode::Both => 2,
                 };
                 p[1..3].copy_from_slice(&rate_hz.to_le_bytes());
                 p[3] = temp_rate_hz;
@@ -387,14 +391,15 @@ impl Packet {
                 }
             }
             Kind::NeighborReport => {
-                if p[10] > 4 {
+                if p[10] & 0x7F > 4 {
                     return Err(DecodeError::Field(kind));
                 }
                 Body::NeighborReport {
                     neighbors: [u16_at(0), u16_at(2), u16_at(4), u16_at(6)],
                     hops: u16_at(8),
-                    master: p[10],
+                    master: p[10] & 0x7F,
                     serial: u32_at(11),
+                    link_lost: p[10] & 0x80 != 0,
                 }
             }
             Kind::Sample => {
@@ -418,6 +423,7 @@ impl Packet {
                 let mode = match p[0] {
                     0 => Mode::Periodic,
                     1 => Mode::Events,
+                    2 => Mode::Both,
                     _ => return Err(DecodeError::Field(kind)),
                 };
                 Body::Start { mode, rate_hz: u16_at(1), temp_rate_hz: p[3], accel_rate_hz: u16_at(4) }
@@ -453,8 +459,8 @@ mod tests {
             Just(Body::Hello),
             (any::<u32>(), arb_route()).prop_map(|(serial, route)| Body::IdRequest { serial, route }),
             (any::<u32>(), arb_route()).prop_map(|(serial, route)| Body::IdAssign { serial, route }),
-            (any::<[u16; 4]>(), any::<u16>(), 0u8..=4, any::<u32>())
-                .prop_map(|(neighbors, hops, master, serial)| Body::NeighborReport { neighbors, hops, master, serial }),
+            (any::<[u16; 4]>(), any::<u16>(), 0u8..=4, any::<u32>(), any::<bool>())
+                .prop_map(|(neighbors, hops, master, serial, link_lost)| Body::NeighborReport { neighbors, hops, master, serial, link_lost }),
             (any::<u16>(), 0u8..16, [0u16..4096, 0u16..4096, 0u16..4096], any::<u16>(),
              [-512i16..512, -512i16..512, -512i16..512], -8192i16..8192)
                 .prop_map(|(ticks, fresh, force, proximity, accel, temperature)| Body::Sample(SampleBody {
@@ -462,7 +468,7 @@ mod tests {
                 })),
             (0u8..2, 0u8..5, any::<u16>(), any::<u16>())
                 .prop_map(|(modality, level, value, ticks)| Body::Event { modality, level, value, ticks }),
-            (prop_oneof![Just(Mode::Periodic), Just(Mode::Events)], any::<u16>(), any::<u8>(), any::<u16>())
+            (prop_oneof![Just(Mode::Periodic), Just(Mode::Events), Just(Mode::Both)], any::<u16>(), any::<u8>(), any::<u16>())
                 .prop_map(|(mode, rate_hz, temp_rate_hz, accel_rate_hz)| Body::Start { mode, rate_hz, temp_rate_hz, accel_rate_hz }),
             any::<u32>().prop_map(|host_time_us| Body::Sync { host_time_us }),
         ]

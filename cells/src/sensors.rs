@@ -18,8 +18,10 @@ pub const G_MPS2: f64 = 9.806_65;
 pub struct Stimulus {
     /// Normal force on each of the three force sensors.
     pub force_n: [f64; 3],
-    /// Distance along the normal to the nearest surface, `None` beyond the sensor's reach.
-    pub proximity_m: Option<f64>,
+    /// Reflected-light intensity at the proximity sensor, normalized: 0 (nothing within reach) to
+    /// 1 (contact). The world's optics produce it (the `body` crate's VCNL4010 model in a
+    /// co-simulation; [`proximity_normalized`] for scripted stimuli).
+    pub proximity_signal: f64,
     /// Specific force in the cell frame (what an accelerometer measures; at rest, z up: +9.81 on z).
     pub accel_mps2: [f64; 3],
     pub temperature_c: f64,
@@ -28,7 +30,7 @@ pub struct Stimulus {
 impl Stimulus {
     /// A cell at rest, z up, at room temperature, nothing near.
     pub fn at_rest() -> Self {
-        Self { force_n: [0.0; 3], proximity_m: None, accel_mps2: [0.0, 0.0, G_MPS2], temperature_c: 25.0 }
+        Self { force_n: [0.0; 3], proximity_signal: 0.0, accel_mps2: [0.0, 0.0, G_MPS2], temperature_c: 25.0 }
     }
 }
 
@@ -112,7 +114,8 @@ pub fn force_from_code(code: u16) -> f64 {
 /// normalized reading is ~0.005 at 200 mm (below the lowest event level) and ~0.88 at 1 mm.
 pub const PROXIMITY_D0_M: f64 = 0.0152;
 
-/// Normalized proximity ρ for a distance (1 at contact, falling with distance, 0 beyond range).
+/// A simple VCNL4010-like response for scripted stimuli: normalized signal for a distance (1 at
+/// contact, falling with distance, 0 beyond range).
 pub fn proximity_normalized(distance_m: Option<f64>) -> f64 {
     match distance_m {
         Some(d) if d <= PROXIMITY_RANGE_M => {
@@ -214,7 +217,7 @@ impl Adc {
             );
             *f = (raw - cal.force_offset[i] as i32).clamp(0, fmax) as u16;
         }
-        let prox_ideal = proximity_normalized(s.proximity_m) * 65535.0;
+        let prox_ideal = s.proximity_signal.clamp(0.0, 1.0) * 65535.0;
         let prox_raw = quantize(
             prox_ideal + self.analog_offset.proximity as f64 + self.noise(self.noise.proximity_codes),
             0,

@@ -8,7 +8,8 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NetworkConfig {
-    /// Patches of cells (at least one).
+    /// Patches of cells (at least one for a bare network; a robot's skin brings its own).
+    #[serde(default)]
     pub patches: Vec<PatchConfig>,
     /// Cables joining boundary ports of patches.
     #[serde(default)]
@@ -107,7 +108,7 @@ impl Default for LinkConfig {
             processing_us: 25.0,
             interface_udp_ns: 688.0,
             break_detect_us: 100.0,
-            queue_capacity: 8,
+            queue_capacity: 32,
             drift_ppm: 50.0,
         }
     }

@@ -26,6 +26,8 @@ pub struct HostConfig {
     pub sync_rate_hz: f64,
     /// Keep decoded samples and events for the caller ([`Host::take_outputs`]).
     pub collect_outputs: bool,
+    /// Delay of the completeness check after a neighbour report.
+    pub check_debounce_ns: u64,
 }
 
 impl Default for HostConfig {
@@ -40,6 +42,7 @@ impl Default for HostConfig {
             reorg_hold_ns: 1_000_000,
             sync_rate_hz: 0.0,
             collect_outputs: false,
+            check_debounce_ns: 200_000,
         }
     }
 }
@@ -52,11 +55,15 @@ pub struct Report {
     pub master: u8,
     pub serial: u32,
     pub interface: u16,
+    /// The host's tree epoch when this report arrived.
+    pub epoch: u16,
 }
 
 /// What the host decoded, for the layers above.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub enum HostOutput {
+    /// A packet as it arrived from interface `iface`, before decoding.
+    Raw { t_ns: u64, iface: u16, wire: Wire },
     Sample { id: u16, t_ns: u64, sample: SampleBodyOut },
     Event { id: u16, t_ns: u64, modality: u8, level: u8, value: u16 },
     Topology { t_ns: u64, epoch: u16 },
@@ -119,6 +126,8 @@ pub struct Host {
     reorg_due_ns: Option<u64>,
     next_sync_ns: Option<u64>,
     reorganizations: u32,
+    reorg_holdoff_until_ns: u64,
+    last_repair_ns: u64,
     outputs: Vec<HostOutput>,
     stats: HostStats,
     gave_up: bool,
@@ -145,6 +154,8 @@ impl Host {
             reorg_due_ns: None,
             next_sync_ns: None,
             reorganizations: 0,
+            reorg_holdoff_until_ns: 0,
+            last_repair_ns: 0,
             outputs: Vec::new(),
             stats: HostStats::default(),
             gave_up: false,
@@ -183,6 +194,16 @@ impl Host {
     }
     pub fn take_outputs(&mut self) -> Vec<HostOutput> {
         std::mem::take(&mut self.outputs)
+    }
+
+    /// Move the decoded outputs into `out` (keeps this buffer's allocation).
+    pub fn drain_outputs_into(&mut self, out: &mut Vec<HostOutput>) {
+        out.append(&mut self.outputs);
+    }
+
+    /// Ask the host to keep decoded outputs for the caller.
+    pub fn set_collect_outputs(&mut self, on: bool) {
+        self.cfg.collect_outputs = on;
     }
 
     /// Next packet to send into interface k.
@@ -237,6 +258,9 @@ impl Host {
     /// A packet arrived from interface k. Bad bytes are counted, never trusted.
     pub fn handle_packet(&mut self, now_ns: u64, iface: u16, wire: &Wire) {
         self.stats.received += 1;
+        if self.cfg.collect_outputs {
+            self.outputs.push(HostOutput::Raw { t_ns: now_ns, iface, wire: *wire });
+        }
         let Ok(pkt) = Packet::decode(wire) else {
             self.stats.decode_errors += 1;
             return;
@@ -253,9 +277,14 @@ impl Host {
                     self.send(now_ns, iface, id, Body::IdAssign { serial, route: Route { ..route } });
                 }
             }
-            Body::NeighborReport { neighbors, hops, master, serial } => {
+            Body::NeighborReport { neighbors, hops, master, serial, link_lost } => {
                 self.stats.reports += 1;
-                self.on_report(now_ns, pkt.addr, Report { neighbors, hops, master, serial, interface: iface });
+                self.on_report(now_ns, pkt.addr, Report { neighbors, hops, master, serial, interface: iface, epoch: self.epoch });
+                // a broken link: re-organize, unless an epoch has just started (the flag is repeated
+                // until the cell sees a newer epoch, so nothing is missed by holding off)
+                if link_lost && now_ns >= self.reorg_holdoff_until_ns {
+                    self.reorg_due_ns.get_or_insert(now_ns + self.cfg.reorg_hold_ns);
+                }
             }
             Body::Sample(s) => {
                 self.stats.samples += 1;
@@ -306,28 +335,40 @@ impl Host {
                 self.outputs.push(HostOutput::Topology { t_ns: now_ns, epoch: self.epoch });
             }
         }
-        if let Some(o) = old {
-            // a neighbour vanished: a link broke or a cell died → re-organize
-            let lost = (0..4).any(|p| o.neighbors[p] != ID_NONE && r.neighbors[p] == ID_NONE);
-            if lost {
-                self.reorg_due_ns.get_or_insert(now_ns + self.cfg.reorg_hold_ns);
-            }
-        }
-        self.check_due_ns = Some(now_ns);
+        // checking the whole map is O(cells): debounce it (the organize time is taken from the
+        // report that completed the map, not from the check)
+        let due = now_ns + self.cfg.check_debounce_ns;
+        self.check_due_ns = Some(self.check_due_ns.map_or(due, |d| d.min(due)));
     }
 
     /// Is the neighbour map complete: every ID handed out has reported, and every reported cell
     /// neighbour reports back?
     pub fn view_complete(&self) -> bool {
-        if self.reports.is_empty() || self.serial_to_id.len() != self.reports.len() {
+        if self.reports.is_empty() {
             return false;
         }
-        self.reports.iter().all(|(&id, r)| {
-            r.neighbors.iter().all(|&n| match n {
-                ID_NONE | ID_INTERFACE => true,
-                n => self.reports.get(&n).is_some_and(|o| o.neighbors.contains(&id)),
+        if self.reorganizations == 0 {
+            // first organization: every ID handed out must have reported
+            if self.serial_to_id.len() != self.reports.len() {
+                return false;
+            }
+        }
+        // after a re-organization every reachable cell reports again; cells that did not (dead or
+        // cut off) are no longer part of the map
+        let current = |id: &u16| self.reports.get(id).filter(|r| self.reorganizations == 0 || r.epoch == self.epoch);
+        let live: Vec<(&u16, &Report)> = self.reports.iter().filter(|(id, _)| current(id).is_some()).collect();
+        !live.is_empty()
+            && live.iter().all(|&(&id, r)| {
+                r.neighbors.iter().all(|&n| match n {
+                    ID_NONE | ID_INTERFACE => true,
+                    n => current(&n).is_some_and(|o| o.neighbors.contains(&id)),
+                })
             })
-        })
+    }
+
+    /// The reports that make up the current map (see [`Host::view_complete`]).
+    pub fn current_reports(&self) -> impl Iterator<Item = (&u16, &Report)> {
+        self.reports.iter().filter(move |(_, r)| self.reorganizations == 0 || r.epoch == self.epoch)
     }
 
     pub fn handle_timer(&mut self, now_ns: u64) {
@@ -346,6 +387,16 @@ impl Host {
                         self.start(now_ns);
                     }
                 }
+            } else if self.started_ns.is_some() {
+                // re-organized but still incomplete (a report lost in the burst): after a quiet
+                // 50 ms, start one more epoch, which makes every cell report again
+                let quiet_until = self.last_view_change_ns + 50_000_000;
+                if now_ns >= quiet_until && now_ns >= self.reorg_holdoff_until_ns.max(self.last_repair_ns + 100_000_000) {
+                    self.last_repair_ns = now_ns;
+                    self.reorg_due_ns.get_or_insert(now_ns);
+                } else {
+                    self.check_due_ns = Some(quiet_until.max(self.last_repair_ns + 100_000_000).max(now_ns + 1));
+                }
             } else if self.started_ns.is_none() {
                 if now_ns >= self.cfg.organize_timeout_ns {
                     self.gave_up = true;
@@ -359,6 +410,7 @@ impl Host {
             self.reorg_due_ns = None;
             self.epoch = self.epoch.wrapping_add(1);
             self.reorganizations += 1;
+            self.reorg_holdoff_until_ns = now_ns + 5_000_000;
             self.advertise_all(now_ns);
         }
         if self.next_sync_ns.is_some_and(|t| now_ns >= t) {

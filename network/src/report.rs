@@ -58,8 +58,9 @@ pub struct NetworkReport {
     // --- beyond the list
     /// Trees are shortest paths: every cell's hop count equals its breadth-first depth.
     pub trees_shortest: bool,
-    /// Adjacency reported to the host agrees with the lattice, port by port.
+    /// Adjacency reported to the host agrees with the lattice, port by port (over intact links).
     pub adjacency_correct: bool,
+    /// Demand above capacity, or queues overflowing in steady streaming (before any fault).
     pub overloaded: bool,
     pub dead_cells: usize,
     pub per_hop_p50_us: f64,
@@ -196,7 +197,7 @@ fn measure(sim: &Sim, cfg: &NetworkConfig, seed: u64, start: u64, end: u64, pres
     let window_ns = (end - start).max(1) as f64;
     let k = sim.topo.interfaces.len();
     let mut per_port = vec![0usize; k];
-    for r in reports.values() {
+    for (_, r) in sim.host.current_reports() {
         if let Some(c) = per_port.get_mut(r.interface as usize) {
             *c += 1;
         }
@@ -215,7 +216,9 @@ fn measure(sim: &Sim, cfg: &NetworkConfig, seed: u64, start: u64, end: u64, pres
         queue_drops += s.queue_drops.iter().sum::<u64>();
         dropped += s.queue_drops.iter().sum::<u64>() + s.no_route_drops + s.purged;
     }
-    let overloaded = demand > 1.0 + 1e-9 || queue_drops > sim.m.queue_drops_before_stream;
+    // queue overflow counts as overload in steady streaming, not in the burst after a fault
+    let steady_drops = sim.m.queue_drops_at_first_fault.unwrap_or(queue_drops);
+    let overloaded = demand > 1.0 + 1e-9 || steady_drops > sim.m.queue_drops_before_stream;
     // latency
     let per_hop_min_us = sim.m.per_hop.min_us().unwrap_or(0.0);
     let per_hop_bound_us = per_hop_min_us + (SOURCES as f64 - 1.0) * airtime_ns / 1000.0;

@@ -78,6 +78,8 @@ pub struct Measurements {
     pub cell_busy_ns: Vec<u64>,
     /// Queue drops in all cells before streaming started (self-organization bursts).
     pub queue_drops_before_stream: u64,
+    /// Queue drops in all cells when the first fault struck (None: no fault).
+    pub queue_drops_at_first_fault: Option<u64>,
     /// Packets on the wire, all kinds, from boot to the end.
     pub transmissions: u64,
     /// Self-organization packets sent (before streaming).
@@ -256,9 +258,6 @@ impl Sim {
                 self.host_wake_at = t;
                 self.push(t, Ev::HostWake);
             }
-        }
-        for k in 0..self.iface_busy.len() {
-            self.kick_interface(k as u16);
         }
         while let Some((k, wire, trace)) = self.host.poll_send() {
             if let Some(q) = self.iface_queue.get_mut(k as usize) {
@@ -517,6 +516,10 @@ impl Sim {
         let now = self.now_ns;
         let fault = self.topo.faults[i].clone();
         let affected = self.affected_by(&fault.cut_links, &fault.kill_cells);
+        if self.m.queue_drops_at_first_fault.is_none() {
+            self.m.queue_drops_at_first_fault =
+                Some(self.cells.iter().map(|c| c.stats().queue_drops.iter().sum::<u64>()).sum());
+        }
         self.fault_times.push(now);
         let mut notices = Vec::new();
         for &at in &fault.cut_links {

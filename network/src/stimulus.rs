@@ -102,7 +102,7 @@ impl StimulusSource for ScriptedPresses {
             let d = d + if *w < 1.0 { 0.01 } else { 0.0 };
             nearest = Some(nearest.map_or(d, |x: f64| x.min(d)));
         }
-        s.proximity_m = nearest;
+        s.proximity_signal = cells::sensors::proximity_normalized(nearest);
         s
     }
 }

@@ -34,17 +34,15 @@ fn small_rect_organizes() {
 }
 
 #[test]
-fn debug_drops() {
-    let cfg = rect(4, 5, 1);
-    let topo = network::Topology::from_config(&cfg, 1).unwrap();
-    let mut sim = network::Sim::new(topo, &cfg, 1);
-    let r = network::report::run_sim(&mut sim, &cfg, 1);
-    for (i, c) in sim.cells.iter().enumerate() {
-        let s = c.stats();
-        if s.queue_drops.iter().sum::<u64>() + s.no_route_drops + s.purged > 0 {
-            println!("cell {i}: {:?} hops {}", s, c.hops());
-        }
-    }
-    println!("lost {}", sim.m.lost_in_flight);
-    let _ = r;
+fn faults_leave_a_correct_organized_map() {
+    let mut cfg = rect(12, 17, 4);
+    cfg.stream.duration_s = 1.0;
+    cfg.faults.push(FaultConfig { at_s: 0.5, cut_links: vec![], kill_cells: vec![], fail_links: Some(0.05), kill_fraction: Some(0.01) });
+    let r = network::run(&cfg, 1).unwrap();
+    assert!(r.reorganizations >= 1, "{r:?}");
+    assert_eq!(r.dead_cells, 2);
+    assert!(r.adjacency_correct && r.ids_unique, "{r:?}");
+    assert!(r.organized, "the host's map is complete again: {r:?}");
+    assert!(r.recovery_time_us.is_some(), "{r:?}");
+    assert!(!r.overloaded, "{r:?}");
 }

@@ -102,9 +102,23 @@ pub struct WorldState {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ObjectState {
     pub name: String,
+    /// `object`, `human` or `table`.
+    pub kind: String,
+    /// World pose of the body frame.
     pub pose: Pose,
-    /// `box` (size = full extents), `sphere` (size[0] = diameter), `cylinder` (size = [d, d, length]).
+    /// The convex parts it is made of, each with its world pose.
+    pub parts: Vec<PartState>,
+}
+
+/// One convex part of an object, for drawing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PartState {
+    /// World pose of the part (cylinders and capsules run along its z axis).
+    pub pose: Pose,
+    /// `box`, `cylinder`, `sphere` or `capsule`.
     pub shape: String,
+    /// Full extents: box [x, y, z]; cylinder and capsule [diameter, diameter, length (capsule: with
+    /// its caps)]; sphere [diameter, diameter, diameter].
     pub size_m: [f64; 3],
 }
 

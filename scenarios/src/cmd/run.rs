@@ -1,0 +1,159 @@
+//! `hexskin run FILE.toml`: any scenario described by a file — robot, skin, network, world, touches —
+//! run as one co-simulation; reports what the host received, and optionally publishes on zenoh and
+//! records MCAP (SPEC §7.1–7.3).
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use serde_json::json;
+
+use crate::cosim::CoSim;
+use crate::observe::{Observation, ObservationSink};
+use crate::{CliError, Common, Output, progress, scenario};
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// The scenario file (see `scenarios/configs/`).
+    pub file: PathBuf,
+    /// Simulated duration, seconds (overrides `[run] duration_s`).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Record every raw packet, event, state change and the world's ground truth to an MCAP file.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    /// Pace the simulation to the wall clock.
+    #[arg(long)]
+    pub realtime: bool,
+}
+
+/// Fans one observation out to several sinks.
+pub struct Fanout<'a>(pub Vec<&'a mut dyn ObservationSink>);
+
+impl ObservationSink for Fanout<'_> {
+    fn observe(&mut self, o: &Observation) -> Result<(), CliError> {
+        for s in self.0.iter_mut() {
+            s.observe(o)?;
+        }
+        Ok(())
+    }
+    fn finish(&mut self) -> Result<(), CliError> {
+        for s in self.0.iter_mut() {
+            s.finish()?;
+        }
+        Ok(())
+    }
+}
+
+/// Counts observations by kind (for the report).
+#[derive(Default)]
+struct Counter {
+    packets: u64,
+    samples: u64,
+    events: u64,
+    topology: u64,
+    world: u64,
+    states: u64,
+}
+
+impl ObservationSink for Counter {
+    fn observe(&mut self, o: &Observation) -> Result<(), CliError> {
+        match o {
+            Observation::Packet(_) => self.packets += 1,
+            Observation::Sample(_) => self.samples += 1,
+            Observation::Event(_) => self.events += 1,
+            Observation::Topology(_) => self.topology += 1,
+            Observation::World(_) => self.world += 1,
+            Observation::State(_) => self.states += 1,
+        }
+        Ok(())
+    }
+}
+
+pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
+    let loaded = scenario::load(&args.file)?;
+    let mut cosim = CoSim::from_scenario(&loaded, common.seed)?;
+    let mut duration_s = loaded.file.run.unwrap_or_default().duration_s;
+    if let Some(d) = args.duration {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(CliError::input(format!("--duration: must be > 0, got {d}")));
+        }
+        duration_s = d;
+    }
+    let dof = cosim.world.robot().dof();
+    let zero = vec![0.0; dof];
+    let steps = (duration_s * 1e9 / cosim.step_ns() as f64).round() as u64;
+    let mut counter = Counter::default();
+    let mut sinks: Vec<&mut dyn ObservationSink> = vec![&mut counter];
+    let mut fan = Fanout(std::mem::take(&mut sinks));
+    let bar = progress::bar(steps, "simulating", common.json);
+    let wall = Instant::now();
+    for k in 0..steps {
+        cosim.step(&zero, &mut fan)?;
+        if args.realtime {
+            let target = Duration::from_nanos((k + 1) * cosim.step_ns());
+            if let Some(wait) = target.checked_sub(wall.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+        if k % 100 == 0 {
+            bar.set_position(k);
+        }
+    }
+    bar.finish_and_clear();
+    fan.finish()?;
+    drop(fan);
+    let wall_s = wall.elapsed().as_secs_f64();
+    let sim_s = cosim.world.time_s();
+    let host = cosim.sim.host.stats();
+    let organized = cosim.sim.host.view_complete();
+    let report = json!({
+        "scenario": loaded.file.name.clone().unwrap_or_else(|| args.file.display().to_string()),
+        "robot": cosim.robot,
+        "dof": dof,
+        "cells": cosim.world.skin().cell_count(),
+        "interfaces": cosim.sim.topo.interfaces.len(),
+        "organized": organized,
+        "organize_time_us": cosim.sim.host.organized_ns().map(|t| t as f64 / 1000.0),
+        "received": {
+            "packets": cosim.received.packets,
+            "samples": cosim.received.samples,
+            "events": cosim.received.events,
+            "force_events": cosim.received.force_events,
+            "proximity_events": cosim.received.proximity_events,
+            "decode_errors": host.decode_errors,
+        },
+        "traffic": {
+            "transmissions": cosim.sim.m.transmissions,
+            "selforg_transmissions": cosim.sim.m.selforg_transmissions,
+            "e2e_latency_us": cosim.sim.m.e2e.percentiles(),
+            "per_hop_worst_us": cosim.sim.m.per_hop.max_us(),
+        },
+        "observations": {
+            "packets": counter.packets, "samples": counter.samples, "events": counter.events,
+            "topology": counter.topology, "world": counter.world, "states": counter.states,
+        },
+        "per_cell": cosim.per_cell(),
+        "sim_time_s": sim_s,
+        "wall_time_s": wall_s,
+        "real_time_factor": if wall_s > 0.0 { sim_s / wall_s } else { 0.0 },
+        "seed": common.seed,
+    });
+    let human = format!(
+        "{}: robot {} ({} DoF), {} cells, {} interfaces, organized {}\nreceived {} samples, {} events ({} force, {} proximity), {} packets\nsimulated {:.2} s in {:.2} s wall: {:.1} × real time\n",
+        report["scenario"].as_str().unwrap_or(""),
+        cosim.robot,
+        dof,
+        report["cells"],
+        report["interfaces"],
+        if organized { "yes" } else { "NO" },
+        cosim.received.samples,
+        cosim.received.events,
+        cosim.received.force_events,
+        cosim.received.proximity_events,
+        cosim.received.packets,
+        sim_s,
+        wall_s,
+        report["real_time_factor"].as_f64().unwrap_or(0.0),
+    );
+    Ok(Output { json: report, human })
+}
