@@ -38,6 +38,8 @@ struct Cli {
 enum Command {
     /// Build, self-organize and load a skin network.
     Topology(cmd::topology::Args),
+    /// Teach motions by touching: simulated teachers or a scripted session (JSON lines).
+    Teach(cmd::teach::Args),
     /// Print what arrives on the zenoh bus, one line per sample.
     Watch(cmd::watch::Args),
 }
@@ -74,6 +76,7 @@ pub fn main() -> i32 {
 fn dispatch(cli: &Cli) -> Result<Output, CliError> {
     match &cli.command {
         Command::Topology(a) => cmd::topology::run(a, &cli.common),
+        Command::Teach(a) => cmd::teach::run(a, &cli.common),
         Command::Watch(a) => cmd::watch::run(a, &cli.common),
     }
 }

@@ -2,3 +2,4 @@
 
 pub mod topology;
 pub mod watch;
+pub mod teach;
