@@ -42,6 +42,16 @@ enum Command {
     Teach(cmd::teach::Args),
     /// Print what arrives on the zenoh bus, one line per sample.
     Watch(cmd::watch::Args),
+    /// Run a scenario file: robot, skin, network and world in one co-simulation.
+    Run(cmd::run::Args),
+    /// Read symbols written on the robot surface (touch trajectory files).
+    Recognize(cmd::recognize::Args),
+    /// Train the recognition networks from data (MNIST digits + synthetic letters).
+    Train(cmd::train::Args),
+    /// Kinematic self-exploration: activity matrix, kinematic tree and sensory-motor map (001 §4).
+    Explore(cmd::explore::Args),
+    /// Touches on the sara arm localized by the skin and by the intrinsic sense of touch.
+    Localize(cmd::localize::Args),
 }
 
 /// Parse the process arguments, run, print; returns the exit code.
@@ -57,7 +67,14 @@ pub fn main() -> i32 {
     match dispatch(&cli) {
         Ok(out) => {
             if cli.common.json {
-                println!("{}", serde_json::to_string(&out.json).unwrap_or_else(|_| "{}".into()));
+                // a JSON array (e.g. `recognize` with several files) prints one element per line
+                let items: Vec<&serde_json::Value> = match &out.json {
+                    serde_json::Value::Array(a) => a.iter().collect(),
+                    v => vec![v],
+                };
+                for v in items {
+                    println!("{}", serde_json::to_string(v).unwrap_or_else(|_| "{}".into()));
+                }
             } else {
                 print!("{}", out.human);
                 if !out.human.ends_with('\n') {
@@ -75,8 +92,13 @@ pub fn main() -> i32 {
 
 fn dispatch(cli: &Cli) -> Result<Output, CliError> {
     match &cli.command {
+        Command::Localize(a) => cmd::localize::run(a, &cli.common),
         Command::Topology(a) => cmd::topology::run(a, &cli.common),
         Command::Teach(a) => cmd::teach::run(a, &cli.common),
         Command::Watch(a) => cmd::watch::run(a, &cli.common),
+        Command::Run(a) => cmd::run::run(a, &cli.common),
+        Command::Recognize(a) => cmd::recognize::run(a, &cli.common),
+        Command::Train(a) => cmd::train::run(a, &cli.common),
+        Command::Explore(a) => cmd::explore::run(a, &cli.common),
     }
 }

@@ -1,0 +1,102 @@
+//! End-to-end: `hexskin recognize` on synthetic touch files, and its errors on bad input.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use estimator::recognize::synth::{Part, TouchNoise, Variation, design, touch_trajectory};
+use rand::SeedableRng;
+
+fn dir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hexskin-recognize-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn touch_file(class: usize, seed: u64, path: &PathBuf) {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let d = design(class, &Variation::default(), &mut rng);
+    let t = touch_trajectory(
+        &d,
+        Part::Cylinder { radius_m: 0.05 },
+        2.0,
+        &TouchNoise::default(),
+        &mut rng,
+    );
+    std::fs::write(path, serde_json::to_string(&t.file).unwrap()).unwrap();
+}
+
+fn hexskin(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_hexskin"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
+#[test]
+fn recognizes_files_one_json_line_each() {
+    let d = dir();
+    let (a, b) = (d.join("three.json"), d.join("seven.json"));
+    touch_file(3, 1, &a);
+    touch_file(7, 2, &b);
+    let (code, out, err) = hexskin(&[
+        "recognize",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "--charset",
+        "digits",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines.len(), 2, "{out}");
+    for (line, want) in lines.iter().zip(["3", "7"]) {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        assert_eq!(v["label"], want, "{line}");
+        assert!(v["confidence"].as_f64().unwrap() > 0.0);
+        assert_eq!(v["top3"].as_array().unwrap().len(), 3);
+    }
+}
+
+#[test]
+fn bad_input_gives_one_clear_line_and_exit_code_2() {
+    let d = dir();
+    let good = d.join("good.json");
+    touch_file(1, 3, &good);
+    let text = std::fs::read_to_string(&good).unwrap();
+    let cases: Vec<(&str, String, &str)> = vec![
+        ("empty.json", r#"{"samples": []}"#.to_string(), "empty"),
+        (
+            "nan.json",
+            r#"{"samples": [{"t": 0.0, "p": [NaN, 0, 0], "f": [0, 0, -6]}]}"#.to_string(),
+            "NaN",
+        ),
+        (
+            "notjson.json",
+            "this is not json".to_string(),
+            "not valid JSON",
+        ),
+        (
+            "badmesh.json",
+            {
+                let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+                v["surface"]["triangles"][0] = serde_json::json!([0, 1, 999999]);
+                v.to_string()
+            },
+            "refers to vertex 999999",
+        ),
+    ];
+    for (name, body, want) in cases {
+        let p = d.join(name);
+        std::fs::write(&p, body).unwrap();
+        let (code, out, err) = hexskin(&["recognize", p.to_str().unwrap()]);
+        assert_eq!(code, 2, "{name}: {err}");
+        assert!(out.is_empty(), "{name}: {out}");
+        assert!(err.contains(want) && err.contains(name), "{name}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{name}: {err}");
+    }
+}
