@@ -504,7 +504,8 @@ pub fn zenoh_config(opts: &ZenohOptions) -> Result<zenoh::Config, CliError> {
             c
         }
     };
-    let none = opts.listen.is_empty() && opts.connect.is_empty();
+    // Defaults apply only without a user file and without endpoints on the command line.
+    let none = !user_file && opts.listen.is_empty() && opts.connect.is_empty();
     let listen: Vec<String> = if !opts.listen.is_empty() {
         opts.listen.clone()
     } else if none && opts.default_listen {
