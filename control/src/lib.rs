@@ -3,4 +3,9 @@
 //! Reaction primitives, touch areas, the trajectory generator, the grasp state machine, virtual
 //! buttons and sliders, and teaching motions by touching.
 
+pub mod areas;
+pub mod buttons;
+pub mod grasp;
+pub mod reaction;
 pub mod teach;
+pub mod trajectory;

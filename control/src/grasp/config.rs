@@ -1,0 +1,540 @@
+//! Grasp state machine configuration (001 §6.4, Table 4, Figure 15) as serde types.
+//!
+//! A state has area directives (its entry action), an optional move to a key pose, transitions
+//! (first match wins, in order) and optionally an outcome it reports. `any_state` transitions
+//! (pain → safe) are checked first, from every state except their own target.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::areas::{AreaDirectives, AreaKind};
+use crate::reaction::{CellGains, ModalityGain, ReactionError};
+use crate::trajectory::{MoveSpec, TrajectoryError};
+
+/// Which cells a trigger looks at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AreaSelector {
+    Any,
+    Pat,
+    Contact,
+    Chest,
+    NonContact,
+}
+
+impl AreaSelector {
+    pub fn matches(self, kind: AreaKind) -> bool {
+        match self {
+            AreaSelector::Any => true,
+            AreaSelector::Pat => kind == AreaKind::Pat,
+            AreaSelector::Contact => kind == AreaKind::Contact,
+            AreaSelector::Chest => kind == AreaKind::Chest,
+            AreaSelector::NonContact => kind == AreaKind::NonContact,
+        }
+    }
+}
+
+/// Event levels of 001 Table 3 (`cells::events`): force 0 no, 1 low, 2 medium, 3 high, 4 pain;
+/// proximity 0 none, 1 far, 2 medium, 3 near, 4 close contact.
+pub const MAX_LEVEL: u8 = 4;
+/// Force level "pain" (001 Table 3: ρ_F ≥ 0.45).
+pub const PAIN: u8 = 4;
+
+/// What fires a transition.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "event", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Trigger {
+    /// The trajectory generator reached the state's key pose.
+    PoseReached,
+    /// A force event in the area rose to at least `level` while in this state (a pat).
+    Press { area: AreaSelector, level: u8 },
+    /// Some cell of the area is at force level ≥ `level`.
+    ForceAtLeast { area: AreaSelector, level: u8 },
+    /// Some cell of the area is at proximity level ≥ `level`.
+    ProximityAtLeast { area: AreaSelector, level: u8 },
+    /// Every cell of the area is at force level < `level`.
+    ForceBelow { area: AreaSelector, level: u8 },
+    /// Every cell of the area is at proximity level < `level`.
+    ProximityBelow { area: AreaSelector, level: u8 },
+    /// `after_s` of simulated time since the state was entered.
+    Timeout { after_s: f64 },
+}
+
+impl Trigger {
+    fn level(&self) -> Option<u8> {
+        match *self {
+            Trigger::Press { level, .. }
+            | Trigger::ForceAtLeast { level, .. }
+            | Trigger::ProximityAtLeast { level, .. }
+            | Trigger::ForceBelow { level, .. }
+            | Trigger::ProximityBelow { level, .. } => Some(level),
+            _ => None,
+        }
+    }
+
+    /// Short name for logs ("press pat ≥ 1", "pose reached").
+    pub fn describe(&self) -> String {
+        let a = |s: &AreaSelector| format!("{s:?}").to_lowercase();
+        match self {
+            Trigger::PoseReached => "pose reached".into(),
+            Trigger::Press { area, level } => format!("press {} >= {level}", a(area)),
+            Trigger::ForceAtLeast { area, level } => format!("force {} >= {level}", a(area)),
+            Trigger::ProximityAtLeast { area, level } => {
+                format!("proximity {} >= {level}", a(area))
+            }
+            Trigger::ForceBelow { area, level } => format!("force {} < {level}", a(area)),
+            Trigger::ProximityBelow { area, level } => {
+                format!("proximity {} < {level}", a(area))
+            }
+            Trigger::Timeout { after_s } => format!("timeout {after_s} s"),
+        }
+    }
+}
+
+/// One transition.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TransitionSpec {
+    pub on: Trigger,
+    pub to: String,
+    /// Why (logged with the transition, e.g. "no object between the arms").
+    #[serde(default)]
+    pub reason: String,
+}
+
+/// What a state means for the grasp as a whole.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// The object is held against the chest.
+    Held,
+    /// The grasp was cancelled (no object, object cannot be pulled, wrist/NCA force, pat).
+    Cancelled,
+    /// A contact-seeking state reached its key pose before the expected tactile interaction.
+    Failed,
+    /// Pain: slowly evading all contacts.
+    Safe,
+}
+
+/// One state.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateSpec {
+    /// Entry action: reaction parameters per area (Table 4 force and pre-contact columns).
+    pub directives: AreaDirectives,
+    /// Entry action: the move to start (Table 4 pose columns); none cancels the active move.
+    #[serde(default)]
+    pub pose: Option<MoveSpec>,
+    #[serde(default)]
+    pub transitions: Vec<TransitionSpec>,
+    #[serde(default)]
+    pub outcome: Option<Outcome>,
+}
+
+/// The whole machine.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GraspConfig {
+    pub initial: String,
+    /// Checked first in every state (pain → safe).
+    #[serde(default)]
+    pub any_state: Vec<TransitionSpec>,
+    pub states: BTreeMap<String, StateSpec>,
+    /// Clip of the commanded joint velocity per DoF (rad/s).
+    #[serde(default = "default_limit")]
+    pub omega_limit_rad_s: f64,
+}
+
+fn default_limit() -> f64 {
+    1.0
+}
+
+/// Errors of the grasp configuration and controller.
+#[derive(Debug, Error, PartialEq)]
+pub enum GraspError {
+    #[error("grasp config: initial state \"{name}\" is not a state")]
+    UnknownInitial { name: String },
+    #[error("grasp config: state \"{from}\" has a transition to unknown state \"{to}\"")]
+    UnknownState { from: String, to: String },
+    #[error("grasp config: state \"{state}\": event level {level} is out of range 0..=4")]
+    BadLevel { state: String, level: u8 },
+    #[error("grasp config: state \"{state}\": timeout {value} s, expected a finite value > 0")]
+    BadTimeout { state: String, value: f64 },
+    #[error("grasp config: state \"{state}\": {source}")]
+    Directive {
+        state: String,
+        source: ReactionError,
+    },
+    #[error("grasp config: state \"{state}\": {source}")]
+    Move {
+        state: String,
+        source: TrajectoryError,
+    },
+    #[error("grasp config: omega_limit_rad_s is {0}, expected a finite value > 0")]
+    BadLimit(f64),
+    #[error("grasp: key poses have {poses} DoFs, the sensory-motor map {map}")]
+    DofMismatch { poses: usize, map: usize },
+    #[error("grasp: {0}")]
+    Trajectory(#[from] TrajectoryError),
+    #[error("grasp: {0}")]
+    Reaction(#[from] ReactionError),
+}
+
+/// The state names of the default machine.
+pub mod states {
+    pub const F_GUIDE: &str = "f_guide";
+    pub const OPEN: &str = "open";
+    pub const APPROACH: &str = "approach";
+    pub const CONTACT: &str = "contact";
+    pub const LOAD: &str = "load";
+    pub const PULL: &str = "pull";
+    pub const HOLD: &str = "hold";
+    pub const RELEASE: &str = "release";
+    pub const SAFE: &str = "safe";
+    pub const CANCELLED: &str = "cancelled";
+    pub const FAILED: &str = "failed";
+}
+
+/// CA proximity gain of the Contact state. Table 4 gives 0.4; with a proximity signal that
+/// reaches 1 at touch (the emulated VCNL4010) and ω_max = 0.1 rad/s that gain stops the arm
+/// short of the object: under [`crate::trajectory::blend`] the arm hovers where
+/// (ρ_P − t_P)·P_P = ω_max/2, i.e. ρ_P ≈ 0.135 (≈ 3.4 cm with the body model), so contact is never
+/// made (`control_hug` measures it). Contact is reached when (1 − t_P)·P_P < ω_max/2; our
+/// default 0.04 still slows the last centimetres and arrives.
+pub const CONTACT_CA_PROXIMITY_GAIN: f64 = 0.04;
+
+/// Time the contact-seeking Contact state may take (our choice; 001 gives no figure): a hover
+/// without contact and without reaching the pose fails the grasp instead of waiting forever.
+pub const CONTACT_TIMEOUT_S: f64 = 30.0;
+
+/// Time the pull may take before the object counts as one that cannot be pulled (our choice;
+/// 001 gives no figure).
+pub const PULL_TIMEOUT_S: f64 = 30.0;
+
+impl GraspConfig {
+    /// Check names, levels, timeouts, gains and move parameters.
+    pub fn validate(&self) -> Result<(), GraspError> {
+        if !self.states.contains_key(&self.initial) {
+            return Err(GraspError::UnknownInitial {
+                name: self.initial.clone(),
+            });
+        }
+        if !(self.omega_limit_rad_s.is_finite() && self.omega_limit_rad_s > 0.0) {
+            return Err(GraspError::BadLimit(self.omega_limit_rad_s));
+        }
+        let check = |from: &str, t: &TransitionSpec| -> Result<(), GraspError> {
+            if !self.states.contains_key(&t.to) {
+                return Err(GraspError::UnknownState {
+                    from: from.into(),
+                    to: t.to.clone(),
+                });
+            }
+            if let Some(level) = t.on.level().filter(|&l| l > MAX_LEVEL) {
+                return Err(GraspError::BadLevel {
+                    state: from.into(),
+                    level,
+                });
+            }
+            if let Trigger::Timeout { after_s } = t.on {
+                if !(after_s.is_finite() && after_s > 0.0) {
+                    return Err(GraspError::BadTimeout {
+                        state: from.into(),
+                        value: after_s,
+                    });
+                }
+            }
+            Ok(())
+        };
+        for t in &self.any_state {
+            check("any_state", t)?;
+        }
+        for (name, s) in &self.states {
+            for t in &s.transitions {
+                check(name, t)?;
+            }
+            s.directives
+                .validate()
+                .map_err(|source| GraspError::Directive {
+                    state: name.clone(),
+                    source,
+                })?;
+            if let Some(m) = &s.pose {
+                m.validate().map_err(|source| GraspError::Move {
+                    state: name.clone(),
+                    source,
+                })?;
+            }
+        }
+        Ok(())
+    }
+}
+
+fn tr(on: Trigger, to: &str, reason: &str) -> TransitionSpec {
+    TransitionSpec {
+        on,
+        to: to.into(),
+        reason: reason.into(),
+    }
+}
+
+impl Default for GraspConfig {
+    /// The hug grasp of 001 §6 with the parameters of Table 4 (N = non-contact areas and the
+    /// pat area, C = contact areas and the chest; "–" = inhibited):
+    ///
+    /// | state | force t_F, P_F | pre-contact t_P, P_P | pose, ω_max, φ_acc |
+    /// |---|---|---|---|
+    /// | F-guide | 0.05, 1.0 | –, 0.0 | – |
+    /// | Open | –, 0.0 | 0.01, 0.4 | open, 0.4, 0.01 |
+    /// | Approach | –, 0.0 | 0.01, 0.4 | closed, 0.4, 0.01 |
+    /// | Contact | –, 0.0 | N –, 0.0; C 0.01, 0.4 (ours: 0.04, see [`CONTACT_CA_PROXIMITY_GAIN`]) | closed, 0.1, 0.01 |
+    /// | Load | –, 0.00 | N 0.01, 0.01; C –, 0.00 | closed, 0.05, 0.01 |
+    /// | Pull | N –, 0.00; C 0.10, 0.80 | N 0.01, 0.01; C –, 0.00 | pulled, 0.05, 0.01 |
+    /// | Hold | as Pull | as Pull | – |
+    /// | Release | –, 0.0 | 0.01, 0.2 | – |
+    ///
+    /// Safe, Cancelled and Failed are ours: Safe evades every contact slowly (force 0.05/0.2,
+    /// proximity 0.01/0.1, no move: never a hard stop); Cancelled and Failed evade gently like
+    /// Release and yield to pushes (force 0.05/0.5). A pat in any of them returns to F-guide.
+    /// Transitions: see `docs/GRASP.md`.
+    fn default() -> Self {
+        use states::*;
+        let inh = ModalityGain::INHIBITED;
+        let g = |t: f64, p: f64| ModalityGain::new(t, p);
+        let pat = |to: &str| {
+            tr(
+                Trigger::Press {
+                    area: AreaSelector::Pat,
+                    level: 1,
+                },
+                to,
+                "pat",
+            )
+        };
+        let nca = || {
+            tr(
+                Trigger::ForceAtLeast {
+                    area: AreaSelector::NonContact,
+                    level: 1,
+                },
+                CANCELLED,
+                "force on a non-contact area (e.g. the wrist cover)",
+            )
+        };
+        let pull_dir = AreaDirectives::split(
+            CellGains::new(inh, g(0.01, 0.01)),
+            CellGains::new(g(0.10, 0.80), inh),
+        );
+        let evade = AreaDirectives::uniform(CellGains::new(g(0.05, 0.5), g(0.01, 0.2)));
+        let mut st = BTreeMap::new();
+        st.insert(
+            F_GUIDE.to_string(),
+            StateSpec {
+                directives: AreaDirectives::uniform(CellGains::FORCE_GUIDANCE),
+                pose: None,
+                transitions: vec![pat(OPEN)],
+                outcome: None,
+            },
+        );
+        st.insert(
+            OPEN.into(),
+            StateSpec {
+                directives: AreaDirectives::uniform(CellGains::PROXIMITY_GUIDANCE),
+                pose: Some(MoveSpec::new("open", 0.4, 0.01)),
+                transitions: vec![
+                    pat(CANCELLED),
+                    nca(),
+                    tr(Trigger::PoseReached, APPROACH, ""),
+                ],
+                outcome: None,
+            },
+        );
+        st.insert(
+            APPROACH.into(),
+            StateSpec {
+                directives: AreaDirectives::uniform(CellGains::PROXIMITY_GUIDANCE),
+                pose: Some(MoveSpec::new("closed", 0.4, 0.01)),
+                transitions: vec![
+                    pat(CANCELLED),
+                    nca(),
+                    tr(
+                        Trigger::ProximityAtLeast {
+                            area: AreaSelector::Contact,
+                            level: 3,
+                        },
+                        CONTACT,
+                        "object near a contact area",
+                    ),
+                    tr(
+                        Trigger::PoseReached,
+                        CANCELLED,
+                        "no object between the arms",
+                    ),
+                ],
+                outcome: None,
+            },
+        );
+        st.insert(
+            CONTACT.into(),
+            StateSpec {
+                directives: AreaDirectives::split(
+                    CellGains::INHIBITED,
+                    CellGains::new(inh, g(0.01, CONTACT_CA_PROXIMITY_GAIN)),
+                ),
+                pose: Some(MoveSpec::new("closed", 0.1, 0.01)),
+                transitions: vec![
+                    pat(CANCELLED),
+                    nca(),
+                    tr(
+                        Trigger::ForceAtLeast {
+                            area: AreaSelector::Contact,
+                            level: 1,
+                        },
+                        LOAD,
+                        "contact force in a contact area",
+                    ),
+                    tr(
+                        Trigger::Timeout {
+                            after_s: CONTACT_TIMEOUT_S,
+                        },
+                        FAILED,
+                        "no contact before the timeout",
+                    ),
+                    tr(
+                        Trigger::PoseReached,
+                        FAILED,
+                        "closed pose reached before contact",
+                    ),
+                ],
+                outcome: None,
+            },
+        );
+        st.insert(
+            LOAD.into(),
+            StateSpec {
+                directives: AreaDirectives::split(
+                    CellGains::new(inh, g(0.01, 0.01)),
+                    CellGains::INHIBITED,
+                ),
+                pose: Some(MoveSpec::new("closed", 0.05, 0.01)),
+                transitions: vec![
+                    pat(CANCELLED),
+                    nca(),
+                    tr(
+                        Trigger::ForceAtLeast {
+                            area: AreaSelector::Contact,
+                            level: 2,
+                        },
+                        PULL,
+                        "load force in a contact area",
+                    ),
+                    tr(
+                        Trigger::PoseReached,
+                        FAILED,
+                        "closed pose reached before load force",
+                    ),
+                ],
+                outcome: None,
+            },
+        );
+        st.insert(
+            PULL.into(),
+            StateSpec {
+                directives: pull_dir,
+                pose: Some(MoveSpec::new("pulled", 0.05, 0.01)),
+                transitions: vec![
+                    pat(CANCELLED),
+                    nca(),
+                    tr(
+                        Trigger::ProximityAtLeast {
+                            area: AreaSelector::Chest,
+                            level: 4,
+                        },
+                        HOLD,
+                        "close contact on the chest",
+                    ),
+                    tr(
+                        Trigger::ForceBelow {
+                            area: AreaSelector::Contact,
+                            level: 1,
+                        },
+                        CANCELLED,
+                        "object lost",
+                    ),
+                    tr(
+                        Trigger::Timeout {
+                            after_s: PULL_TIMEOUT_S,
+                        },
+                        CANCELLED,
+                        "object cannot be pulled",
+                    ),
+                    tr(
+                        Trigger::PoseReached,
+                        FAILED,
+                        "pulled pose reached before chest contact",
+                    ),
+                ],
+                outcome: None,
+            },
+        );
+        st.insert(
+            HOLD.into(),
+            StateSpec {
+                directives: pull_dir,
+                pose: None,
+                transitions: vec![pat(RELEASE), nca()],
+                outcome: Some(Outcome::Held),
+            },
+        );
+        st.insert(
+            RELEASE.into(),
+            StateSpec {
+                directives: AreaDirectives::uniform(CellGains::new(inh, g(0.01, 0.2))),
+                pose: None,
+                transitions: vec![tr(
+                    Trigger::ProximityBelow {
+                        area: AreaSelector::Contact,
+                        level: 2,
+                    },
+                    F_GUIDE,
+                    "object released",
+                )],
+                outcome: None,
+            },
+        );
+        st.insert(
+            SAFE.into(),
+            StateSpec {
+                directives: AreaDirectives::uniform(CellGains::new(g(0.05, 0.2), g(0.01, 0.1))),
+                pose: None,
+                transitions: vec![pat(F_GUIDE)],
+                outcome: Some(Outcome::Safe),
+            },
+        );
+        for (name, outcome) in [(CANCELLED, Outcome::Cancelled), (FAILED, Outcome::Failed)] {
+            st.insert(
+                name.into(),
+                StateSpec {
+                    directives: evade,
+                    pose: None,
+                    transitions: vec![pat(F_GUIDE)],
+                    outcome: Some(outcome),
+                },
+            );
+        }
+        Self {
+            initial: F_GUIDE.into(),
+            any_state: vec![tr(
+                Trigger::ForceAtLeast {
+                    area: AreaSelector::Any,
+                    level: PAIN,
+                },
+                SAFE,
+                "pain",
+            )],
+            states: st,
+            omega_limit_rad_s: default_limit(),
+        }
+    }
+}
