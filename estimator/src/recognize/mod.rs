@@ -71,12 +71,20 @@ impl std::str::FromStr for Charset {
     }
 }
 
-/// A recognized symbol.
+/// One candidate answer.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Candidate {
+    pub label: String,
+    pub confidence: f32,
+}
+
+/// A recognized symbol: the best label, its probability among the allowed classes, and the three
+/// best candidates.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Recognition {
     pub label: String,
     pub confidence: f32,
-    pub top3: Vec<(String, f32)>,
+    pub top3: Vec<Candidate>,
     #[serde(skip)]
     pub class: usize,
 }
@@ -137,7 +145,14 @@ impl Recognizer {
         Recognition {
             label: name(best),
             confidence: p.get(best).copied().unwrap_or(0.0),
-            top3: order.iter().take(3).map(|&i| (name(i), p[i])).collect(),
+            top3: order
+                .iter()
+                .take(3)
+                .map(|&i| Candidate {
+                    label: name(i),
+                    confidence: p[i],
+                })
+                .collect(),
             class: allowed.get(best).copied().unwrap_or(0),
         }
     }
@@ -173,5 +188,49 @@ impl Recognizer {
             .iter()
             .map(|img| self.classify(img, charset))
             .collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::recognize::eval::{TestConfig, score, test_set};
+
+    #[test]
+    fn committed_weights_load_and_read_rotated_symbols_on_curved_parts() {
+        let gcnn = Recognizer::builtin().expect("committed group CNN weights");
+        let cnn = Recognizer::builtin_plain().expect("committed plain CNN weights");
+        assert_eq!(gcnn.classes.len(), font::CLASSES.len());
+        assert_eq!(cnn.net.arch.n_theta, 1);
+        // a small held-out test, with its own seed: rotated, noisy, on cylinders and spheres
+        let cfg = TestConfig {
+            per_class: 2,
+            seed: 77,
+            ..TestConfig::default()
+        };
+        for cs in [Charset::Digits, Charset::Letters] {
+            let set = test_set(&cfg, cs, &gcnn);
+            let s = score(&gcnn, &set, cs);
+            assert!(
+                s.accuracy >= 0.75,
+                "{cs:?}: {:.2} of {} correct; confusion {:?}",
+                s.accuracy,
+                s.samples,
+                s.confusion
+            );
+        }
+    }
+
+    #[test]
+    fn charset_restricts_the_answer() {
+        let rec = Recognizer::new(
+            net::Net::zeros(net::Arch::gcnn(19)),
+            font::CLASSES.iter().map(|s| s.to_string()).collect(),
+        );
+        let img = GreyImage::blank();
+        assert!(Charset::Digits.allows(rec.classify(&img, Charset::Digits).class));
+        let l = rec.classify(&img, Charset::Letters);
+        assert!(Charset::Letters.allows(l.class) && l.top3.len() == 3);
+        assert!("nope".parse::<Charset>().is_err());
     }
 }

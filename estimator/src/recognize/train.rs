@@ -37,13 +37,13 @@ impl TrainConfig {
     pub fn new(arch: Arch) -> Self {
         Self {
             arch,
-            epochs: 6,
+            epochs: 5,
             batch: 32,
             learning_rate: 3e-3,
             seed: 1,
             threads: 2,
-            synth_letters_per_class: 450,
-            synth_digits_per_class: 200,
+            synth_letters_per_class: 300,
+            synth_digits_per_class: 150,
             mnist_limit: None,
             variation: Variation::default(),
             raster: RasterParams::default(),
