@@ -3,8 +3,10 @@
 //! solved by a lying run, the sensory-motor map's signs agree with the Jacobian, the run is
 //! deterministic, and bad input is a one-line error with exit code 2.
 //!
-//! The 14-DoF `hrp2-upper` run over ten seeds is a documented command (docs/EXPLORATION.md); one
-//! seed of it runs here only with `--ignored` (about two simulated minutes).
+//! The URDF robot and sara run with `--sparse-skin` (a few cells per link): their default skins
+//! tile every link (1355 and 759 cells), which is correct but slow for a test suite. The 14-DoF
+//! `hrp2-upper` run over ten seeds is a documented command (docs/EXPLORATION.md); one seed of it
+//! runs here only with `--ignored` (about two simulated minutes).
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -52,6 +54,7 @@ fn branching_urdf_tree_is_exact_and_its_map_agrees_with_the_jacobian() {
     let r = explore(&[
         "--robot",
         &urdf("branching_torso.urdf"),
+        "--sparse-skin",
         "--seed",
         "3",
         "--save",
@@ -76,11 +79,15 @@ fn branching_urdf_tree_is_exact_and_its_map_agrees_with_the_jacobian() {
     assert_eq!(r["second_orientation_used"], false);
     assert_eq!(r["matrix_errors"], 0, "{r}");
     assert_eq!(r["tree_correct"], true, "{r}");
-    // torso + head + two upper arms + two forearms; neck and shoulders carry no cells, so their
-    // two DoFs merge into one joint each.
-    assert_eq!(r["body_parts"], 6);
-    assert_eq!(r["joints"], 5);
-    assert_eq!(r["tree"].as_array().unwrap().len(), 5);
+    // torso, head, and per arm shoulder, upper arm, forearm; the neck carries no cells, so its
+    // two DoFs merge into one joint.
+    assert_eq!(r["body_parts"], 8);
+    assert_eq!(r["joints"], 7);
+    assert_eq!(
+        (r["true_body_parts"].as_u64(), r["true_joints"].as_u64()),
+        (Some(8), Some(7))
+    );
+    assert_eq!(r["tree"].as_array().unwrap().len(), 7);
     for row in r["tree"].as_array().unwrap() {
         for k in ["joint", "dofs", "parent", "child"] {
             assert!(row.get(k).is_some(), "{row}");
@@ -89,7 +96,7 @@ fn branching_urdf_tree_is_exact_and_its_map_agrees_with_the_jacobian() {
     assert_eq!(r["leaves"], 3);
     let smm = &r["smm"];
     assert_eq!(smm["poses"], serde_json::json!(["home"]));
-    assert!(smm["entries"].as_u64().unwrap() > 20, "{smm}");
+    assert!(smm["entries"].as_u64().unwrap() > 10, "{smm}");
     assert!(smm["sign_agreement"].as_f64().unwrap() >= 0.95, "{smm}");
     assert!(smm["mean_abs_error"].is_number());
     // The saved map loads back.
@@ -102,7 +109,14 @@ fn branching_urdf_tree_is_exact_and_its_map_agrees_with_the_jacobian() {
 
 #[test]
 fn sara_vertical_first_axis_is_detected_and_solved_by_lying() {
-    let r = explore(&["--robot", "sara", "--seed", "2", "--no-smm"]);
+    let r = explore(&[
+        "--robot",
+        "sara",
+        "--sparse-skin",
+        "--seed",
+        "2",
+        "--no-smm",
+    ]);
     assert_eq!(r["dof"], 7);
     // Standing, sara's first axis is vertical: no cell sees DoF 0 move.
     assert!(
@@ -121,7 +135,14 @@ fn sara_vertical_first_axis_is_detected_and_solved_by_lying() {
 
 #[test]
 fn standing_only_leaves_the_vertical_axis_unsolved() {
-    let r = explore(&["--robot", "sara", "--orientation", "standing", "--no-smm"]);
+    let r = explore(&[
+        "--robot",
+        "sara",
+        "--sparse-skin",
+        "--orientation",
+        "standing",
+        "--no-smm",
+    ]);
     assert_eq!(r["second_orientation_used"], false);
     assert!(
         r["empty_dofs_after"]
@@ -139,6 +160,7 @@ fn same_seed_same_report() {
     let args = [
         "--robot",
         &urdf("branching_torso.urdf"),
+        "--sparse-skin",
         "--seed",
         "5",
         "--no-smm",

@@ -67,6 +67,14 @@ pub struct Args {
     /// instead of the fixed lth = 0.1 m/s² of 001 §4.2.5.
     #[arg(long)]
     pub relative_threshold: bool,
+    /// A sparse skin instead of the robot's own (or the default tiling of every link): on each
+    /// link's first collision shape a band of 3 cells (cylinders, capsules) or 1 cell (boxes,
+    /// spheres). Small and fast, enough for the tree (one cell per body part).
+    #[arg(long)]
+    pub sparse_skin: bool,
+    /// Streaming rate of every cell (Hz), accelerometer included; the network's default is 250.
+    #[arg(long, value_name = "HZ", default_value_t = 250.0)]
+    pub rate: f64,
     /// Record every raw packet, event, state change and the world's ground truth to MCAP.
     #[arg(long, value_name = "OUT.mcap")]
     pub record: Option<PathBuf>,
@@ -135,7 +143,7 @@ pub fn lying_pose(standing: &Isometry3<f64>) -> Isometry3<f64> {
 }
 
 /// The network of a robot's skin: periodic streaming, default rates, noise and link timing.
-fn network_config() -> NetworkConfig {
+fn network_config(rate_hz: f64) -> NetworkConfig {
     NetworkConfig {
         patches: vec![],
         joins: vec![],
@@ -143,6 +151,7 @@ fn network_config() -> NetworkConfig {
         link: Default::default(),
         stream: network::config::StreamConfig {
             mode: cells::Mode::Periodic,
+            rate_hz,
             ..Default::default()
         },
         faults: vec![],
@@ -151,6 +160,46 @@ fn network_config() -> NetworkConfig {
             ..Default::default()
         },
     }
+}
+
+/// The skin of `--sparse-skin`: one small patch on every link's first collision shape.
+fn sparse_skin(robot: &Robot) -> Result<body::skin::SkinLayout, body::BodyError> {
+    use body::robot::Shape;
+    use body::skin::{Face, PatchConfig, Region, SkinConfig};
+    let mut patches = Vec::new();
+    for link in &robot.links {
+        let Some(g) = link.collision.first() else {
+            continue;
+        };
+        let region = match &g.shape {
+            Shape::Box { .. } => Region::Face {
+                face: Face::PosX,
+                rows: 1,
+                cols: 1,
+                center_m: [0.0, 0.0],
+            },
+            Shape::Cylinder { .. } | Shape::Capsule { .. } => Region::Band {
+                rows: 1,
+                cols: Some(3),
+                center_m: 0.0,
+                angle_center_rad: 0.0,
+            },
+            Shape::Sphere { .. } => Region::Cap {
+                rings: 0,
+                pole: Face::PosZ,
+            },
+            Shape::Mesh { .. } => continue,
+        };
+        patches.push(PatchConfig {
+            name: format!("{}/sparse", link.name),
+            link: link.name.clone(),
+            geometry: 0,
+            region,
+            max_cells: None,
+            interfaces: Vec::new(),
+        });
+    }
+    body::skin::mount_skin(robot, &SkinConfig { patches })
 }
 
 /// An exploration driver as the host loop sees it.
@@ -396,11 +445,18 @@ fn tree_json(tree: &KinematicTree, dof_names: &[&str]) -> serde_json::Value {
 }
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
+    let wall = std::time::Instant::now();
     let robot = robot_from_arg(&args.robot)?;
     if robot.dof() == 0 {
         return Err(CliError::input(format!(
             "--robot {}: the robot has no revolute DoF to explore",
             args.robot
+        )));
+    }
+    if !(args.rate.is_finite() && (20.0..=1000.0).contains(&args.rate)) {
+        return Err(CliError::input(format!(
+            "--rate {}: a streaming rate in [20, 1000] Hz",
+            args.rate
         )));
     }
     if let Some(p) = &args.save {
@@ -411,8 +467,12 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             )));
         }
     }
-    let skin = load_skin(&robot, None)
-        .map_err(|e| CliError::input(format!("{}: skin: {e}", args.robot)))?;
+    let skin = if args.sparse_skin {
+        sparse_skin(&robot)
+    } else {
+        load_skin(&robot, None)
+    };
+    let skin = skin.map_err(|e| CliError::input(format!("{}: skin: {e}", args.robot)))?;
     let world = World::new(robot, skin, WorldConfig::default(), common.seed)
         .map_err(|e| CliError::input(format!("{}: {e}", args.robot)))?;
     let topo = skin_topology(world.skin()).map_err(|e| {
@@ -421,7 +481,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             args.robot, e.path, e.msg
         ))
     })?;
-    let cosim = CoSim::new(world, topo, &network_config(), common.seed, 0.02)?;
+    let cosim = CoSim::new(world, topo, &network_config(args.rate), common.seed, 0.02)?;
     let robot_name = cosim.robot.clone();
     let dof = cosim.world.robot().dof();
     let cells = cosim.world.skin().cell_count();
@@ -649,7 +709,9 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         "smm": smm_json,
         "sim_time_s": sim_time_s,
         "states_published": states,
+        "wall_time_s": wall.elapsed().as_secs_f64(),
         "recorded": args.record.as_ref().map(|p| p.display().to_string()),
+        "rate_hz": args.rate,
         "seed": common.seed,
     });
 
