@@ -178,7 +178,7 @@ fn hexskin() -> Command {
 fn watch_prints_and_decodes_what_the_bus_publishes() {
     let port = free_port();
     let obs = observations(20);
-    let mut child = hexskin()
+    let child = hexskin()
         .args([
             "watch",
             "hexskin/**",
