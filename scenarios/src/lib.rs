@@ -12,6 +12,7 @@ pub mod error;
 pub mod locate;
 pub mod observe;
 pub mod progress;
+pub mod record;
 pub mod scenario;
 
 pub use cli::{Common, Output};
