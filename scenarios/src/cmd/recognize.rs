@@ -166,10 +166,18 @@ fn evaluate(args: &Args, common: &Common) -> Result<Output, CliError> {
     let mut out = json!({});
     let mut human = String::new();
     if let Some(n) = args.evaluate {
-        let gcnn = Recognizer::builtin()
-            .map_err(|e| CliError::runtime(format!("built-in weights: {e}")))?;
-        let cnn = Recognizer::builtin_plain()
-            .map_err(|e| CliError::runtime(format!("built-in weights: {e}")))?;
+        let gcnn = recognizer(&Args {
+            model: ModelArg::Gcnn,
+            ..args.clone()
+        })?;
+        let cnn = match &args.baseline_weights {
+            Some(p) => recognizer(&Args {
+                weights: Some(p.clone()),
+                ..args.clone()
+            })?,
+            None => Recognizer::builtin_plain()
+                .map_err(|e| CliError::runtime(format!("built-in weights: {e}")))?,
+        };
         let cfg = TestConfig {
             per_class: n,
             seed: common.seed,
