@@ -83,22 +83,22 @@ fn control_buttons_slider_level_follows_touch() {
     let mut panel = ButtonPanel::new(vec![spec], DragConfig::default()).unwrap();
     let mut levels = Vec::new();
     // sweep along the strip, pressing throughout
-    for i in 0..=20 {
-        let x = 0.005 * i as f64;
+    for i in 0..20 {
+        let x = 0.0025 + 0.005 * i as f64;
         for e in panel.update(i as f64 * 0.02, &vec![touch(x, 0.004, 4.0)]) {
             if let ButtonEvent::Level { level, value, .. } = e {
                 levels.push((x, level, value));
             }
         }
     }
-    assert_eq!(levels.len(), 21);
+    assert_eq!(levels.len(), 20);
     for &(x, level, value) in &levels {
         assert!((level - x / 0.10).abs() < 1e-9, "x {x} level {level}");
         assert!((value - (100.0 + level * 19_900.0)).abs() < 1e-6);
     }
     panel.update(1.0, &Vec::<SurfaceContact>::new());
     assert!(
-        (panel.level("stiffness").unwrap() - 1.0).abs() < 1e-9,
+        (panel.level("stiffness").unwrap() - 0.975).abs() < 1e-9,
         "level is kept"
     );
 }

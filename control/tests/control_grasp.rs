@@ -287,8 +287,10 @@ fn control_grasp_config_round_trips_toml_and_rejects_unknown_names() {
     );
     assert!(matches!(e, GraspError::UnknownState { .. }));
 
-    let mut cfg = GraspConfig::default();
-    cfg.initial = "idle".into();
+    let cfg = GraspConfig {
+        initial: "idle".into(),
+        ..GraspConfig::default()
+    };
     assert!(matches!(
         GraspMachine::new(cfg),
         Err(GraspError::UnknownInitial { .. })

@@ -178,17 +178,18 @@ impl ButtonSpec {
                 max,
                 ..
             } => {
-                if !((end_m - start_m).norm() > 1e-6) {
+                let length = (end_m - start_m).norm();
+                if length.is_nan() || length <= 1e-6 {
                     return Err(bad("slider path has no length".into()));
                 }
                 if !(min.is_finite() && max.is_finite()) {
                     return Err(bad("slider range is not finite".into()));
                 }
             }
-            ButtonKind::Arrow { direction, .. } => {
-                if !(direction.norm() > 1e-9 && direction.iter().all(|v| v.is_finite())) {
-                    return Err(bad("arrow direction has no length".into()));
-                }
+            ButtonKind::Arrow { direction, .. }
+                if !(direction.iter().all(|v| v.is_finite()) && direction.norm() > 1e-9) =>
+            {
+                return Err(bad("arrow direction has no length".into()));
             }
             _ => {}
         }
