@@ -6,11 +6,22 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use network::config::*;
 use network::stimulus::AtRest;
 
+/// `cells` cells in compact patches of 64, one interface each (as `hexskin topology --cells N`).
 fn skin(cells: i64) -> NetworkConfig {
+    let patches = (cells + 63) / 64;
     NetworkConfig {
-        patches: vec![PatchConfig { name: "skin".into(), shape: PatchShape::Compact, rows: None, cols: None, cells: Some(cells), holes: vec![] }],
+        patches: (0..patches)
+            .map(|i| PatchConfig {
+                name: format!("patch{i}"),
+                shape: PatchShape::Compact,
+                rows: None,
+                cols: None,
+                cells: Some(if i + 1 == patches { cells - 64 * (patches - 1) } else { 64 }),
+                holes: vec![],
+            })
+            .collect(),
         joins: vec![],
-        interfaces: InterfacesConfig { ports: vec![], auto: Some((cells + 63) / 64) },
+        interfaces: InterfacesConfig { ports: vec![], auto: Some(patches) },
         link: LinkConfig::default(),
         stream: StreamConfig::default(),
         faults: vec![],

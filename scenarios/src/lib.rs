@@ -8,6 +8,7 @@ pub mod bus;
 pub mod cli;
 pub mod cmd;
 pub mod config;
+pub mod cosim;
 pub mod error;
 pub mod locate;
 pub mod observe;

@@ -18,3 +18,16 @@ pub fn bar(len: u64, what: &str, json: bool) -> ProgressBar {
     pb.set_message(what.to_string());
     pb
 }
+
+/// CPU time this process has used so far (user + system), from `/proc/self/stat` on Linux; `None`
+/// where it cannot be read. Used beside wall time, because on a loaded machine the wall clock says
+/// more about the neighbours than about the simulation.
+pub fn cpu_time_s() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // fields after the command name in parentheses; utime and stime are fields 14 and 15
+    let rest = stat.rsplit_once(')')?.1;
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = fields.get(11)?.parse().ok()?;
+    let stime: f64 = fields.get(12)?.parse().ok()?;
+    Some((utime + stime) / 100.0) // USER_HZ is 100 on Linux
+}

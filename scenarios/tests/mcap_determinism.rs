@@ -36,7 +36,6 @@ fn run(config: &Path, out: &Path, seed: u64) -> Vec<u8> {
 }
 
 #[test]
-#[ignore = "until `hexskin run --record` writes through record::McapRecorder (cargo test -- --ignored)"]
 fn two_runs_with_the_same_seed_record_identical_bytes() {
     let dir = scratch("same");
     let config = root().join("scenarios/configs/hrp2_touch.toml");
@@ -61,7 +60,6 @@ fn two_runs_with_the_same_seed_record_identical_bytes() {
 }
 
 #[test]
-#[ignore = "until `hexskin run --record` writes through record::McapRecorder (cargo test -- --ignored)"]
 fn record_into_a_missing_directory_is_a_one_line_error_and_writes_nothing() {
     let dir = scratch("missing");
     let config = root().join("scenarios/configs/hrp2_touch.toml");

@@ -259,7 +259,6 @@ fn python_reader_fails_on_a_message_its_schema_rejects_and_on_a_broken_file() {
 
 /// The documented command (SPEC §7.1): `hexskin run FILE.toml --record OUT.mcap`.
 #[test]
-#[ignore = "until `hexskin run --record` writes through record::McapRecorder (cargo test -- --ignored)"]
 fn python_reader_validates_a_cli_recording() {
     let dir = scratch("cli");
     let file = dir.join("hrp2.mcap");

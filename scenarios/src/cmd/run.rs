@@ -24,6 +24,8 @@ pub struct Args {
     /// Pace the simulation to the wall clock.
     #[arg(long)]
     pub realtime: bool,
+    #[command(flatten)]
+    pub bus: crate::bus::BusArgs,
 }
 
 /// Fans one observation out to several sinks.
@@ -83,10 +85,22 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let zero = vec![0.0; dof];
     let steps = (duration_s * 1e9 / cosim.step_ns() as f64).round() as u64;
     let mut counter = Counter::default();
+    let mut recorder = match &args.record {
+        Some(path) => Some(crate::record::McapRecorder::create(path, crate::record::RecordOptions::default())?),
+        None => None,
+    };
+    let mut bus = args.bus.open_for(&cosim.robot)?;
     let mut sinks: Vec<&mut dyn ObservationSink> = vec![&mut counter];
-    let mut fan = Fanout(std::mem::take(&mut sinks));
+    if let Some(r) = recorder.as_mut() {
+        sinks.push(r);
+    }
+    if let Some(b) = bus.as_mut() {
+        sinks.push(b);
+    }
+    let mut fan = Fanout(sinks);
     let bar = progress::bar(steps, "simulating", common.json);
     let wall = Instant::now();
+    let cpu0 = progress::cpu_time_s();
     for k in 0..steps {
         cosim.step(&zero, &mut fan)?;
         if args.realtime {
@@ -103,6 +117,10 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     fan.finish()?;
     drop(fan);
     let wall_s = wall.elapsed().as_secs_f64();
+    let cpu_s = match (cpu0, progress::cpu_time_s()) {
+        (Some(a), Some(b)) => Some(b - a),
+        _ => None,
+    };
     let sim_s = cosim.world.time_s();
     let host = cosim.sim.host.stats();
     let organized = cosim.sim.host.view_complete();
@@ -136,6 +154,8 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         "sim_time_s": sim_s,
         "wall_time_s": wall_s,
         "real_time_factor": if wall_s > 0.0 { sim_s / wall_s } else { 0.0 },
+        "cpu_time_s": cpu_s,
+        "real_time_factor_cpu": cpu_s.filter(|&c| c > 0.0).map(|c| sim_s / c),
         "seed": common.seed,
     });
     let human = format!(

@@ -15,14 +15,17 @@ pub struct Args {
     /// A compact patch of N cells (instead of, or replacing, the file's patches).
     #[arg(long)]
     pub cells: Option<i64>,
+    /// Cells per patch with --cells (the skin is split into compact patches of this size).
+    #[arg(long, default_value_t = 64)]
+    pub patch_cells: i64,
     /// A rectangular patch of R rows ...
     #[arg(long, requires = "cols", conflicts_with = "cells")]
     pub rows: Option<i64>,
     /// ... and C columns.
     #[arg(long, requires = "rows")]
     pub cols: Option<i64>,
-    /// Interfaces placed automatically on free boundary ports (default with --cells/--rows:
-    /// one per 64 cells).
+    /// Interfaces placed automatically on free boundary ports (default: one per patch with
+    /// --cells, one per 64 cells with --rows/--cols).
     #[arg(long)]
     pub interfaces: Option<i64>,
     /// Sampling rate of force, proximity and acceleration.
@@ -86,14 +89,27 @@ pub fn network_config(args: &Args) -> Result<(NetworkConfig, Option<scenario::Lo
     let mut n_cells = None;
     if let Some(n) = args.cells {
         let n = flag("cells", n)?;
-        n_cells = Some(n);
-        cfg.patches = vec![PatchConfig { name: "skin".into(), shape: PatchShape::Compact, rows: None, cols: None, cells: Some(n), holes: vec![] }];
+        let per = flag("patch-cells", args.patch_cells)?;
+        // a large skin is made of patches, as real skin is: interfaces sit on boundary ports only,
+        // so one huge patch would leave its middle too deep for any deadline
+        let patches = (n + per - 1) / per;
+        n_cells = Some(patches);
+        cfg.patches = (0..patches)
+            .map(|i| PatchConfig {
+                name: if patches == 1 { "skin".into() } else { format!("patch{i}") },
+                shape: PatchShape::Compact,
+                rows: None,
+                cols: None,
+                cells: Some(if i + 1 == patches { n - per * (patches - 1) } else { per }),
+                holes: vec![],
+            })
+            .collect();
         cfg.joins.clear();
         cfg.interfaces.ports.clear();
     }
     if let (Some(r), Some(c)) = (args.rows, args.cols) {
         let (r, c) = (flag("rows", r)?, flag("cols", c)?);
-        n_cells = Some(r * c);
+        n_cells = Some(((r * c) + 63) / 64);
         cfg.patches = vec![PatchConfig { name: "skin".into(), shape: PatchShape::Rect, rows: Some(r), cols: Some(c), cells: None, holes: vec![] }];
         cfg.joins.clear();
         cfg.interfaces.ports.clear();
@@ -103,8 +119,9 @@ pub fn network_config(args: &Args) -> Result<(NetworkConfig, Option<scenario::Lo
             return Err(CliError::input(format!("--interfaces: must not be negative, got {k}")));
         }
         cfg.interfaces.auto = Some(k);
-    } else if let Some(n) = n_cells {
-        cfg.interfaces.auto = Some(((n + 63) / 64).max(1));
+    } else if let Some(patches) = n_cells {
+        // one interface per patch (with --rows/--cols: one per 64 cells)
+        cfg.interfaces.auto = Some(patches.max(1));
     }
     if let Some(rate) = args.rate {
         cfg.stream.rate_hz = rate;
@@ -143,6 +160,7 @@ fn config_error(e: network::ConfigError, loaded: &Option<scenario::Loaded>) -> C
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let (cfg, loaded) = network_config(args)?;
     let wall = std::time::Instant::now();
+    let cpu0 = crate::progress::cpu_time_s();
     let (mut json, report) = match args.runtime {
         Runtime::Sim => {
             let report = network::run(&cfg, common.seed).map_err(|e| config_error(e, &loaded))?;
@@ -161,6 +179,11 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         json["real_time_factor"] = serde_json::json!(if wall_s > 0.0 { sim_s / wall_s } else { 0.0 });
         if let Some(ev) = json["events_processed"].as_f64() {
             json["events_per_s"] = serde_json::json!(ev / wall_s.max(1e-9));
+        }
+        if let (Some(a), Some(b)) = (cpu0, crate::progress::cpu_time_s()) {
+            let cpu_s = (b - a).max(1e-9);
+            json["cpu_time_s"] = serde_json::json!(cpu_s);
+            json["real_time_factor_cpu"] = serde_json::json!(sim_s / cpu_s);
         }
     }
     let human = match &report {
