@@ -33,7 +33,8 @@ use crate::nvm::Nvm;
 use crate::packet::{Body, ID_INTERFACE, ID_NONE, Kind, Mode, Packet, Route, SampleBody, Wire};
 use crate::scheduler::{OWN, Queued, RoundRobin, Trace};
 use crate::sensors::{
-    Adc, AccelRange, Codes, NoiseConfig, Stimulus, force_from_code, force_normalized, proximity_from_code,
+    AccelRange, Adc, Codes, NoiseConfig, Stimulus, force_from_code, force_normalized,
+    proximity_from_code,
 };
 
 /// Number of ports per cell (001 Table 2).
@@ -133,7 +134,11 @@ pub enum PortState {
 #[derive(Debug, Clone, Copy)]
 pub enum Input<'a> {
     /// A packet fully received on a port.
-    Packet { port: u8, wire: &'a Wire, trace: Trace },
+    Packet {
+        port: u8,
+        wire: &'a Wire,
+        trace: Trace,
+    },
     /// The physical layer sees a line on this port (power-up of a neighbour, reconnection).
     LinkUp { port: u8 },
     /// The physical layer lost the line on this port (break detected).
@@ -329,7 +334,11 @@ impl Cell {
 
     /// When the next sensor sample is due (the driver then passes [`Input::Sense`]).
     pub fn next_sample_ns(&self) -> Option<u64> {
-        if self.powered { self.next_sample_ns } else { None }
+        if self.powered {
+            self.next_sample_ns
+        } else {
+            None
+        }
     }
 
     /// When the cell wants to be called again (timers, or a packet becoming ready to send).
@@ -337,11 +346,22 @@ impl Cell {
         if !self.powered {
             return None;
         }
-        let engine = self.sched.next_eligible_ns().map(|t| t.max(self.busy_until_ns));
-        [engine, self.probe_due_ns, self.id_request_due_ns, self.report_due_ns, self.report_deadline_ns, self.refresh_due_ns, self.lost_retry_due_ns]
-            .into_iter()
-            .flatten()
-            .min()
+        let engine = self
+            .sched
+            .next_eligible_ns()
+            .map(|t| t.max(self.busy_until_ns));
+        [
+            engine,
+            self.probe_due_ns,
+            self.id_request_due_ns,
+            self.report_due_ns,
+            self.report_deadline_ns,
+            self.refresh_due_ns,
+            self.lost_retry_due_ns,
+        ]
+        .into_iter()
+        .flatten()
+        .min()
     }
 
     /// The next packet to put on the wire now, if the engine is free and one is ready.
@@ -351,7 +371,11 @@ impl Cell {
         }
         let (_, q) = self.sched.pop_eligible(now_ns)?;
         self.busy_until_ns = now_ns + self.cfg.airtime_ns;
-        Some(Transmit { wire: q.wire, ports: q.ports, trace: q.trace })
+        Some(Transmit {
+            wire: q.wire,
+            ports: q.ports,
+            trace: q.trace,
+        })
     }
 
     /// Feed one input.
@@ -397,8 +421,17 @@ impl Cell {
         }
         let seq = self.next_seq();
         let wire = Packet::new(addr, seq, body).encode();
-        let trace = Trace { born_ns: now_ns, hop_start_ns: now_ns, hops: 0 };
-        let q = Queued { wire, ports, eligible_ns: now_ns + self.cfg.processing_ns, trace };
+        let trace = Trace {
+            born_ns: now_ns,
+            hop_start_ns: now_ns,
+            hops: 0,
+        };
+        let q = Queued {
+            wire,
+            ports,
+            eligible_ns: now_ns + self.cfg.processing_ns,
+            trace,
+        };
         if self.sched.push(OWN, q) {
             self.stats.originated += 1;
         }
@@ -408,8 +441,17 @@ impl Cell {
         if ports == 0 {
             return;
         }
-        let trace = Trace { hop_start_ns: now_ns, hops: trace.hops + 1, ..trace };
-        let q = Queued { wire, ports, eligible_ns: now_ns + self.cfg.processing_ns, trace };
+        let trace = Trace {
+            hop_start_ns: now_ns,
+            hops: trace.hops + 1,
+            ..trace
+        };
+        let q = Queued {
+            wire,
+            ports,
+            eligible_ns: now_ns + self.cfg.processing_ns,
+            trace,
+        };
         if self.sched.push(from_port as usize, q) {
             self.stats.forwarded += 1;
         }
@@ -433,9 +475,14 @@ impl Cell {
                 return;
             }
         };
-        let was_unknown = matches!(self.ports[port as usize], PortState::Unknown | PortState::Down);
+        let was_unknown = matches!(
+            self.ports[port as usize],
+            PortState::Unknown | PortState::Down
+        );
         match pkt.body {
-            Body::ProbeAck { interface: true, .. } => self.mark_active(port, true),
+            Body::ProbeAck {
+                interface: true, ..
+            } => self.mark_active(port, true),
             _ => self.mark_active(port, false),
         }
         if was_unknown {
@@ -444,7 +491,15 @@ impl Cell {
         match pkt.body {
             Body::Probe { .. } => {
                 let serial = self.nvm.serial;
-                self.send_own(now_ns, 1 << port, ID_NONE, Body::ProbeAck { serial, interface: false });
+                self.send_own(
+                    now_ns,
+                    1 << port,
+                    ID_NONE,
+                    Body::ProbeAck {
+                        serial,
+                        interface: false,
+                    },
+                );
             }
             Body::ProbeAck { .. } => {}
             Body::Tree { hops, sink, epoch } => self.on_tree(now_ns, port, hops, sink, epoch),
@@ -463,14 +518,16 @@ impl Cell {
                         self.on_id(now_ns, pkt.addr);
                     }
                 } else if let Some(out) = route.pop_front() {
-                    let fwd = Packet::new(pkt.addr, pkt.seq, Body::IdAssign { serial, route }).encode();
+                    let fwd =
+                        Packet::new(pkt.addr, pkt.seq, Body::IdAssign { serial, route }).encode();
                     self.forward(now_ns, port, 1 << out, fwd, trace);
                 }
             }
             Body::IdRequest { serial, mut route } => {
                 // record the port the request came in on, nearest-to-interface hop first
                 if self.master.is_some() && route.prepend(port) {
-                    let fwd = Packet::new(pkt.addr, pkt.seq, Body::IdRequest { serial, route }).encode();
+                    let fwd =
+                        Packet::new(pkt.addr, pkt.seq, Body::IdRequest { serial, route }).encode();
                     self.route_up(now_ns, port, fwd, trace);
                 } else {
                     self.stats.no_route_drops += 1;
@@ -479,7 +536,12 @@ impl Cell {
             Body::NeighborReport { .. } | Body::Sample(_) | Body::Event { .. } => {
                 self.route_up(now_ns, port, *wire, trace);
             }
-            Body::Start { mode, rate_hz, temp_rate_hz, accel_rate_hz } => {
+            Body::Start {
+                mode,
+                rate_hz,
+                temp_rate_hz,
+                accel_rate_hz,
+            } => {
                 if self.accept_broadcast(port, pkt.addr) {
                     self.start(now_ns, mode, rate_hz, temp_rate_hz, accel_rate_hz);
                     let down = self.active_mask() & !(1 << port) & !self.interface_mask();
@@ -543,7 +605,11 @@ impl Cell {
         if self.master.is_none() {
             return;
         }
-        let body = Body::Tree { hops: self.hops, sink: self.sink, epoch: self.epoch };
+        let body = Body::Tree {
+            hops: self.hops,
+            sink: self.sink,
+            epoch: self.epoch,
+        };
         let ports = ports & !self.interface_mask();
         self.send_own(now_ns, ports, self.nvm.id, body);
     }
@@ -551,7 +617,8 @@ impl Cell {
     /// Phase 2: adopt the port nearest to a sink (001 §2.2.2, Figure 7 "set master ports").
     fn on_tree(&mut self, now_ns: u64, port: u8, hops: u16, sink: u16, epoch: u16) {
         let offered = hops.saturating_add(1);
-        let newer = (epoch.wrapping_sub(self.epoch) as i16) > 0 || self.master.is_none() && epoch == self.epoch;
+        let newer = (epoch.wrapping_sub(self.epoch) as i16) > 0
+            || self.master.is_none() && epoch == self.epoch;
         let same_epoch = epoch == self.epoch;
         let better = same_epoch && self.master.is_some() && offered < self.hops;
         let master_moved = same_epoch && self.master == Some(port) && offered != self.hops;
@@ -614,22 +681,27 @@ impl Cell {
 
     /// A delay in [0, span) fixed by the serial number (and varied by the sequence counter).
     fn jitter_ns(&self, span_ns: u64) -> u64 {
-        let h = (u64::from(self.nvm.serial) ^ (u64::from(self.seq) << 32)).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        let h = (u64::from(self.nvm.serial) ^ (u64::from(self.seq) << 32))
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15);
         (h >> 17) % span_ns.max(1)
     }
 
     fn neighbors_changed(&mut self, now_ns: u64) {
         if self.id_confirmed {
-            let due = now_ns + self.cfg.report_debounce_ns + self.jitter_ns(self.cfg.report_debounce_ns);
+            let due =
+                now_ns + self.cfg.report_debounce_ns + self.jitter_ns(self.cfg.report_debounce_ns);
             self.report_due_ns = Some(self.report_due_ns.map_or(due, |d| d.min(due)));
         }
     }
 
     fn neighbor_list_complete(&self) -> bool {
-        self.ports.iter().zip(self.neighbor_ids.iter()).all(|(s, &id)| match s {
-            PortState::Active => id != ID_NONE,
-            _ => true,
-        })
+        self.ports
+            .iter()
+            .zip(self.neighbor_ids.iter())
+            .all(|(s, &id)| match s {
+                PortState::Active => id != ID_NONE,
+                _ => true,
+            })
     }
 
     fn send_report(&mut self, now_ns: u64) {
@@ -644,7 +716,8 @@ impl Cell {
         }
         let key = (neighbors, self.hops, self.master);
         let refresh = self.mode.is_none() && self.refresh_due_ns.is_some_and(|t| now_ns >= t);
-        let lost_retry = self.link_lost_pending && self.lost_retry_due_ns.is_some_and(|t| now_ns >= t);
+        let lost_retry =
+            self.link_lost_pending && self.lost_retry_due_ns.is_some_and(|t| now_ns >= t);
         if self.reported == Some(key) && !refresh && !lost_retry {
             return;
         }
@@ -653,12 +726,17 @@ impl Cell {
             self.lost_retry_due_ns = Some(now_ns + 20_000_000 + self.jitter_ns(5_000_000));
         }
         self.reported = Some(key);
-        self.refresh_due_ns = self
-            .mode
-            .is_none()
-            .then(|| now_ns + self.cfg.report_refresh_ns + self.jitter_ns(self.cfg.report_refresh_ns / 4));
+        self.refresh_due_ns = self.mode.is_none().then(|| {
+            now_ns + self.cfg.report_refresh_ns + self.jitter_ns(self.cfg.report_refresh_ns / 4)
+        });
         let link_lost = self.link_lost_pending;
-        let body = Body::NeighborReport { neighbors, hops: self.hops, master: m, serial: self.nvm.serial, link_lost };
+        let body = Body::NeighborReport {
+            neighbors,
+            hops: self.hops,
+            master: m,
+            serial: self.nvm.serial,
+            link_lost,
+        };
         let id = self.nvm.id;
         self.send_own(now_ns, 1 << m, id, body);
     }
@@ -684,17 +762,29 @@ impl Cell {
         self.neighbors_changed(now_ns);
     }
 
-    fn start(&mut self, now_ns: u64, mode: Mode, rate_hz: u16, temp_rate_hz: u8, accel_rate_hz: u16) {
+    fn start(
+        &mut self,
+        now_ns: u64,
+        mode: Mode,
+        rate_hz: u16,
+        temp_rate_hz: u8,
+        accel_rate_hz: u16,
+    ) {
         self.mode = Some(mode);
         self.refresh_due_ns = None;
         let drift = 1.0 + self.cfg.drift_ppm * 1e-6;
         let period = |hz: f64| ((1e9 / hz.max(1.0)) * drift).round() as u64;
         self.sample_period_ns = period(f64::from(rate_hz));
-        self.accel_period_ns = if accel_rate_hz == 0 { self.sample_period_ns } else { period(f64::from(accel_rate_hz)) };
+        self.accel_period_ns = if accel_rate_hz == 0 {
+            self.sample_period_ns
+        } else {
+            period(f64::from(accel_rate_hz))
+        };
         self.temp_period_ns = period(f64::from(temp_rate_hz));
         // a phase within one period, fixed by the serial number, spreads the cells' samples
         let shortest = self.sample_period_ns.min(self.accel_period_ns);
-        let phase = (u64::from(self.nvm.serial).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) % shortest;
+        let phase =
+            (u64::from(self.nvm.serial).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) % shortest;
         self.next_fp_ns = now_ns + phase;
         self.next_accel_ns = now_ns + phase;
         self.next_temp_ns = now_ns + phase;
@@ -706,7 +796,9 @@ impl Cell {
     }
 
     fn on_sense(&mut self, now_ns: u64, s: &Stimulus) {
-        let Some(due) = self.next_sample_ns else { return };
+        let Some(due) = self.next_sample_ns else {
+            return;
+        };
         if now_ns < due {
             return;
         }
@@ -757,18 +849,42 @@ impl Cell {
                 self.send_own(now_ns, m, id, body);
             }
             if events && fp_fresh {
-                let force_rho = codes.force.iter().map(|&c| force_normalized(force_from_code(c))).fold(0.0, f64::max);
+                let force_rho = codes
+                    .force
+                    .iter()
+                    .map(|&c| force_normalized(force_from_code(c)))
+                    .fold(0.0, f64::max);
                 let prox_rho = proximity_from_code(codes.proximity);
                 let m = self.master.map_or(0, |m| 1 << m);
                 if let Some(level) = self.force_level.update(force_rho) {
                     let value = (force_rho * 65535.0).round() as u16;
                     self.stats.events += 1;
-                    self.send_own(now_ns, m, id, Body::Event { modality: 0, level, value, ticks });
+                    self.send_own(
+                        now_ns,
+                        m,
+                        id,
+                        Body::Event {
+                            modality: 0,
+                            level,
+                            value,
+                            ticks,
+                        },
+                    );
                 }
                 if let Some(level) = self.proximity_level.update(prox_rho) {
                     let value = codes.proximity;
                     self.stats.events += 1;
-                    self.send_own(now_ns, m, id, Body::Event { modality: 1, level, value, ticks });
+                    self.send_own(
+                        now_ns,
+                        m,
+                        id,
+                        Body::Event {
+                            modality: 1,
+                            level,
+                            value,
+                            ticks,
+                        },
+                    );
                 }
             }
         }
@@ -786,7 +902,8 @@ impl Cell {
                     .fold(0u8, |m, p| m | 1 << p);
                 self.send_own(now_ns, ports, ID_NONE, Body::Probe { serial });
             }
-            self.probe_due_ns = (self.probes_left > 0).then_some(now_ns + self.cfg.probe_interval_ns);
+            self.probe_due_ns =
+                (self.probes_left > 0).then_some(now_ns + self.cfg.probe_interval_ns);
         }
         if let Some(t) = self.id_request_due_ns
             && now_ns >= t
@@ -794,14 +911,24 @@ impl Cell {
             if let (Some(m), false) = (self.master, self.id_confirmed) {
                 let serial = self.nvm.serial;
                 let stored = self.nvm.id;
-                self.send_own(now_ns, 1 << m, stored, Body::IdRequest { serial, route: Route::default() });
-                self.id_request_due_ns = Some(now_ns + self.cfg.id_retry_ns + self.jitter_ns(self.cfg.id_retry_ns));
+                self.send_own(
+                    now_ns,
+                    1 << m,
+                    stored,
+                    Body::IdRequest {
+                        serial,
+                        route: Route::default(),
+                    },
+                );
+                self.id_request_due_ns =
+                    Some(now_ns + self.cfg.id_retry_ns + self.jitter_ns(self.cfg.id_retry_ns));
             } else {
                 self.id_request_due_ns = None;
             }
         }
         let report_now = self.report_due_ns.is_some_and(|t| now_ns >= t)
-            && (self.neighbor_list_complete() || self.report_deadline_ns.is_none_or(|d| now_ns >= d));
+            && (self.neighbor_list_complete()
+                || self.report_deadline_ns.is_none_or(|d| now_ns >= d));
         let deadline_now = self.report_deadline_ns.is_some_and(|t| now_ns >= t);
         if report_now || deadline_now {
             self.report_due_ns = None;
@@ -814,7 +941,9 @@ impl Cell {
             // waiting for neighbours' IDs: look again at the deadline
             self.report_due_ns = self.report_deadline_ns;
         }
-        if self.refresh_due_ns.is_some_and(|t| now_ns >= t) || self.lost_retry_due_ns.is_some_and(|t| now_ns >= t) {
+        if self.refresh_due_ns.is_some_and(|t| now_ns >= t)
+            || self.lost_retry_due_ns.is_some_and(|t| now_ns >= t)
+        {
             self.send_report(now_ns);
         }
     }

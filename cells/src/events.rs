@@ -32,7 +32,10 @@ pub struct LevelTracker {
 
 impl LevelTracker {
     pub fn new(thresholds: [f64; 4]) -> Self {
-        Self { thresholds, level: 0 }
+        Self {
+            thresholds,
+            level: 0,
+        }
     }
 
     pub fn level(&self) -> u8 {

@@ -13,8 +13,14 @@ pub mod packet;
 pub mod scheduler;
 pub mod sensors;
 
-pub use cell::{Cell, CellConfig, CellStats, Input, PORTS, PortState, Transmit, edge_port, opposite_port, port_edge};
+pub use cell::{
+    Cell, CellConfig, CellStats, Input, PORTS, PortState, Transmit, edge_port, opposite_port,
+    port_edge,
+};
 pub use nvm::Nvm;
-pub use packet::{Body, DecodeError, ID_INTERFACE, ID_NONE, Kind, Mode, PACKET_LEN, Packet, Route, SampleBody, Wire};
+pub use packet::{
+    Body, DecodeError, ID_INTERFACE, ID_NONE, Kind, Mode, PACKET_LEN, Packet, Route, SampleBody,
+    Wire,
+};
 pub use scheduler::{OWN, RoundRobin, SOURCES, Trace};
-pub use sensors::{Stimulus, NoiseConfig, AccelRange, Calibration};
+pub use sensors::{AccelRange, Calibration, NoiseConfig, Stimulus};

@@ -17,6 +17,10 @@ pub struct Nvm {
 
 impl Nvm {
     pub fn blank(serial: u32) -> Self {
-        Self { serial, id: crate::packet::ID_NONE, calibration: Calibration::default() }
+        Self {
+            serial,
+            id: crate::packet::ID_NONE,
+            calibration: Calibration::default(),
+        }
     }
 }

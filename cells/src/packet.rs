@@ -71,7 +71,10 @@ impl Kind {
 
     /// Does a packet of this kind travel towards the interface (to the master port)?
     pub fn is_upward(self) -> bool {
-        matches!(self, Kind::IdRequest | Kind::NeighborReport | Kind::Sample | Kind::Event)
+        matches!(
+            self,
+            Kind::IdRequest | Kind::NeighborReport | Kind::Sample | Kind::Event
+        )
     }
 }
 
@@ -164,33 +167,66 @@ pub struct SampleBody {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Body {
     /// Port discovery (phase 1). `serial` is the sender's factory serial number.
-    Probe { serial: u32 },
+    Probe {
+        serial: u32,
+    },
     /// Answer to a probe; `interface` is set when an interface answers.
-    ProbeAck { serial: u32, interface: bool },
+    ProbeAck {
+        serial: u32,
+        interface: bool,
+    },
     /// Distance advertisement (phase 2): the sender is `hops` from interface `sink` in tree
     /// generation `epoch` (the host starts a new generation to re-organize after a failure).
-    Tree { hops: u16, sink: u16, epoch: u16 },
+    Tree {
+        hops: u16,
+        sink: u16,
+        epoch: u16,
+    },
     /// The sender lost its way to the interface; receivers whose master is the sender detach.
     Poison,
     /// Ask neighbours to advertise their distance.
     TreeQuery,
     /// Ask the host for an ID (phase 3); the route records the ports taken so far.
-    IdRequest { serial: u32, route: Route },
+    IdRequest {
+        serial: u32,
+        route: Route,
+    },
     /// The host's answer, travelling down the recorded route; `addr` carries the ID.
-    IdAssign { serial: u32, route: Route },
+    IdAssign {
+        serial: u32,
+        route: Route,
+    },
     /// Tell neighbours our ID (phase 4).
     Hello,
     /// Neighbour IDs per port, sent to the host (phase 4). `link_lost` stays set from a broken link
     /// until the host answers with a new tree epoch (it asks the host to re-organize).
-    NeighborReport { neighbors: [u16; 4], hops: u16, master: u8, serial: u32, link_lost: bool },
+    NeighborReport {
+        neighbors: [u16; 4],
+        hops: u16,
+        master: u8,
+        serial: u32,
+        link_lost: bool,
+    },
     Sample(SampleBody),
     /// A tactile level change (001 §5.2): modality 0 force, 1 proximity.
-    Event { modality: u8, level: u8, value: u16, ticks: u16 },
+    Event {
+        modality: u8,
+        level: u8,
+        value: u16,
+        ticks: u16,
+    },
     /// Start streaming (host broadcast): force and proximity at `rate_hz`, the accelerometer at
     /// `accel_rate_hz` (0 = same as `rate_hz`), temperature at `temp_rate_hz`.
-    Start { mode: Mode, rate_hz: u16, temp_rate_hz: u8, accel_rate_hz: u16 },
+    Start {
+        mode: Mode,
+        rate_hz: u16,
+        temp_rate_hz: u8,
+        accel_rate_hz: u16,
+    },
     /// A host broadcast with no effect but load (synchronization / command traffic).
-    Sync { host_time_us: u32 },
+    Sync {
+        host_time_us: u32,
+    },
 }
 
 /// A decoded packet.
@@ -218,7 +254,11 @@ pub fn crc8(bytes: &[u8]) -> u8 {
     for &b in bytes {
         crc ^= b;
         for _ in 0..8 {
-            crc = if crc & 0x80 != 0 { (crc << 1) ^ 0x07 } else { crc << 1 };
+            crc = if crc & 0x80 != 0 {
+                (crc << 1) ^ 0x07
+            } else {
+                crc << 1
+            };
         }
     }
     crc
@@ -310,7 +350,13 @@ impl Packet {
                 p[4] = route.len;
                 p[5..15].copy_from_slice(&route.hops);
             }
-            Body::NeighborReport { neighbors, hops, master, serial, link_lost } => {
+            Body::NeighborReport {
+                neighbors,
+                hops,
+                master,
+                serial,
+                link_lost,
+            } => {
                 for (i, n) in neighbors.iter().enumerate() {
                     p[2 * i..2 * i + 2].copy_from_slice(&n.to_le_bytes());
                 }
@@ -321,7 +367,10 @@ impl Packet {
             Body::Sample(s) => {
                 p[0..2].copy_from_slice(&s.ticks.to_le_bytes());
                 p[2] = s.fresh & 0x0F;
-                let mut bw = BitWriter { buf: &mut p[3..15], bit: 0 };
+                let mut bw = BitWriter {
+                    buf: &mut p[3..15],
+                    bit: 0,
+                };
                 for f in s.force {
                     bw.put(f as u32 & 0xFFF, 12);
                 }
@@ -331,13 +380,23 @@ impl Packet {
                 }
                 bw.put(s.temperature as u16 as u32 & 0x3FFF, 14);
             }
-            Body::Event { modality, level, value, ticks } => {
+            Body::Event {
+                modality,
+                level,
+                value,
+                ticks,
+            } => {
                 p[0] = modality;
                 p[1] = level;
                 p[2..4].copy_from_slice(&value.to_le_bytes());
                 p[4..6].copy_from_slice(&ticks.to_le_bytes());
             }
-            Body::Start { mode, rate_hz, temp_rate_hz, accel_rate_hz } => {
+            Body::Start {
+                mode,
+                rate_hz,
+                temp_rate_hz,
+                accel_rate_hz,
+            } => {
                 p[0] = match mode {
                     Mode::Periodic => 0,
                     Mode::Events => 1,
@@ -370,9 +429,16 @@ impl Packet {
                 if p[4] > 1 {
                     return Err(DecodeError::Field(kind));
                 }
-                Body::ProbeAck { serial: u32_at(0), interface: p[4] == 1 }
+                Body::ProbeAck {
+                    serial: u32_at(0),
+                    interface: p[4] == 1,
+                }
             }
-            Kind::Tree => Body::Tree { hops: u16_at(0), sink: u16_at(2), epoch: u16_at(4) },
+            Kind::Tree => Body::Tree {
+                hops: u16_at(0),
+                sink: u16_at(2),
+                epoch: u16_at(4),
+            },
             Kind::Poison => Body::Poison,
             Kind::TreeQuery => Body::TreeQuery,
             Kind::Hello => Body::Hello,
@@ -406,18 +472,33 @@ impl Packet {
                 if p[2] & 0xF0 != 0 {
                     return Err(DecodeError::Field(kind));
                 }
-                let mut br = BitReader { buf: &p[3..15], bit: 0 };
+                let mut br = BitReader {
+                    buf: &p[3..15],
+                    bit: 0,
+                };
                 let force = [br.get(12) as u16, br.get(12) as u16, br.get(12) as u16];
                 let proximity = br.get(16) as u16;
                 let accel = [br.get_signed(10), br.get_signed(10), br.get_signed(10)];
                 let temperature = br.get_signed(14);
-                Body::Sample(SampleBody { ticks: u16_at(0), fresh: p[2], force, proximity, accel, temperature })
+                Body::Sample(SampleBody {
+                    ticks: u16_at(0),
+                    fresh: p[2],
+                    force,
+                    proximity,
+                    accel,
+                    temperature,
+                })
             }
             Kind::Event => {
                 if p[0] > 1 || p[1] > 4 {
                     return Err(DecodeError::Field(kind));
                 }
-                Body::Event { modality: p[0], level: p[1], value: u16_at(2), ticks: u16_at(4) }
+                Body::Event {
+                    modality: p[0],
+                    level: p[1],
+                    value: u16_at(2),
+                    ticks: u16_at(4),
+                }
             }
             Kind::Start => {
                 let mode = match p[0] {
@@ -426,9 +507,16 @@ impl Packet {
                     2 => Mode::Both,
                     _ => return Err(DecodeError::Field(kind)),
                 };
-                Body::Start { mode, rate_hz: u16_at(1), temp_rate_hz: p[3], accel_rate_hz: u16_at(4) }
+                Body::Start {
+                    mode,
+                    rate_hz: u16_at(1),
+                    temp_rate_hz: p[3],
+                    accel_rate_hz: u16_at(4),
+                }
             }
-            Kind::Sync => Body::Sync { host_time_us: u32_at(0) },
+            Kind::Sync => Body::Sync {
+                host_time_us: u32_at(0),
+            },
         };
         Ok(Packet { addr, seq, body })
     }
@@ -440,36 +528,90 @@ mod tests {
     use proptest::prelude::*;
 
     fn arb_route() -> impl Strategy<Value = Route> {
-        (0usize..=MAX_ROUTE_HOPS, proptest::collection::vec(0u8..4, MAX_ROUTE_HOPS)).prop_map(|(n, ports)| {
-            let mut r = Route::default();
-            for &p in &ports[..n] {
-                r.push(p);
-            }
-            r
-        })
+        (
+            0usize..=MAX_ROUTE_HOPS,
+            proptest::collection::vec(0u8..4, MAX_ROUTE_HOPS),
+        )
+            .prop_map(|(n, ports)| {
+                let mut r = Route::default();
+                for &p in &ports[..n] {
+                    r.push(p);
+                }
+                r
+            })
     }
 
     fn arb_body() -> impl Strategy<Value = Body> {
         prop_oneof![
             any::<u32>().prop_map(|serial| Body::Probe { serial }),
-            (any::<u32>(), any::<bool>()).prop_map(|(serial, interface)| Body::ProbeAck { serial, interface }),
-            (any::<u16>(), any::<u16>(), any::<u16>()).prop_map(|(hops, sink, epoch)| Body::Tree { hops, sink, epoch }),
+            (any::<u32>(), any::<bool>())
+                .prop_map(|(serial, interface)| Body::ProbeAck { serial, interface }),
+            (any::<u16>(), any::<u16>(), any::<u16>()).prop_map(|(hops, sink, epoch)| Body::Tree {
+                hops,
+                sink,
+                epoch
+            }),
             Just(Body::Poison),
             Just(Body::TreeQuery),
             Just(Body::Hello),
-            (any::<u32>(), arb_route()).prop_map(|(serial, route)| Body::IdRequest { serial, route }),
-            (any::<u32>(), arb_route()).prop_map(|(serial, route)| Body::IdAssign { serial, route }),
-            (any::<[u16; 4]>(), any::<u16>(), 0u8..=4, any::<u32>(), any::<bool>())
-                .prop_map(|(neighbors, hops, master, serial, link_lost)| Body::NeighborReport { neighbors, hops, master, serial, link_lost }),
-            (any::<u16>(), 0u8..16, [0u16..4096, 0u16..4096, 0u16..4096], any::<u16>(),
-             [-512i16..512, -512i16..512, -512i16..512], -8192i16..8192)
-                .prop_map(|(ticks, fresh, force, proximity, accel, temperature)| Body::Sample(SampleBody {
-                    ticks, fresh, force, proximity, accel, temperature
-                })),
-            (0u8..2, 0u8..5, any::<u16>(), any::<u16>())
-                .prop_map(|(modality, level, value, ticks)| Body::Event { modality, level, value, ticks }),
-            (prop_oneof![Just(Mode::Periodic), Just(Mode::Events), Just(Mode::Both)], any::<u16>(), any::<u8>(), any::<u16>())
-                .prop_map(|(mode, rate_hz, temp_rate_hz, accel_rate_hz)| Body::Start { mode, rate_hz, temp_rate_hz, accel_rate_hz }),
+            (any::<u32>(), arb_route())
+                .prop_map(|(serial, route)| Body::IdRequest { serial, route }),
+            (any::<u32>(), arb_route())
+                .prop_map(|(serial, route)| Body::IdAssign { serial, route }),
+            (
+                any::<[u16; 4]>(),
+                any::<u16>(),
+                0u8..=4,
+                any::<u32>(),
+                any::<bool>()
+            )
+                .prop_map(|(neighbors, hops, master, serial, link_lost)| {
+                    Body::NeighborReport {
+                        neighbors,
+                        hops,
+                        master,
+                        serial,
+                        link_lost,
+                    }
+                }),
+            (
+                any::<u16>(),
+                0u8..16,
+                [0u16..4096, 0u16..4096, 0u16..4096],
+                any::<u16>(),
+                [-512i16..512, -512i16..512, -512i16..512],
+                -8192i16..8192
+            )
+                .prop_map(|(ticks, fresh, force, proximity, accel, temperature)| {
+                    Body::Sample(SampleBody {
+                        ticks,
+                        fresh,
+                        force,
+                        proximity,
+                        accel,
+                        temperature,
+                    })
+                }),
+            (0u8..2, 0u8..5, any::<u16>(), any::<u16>()).prop_map(
+                |(modality, level, value, ticks)| Body::Event {
+                    modality,
+                    level,
+                    value,
+                    ticks
+                }
+            ),
+            (
+                prop_oneof![Just(Mode::Periodic), Just(Mode::Events), Just(Mode::Both)],
+                any::<u16>(),
+                any::<u8>(),
+                any::<u16>()
+            )
+                .prop_map(|(mode, rate_hz, temp_rate_hz, accel_rate_hz)| Body::Start {
+                    mode,
+                    rate_hz,
+                    temp_rate_hz,
+                    accel_rate_hz
+                }),
             any::<u32>().prop_map(|host_time_us| Body::Sync { host_time_us }),
         ]
     }

@@ -50,7 +50,12 @@ pub struct RoundRobin {
 
 impl RoundRobin {
     pub fn new(capacity: usize) -> Self {
-        Self { queues: Default::default(), capacity: capacity.max(1), next: 0, dropped: [0; SOURCES] }
+        Self {
+            queues: Default::default(),
+            capacity: capacity.max(1),
+            next: 0,
+            dropped: [0; SOURCES],
+        }
     }
 
     /// Queue a packet from `source`; a full queue drops it (counted) and returns false.
@@ -67,7 +72,10 @@ impl RoundRobin {
     pub fn pop_eligible(&mut self, now_ns: u64) -> Option<(usize, Queued)> {
         for k in 0..SOURCES {
             let s = (self.next + k) % SOURCES;
-            if self.queues[s].front().is_some_and(|q| q.eligible_ns <= now_ns) {
+            if self.queues[s]
+                .front()
+                .is_some_and(|q| q.eligible_ns <= now_ns)
+            {
                 self.next = (s + 1) % SOURCES;
                 return self.queues[s].pop_front().map(|q| (s, q));
             }
@@ -77,7 +85,10 @@ impl RoundRobin {
 
     /// Earliest time a queued packet becomes eligible.
     pub fn next_eligible_ns(&self) -> Option<u64> {
-        self.queues.iter().filter_map(|q| q.front().map(|h| h.eligible_ns)).min()
+        self.queues
+            .iter()
+            .filter_map(|q| q.front().map(|h| h.eligible_ns))
+            .min()
     }
 
     pub fn is_empty(&self) -> bool {
@@ -122,7 +133,12 @@ mod tests {
     use super::*;
 
     fn q(t: u64) -> Queued {
-        Queued { wire: [0; 20], ports: 1, eligible_ns: t, trace: Trace::default() }
+        Queued {
+            wire: [0; 20],
+            ports: 1,
+            eligible_ns: t,
+            trace: Trace::default(),
+        }
     }
 
     #[test]

@@ -30,7 +30,12 @@ pub struct Stimulus {
 impl Stimulus {
     /// A cell at rest, z up, at room temperature, nothing near.
     pub fn at_rest() -> Self {
-        Self { force_n: [0.0; 3], proximity_signal: 0.0, accel_mps2: [0.0, 0.0, G_MPS2], temperature_c: 25.0 }
+        Self {
+            force_n: [0.0; 3],
+            proximity_signal: 0.0,
+            accel_mps2: [0.0, 0.0, G_MPS2],
+            temperature_c: 25.0,
+        }
     }
 }
 
@@ -46,13 +51,23 @@ pub struct NoiseConfig {
 
 impl Default for NoiseConfig {
     fn default() -> Self {
-        Self { force_codes: 1.0, proximity_codes: 20.0, accel_codes: 1.0, temperature_codes: 1.0 }
+        Self {
+            force_codes: 1.0,
+            proximity_codes: 20.0,
+            accel_codes: 1.0,
+            temperature_codes: 1.0,
+        }
     }
 }
 
 impl NoiseConfig {
     pub fn none() -> Self {
-        Self { force_codes: 0.0, proximity_codes: 0.0, accel_codes: 0.0, temperature_codes: 0.0 }
+        Self {
+            force_codes: 0.0,
+            proximity_codes: 0.0,
+            accel_codes: 0.0,
+            temperature_codes: 0.0,
+        }
     }
 }
 
@@ -188,19 +203,30 @@ impl Adc {
         let mut rng = ChaCha8Rng::seed_from_u64(rng_seed);
         let mut off = || rng.random_range(-4i16..=4);
         let analog_offset = Codes {
-            force: [off().unsigned_abs(), off().unsigned_abs(), off().unsigned_abs()],
+            force: [
+                off().unsigned_abs(),
+                off().unsigned_abs(),
+                off().unsigned_abs(),
+            ],
             proximity: off().unsigned_abs() * 10,
             accel: [off(), off(), off()],
             temperature: 0,
         };
-        Self { noise, accel_range, analog_offset, rng }
+        Self {
+            noise,
+            accel_range,
+            analog_offset,
+            rng,
+        }
     }
 
     fn noise(&mut self, sd: f64) -> f64 {
         if sd <= 0.0 {
             return 0.0;
         }
-        Normal::new(0.0, sd).map(|n| n.sample(&mut self.rng)).unwrap_or(0.0)
+        Normal::new(0.0, sd)
+            .map(|n| n.sample(&mut self.rng))
+            .unwrap_or(0.0)
     }
 
     /// Convert a stimulus to raw codes (offset, noise, quantization, saturation), then subtract the
@@ -219,7 +245,9 @@ impl Adc {
         }
         let prox_ideal = s.proximity_signal.clamp(0.0, 1.0) * 65535.0;
         let prox_raw = quantize(
-            prox_ideal + self.analog_offset.proximity as f64 + self.noise(self.noise.proximity_codes),
+            prox_ideal
+                + self.analog_offset.proximity as f64
+                + self.noise(self.noise.proximity_codes),
             0,
             65535,
         );
@@ -229,18 +257,26 @@ impl Adc {
         let mut accel = [0i16; 3];
         for (i, a) in accel.iter_mut().enumerate() {
             let raw = quantize(
-                s.accel_mps2[i] / lsb + self.analog_offset.accel[i] as f64 + self.noise(self.noise.accel_codes),
+                s.accel_mps2[i] / lsb
+                    + self.analog_offset.accel[i] as f64
+                    + self.noise(self.noise.accel_codes),
                 -amax - 1,
                 amax,
             );
             *a = (raw - cal.accel_offset[i] as i32).clamp(-amax - 1, amax) as i16;
         }
         let temperature = quantize(
-            s.temperature_c.clamp(-40.0, 150.0) / TEMP_LSB_C + self.noise(self.noise.temperature_codes),
+            s.temperature_c.clamp(-40.0, 150.0) / TEMP_LSB_C
+                + self.noise(self.noise.temperature_codes),
             -8192,
             8191,
         ) as i16;
-        Codes { force, proximity, accel, temperature }
+        Codes {
+            force,
+            proximity,
+            accel,
+            temperature,
+        }
     }
 
     /// Tare: measure the offsets of an unloaded cell at rest (z up) and return a calibration that
@@ -339,7 +375,10 @@ mod tests {
     #[test]
     fn accel_saturates_at_full_scale() {
         let mut adc = Adc::new(NoiseConfig::none(), AccelRange::G2, 1);
-        let s = Stimulus { accel_mps2: [100.0, -100.0, 0.0], ..Stimulus::at_rest() };
+        let s = Stimulus {
+            accel_mps2: [100.0, -100.0, 0.0],
+            ..Stimulus::at_rest()
+        };
         let c = adc.convert(&s, &Calibration::default());
         assert_eq!(c.accel[0], 511);
         assert_eq!(c.accel[1], -512);

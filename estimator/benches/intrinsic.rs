@@ -5,14 +5,19 @@
 use body::builtin::sara::{FtSensorFrames, HOME_Q_RAD, sara};
 use body::dynamics::PointForce;
 use criterion::{Criterion, black_box, criterion_group, criterion_main};
-use estimator::intrinsic::{IntrinsicConfig, IntrinsicSensors, IntrinsicTouch, SensorConfig, SensorLayout};
+use estimator::intrinsic::{
+    IntrinsicConfig, IntrinsicSensors, IntrinsicTouch, SensorConfig, SensorLayout,
+};
 use nalgebra::{Point3, Vector3};
 
 fn two_contact_measurement(qd: &[f64]) -> estimator::intrinsic::Measurement {
     let robot = sara().unwrap();
     let layout = SensorLayout::new(&robot, &FtSensorFrames::sara()).unwrap();
     // Default noise, no offsets (nothing tares them here).
-    let config = SensorConfig { offsets: SensorConfig::noiseless().offsets, ..SensorConfig::default() };
+    let config = SensorConfig {
+        offsets: SensorConfig::noiseless().offsets,
+        ..SensorConfig::default()
+    };
     let mut sensors = IntrinsicSensors::new(layout, config, 1).unwrap();
     let poses = robot.link_poses(&HOME_Q_RAD);
     let l4 = robot.link_index("sara/link4").unwrap();
@@ -20,17 +25,36 @@ fn two_contact_measurement(qd: &[f64]) -> estimator::intrinsic::Measurement {
     let p4 = poses[l4] * Point3::new(0.065, 0.0, 0.09);
     let pe = poses[ee] * Point3::new(0.0, 0.04, 0.03);
     let contacts = [
-        PointForce { link: l4, point_m: p4.coords, force_n: poses[l4].rotation * Vector3::new(-6.0, 0.5, 0.0) },
-        PointForce { link: ee, point_m: pe.coords, force_n: poses[ee].rotation * Vector3::new(0.0, -3.0, 0.2) },
+        PointForce {
+            link: l4,
+            point_m: p4.coords,
+            force_n: poses[l4].rotation * Vector3::new(-6.0, 0.5, 0.0),
+        },
+        PointForce {
+            link: ee,
+            point_m: pe.coords,
+            force_n: poses[ee].rotation * Vector3::new(0.0, -3.0, 0.2),
+        },
     ];
-    sensors.sample(0.0, &HOME_Q_RAD, qd, &[0.0; 7], &contacts).unwrap()
+    sensors
+        .sample(0.0, &HOME_Q_RAD, qd, &[0.0; 7], &contacts)
+        .unwrap()
 }
 
 fn bench(c: &mut Criterion) {
     let robot = sara().unwrap();
-    for (name, qd) in [("rest", [0.0; 7]), ("moving", [0.3, -0.2, 0.25, 0.2, -0.3, 0.2, 0.4])] {
+    for (name, qd) in [
+        ("rest", [0.0; 7]),
+        ("moving", [0.3, -0.2, 0.25, 0.2, -0.3, 0.2, 0.4]),
+    ] {
         let m = two_contact_measurement(&qd);
-        let mut touch = IntrinsicTouch::new(&robot, &FtSensorFrames::sara(), IntrinsicConfig::default(), 8000.0).unwrap();
+        let mut touch = IntrinsicTouch::new(
+            &robot,
+            &FtSensorFrames::sara(),
+            IntrinsicConfig::default(),
+            8000.0,
+        )
+        .unwrap();
         // Converge the residual so that both contacts are localized in every measured step.
         for _ in 0..2000 {
             touch.step(&m);

@@ -3,6 +3,6 @@
 //! Sensor model (joint torques, base and wrist force-torque), momentum observer, contact
 //! localization, touch trajectories, unfolding and symbol recognition.
 
+pub mod intrinsic;
 pub mod recognize;
 pub mod touch;
-pub mod intrinsic;

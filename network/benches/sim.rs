@@ -16,12 +16,19 @@ fn skin(cells: i64) -> NetworkConfig {
                 shape: PatchShape::Compact,
                 rows: None,
                 cols: None,
-                cells: Some(if i + 1 == patches { cells - 64 * (patches - 1) } else { 64 }),
+                cells: Some(if i + 1 == patches {
+                    cells - 64 * (patches - 1)
+                } else {
+                    64
+                }),
                 holes: vec![],
             })
             .collect(),
         joins: vec![],
-        interfaces: InterfacesConfig { ports: vec![], auto: Some(patches) },
+        interfaces: InterfacesConfig {
+            ports: vec![],
+            auto: Some(patches),
+        },
         link: LinkConfig::default(),
         stream: StreamConfig::default(),
         faults: vec![],

@@ -78,11 +78,21 @@ async fn cell_task(
                     continue;
                 }
                 if let Some((s, port)) = &cell_peers[p] {
-                    if s.try_send(ToCell::Packet { port: *port, wire: tx.wire, trace: tx.trace }).is_err() {
+                    if s.try_send(ToCell::Packet {
+                        port: *port,
+                        wire: tx.wire,
+                        trace: tx.trace,
+                    })
+                    .is_err()
+                    {
                         dropped += 1;
                     }
                 } else if let Some((s, iface)) = &host_peers[p]
-                    && s.try_send(ToHost::Packet { iface: *iface, wire: tx.wire }).is_err()
+                    && s.try_send(ToHost::Packet {
+                        iface: *iface,
+                        wire: tx.wire,
+                    })
+                    .is_err()
                 {
                     dropped += 1;
                 }
@@ -124,12 +134,18 @@ async fn host_task(
         }
         while let Some((k, wire, trace)) = host.poll_send() {
             if let Some((s, port)) = interfaces.get(k as usize)
-                && s.try_send(ToCell::Packet { port: *port, wire, trace }).is_err()
+                && s.try_send(ToCell::Packet {
+                    port: *port,
+                    wire,
+                    trace,
+                })
+                .is_err()
             {
                 dropped += 1;
             }
         }
-        let deadline = start + Duration::from_nanos(host.poll_timeout().unwrap_or(now + 1_000_000_000).max(now));
+        let deadline = start
+            + Duration::from_nanos(host.poll_timeout().unwrap_or(now + 1_000_000_000).max(now));
         tokio::select! {
             msg = rx.recv() => match msg {
                 Some(ToHost::Packet { iface, wire }) => host.handle_packet(now_ns(start), iface, &wire),
@@ -148,7 +164,9 @@ pub async fn run(topo: Topology, cfg: &NetworkConfig, seed: u64) -> ActorsReport
     let k = topo.interfaces.len();
     let cells = build_cells(n, cfg, seed);
     let host = Host::new(host_config(cfg), k);
-    let (cell_tx, cell_rx): (Vec<_>, Vec<_>) = (0..n).map(|_| mpsc::channel::<ToCell>(WIRE_CAPACITY)).unzip();
+    let (cell_tx, cell_rx): (Vec<_>, Vec<_>) = (0..n)
+        .map(|_| mpsc::channel::<ToCell>(WIRE_CAPACITY))
+        .unzip();
     let (host_tx, host_rx) = mpsc::channel::<ToHost>(WIRE_CAPACITY * k.max(1));
     let start = Instant::now();
     let mut handles = Vec::with_capacity(n);
@@ -164,14 +182,20 @@ pub async fn run(topo: Topology, cfg: &NetworkConfig, seed: u64) -> ActorsReport
         }
         handles.push(tokio::spawn(cell_task(cell, rx, cp, hp, start)));
     }
-    let ifaces: Vec<(mpsc::Sender<ToCell>, u8)> =
-        topo.interfaces.iter().map(|at| (cell_tx[at.cell as usize].clone(), at.port)).collect();
+    let ifaces: Vec<(mpsc::Sender<ToCell>, u8)> = topo
+        .interfaces
+        .iter()
+        .map(|at| (cell_tx[at.cell as usize].clone(), at.port))
+        .collect();
     let (started_tx, mut started_rx) = tokio::sync::watch::channel(false);
     let host_handle = tokio::spawn(host_task(host, host_rx, ifaces, started_tx, start));
     // wait until the host starts streaming (organized, or its organize timeout), then stream
     let timeout = Duration::from_secs_f64(cfg.stream.organize_timeout_s.clamp(0.1, 30.0) + 1.0);
     let _ = tokio::time::timeout(timeout, started_rx.wait_for(|s| *s)).await;
-    tokio::time::sleep(Duration::from_secs_f64(cfg.stream.duration_s.clamp(0.0, 1.0))).await;
+    tokio::time::sleep(Duration::from_secs_f64(
+        cfg.stream.duration_s.clamp(0.0, 1.0),
+    ))
+    .await;
     for tx in &cell_tx {
         let _ = tx.send(ToCell::Stop).await;
     }
@@ -193,17 +217,28 @@ pub async fn run(topo: Topology, cfg: &NetworkConfig, seed: u64) -> ActorsReport
     report(&topo, &cells, &host, dropped, sim_time_s)
 }
 
-fn report(topo: &Topology, cells: &[Cell], host: &Host, dropped: u64, sim_time_s: f64) -> ActorsReport {
+fn report(
+    topo: &Topology,
+    cells: &[Cell],
+    host: &Host,
+    dropped: u64,
+    sim_time_s: f64,
+) -> ActorsReport {
     let n = cells.len();
     let ids: Vec<u16> = cells.iter().map(|c| c.id()).collect();
     let mut sorted = ids.clone();
     sorted.sort_unstable();
-    let ids_unique = n == topo.cell_count() && sorted.iter().all(|&i| i != ID_NONE) && sorted.windows(2).all(|w| w[0] != w[1]);
+    let ids_unique = n == topo.cell_count()
+        && sorted.iter().all(|&i| i != ID_NONE)
+        && sorted.windows(2).all(|w| w[0] != w[1]);
     let reports = host.reports();
     let mut adjacency_correct = ids_unique;
     let mut reported_neighbors = Vec::with_capacity(n);
     for i in 0..n {
-        let r = reports.get(&ids[i]).map(|r| r.neighbors).unwrap_or([ID_NONE; 4]);
+        let r = reports
+            .get(&ids[i])
+            .map(|r| r.neighbors)
+            .unwrap_or([ID_NONE; 4]);
         reported_neighbors.push(r);
         for p in 0..4 {
             let expect = match topo.peers[i][p] {
@@ -223,7 +258,12 @@ fn report(topo: &Topology, cells: &[Cell], host: &Host, dropped: u64, sim_time_s
         organized: ids_unique && adjacency_correct && host.view_complete(),
         ids_unique,
         adjacency_correct,
-        max_depth: cells.iter().map(|c| c.hops() as u32).filter(|&h| h != u16::MAX as u32).max().unwrap_or(0),
+        max_depth: cells
+            .iter()
+            .map(|c| c.hops() as u32)
+            .filter(|&h| h != u16::MAX as u32)
+            .max()
+            .unwrap_or(0),
         organize_time_us: host.organized_ns().map(|t| t as f64 / 1000.0),
         delivered_samples: host.stats().samples,
         dropped,
@@ -234,7 +274,11 @@ fn report(topo: &Topology, cells: &[Cell], host: &Host, dropped: u64, sim_time_s
 }
 
 /// Run [`run`] on a fresh multi-thread tokio runtime.
-pub fn run_blocking(topo: Topology, cfg: &NetworkConfig, seed: u64) -> Result<ActorsReport, String> {
+pub fn run_blocking(
+    topo: Topology,
+    cfg: &NetworkConfig,
+    seed: u64,
+) -> Result<ActorsReport, String> {
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_time()

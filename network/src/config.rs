@@ -117,7 +117,8 @@ impl Default for LinkConfig {
 impl LinkConfig {
     /// Time on the wire of one 20-byte packet.
     pub fn airtime_ns(&self) -> u64 {
-        (cells::PACKET_LEN as f64 * self.framing_bits_per_byte / self.bit_rate_bps * 1e9).round() as u64
+        (cells::PACKET_LEN as f64 * self.framing_bits_per_byte / self.bit_rate_bps * 1e9).round()
+            as u64
     }
 }
 
@@ -140,7 +141,14 @@ pub struct StreamConfig {
 
 impl Default for StreamConfig {
     fn default() -> Self {
-        Self { mode: Mode::Periodic, rate_hz: 250.0, accel_rate_hz: None, temp_rate_hz: 7.0, duration_s: 1.0, organize_timeout_s: 1.0 }
+        Self {
+            mode: Mode::Periodic,
+            rate_hz: 250.0,
+            accel_rate_hz: None,
+            temp_rate_hz: 7.0,
+            duration_s: 1.0,
+            organize_timeout_s: 1.0,
+        }
     }
 }
 
@@ -175,6 +183,11 @@ pub struct LoadConfig {
 
 impl Default for LoadConfig {
     fn default() -> Self {
-        Self { sync_rate_hz: 0.0, presses_per_s: 4.0, press_duration_s: 0.3, press_force_n: 3.0 }
+        Self {
+            sync_rate_hz: 0.0,
+            presses_per_s: 4.0,
+            press_duration_s: 0.3,
+            press_force_n: 3.0,
+        }
     }
 }

@@ -63,10 +63,27 @@ pub struct Report {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub enum HostOutput {
     /// A packet as it arrived from interface `iface`, before decoding.
-    Raw { t_ns: u64, iface: u16, wire: Wire },
-    Sample { id: u16, t_ns: u64, sample: SampleBodyOut },
-    Event { id: u16, t_ns: u64, modality: u8, level: u8, value: u16 },
-    Topology { t_ns: u64, epoch: u16 },
+    Raw {
+        t_ns: u64,
+        iface: u16,
+        wire: Wire,
+    },
+    Sample {
+        id: u16,
+        t_ns: u64,
+        sample: SampleBodyOut,
+    },
+    Event {
+        id: u16,
+        t_ns: u64,
+        modality: u8,
+        level: u8,
+        value: u16,
+    },
+    Topology {
+        t_ns: u64,
+        epoch: u16,
+    },
 }
 
 /// Serializable copy of a sample's codes.
@@ -212,7 +229,10 @@ impl Host {
     }
 
     pub fn poll_timeout(&self) -> Option<u64> {
-        [self.check_due_ns, self.reorg_due_ns, self.next_sync_ns].into_iter().flatten().min()
+        [self.check_due_ns, self.reorg_due_ns, self.next_sync_ns]
+            .into_iter()
+            .flatten()
+            .min()
     }
 
     fn next_seq(&mut self) -> u8 {
@@ -223,7 +243,15 @@ impl Host {
     fn send(&mut self, now_ns: u64, iface: u16, addr: u16, body: Body) {
         let seq = self.next_seq();
         let wire = Packet::new(addr, seq, body).encode();
-        self.outbox.push_back((iface, wire, Trace { born_ns: now_ns, hop_start_ns: now_ns, hops: 0 }));
+        self.outbox.push_back((
+            iface,
+            wire,
+            Trace {
+                born_ns: now_ns,
+                hop_start_ns: now_ns,
+                hops: 0,
+            },
+        ));
     }
 
     fn broadcast(&mut self, now_ns: u64, body: Body) {
@@ -240,7 +268,16 @@ impl Host {
         for k in 0..self.interface_up.len() {
             if self.interface_up[k] {
                 let epoch = self.epoch;
-                self.send(now_ns, k as u16, ID_NONE, Body::Tree { hops: 0, sink: k as u16 + 1, epoch });
+                self.send(
+                    now_ns,
+                    k as u16,
+                    ID_NONE,
+                    Body::Tree {
+                        hops: 0,
+                        sink: k as u16 + 1,
+                        epoch,
+                    },
+                );
             }
         }
     }
@@ -250,7 +287,8 @@ impl Host {
         if let Some(u) = self.interface_up.get_mut(iface as usize) {
             *u = up;
             if !up {
-                self.reorg_due_ns.get_or_insert(now_ns + self.cfg.reorg_hold_ns);
+                self.reorg_due_ns
+                    .get_or_insert(now_ns + self.cfg.reorg_hold_ns);
             }
         }
     }
@@ -259,7 +297,11 @@ impl Host {
     pub fn handle_packet(&mut self, now_ns: u64, iface: u16, wire: &Wire) {
         self.stats.received += 1;
         if self.cfg.collect_outputs {
-            self.outputs.push(HostOutput::Raw { t_ns: now_ns, iface, wire: *wire });
+            self.outputs.push(HostOutput::Raw {
+                t_ns: now_ns,
+                iface,
+                wire: *wire,
+            });
         }
         let Ok(pkt) = Packet::decode(wire) else {
             self.stats.decode_errors += 1;
@@ -267,35 +309,93 @@ impl Host {
         };
         match pkt.body {
             Body::Probe { .. } => {
-                self.send(now_ns, iface, ID_NONE, Body::ProbeAck { serial: 0, interface: true });
+                self.send(
+                    now_ns,
+                    iface,
+                    ID_NONE,
+                    Body::ProbeAck {
+                        serial: 0,
+                        interface: true,
+                    },
+                );
                 let epoch = self.epoch;
-                self.send(now_ns, iface, ID_NONE, Body::Tree { hops: 0, sink: iface + 1, epoch });
+                self.send(
+                    now_ns,
+                    iface,
+                    ID_NONE,
+                    Body::Tree {
+                        hops: 0,
+                        sink: iface + 1,
+                        epoch,
+                    },
+                );
             }
             Body::IdRequest { serial, route } => {
                 self.stats.id_requests += 1;
                 if let Some(id) = self.allocate(serial, pkt.addr) {
-                    self.send(now_ns, iface, id, Body::IdAssign { serial, route: Route { ..route } });
+                    self.send(
+                        now_ns,
+                        iface,
+                        id,
+                        Body::IdAssign {
+                            serial,
+                            route: Route { ..route },
+                        },
+                    );
                 }
             }
-            Body::NeighborReport { neighbors, hops, master, serial, link_lost } => {
+            Body::NeighborReport {
+                neighbors,
+                hops,
+                master,
+                serial,
+                link_lost,
+            } => {
                 self.stats.reports += 1;
-                self.on_report(now_ns, pkt.addr, Report { neighbors, hops, master, serial, interface: iface, epoch: self.epoch });
+                self.on_report(
+                    now_ns,
+                    pkt.addr,
+                    Report {
+                        neighbors,
+                        hops,
+                        master,
+                        serial,
+                        interface: iface,
+                        epoch: self.epoch,
+                    },
+                );
                 // a broken link: re-organize, unless an epoch has just started (the flag is repeated
                 // until the cell sees a newer epoch, so nothing is missed by holding off)
                 if link_lost && now_ns >= self.reorg_holdoff_until_ns {
-                    self.reorg_due_ns.get_or_insert(now_ns + self.cfg.reorg_hold_ns);
+                    self.reorg_due_ns
+                        .get_or_insert(now_ns + self.cfg.reorg_hold_ns);
                 }
             }
             Body::Sample(s) => {
                 self.stats.samples += 1;
                 if self.cfg.collect_outputs {
-                    self.outputs.push(HostOutput::Sample { id: pkt.addr, t_ns: now_ns, sample: s.into() });
+                    self.outputs.push(HostOutput::Sample {
+                        id: pkt.addr,
+                        t_ns: now_ns,
+                        sample: s.into(),
+                    });
                 }
             }
-            Body::Event { modality, level, value, .. } => {
+            Body::Event {
+                modality,
+                level,
+                value,
+                ..
+            } => {
                 self.stats.events += 1;
                 if self.cfg.collect_outputs {
-                    self.outputs.push(HostOutput::Event { id: pkt.addr, t_ns: now_ns, modality, level, value });
+                    self.outputs.push(HostOutput::Event {
+                        id: pkt.addr,
+                        t_ns: now_ns,
+                        modality,
+                        level,
+                        value,
+                    });
                 }
             }
             // cells do not send these to the host; ignore
@@ -309,17 +409,18 @@ impl Host {
         if let Some(&id) = self.serial_to_id.get(&serial) {
             return Some(id);
         }
-        let id = if stored != ID_NONE && stored <= ID_MAX && !self.id_to_serial.contains_key(&stored) {
-            stored
-        } else {
-            while self.id_to_serial.contains_key(&self.next_id) {
-                if self.next_id >= ID_MAX {
-                    return None;
+        let id =
+            if stored != ID_NONE && stored <= ID_MAX && !self.id_to_serial.contains_key(&stored) {
+                stored
+            } else {
+                while self.id_to_serial.contains_key(&self.next_id) {
+                    if self.next_id >= ID_MAX {
+                        return None;
+                    }
+                    self.next_id += 1;
                 }
-                self.next_id += 1;
-            }
-            self.next_id
-        };
+                self.next_id
+            };
         self.serial_to_id.insert(serial, id);
         self.id_to_serial.insert(id, serial);
         self.stats.ids_assigned += 1;
@@ -332,7 +433,10 @@ impl Host {
             self.last_view_change_ns = now_ns;
             self.complete_since_ns = None;
             if self.cfg.collect_outputs {
-                self.outputs.push(HostOutput::Topology { t_ns: now_ns, epoch: self.epoch });
+                self.outputs.push(HostOutput::Topology {
+                    t_ns: now_ns,
+                    epoch: self.epoch,
+                });
             }
         }
         // checking the whole map is O(cells): debounce it (the organize time is taken from the
@@ -355,8 +459,16 @@ impl Host {
         }
         // after a re-organization every reachable cell reports again; cells that did not (dead or
         // cut off) are no longer part of the map
-        let current = |id: &u16| self.reports.get(id).filter(|r| self.reorganizations == 0 || r.epoch == self.epoch);
-        let live: Vec<(&u16, &Report)> = self.reports.iter().filter(|(id, _)| current(id).is_some()).collect();
+        let current = |id: &u16| {
+            self.reports
+                .get(id)
+                .filter(|r| self.reorganizations == 0 || r.epoch == self.epoch)
+        };
+        let live: Vec<(&u16, &Report)> = self
+            .reports
+            .iter()
+            .filter(|(id, _)| current(id).is_some())
+            .collect();
         !live.is_empty()
             && live.iter().all(|&(&id, r)| {
                 r.neighbors.iter().all(|&n| match n {
@@ -368,7 +480,9 @@ impl Host {
 
     /// The reports that make up the current map (see [`Host::view_complete`]).
     pub fn current_reports(&self) -> impl Iterator<Item = (&u16, &Report)> {
-        self.reports.iter().filter(move |(_, r)| self.reorganizations == 0 || r.epoch == self.epoch)
+        self.reports
+            .iter()
+            .filter(move |(_, r)| self.reorganizations == 0 || r.epoch == self.epoch)
     }
 
     pub fn handle_timer(&mut self, now_ns: u64) {
@@ -391,11 +505,20 @@ impl Host {
                 // re-organized but still incomplete (a report lost in the burst): after a quiet
                 // 50 ms, start one more epoch, which makes every cell report again
                 let quiet_until = self.last_view_change_ns + 50_000_000;
-                if now_ns >= quiet_until && now_ns >= self.reorg_holdoff_until_ns.max(self.last_repair_ns + 100_000_000) {
+                if now_ns >= quiet_until
+                    && now_ns
+                        >= self
+                            .reorg_holdoff_until_ns
+                            .max(self.last_repair_ns + 100_000_000)
+                {
                     self.last_repair_ns = now_ns;
                     self.reorg_due_ns.get_or_insert(now_ns);
                 } else {
-                    self.check_due_ns = Some(quiet_until.max(self.last_repair_ns + 100_000_000).max(now_ns + 1));
+                    self.check_due_ns = Some(
+                        quiet_until
+                            .max(self.last_repair_ns + 100_000_000)
+                            .max(now_ns + 1),
+                    );
                 }
             } else if self.started_ns.is_none() {
                 if now_ns >= self.cfg.organize_timeout_ns {
@@ -416,7 +539,12 @@ impl Host {
         if self.next_sync_ns.is_some_and(|t| now_ns >= t) {
             let period = (1e9 / self.cfg.sync_rate_hz) as u64;
             self.next_sync_ns = self.next_sync_ns.map(|t| t + period.max(1));
-            self.broadcast(now_ns, Body::Sync { host_time_us: (now_ns / 1000) as u32 });
+            self.broadcast(
+                now_ns,
+                Body::Sync {
+                    host_time_us: (now_ns / 1000) as u32,
+                },
+            );
         }
     }
 
@@ -427,9 +555,21 @@ impl Host {
 
     fn start(&mut self, now_ns: u64) {
         self.started_ns = Some(now_ns);
-        let (mode, rate_hz, temp_rate_hz, accel_rate_hz) =
-            (self.cfg.mode, self.cfg.rate_hz, self.cfg.temp_rate_hz, self.cfg.accel_rate_hz);
-        self.broadcast(now_ns, Body::Start { mode, rate_hz, temp_rate_hz, accel_rate_hz });
+        let (mode, rate_hz, temp_rate_hz, accel_rate_hz) = (
+            self.cfg.mode,
+            self.cfg.rate_hz,
+            self.cfg.temp_rate_hz,
+            self.cfg.accel_rate_hz,
+        );
+        self.broadcast(
+            now_ns,
+            Body::Start {
+                mode,
+                rate_hz,
+                temp_rate_hz,
+                accel_rate_hz,
+            },
+        );
         if self.cfg.sync_rate_hz > 0.0 {
             self.next_sync_ns = Some(now_ns + (1e9 / self.cfg.sync_rate_hz) as u64);
         }

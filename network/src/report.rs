@@ -87,42 +87,79 @@ pub fn run(cfg: &NetworkConfig, seed: u64) -> Result<NetworkReport, ConfigError>
 }
 
 fn validate(cfg: &NetworkConfig) -> Result<(), ConfigError> {
-    let e = |path: &str, msg: String| Err(ConfigError { path: path.into(), msg });
+    let e = |path: &str, msg: String| {
+        Err(ConfigError {
+            path: path.into(),
+            msg,
+        })
+    };
     let s = &cfg.stream;
     if !(s.rate_hz.is_finite() && s.rate_hz >= 1.0 && s.rate_hz <= 65_535.0) {
-        return e("stream.rate_hz", format!("must be between 1 and 65535 Hz, got {}", s.rate_hz));
+        return e(
+            "stream.rate_hz",
+            format!("must be between 1 and 65535 Hz, got {}", s.rate_hz),
+        );
     }
     if !(s.duration_s.is_finite() && s.duration_s > 0.0 && s.duration_s <= 3600.0) {
-        return e("stream.duration_s", format!("must be > 0 and ≤ 3600 s, got {}", s.duration_s));
+        return e(
+            "stream.duration_s",
+            format!("must be > 0 and ≤ 3600 s, got {}", s.duration_s),
+        );
     }
     if let Some(a) = s.accel_rate_hz
         && !(a.is_finite() && (1.0..=1000.0).contains(&a))
     {
-        return e("stream.accel_rate_hz", format!("must be between 1 and 1000 Hz (BMA250), got {a}"));
+        return e(
+            "stream.accel_rate_hz",
+            format!("must be between 1 and 1000 Hz (BMA250), got {a}"),
+        );
     }
     if !(s.temp_rate_hz.is_finite() && s.temp_rate_hz >= 1.0 && s.temp_rate_hz <= 255.0) {
-        return e("stream.temp_rate_hz", format!("must be between 1 and 255 Hz, got {}", s.temp_rate_hz));
+        return e(
+            "stream.temp_rate_hz",
+            format!("must be between 1 and 255 Hz, got {}", s.temp_rate_hz),
+        );
     }
     let l = &cfg.link;
     if !(l.bit_rate_bps.is_finite() && l.bit_rate_bps > 0.0) {
-        return e("link.bit_rate_bps", format!("must be positive, got {}", l.bit_rate_bps));
+        return e(
+            "link.bit_rate_bps",
+            format!("must be positive, got {}", l.bit_rate_bps),
+        );
     }
     if !(l.framing_bits_per_byte.is_finite() && l.framing_bits_per_byte >= 8.0) {
-        return e("link.framing_bits_per_byte", format!("must be at least 8, got {}", l.framing_bits_per_byte));
+        return e(
+            "link.framing_bits_per_byte",
+            format!("must be at least 8, got {}", l.framing_bits_per_byte),
+        );
     }
-    for (name, v) in [("link.processing_us", l.processing_us), ("link.break_detect_us", l.break_detect_us), ("link.drift_ppm", l.drift_ppm), ("link.interface_udp_ns", l.interface_udp_ns)] {
+    for (name, v) in [
+        ("link.processing_us", l.processing_us),
+        ("link.break_detect_us", l.break_detect_us),
+        ("link.drift_ppm", l.drift_ppm),
+        ("link.interface_udp_ns", l.interface_udp_ns),
+    ] {
         if !(v.is_finite() && v >= 0.0) {
             return e(name, format!("must be ≥ 0, got {v}"));
         }
     }
     if l.queue_capacity < 1 {
-        return e("link.queue_capacity", format!("must be at least 1, got {}", l.queue_capacity));
+        return e(
+            "link.queue_capacity",
+            format!("must be at least 1, got {}", l.queue_capacity),
+        );
     }
     if !(cfg.load.sync_rate_hz.is_finite() && cfg.load.sync_rate_hz >= 0.0) {
-        return e("load.sync_rate_hz", format!("must be ≥ 0, got {}", cfg.load.sync_rate_hz));
+        return e(
+            "load.sync_rate_hz",
+            format!("must be ≥ 0, got {}", cfg.load.sync_rate_hz),
+        );
     }
     if !(cfg.load.presses_per_s.is_finite() && cfg.load.presses_per_s >= 0.0) {
-        return e("load.presses_per_s", format!("must be ≥ 0, got {}", cfg.load.presses_per_s));
+        return e(
+            "load.presses_per_s",
+            format!("must be ≥ 0, got {}", cfg.load.presses_per_s),
+        );
     }
     Ok(())
 }
@@ -155,7 +192,14 @@ pub fn run_sim(sim: &mut Sim, cfg: &NetworkConfig, seed: u64) -> NetworkReport {
     measure(sim, cfg, seed, start, end, n_presses)
 }
 
-fn measure(sim: &Sim, cfg: &NetworkConfig, seed: u64, start: u64, end: u64, presses: usize) -> NetworkReport {
+fn measure(
+    sim: &Sim,
+    cfg: &NetworkConfig,
+    seed: u64,
+    start: u64,
+    end: u64,
+    presses: usize,
+) -> NetworkReport {
     let n = sim.cells.len();
     let reach = sim.reachable();
     let depths = sim.depths();
@@ -163,7 +207,10 @@ fn measure(sim: &Sim, cfg: &NetworkConfig, seed: u64, start: u64, end: u64, pres
     let dead_cells = powered.iter().filter(|p| !**p).count();
     let unreachable_cells = (0..n).filter(|&i| powered[i] && !reach[i]).count();
     // IDs
-    let mut ids: Vec<u16> = (0..n).filter(|&i| reach[i]).map(|i| sim.cells[i].id()).collect();
+    let mut ids: Vec<u16> = (0..n)
+        .filter(|&i| reach[i])
+        .map(|i| sim.cells[i].id())
+        .collect();
     let all_assigned = ids.iter().all(|&id| id != ID_NONE);
     ids.sort_unstable();
     let distinct = ids.windows(2).all(|w| w[0] != w[1]);
@@ -178,9 +225,14 @@ fn measure(sim: &Sim, cfg: &NetworkConfig, seed: u64, start: u64, end: u64, pres
             break;
         };
         for p in 0..4 {
-            let up = sim.is_link_up(crate::topology::PortAt { cell: i as u32, port: p as u8 });
+            let up = sim.is_link_up(crate::topology::PortAt {
+                cell: i as u32,
+                port: p as u8,
+            });
             let expect = match sim.topo.peers[i][p] {
-                Peer::Cell { cell, .. } if up && powered[cell as usize] => sim.cells[cell as usize].id(),
+                Peer::Cell { cell, .. } if up && powered[cell as usize] => {
+                    sim.cells[cell as usize].id()
+                }
                 Peer::Interface(_) if up => ID_INTERFACE,
                 _ => ID_NONE,
             };
@@ -189,10 +241,17 @@ fn measure(sim: &Sim, cfg: &NetworkConfig, seed: u64, start: u64, end: u64, pres
             }
         }
     }
-    let organized = ids_unique && adjacency_correct && sim.host.view_complete() && !sim.host.gave_up();
+    let organized =
+        ids_unique && adjacency_correct && sim.host.view_complete() && !sim.host.gave_up();
     // trees
-    let max_depth = (0..n).filter(|&i| reach[i]).map(|i| sim.cells[i].hops() as u32).max().unwrap_or(0);
-    let trees_shortest = (0..n).filter(|&i| reach[i]).all(|i| Some(sim.cells[i].hops() as u32) == depths[i]);
+    let max_depth = (0..n)
+        .filter(|&i| reach[i])
+        .map(|i| sim.cells[i].hops() as u32)
+        .max()
+        .unwrap_or(0);
+    let trees_shortest = (0..n)
+        .filter(|&i| reach[i])
+        .all(|i| Some(sim.cells[i].hops() as u32) == depths[i]);
     // load
     let window_ns = (end - start).max(1) as f64;
     let k = sim.topo.interfaces.len();
@@ -206,8 +265,18 @@ fn measure(sim: &Sim, cfg: &NetworkConfig, seed: u64, start: u64, end: u64, pres
     let airtime_ns = sim.airtime_ns() as f64;
     let rate = cfg.stream.rate_hz;
     let demand = max_cells_per_port as f64 * rate * airtime_ns * 1e-9;
-    let max_utilization = sim.m.interface_busy_ns.iter().map(|&b| b as f64 / window_ns).fold(0.0, f64::max);
-    let max_engine_utilization = sim.m.cell_busy_ns.iter().map(|&b| b as f64 / window_ns).fold(0.0, f64::max);
+    let max_utilization = sim
+        .m
+        .interface_busy_ns
+        .iter()
+        .map(|&b| b as f64 / window_ns)
+        .fold(0.0, f64::max);
+    let max_engine_utilization = sim
+        .m
+        .cell_busy_ns
+        .iter()
+        .map(|&b| b as f64 / window_ns)
+        .fold(0.0, f64::max);
     // drops
     let mut queue_drops = 0;
     let mut dropped = sim.m.lost_in_flight;
@@ -226,14 +295,20 @@ fn measure(sim: &Sim, cfg: &NetworkConfig, seed: u64, start: u64, end: u64, pres
     let worst_case_e2e_us = max_depth as f64 * per_hop_bound_us + udp_us;
     let deadline_us = 1e6 / rate;
     let deadline_met = organized && !overloaded && worst_case_e2e_us <= deadline_us;
-    let streaming_cells = (0..n).filter(|&i| reach[i] && sim.cells[i].mode().is_some()).count();
+    let streaming_cells = (0..n)
+        .filter(|&i| reach[i] && sim.cells[i].mode().is_some())
+        .count();
     // periodic streaming sends one packet per sampling instant of the fastest modality
     let packet_rate = rate.max(cfg.stream.accel_rate_hz.unwrap_or(rate));
-    let periodic_equivalent = (streaming_cells as f64 * packet_rate * window_ns * 1e-9).round() as u64;
+    let periodic_equivalent =
+        (streaming_cells as f64 * packet_rate * window_ns * 1e-9).round() as u64;
     let recovery_time_us = if sim.m.recovery_ns.is_empty() {
         None
     } else {
-        sim.m.recovery_ns.iter().try_fold(0.0f64, |acc, r| r.map(|x| acc.max(x as f64 / 1000.0)))
+        sim.m
+            .recovery_ns
+            .iter()
+            .try_fold(0.0f64, |acc, r| r.map(|x| acc.max(x as f64 / 1000.0)))
     };
     NetworkReport {
         cells: n,
@@ -247,7 +322,12 @@ fn measure(sim: &Sim, cfg: &NetworkConfig, seed: u64, start: u64, end: u64, pres
         e2e_latency_us: sim.m.e2e.percentiles(),
         deadline_us,
         deadline_met,
-        port_load: PortLoad { max_utilization, max_cells_per_port, demand, max_engine_utilization },
+        port_load: PortLoad {
+            max_utilization,
+            max_cells_per_port,
+            demand,
+            max_engine_utilization,
+        },
         delivered: sim.m.delivered_data,
         dropped,
         reorganizations: sim.host.reorganizations(),
@@ -265,7 +345,11 @@ fn measure(sim: &Sim, cfg: &NetworkConfig, seed: u64, start: u64, end: u64, pres
             mode: cfg.stream.mode,
             data_packets: sim.m.data_created,
             periodic_equivalent,
-            ratio: if periodic_equivalent > 0 { sim.m.data_created as f64 / periodic_equivalent as f64 } else { 0.0 },
+            ratio: if periodic_equivalent > 0 {
+                sim.m.data_created as f64 / periodic_equivalent as f64
+            } else {
+                0.0
+            },
             selforg_packets: sim.m.selforg_transmissions,
             presses,
         },

@@ -24,12 +24,26 @@ use crate::topology::{Peer, PortAt, Topology};
 #[derive(Debug, Clone, Copy)]
 enum Ev {
     Wake(u32),
-    ArriveCell { cell: u32, port: u8, wire: Wire, trace: Trace, link_gen: u32 },
-    ArriveInterface { iface: u16, wire: Wire, trace: Trace, link_gen: u32 },
+    ArriveCell {
+        cell: u32,
+        port: u8,
+        wire: Wire,
+        trace: Trace,
+        link_gen: u32,
+    },
+    ArriveInterface {
+        iface: u16,
+        wire: Wire,
+        trace: Trace,
+        link_gen: u32,
+    },
     InterfaceTxDone(u16),
     HostWake,
     Fault(usize),
-    LinkDownNotice { cell: u32, port: u8 },
+    LinkDownNotice {
+        cell: u32,
+        port: u8,
+    },
     InterfaceDown(u16),
 }
 
@@ -104,7 +118,11 @@ pub fn build_cells(n: usize, cfg: &NetworkConfig, seed: u64) -> Vec<Cell> {
             while serial == 0 || !serials.insert(serial) {
                 serial = rng.random();
             }
-            let drift = if link.drift_ppm > 0.0 { rng.random_range(-link.drift_ppm..=link.drift_ppm) } else { 0.0 };
+            let drift = if link.drift_ppm > 0.0 {
+                rng.random_range(-link.drift_ppm..=link.drift_ppm)
+            } else {
+                0.0
+            };
             let cc = CellConfig {
                 airtime_ns,
                 processing_ns: (link.processing_us * 1000.0).round() as u64,
@@ -125,7 +143,10 @@ pub fn host_config(cfg: &NetworkConfig) -> HostConfig {
         mode: cfg.stream.mode,
         rate_hz: cfg.stream.rate_hz.round().clamp(1.0, 65_535.0) as u16,
         temp_rate_hz: cfg.stream.temp_rate_hz.round().clamp(1.0, 255.0) as u8,
-        accel_rate_hz: cfg.stream.accel_rate_hz.map_or(0, |r| r.round().clamp(1.0, 65_535.0) as u16),
+        accel_rate_hz: cfg
+            .stream
+            .accel_rate_hz
+            .map_or(0, |r| r.round().clamp(1.0, 65_535.0) as u16),
         organize_timeout_ns: (cfg.stream.organize_timeout_s * 1e9) as u64,
         sync_rate_hz: cfg.load.sync_rate_hz,
         ..HostConfig::default()
@@ -193,7 +214,11 @@ impl Sim {
             pending_faults: Vec::new(),
             affected_first_delivery: Vec::new(),
             fault_times: Vec::new(),
-            m: Measurements { interface_busy_ns: vec![0; k], cell_busy_ns: vec![0; n], ..Default::default() },
+            m: Measurements {
+                interface_busy_ns: vec![0; k],
+                cell_busy_ns: vec![0; n],
+                ..Default::default()
+            },
             events_processed: 0,
             topo,
         }
@@ -223,7 +248,11 @@ impl Sim {
 
     fn push(&mut self, t: u64, ev: Ev) {
         self.seq += 1;
-        self.queue.push(Entry { t, seq: self.seq, ev });
+        self.queue.push(Entry {
+            t,
+            seq: self.seq,
+            ev,
+        });
     }
 
     /// Power everything up at t = 0.
@@ -272,15 +301,29 @@ impl Sim {
         if self.iface_busy[ki] {
             return;
         }
-        let Some((wire, trace)) = self.iface_queue[ki].pop_front() else { return };
+        let Some((wire, trace)) = self.iface_queue[ki].pop_front() else {
+            return;
+        };
         let at = self.topo.interfaces[ki];
         self.iface_busy[ki] = true;
         let t = self.now_ns + self.airtime_ns;
         self.m.transmissions += 1;
         if self.link_up[at.cell as usize][at.port as usize] {
-            let trace = Trace { hop_start_ns: self.now_ns, ..trace };
+            let trace = Trace {
+                hop_start_ns: self.now_ns,
+                ..trace
+            };
             let link_gen = self.link_gen[at.cell as usize][at.port as usize];
-            self.push(t, Ev::ArriveCell { cell: at.cell, port: at.port, wire, trace, link_gen });
+            self.push(
+                t,
+                Ev::ArriveCell {
+                    cell: at.cell,
+                    port: at.port,
+                    wire,
+                    trace,
+                    link_gen,
+                },
+            );
         }
         self.push(t, Ev::InterfaceTxDone(k));
     }
@@ -317,14 +360,29 @@ impl Sim {
                 }
                 let link_gen = self.link_gen[ci][p as usize];
                 match self.topo.peers[ci][p as usize] {
-                    Peer::Cell { cell, port } => {
-                        self.push(t, Ev::ArriveCell { cell, port, wire: tx.wire, trace: tx.trace, link_gen })
-                    }
+                    Peer::Cell { cell, port } => self.push(
+                        t,
+                        Ev::ArriveCell {
+                            cell,
+                            port,
+                            wire: tx.wire,
+                            trace: tx.trace,
+                            link_gen,
+                        },
+                    ),
                     Peer::Interface(k) => {
                         if self.streaming_since.is_some() {
                             self.m.interface_busy_ns[k as usize] += self.airtime_ns;
                         }
-                        self.push(t, Ev::ArriveInterface { iface: k, wire: tx.wire, trace: tx.trace, link_gen })
+                        self.push(
+                            t,
+                            Ev::ArriveInterface {
+                                iface: k,
+                                wire: tx.wire,
+                                trace: tx.trace,
+                                link_gen,
+                            },
+                        )
                     }
                     Peer::None => {}
                 }
@@ -369,17 +427,37 @@ impl Sim {
                         self.run_cell(c, src);
                     }
                 }
-                Ev::ArriveCell { cell, port, wire, trace, link_gen } => {
+                Ev::ArriveCell {
+                    cell,
+                    port,
+                    wire,
+                    trace,
+                    link_gen,
+                } => {
                     let ci = cell as usize;
-                    if !self.link_up[ci][port as usize] || self.link_gen[ci][port as usize] != link_gen {
+                    if !self.link_up[ci][port as usize]
+                        || self.link_gen[ci][port as usize] != link_gen
+                    {
                         self.m.lost_in_flight += 1;
                         continue;
                     }
                     self.record_hop(&wire, &trace);
-                    self.cells[ci].handle(t, Input::Packet { port, wire: &wire, trace });
+                    self.cells[ci].handle(
+                        t,
+                        Input::Packet {
+                            port,
+                            wire: &wire,
+                            trace,
+                        },
+                    );
                     self.drain_cell(cell);
                 }
-                Ev::ArriveInterface { iface, wire, trace, link_gen } => {
+                Ev::ArriveInterface {
+                    iface,
+                    wire,
+                    trace,
+                    link_gen,
+                } => {
                     if self.iface_link_gen[iface as usize] != link_gen {
                         self.m.lost_in_flight += 1;
                         continue;
@@ -387,7 +465,9 @@ impl Sim {
                     self.record_hop(&wire, &trace);
                     self.m.delivered_total += 1;
                     let host_t = t + self.udp_ns;
-                    if Self::is_data(&wire) && self.streaming_since.is_some_and(|s| trace.born_ns >= s) {
+                    if Self::is_data(&wire)
+                        && self.streaming_since.is_some_and(|s| trace.born_ns >= s)
+                    {
                         self.m.delivered_data += 1;
                         self.m.e2e.record(host_t - trace.born_ns);
                     }
@@ -422,7 +502,9 @@ impl Sim {
                 }
             }
         }
-        self.now_ns = self.now_ns.max(until_ns.min(self.queue.peek().map_or(until_ns, |e| e.t)));
+        self.now_ns = self
+            .now_ns
+            .max(until_ns.min(self.queue.peek().map_or(until_ns, |e| e.t)));
     }
 
     fn after_host(&mut self, was_started: Option<u64>) {
@@ -430,8 +512,11 @@ impl Sim {
             && let Some(s) = self.host.started_ns()
         {
             self.streaming_since = Some(s);
-            self.m.queue_drops_before_stream =
-                self.cells.iter().map(|c| c.stats().queue_drops.iter().sum::<u64>()).sum();
+            self.m.queue_drops_before_stream = self
+                .cells
+                .iter()
+                .map(|c| c.stats().queue_drops.iter().sum::<u64>())
+                .sum();
             if !self.faults_scheduled {
                 self.faults_scheduled = true;
                 for i in 0..self.topo.faults.len() {
@@ -487,7 +572,9 @@ impl Sim {
                 if dead.contains(&c) || path.len() > n {
                     break 2;
                 }
-                let Some(m) = self.cells[c as usize].master() else { break 2 };
+                let Some(m) = self.cells[c as usize].master() else {
+                    break 2;
+                };
                 if broken.contains(&(c, m)) {
                     break 2;
                 }
@@ -517,8 +604,12 @@ impl Sim {
         let fault = self.topo.faults[i].clone();
         let affected = self.affected_by(&fault.cut_links, &fault.kill_cells);
         if self.m.queue_drops_at_first_fault.is_none() {
-            self.m.queue_drops_at_first_fault =
-                Some(self.cells.iter().map(|c| c.stats().queue_drops.iter().sum::<u64>()).sum());
+            self.m.queue_drops_at_first_fault = Some(
+                self.cells
+                    .iter()
+                    .map(|c| c.stats().queue_drops.iter().sum::<u64>())
+                    .sum(),
+            );
         }
         self.fault_times.push(now);
         let mut notices = Vec::new();
@@ -564,7 +655,10 @@ impl Sim {
         }
         for (cell, port) in notices {
             if self.cells[cell as usize].is_powered() {
-                self.push(now + self.break_detect_ns, Ev::LinkDownNotice { cell, port });
+                self.push(
+                    now + self.break_detect_ns,
+                    Ev::LinkDownNotice { cell, port },
+                );
             }
         }
         // affected cells that still have a way out are the ones recovery waits for
@@ -598,8 +692,11 @@ impl Sim {
 
     /// Fill in recovery times once the run is over.
     pub fn finish_recovery(&mut self) {
-        self.m.recovery_ns =
-            self.affected_first_delivery.iter().map(|m| m.values().try_fold(0u64, |acc, v| v.map(|x| acc.max(x)))).collect();
+        self.m.recovery_ns = self
+            .affected_first_delivery
+            .iter()
+            .map(|m| m.values().try_fold(0u64, |acc, v| v.map(|x| acc.max(x))))
+            .collect();
     }
 
     /// Decoded host outputs (if the host was told to collect them).
@@ -619,7 +716,10 @@ impl Sim {
 
     /// Is `body` a self-organization packet?
     pub fn is_selforg(body: &Body) -> bool {
-        !matches!(body, Body::Sample(_) | Body::Event { .. } | Body::Sync { .. } | Body::Start { .. })
+        !matches!(
+            body,
+            Body::Sample(_) | Body::Event { .. } | Body::Sync { .. } | Body::Start { .. }
+        )
     }
 }
 

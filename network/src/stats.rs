@@ -14,7 +14,13 @@ pub struct Histogram {
 
 impl Default for Histogram {
     fn default() -> Self {
-        Self { buckets: vec![0; 65_536], count: 0, max_ns: 0, min_ns: u64::MAX, sum_ns: 0 }
+        Self {
+            buckets: vec![0; 65_536],
+            count: 0,
+            max_ns: 0,
+            min_ns: u64::MAX,
+            sum_ns: 0,
+        }
     }
 }
 
@@ -49,7 +55,11 @@ impl Histogram {
     }
 
     pub fn mean_us(&self) -> f64 {
-        if self.count == 0 { 0.0 } else { self.sum_ns as f64 / self.count as f64 / 1000.0 }
+        if self.count == 0 {
+            0.0
+        } else {
+            self.sum_ns as f64 / self.count as f64 / 1000.0
+        }
     }
 
     /// Quantile q ∈ [0, 1], as the upper edge of its 1 µs bucket (µs), capped by the maximum.
@@ -69,7 +79,11 @@ impl Histogram {
     }
 
     pub fn percentiles(&self) -> Percentiles {
-        Percentiles { p50: self.quantile_us(0.5), p99: self.quantile_us(0.99), max: self.max_us() }
+        Percentiles {
+            p50: self.quantile_us(0.5),
+            p99: self.quantile_us(0.99),
+            max: self.max_us(),
+        }
     }
 }
 

@@ -64,7 +64,12 @@ impl ScriptedPresses {
             }
             let cell = rng.random_range(0..n);
             let dur = (duration_s * (0.5 + rng.random::<f64>()) * 1e9) as u64;
-            let press = Press { cell, start_ns: t as u64, duration_ns: dur, force_n: force_n * (0.5 + rng.random::<f64>()) };
+            let press = Press {
+                cell,
+                start_ns: t as u64,
+                duration_ns: dur,
+                force_n: force_n * (0.5 + rng.random::<f64>()),
+            };
             by_cell[cell as usize].push((press, 1.0));
             for peer in &topo.peers[cell as usize] {
                 if let Peer::Cell { cell: c, .. } = *peer {
@@ -76,7 +81,11 @@ impl ScriptedPresses {
     }
 
     pub fn presses(&self) -> usize {
-        self.by_cell.iter().flatten().filter(|(_, w)| *w == 1.0).count()
+        self.by_cell
+            .iter()
+            .flatten()
+            .filter(|(_, w)| *w == 1.0)
+            .count()
     }
 }
 
@@ -84,7 +93,12 @@ impl StimulusSource for ScriptedPresses {
     fn stimulus(&mut self, cell: u32, now_ns: u64) -> Stimulus {
         let mut s = Stimulus::at_rest();
         let mut nearest: Option<f64> = None;
-        for (p, w) in self.by_cell.get(cell as usize).map(|v| v.as_slice()).unwrap_or(&[]) {
+        for (p, w) in self
+            .by_cell
+            .get(cell as usize)
+            .map(|v| v.as_slice())
+            .unwrap_or(&[])
+        {
             let end = p.start_ns + p.duration_ns;
             if now_ns + APPROACH_NS < p.start_ns || now_ns > end + APPROACH_NS {
                 continue;

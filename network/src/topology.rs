@@ -20,7 +20,10 @@ pub struct ConfigError {
 }
 
 fn err(path: impl Into<String>, msg: impl Into<String>) -> ConfigError {
-    ConfigError { path: path.into(), msg: msg.into() }
+    ConfigError {
+        path: path.into(),
+        msg: msg.into(),
+    }
 }
 
 /// What is behind a port.
@@ -78,7 +81,13 @@ impl Topology {
                 if let Peer::Cell { cell, port } = *peer
                     && (c as u32) < cell
                 {
-                    v.push((PortAt { cell: c as u32, port: p as u8 }, PortAt { cell, port }));
+                    v.push((
+                        PortAt {
+                            cell: c as u32,
+                            port: p as u8,
+                        },
+                        PortAt { cell, port },
+                    ));
                 }
             }
         }
@@ -87,7 +96,11 @@ impl Topology {
 
     /// Breadth-first hop distance of every cell from the nearest interface (None: cut off),
     /// counting the cell at an interface as depth 1, over links accepted by `alive`.
-    pub fn depths(&self, alive: impl Fn(PortAt) -> bool, cell_alive: impl Fn(u32) -> bool) -> Vec<Option<u32>> {
+    pub fn depths(
+        &self,
+        alive: impl Fn(PortAt) -> bool,
+        cell_alive: impl Fn(u32) -> bool,
+    ) -> Vec<Option<u32>> {
         let mut d = vec![None; self.sites.len()];
         let mut queue = VecDeque::new();
         for &i in &self.interfaces {
@@ -102,7 +115,10 @@ impl Topology {
                 if let Peer::Cell { cell, .. } = *peer
                     && d[cell as usize].is_none()
                     && cell_alive(cell)
-                    && alive(PortAt { cell: c, port: p as u8 })
+                    && alive(PortAt {
+                        cell: c,
+                        port: p as u8,
+                    })
                 {
                     d[cell as usize] = Some(dc + 1);
                     queue.push_back(cell);
@@ -129,23 +145,42 @@ impl Topology {
             for (p, nb) in ns.iter().enumerate() {
                 if let Some(j) = *nb {
                     if j >= n || j == c {
-                        return Err(err(format!("skin.cells[{c}].port{p}"), "wired to a cell that does not exist"));
+                        return Err(err(
+                            format!("skin.cells[{c}].port{p}"),
+                            "wired to a cell that does not exist",
+                        ));
                     }
                     // the far end is the port of j that points back at c
-                    let back = neighbors[j].iter().position(|&x| x == Some(c)).ok_or_else(|| {
-                        err(format!("skin.cells[{c}].port{p}"), format!("cell {j} is not wired back"))
-                    })?;
-                    peers[c][p] = Peer::Cell { cell: j as u32, port: back as u8 };
+                    let back =
+                        neighbors[j]
+                            .iter()
+                            .position(|&x| x == Some(c))
+                            .ok_or_else(|| {
+                                err(
+                                    format!("skin.cells[{c}].port{p}"),
+                                    format!("cell {j} is not wired back"),
+                                )
+                            })?;
+                    peers[c][p] = Peer::Cell {
+                        cell: j as u32,
+                        port: back as u8,
+                    };
                 }
             }
         }
         let mut ifs = Vec::new();
         for (k, at) in interfaces.iter().enumerate() {
             if at.cell as usize >= n || at.port > 3 {
-                return Err(err(format!("interfaces[{k}]"), "names a cell or port that does not exist"));
+                return Err(err(
+                    format!("interfaces[{k}]"),
+                    "names a cell or port that does not exist",
+                ));
             }
             if peers[at.cell as usize][at.port as usize] != Peer::None {
-                return Err(err(format!("interfaces[{k}]"), "that port faces another cell; an interface needs a free boundary port"));
+                return Err(err(
+                    format!("interfaces[{k}]"),
+                    "that port faces another cell; an interface needs a free boundary port",
+                ));
             }
             peers[at.cell as usize][at.port as usize] = Peer::Interface(k as u16);
             ifs.push(*at);
@@ -153,7 +188,13 @@ impl Topology {
         if ifs.is_empty() {
             return Err(err("interfaces", "no interface"));
         }
-        Ok(Topology { patch_names, sites, peers, interfaces: ifs, faults: Vec::new() })
+        Ok(Topology {
+            patch_names,
+            sites,
+            peers,
+            interfaces: ifs,
+            faults: Vec::new(),
+        })
     }
 
     /// Build from a configuration; `seed` fixes cell serial numbers and seeded faults.
@@ -172,18 +213,28 @@ impl Topology {
                 return Err(err(format!("{path}.name"), "must not be empty"));
             }
             if patch_names.contains(&p.name) {
-                return Err(err(format!("{path}.name"), format!("patch `{}` is defined twice", p.name)));
+                return Err(err(
+                    format!("{path}.name"),
+                    format!("patch `{}` is defined twice", p.name),
+                ));
             }
             let positive = |v: Option<i64>, field: &str| -> Result<u32, ConfigError> {
                 match v {
                     None => Err(err(format!("{path}.{field}"), "missing")),
-                    Some(x) if x <= 0 => Err(err(format!("{path}.{field}"), format!("must be at least 1, got {x}"))),
-                    Some(x) if x > 1_000_000 => Err(err(format!("{path}.{field}"), format!("too large: {x}"))),
+                    Some(x) if x <= 0 => Err(err(
+                        format!("{path}.{field}"),
+                        format!("must be at least 1, got {x}"),
+                    )),
+                    Some(x) if x > 1_000_000 => {
+                        Err(err(format!("{path}.{field}"), format!("too large: {x}")))
+                    }
                     Some(x) => Ok(x as u32),
                 }
             };
             let mut coords = match p.shape {
-                PatchShape::Rect => lattice::rectangle(positive(p.rows, "rows")?, positive(p.cols, "cols")?),
+                PatchShape::Rect => {
+                    lattice::rectangle(positive(p.rows, "rows")?, positive(p.cols, "cols")?)
+                }
                 PatchShape::Compact => lattice::compact(positive(p.cells, "cells")?),
                 PatchShape::Chain => lattice::chain(positive(p.cells, "cells")?),
             };
@@ -195,7 +246,10 @@ impl Topology {
                 let before = coords.len();
                 coords.retain(|&c| c != a);
                 if coords.len() == before {
-                    return Err(err(format!("{path}.holes[{hi}]"), format!("{h:?} is not a cell of patch `{}`", p.name)));
+                    return Err(err(
+                        format!("{path}.holes[{hi}]"),
+                        format!("{h:?} is not a cell of patch `{}`", p.name),
+                    ));
                 }
             }
             if coords.is_empty() {
@@ -205,7 +259,10 @@ impl Topology {
             let mut order = Vec::new();
             for a in coords {
                 let idx = sites.len() as u32;
-                sites.push(Site { patch: pi as u16, axial: a });
+                sites.push(Site {
+                    patch: pi as u16,
+                    axial: a,
+                });
                 map.insert(a, idx);
                 order.push(idx);
             }
@@ -218,7 +275,10 @@ impl Topology {
             for p in 0..4u8 {
                 let n = lattice::port_neighbor(s.axial, p);
                 if let Some(&j) = patch_cells[s.patch as usize].get(&n) {
-                    peers[i][p as usize] = Peer::Cell { cell: j, port: cells::opposite_port(p) };
+                    peers[i][p as usize] = Peer::Cell {
+                        cell: j,
+                        port: cells::opposite_port(p),
+                    };
                 }
             }
         }
@@ -226,7 +286,12 @@ impl Topology {
             let pi = patch_names
                 .iter()
                 .position(|n| *n == r.patch)
-                .ok_or_else(|| err(format!("{path}.patch"), format!("no patch named `{}`", r.patch)))?;
+                .ok_or_else(|| {
+                    err(
+                        format!("{path}.patch"),
+                        format!("no patch named `{}`", r.patch),
+                    )
+                })?;
             let cell = match (r.row, r.col, r.index) {
                 (Some(row), Some(col), None) => {
                     let a = match cfg.patches[pi].shape {
@@ -234,17 +299,30 @@ impl Topology {
                         _ => (col, row),
                     };
                     *patch_cells[pi].get(&a).ok_or_else(|| {
-                        err(format!("{path}.row"), format!("no cell at row {row}, col {col} in patch `{}`", r.patch))
+                        err(
+                            format!("{path}.row"),
+                            format!("no cell at row {row}, col {col} in patch `{}`", r.patch),
+                        )
                     })?
                 }
                 (None, None, Some(ix)) => *patch_order[pi].get(ix as usize).ok_or_else(|| {
-                    err(format!("{path}.index"), format!("patch `{}` has {} cells", r.patch, patch_order[pi].len()))
+                    err(
+                        format!("{path}.index"),
+                        format!("patch `{}` has {} cells", r.patch, patch_order[pi].len()),
+                    )
                 })?,
-                _ => return Err(err(path.to_string(), "give either `row` and `col`, or `index`")),
+                _ => {
+                    return Err(err(
+                        path.to_string(),
+                        "give either `row` and `col`, or `index`",
+                    ));
+                }
             };
             let port = match r.port {
                 Some(p) if (0..4).contains(&p) => p as u8,
-                Some(p) => return Err(err(format!("{path}.port"), format!("must be 0–3, got {p}"))),
+                Some(p) => {
+                    return Err(err(format!("{path}.port"), format!("must be 0–3, got {p}")));
+                }
                 None if need_port => return Err(err(format!("{path}.port"), "missing")),
                 None => 0,
             };
@@ -255,15 +333,27 @@ impl Topology {
             let b = resolve(&j.b, &format!("joins[{ji}].b"), true)?;
             for (end, x) in [("a", a), ("b", b)] {
                 if peers[x.cell as usize][x.port as usize] != Peer::None {
-                    return Err(err(format!("joins[{ji}].{end}.port"), "that port is already wired (not a free boundary port)"));
+                    return Err(err(
+                        format!("joins[{ji}].{end}.port"),
+                        "that port is already wired (not a free boundary port)",
+                    ));
                 }
                 let _ = end;
             }
             if a.cell == b.cell {
-                return Err(err(format!("joins[{ji}]"), "a cable must join two different cells"));
+                return Err(err(
+                    format!("joins[{ji}]"),
+                    "a cable must join two different cells",
+                ));
             }
-            peers[a.cell as usize][a.port as usize] = Peer::Cell { cell: b.cell, port: b.port };
-            peers[b.cell as usize][b.port as usize] = Peer::Cell { cell: a.cell, port: a.port };
+            peers[a.cell as usize][a.port as usize] = Peer::Cell {
+                cell: b.cell,
+                port: b.port,
+            };
+            peers[b.cell as usize][b.port as usize] = Peer::Cell {
+                cell: a.cell,
+                port: a.port,
+            };
         }
         let mut interfaces = Vec::new();
         for (ii, r) in cfg.interfaces.ports.iter().enumerate() {
@@ -283,16 +373,30 @@ impl Topology {
         }
         let auto = match cfg.interfaces.auto {
             None => 0,
-            Some(k) if k < 0 => return Err(err("interfaces.auto", format!("must not be negative, got {k}"))),
+            Some(k) if k < 0 => {
+                return Err(err(
+                    "interfaces.auto",
+                    format!("must not be negative, got {k}"),
+                ));
+            }
             Some(k) => k as usize,
         };
         if auto > 0 {
             place_auto(&mut peers, &mut interfaces, auto).map_err(|m| err("interfaces.auto", m))?;
         }
         if interfaces.is_empty() {
-            return Err(err("interfaces", "no interface: list `ports` or set `auto` to at least 1"));
+            return Err(err(
+                "interfaces",
+                "no interface: list `ports` or set `auto` to at least 1",
+            ));
         }
-        let mut topo = Topology { patch_names: patch_names.clone(), sites, peers, interfaces, faults: Vec::new() };
+        let mut topo = Topology {
+            patch_names: patch_names.clone(),
+            sites,
+            peers,
+            interfaces,
+            faults: Vec::new(),
+        };
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xFA17);
         let mut faults = Vec::new();
         for (fi, f) in cfg.faults.iter().enumerate() {
@@ -312,13 +416,22 @@ fn resolve_fault(
 ) -> Result<Fault, ConfigError> {
     let path = format!("faults[{fi}]");
     if !(f.at_s.is_finite() && f.at_s >= 0.0) {
-        return Err(err(format!("{path}.at_s"), format!("must be a time ≥ 0, got {}", f.at_s)));
+        return Err(err(
+            format!("{path}.at_s"),
+            format!("must be a time ≥ 0, got {}", f.at_s),
+        ));
     }
     let mut cut = Vec::new();
     for (i, r) in f.cut_links.iter().enumerate() {
         let at = resolve(r, &format!("{path}.cut_links[{i}]"), true)?;
-        if !matches!(topo.peers[at.cell as usize][at.port as usize], Peer::Cell { .. } | Peer::Interface(_)) {
-            return Err(err(format!("{path}.cut_links[{i}].port"), "no link on that port"));
+        if !matches!(
+            topo.peers[at.cell as usize][at.port as usize],
+            Peer::Cell { .. } | Peer::Interface(_)
+        ) {
+            return Err(err(
+                format!("{path}.cut_links[{i}].port"),
+                "no link on that port",
+            ));
         }
         cut.push(at);
     }
@@ -328,7 +441,10 @@ fn resolve_fault(
     }
     if let Some(frac) = f.fail_links {
         if !(0.0..=1.0).contains(&frac) {
-            return Err(err(format!("{path}.fail_links"), format!("a fraction in [0, 1], got {frac}")));
+            return Err(err(
+                format!("{path}.fail_links"),
+                format!("a fraction in [0, 1], got {frac}"),
+            ));
         }
         let mut links = topo.links();
         links.shuffle(rng);
@@ -337,7 +453,10 @@ fn resolve_fault(
     }
     if let Some(frac) = f.kill_fraction {
         if !(0.0..=1.0).contains(&frac) {
-            return Err(err(format!("{path}.kill_fraction"), format!("a fraction in [0, 1], got {frac}")));
+            return Err(err(
+                format!("{path}.kill_fraction"),
+                format!("a fraction in [0, 1], got {frac}"),
+            ));
         }
         let n = (frac * topo.cell_count() as f64).round() as usize;
         let mut all: Vec<u32> = (0..topo.cell_count() as u32).collect();
@@ -345,12 +464,20 @@ fn resolve_fault(
         kill.extend(all.into_iter().take(n));
     }
     let _ = rng.random::<u8>();
-    Ok(Fault { at_ns: (f.at_s * 1e9).round() as u64, cut_links: cut, kill_cells: kill })
+    Ok(Fault {
+        at_ns: (f.at_s * 1e9).round() as u64,
+        cut_links: cut,
+        kill_cells: kill,
+    })
 }
 
 /// Place `k` interfaces on free boundary ports, each at the cell farthest (in hops) from the
 /// interfaces already placed, so that trees stay shallow.
-fn place_auto(peers: &mut [[Peer; 4]], interfaces: &mut Vec<PortAt>, k: usize) -> Result<(), String> {
+fn place_auto(
+    peers: &mut [[Peer; 4]],
+    interfaces: &mut Vec<PortAt>,
+    k: usize,
+) -> Result<(), String> {
     let n = peers.len();
     let free: Vec<PortAt> = (0..n as u32)
         .flat_map(|c| (0..4u8).map(move |p| PortAt { cell: c, port: p }))
@@ -383,9 +510,21 @@ fn place_auto(peers: &mut [[Peer; 4]], interfaces: &mut Vec<PortAt>, k: usize) -
         let best = free
             .iter()
             .filter(|pa| peers[pa.cell as usize][pa.port as usize] == Peer::None)
-            .max_by_key(|pa| (dist[pa.cell as usize], std::cmp::Reverse(pa.cell), std::cmp::Reverse(pa.port)))
+            .max_by_key(|pa| {
+                (
+                    dist[pa.cell as usize],
+                    std::cmp::Reverse(pa.cell),
+                    std::cmp::Reverse(pa.port),
+                )
+            })
             .copied()
-            .ok_or_else(|| format!("only {} free boundary ports for {} interfaces", interfaces.len(), k))?;
+            .ok_or_else(|| {
+                format!(
+                    "only {} free boundary ports for {} interfaces",
+                    interfaces.len(),
+                    k
+                )
+            })?;
         peers[best.cell as usize][best.port as usize] = Peer::Interface(interfaces.len() as u16);
         interfaces.push(best);
         bfs(&mut dist, best.cell, peers);
@@ -409,7 +548,10 @@ mod tests {
                 holes: vec![],
             }],
             joins: vec![],
-            interfaces: InterfacesConfig { ports: vec![], auto: Some(1) },
+            interfaces: InterfacesConfig {
+                ports: vec![],
+                auto: Some(1),
+            },
             link: LinkConfig::default(),
             stream: StreamConfig::default(),
             faults: vec![],
@@ -423,9 +565,18 @@ mod tests {
         for (c, ps) in t.peers.iter().enumerate() {
             for (p, peer) in ps.iter().enumerate() {
                 if let Peer::Cell { cell, port } = *peer {
-                    assert_eq!(t.peers[cell as usize][port as usize], Peer::Cell { cell: c as u32, port: p as u8 });
+                    assert_eq!(
+                        t.peers[cell as usize][port as usize],
+                        Peer::Cell {
+                            cell: c as u32,
+                            port: p as u8
+                        }
+                    );
                     assert_eq!(port, cells::opposite_port(p as u8));
-                    assert_eq!(lattice::distance(t.sites[c].axial, t.sites[cell as usize].axial), 1);
+                    assert_eq!(
+                        lattice::distance(t.sites[c].axial, t.sites[cell as usize].axial),
+                        1
+                    );
                 }
             }
         }
@@ -441,7 +592,13 @@ mod tests {
     fn interface_on_interior_port_is_refused() {
         let mut cfg = rect(3, 3);
         cfg.interfaces = InterfacesConfig {
-            ports: vec![PortRef { patch: "p".into(), row: Some(1), col: Some(1), index: None, port: Some(0) }],
+            ports: vec![PortRef {
+                patch: "p".into(),
+                row: Some(1),
+                col: Some(1),
+                index: None,
+                port: Some(0),
+            }],
             auto: None,
         };
         let e = Topology::from_config(&cfg, 1).unwrap_err();
@@ -452,7 +609,10 @@ mod tests {
     fn no_interface_is_refused() {
         let mut cfg = rect(2, 2);
         cfg.interfaces = InterfacesConfig::default();
-        assert_eq!(Topology::from_config(&cfg, 1).unwrap_err().path, "interfaces");
+        assert_eq!(
+            Topology::from_config(&cfg, 1).unwrap_err().path,
+            "interfaces"
+        );
     }
 
     #[test]

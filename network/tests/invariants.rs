@@ -7,16 +7,29 @@ use network::config::*;
 use proptest::prelude::*;
 
 fn patch(name: &str, rows: i64, cols: i64, holes: Vec<[i32; 2]>) -> PatchConfig {
-    PatchConfig { name: name.into(), shape: PatchShape::Rect, rows: Some(rows), cols: Some(cols), cells: None, holes }
+    PatchConfig {
+        name: name.into(),
+        shape: PatchShape::Rect,
+        rows: Some(rows),
+        cols: Some(cols),
+        cells: None,
+        holes,
+    }
 }
 
 fn cfg(patches: Vec<PatchConfig>, auto: i64) -> NetworkConfig {
     NetworkConfig {
         patches,
         joins: vec![],
-        interfaces: InterfacesConfig { ports: vec![], auto: Some(auto) },
+        interfaces: InterfacesConfig {
+            ports: vec![],
+            auto: Some(auto),
+        },
         link: LinkConfig::default(),
-        stream: StreamConfig { duration_s: 0.05, ..StreamConfig::default() },
+        stream: StreamConfig {
+            duration_s: 0.05,
+            ..StreamConfig::default()
+        },
         faults: vec![],
         load: LoadConfig::default(),
     }
@@ -50,10 +63,28 @@ proptest! {
 fn two_patches_and_a_cable_organize() {
     let mut c = cfg(vec![patch("a", 3, 4, vec![]), patch("b", 2, 3, vec![])], 0);
     c.joins.push(JoinConfig {
-        a: PortRef { patch: "a".into(), row: Some(1), col: Some(3), index: None, port: Some(0) },
-        b: PortRef { patch: "b".into(), row: Some(0), col: Some(0), index: None, port: Some(2) },
+        a: PortRef {
+            patch: "a".into(),
+            row: Some(1),
+            col: Some(3),
+            index: None,
+            port: Some(0),
+        },
+        b: PortRef {
+            patch: "b".into(),
+            row: Some(0),
+            col: Some(0),
+            index: None,
+            port: Some(2),
+        },
     });
-    c.interfaces.ports.push(PortRef { patch: "a".into(), row: Some(0), col: Some(0), index: None, port: Some(2) });
+    c.interfaces.ports.push(PortRef {
+        patch: "a".into(),
+        row: Some(0),
+        col: Some(0),
+        index: None,
+        port: Some(2),
+    });
     let r = network::run(&c, 3).unwrap();
     assert!(r.organized && r.ids_unique && r.adjacency_correct, "{r:?}");
     assert_eq!(r.unreachable_cells, 0);
@@ -64,7 +95,13 @@ fn two_patches_and_a_cable_organize() {
 fn disconnected_patch_cells_are_reported_unreachable() {
     // patch b has no interface and no cable: its cells cannot organize
     let mut c = cfg(vec![patch("a", 2, 2, vec![]), patch("b", 2, 2, vec![])], 0);
-    c.interfaces.ports.push(PortRef { patch: "a".into(), row: Some(0), col: Some(0), index: None, port: Some(2) });
+    c.interfaces.ports.push(PortRef {
+        patch: "a".into(),
+        row: Some(0),
+        col: Some(0),
+        index: None,
+        port: Some(2),
+    });
     c.stream.organize_timeout_s = 0.05;
     let r = network::run(&c, 1).unwrap();
     assert_eq!(r.unreachable_cells, 4);
@@ -75,7 +112,13 @@ fn disconnected_patch_cells_are_reported_unreachable() {
 fn reorganization_keeps_ids_and_recovers() {
     let mut c = cfg(vec![patch("p", 6, 8, vec![])], 2);
     c.stream.duration_s = 0.3;
-    c.faults.push(FaultConfig { at_s: 0.1, cut_links: vec![], kill_cells: vec![], fail_links: Some(0.08), kill_fraction: None });
+    c.faults.push(FaultConfig {
+        at_s: 0.1,
+        cut_links: vec![],
+        kill_cells: vec![],
+        fail_links: Some(0.08),
+        kill_fraction: None,
+    });
     let topo = network::Topology::from_config(&c, 5).unwrap();
     let mut sim = network::Sim::new(topo, &c, 5);
     // run up to just before the fault and remember every cell's ID
@@ -94,24 +137,39 @@ fn reorganization_keeps_ids_and_recovers() {
     for (i, c) in sim.cells.iter().enumerate() {
         assert_eq!(c.id(), ids_before[i], "cell {i} changed its ID");
         if reach[i] {
-            assert!(c.master().is_some(), "reachable cell {i} has no way to an interface");
+            assert!(
+                c.master().is_some(),
+                "reachable cell {i} has no way to an interface"
+            );
         }
     }
     assert!(sim.host.reorganizations() >= 1);
-    assert!(sim.m.recovery_ns[0].is_some(), "every affected reachable cell delivered again");
+    assert!(
+        sim.m.recovery_ns[0].is_some(),
+        "every affected reachable cell delivered again"
+    );
 }
 
 #[test]
 fn same_seed_same_report() {
     let mut c = cfg(vec![patch("p", 5, 5, vec![])], 2);
-    c.faults.push(FaultConfig { at_s: 0.02, cut_links: vec![], kill_cells: vec![], fail_links: Some(0.1), kill_fraction: None });
+    c.faults.push(FaultConfig {
+        at_s: 0.02,
+        cut_links: vec![],
+        kill_cells: vec![],
+        fail_links: Some(0.1),
+        kill_fraction: None,
+    });
     c.stream.mode = cells::Mode::Events;
     c.load.presses_per_s = 50.0;
     let a = serde_json::to_string(&network::run(&c, 9).unwrap()).unwrap();
     let b = serde_json::to_string(&network::run(&c, 9).unwrap()).unwrap();
     assert_eq!(a, b);
     let other = serde_json::to_string(&network::run(&c, 10).unwrap()).unwrap();
-    assert_ne!(a, other, "a different seed changes something (serials, drift, faults)");
+    assert_ne!(
+        a, other,
+        "a different seed changes something (serials, drift, faults)"
+    );
 }
 
 #[test]

@@ -13,9 +13,15 @@ pub fn rect(rows: i64, cols: i64, auto: i64) -> NetworkConfig {
             holes: vec![],
         }],
         joins: vec![],
-        interfaces: InterfacesConfig { ports: vec![], auto: Some(auto) },
+        interfaces: InterfacesConfig {
+            ports: vec![],
+            auto: Some(auto),
+        },
         link: LinkConfig::default(),
-        stream: StreamConfig { duration_s: 0.2, ..StreamConfig::default() },
+        stream: StreamConfig {
+            duration_s: 0.2,
+            ..StreamConfig::default()
+        },
         faults: vec![],
         load: LoadConfig::default(),
     }
@@ -37,7 +43,13 @@ fn small_rect_organizes() {
 fn faults_leave_a_correct_organized_map() {
     let mut cfg = rect(12, 17, 4);
     cfg.stream.duration_s = 1.0;
-    cfg.faults.push(FaultConfig { at_s: 0.5, cut_links: vec![], kill_cells: vec![], fail_links: Some(0.05), kill_fraction: Some(0.01) });
+    cfg.faults.push(FaultConfig {
+        at_s: 0.5,
+        cut_links: vec![],
+        kill_cells: vec![],
+        fail_links: Some(0.05),
+        kill_fraction: Some(0.01),
+    });
     let r = network::run(&cfg, 1).unwrap();
     assert!(r.reorganizations >= 1, "{r:?}");
     assert_eq!(r.dead_cells, 2);

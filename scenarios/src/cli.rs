@@ -26,7 +26,11 @@ pub struct Output {
 }
 
 #[derive(Debug, Parser)]
-#[command(name = "hexskin", version, about = "Emulate a distributed robot skin and control a robot with it")]
+#[command(
+    name = "hexskin",
+    version,
+    about = "Emulate a distributed robot skin and control a robot with it"
+)]
 struct Cli {
     #[command(flatten)]
     common: Common,
@@ -73,7 +77,10 @@ pub fn main() -> i32 {
                     v => vec![v],
                 };
                 for v in items {
-                    println!("{}", serde_json::to_string(v).unwrap_or_else(|_| "{}".into()));
+                    println!(
+                        "{}",
+                        serde_json::to_string(v).unwrap_or_else(|_| "{}".into())
+                    );
                 }
             } else {
                 print!("{}", out.human);

@@ -13,7 +13,9 @@ use body::skin::{SkinConfig, SkinLayout};
 use body::{BodyError, Robot, WorldConfig};
 use cells::Stimulus;
 use cells::events::{FORCE_LEVELS, PROXIMITY_LEVELS};
-use cells::sensors::{AccelRange, accel_from_code, force_from_code, proximity_from_code, temperature_from_code};
+use cells::sensors::{
+    AccelRange, accel_from_code, force_from_code, proximity_from_code, temperature_from_code,
+};
 use network::host::HostOutput;
 use network::stimulus::StimulusSource;
 use network::topology::{PortAt, Site, Topology};
@@ -43,20 +45,35 @@ pub struct RunSection {
 
 impl Default for RunSection {
     fn default() -> Self {
-        Self { duration_s: 5.0, world_state_period_s: 0.02 }
+        Self {
+            duration_s: 5.0,
+            world_state_period_s: 0.02,
+        }
     }
 }
 
 /// Load a robot for a scenario: a built-in by name, or a URDF file read here.
-pub fn load_robot(section: &RobotSection, base_dir: &Path, origin: &str) -> Result<Robot, CliError> {
+pub fn load_robot(
+    section: &RobotSection,
+    base_dir: &Path,
+    origin: &str,
+) -> Result<Robot, CliError> {
     match (&section.builtin, &section.urdf) {
-        (Some(name), None) => body::builtin::builtin(name).map_err(|e| CliError::input(format!("{origin}: robot.builtin: {e}"))),
+        (Some(name), None) => body::builtin::builtin(name)
+            .map_err(|e| CliError::input(format!("{origin}: robot.builtin: {e}"))),
         (None, Some(path)) => {
-            let p = if path.is_absolute() { path.clone() } else { base_dir.join(path) };
+            let p = if path.is_absolute() {
+                path.clone()
+            } else {
+                base_dir.join(path)
+            };
             let text = config::read_text(&p)?;
-            body::urdf::robot_from_urdf(&text).map_err(|e| CliError::input(format!("{}: {e}", p.display())))
+            body::urdf::robot_from_urdf(&text)
+                .map_err(|e| CliError::input(format!("{}: {e}", p.display())))
         }
-        _ => Err(CliError::input(format!("{origin}: robot: give exactly one of `builtin` or `urdf`"))),
+        _ => Err(CliError::input(format!(
+            "{origin}: robot: give exactly one of `builtin` or `urdf`"
+        ))),
     }
 }
 
@@ -65,7 +82,9 @@ pub fn load_robot(section: &RobotSection, base_dir: &Path, origin: &str) -> Resu
 pub fn load_skin(robot: &Robot, skin: Option<&SkinConfig>) -> Result<SkinLayout, BodyError> {
     match skin {
         Some(s) if !s.patches.is_empty() => body::skin::mount_skin(robot, s),
-        _ if robot.name == "hrp2-upper" => body::skin::mount_skin(robot, &body::builtin::hrp2::hrp2_skin_config()),
+        _ if robot.name == "hrp2-upper" => {
+            body::skin::mount_skin(robot, &body::builtin::hrp2::hrp2_skin_config())
+        }
         _ => body::skin::default_skin(robot),
     }
 }
@@ -74,9 +93,21 @@ pub fn load_skin(robot: &Robot, skin: Option<&SkinConfig>) -> Result<SkinLayout,
 /// (and wrap seams), interfaces where the skin config put them.
 pub fn skin_topology(skin: &SkinLayout) -> Result<Topology, network::ConfigError> {
     let names = skin.patches.iter().map(|p| p.name.clone()).collect();
-    let sites = skin.cells().map(|c| Site { patch: c.patch as u16, axial: c.axial }).collect();
-    let interfaces: Vec<PortAt> =
-        skin.interfaces.iter().map(|i| PortAt { cell: i.cell as u32, port: i.port }).collect();
+    let sites = skin
+        .cells()
+        .map(|c| Site {
+            patch: c.patch as u16,
+            axial: c.axial,
+        })
+        .collect();
+    let interfaces: Vec<PortAt> = skin
+        .interfaces
+        .iter()
+        .map(|i| PortAt {
+            cell: i.cell as u32,
+            port: i.port,
+        })
+        .collect();
     Topology::from_wiring(names, sites, &skin.neighbors(), &interfaces)
 }
 
@@ -85,7 +116,10 @@ struct Held<'a>(&'a [Stimulus]);
 
 impl StimulusSource for Held<'_> {
     fn stimulus(&mut self, cell: u32, _now_ns: u64) -> Stimulus {
-        self.0.get(cell as usize).copied().unwrap_or_else(Stimulus::at_rest)
+        self.0
+            .get(cell as usize)
+            .copied()
+            .unwrap_or_else(Stimulus::at_rest)
     }
 }
 
@@ -132,29 +166,48 @@ impl CoSim {
     /// Build robot, skin, world and network from a loaded scenario file.
     pub fn from_scenario(l: &Loaded, seed: u64) -> Result<CoSim, CliError> {
         let f = &l.file;
-        let section = f.robot.as_ref().ok_or_else(|| CliError::input(format!("{}: no [robot] section", l.origin)))?;
+        let section = f
+            .robot
+            .as_ref()
+            .ok_or_else(|| CliError::input(format!("{}: no [robot] section", l.origin)))?;
         let base_dir = Path::new(&l.origin).parent().unwrap_or(Path::new("."));
         let robot = load_robot(section, base_dir, &l.origin)?;
         let skin = load_skin(&robot, f.skin.as_ref()).map_err(|e| l.body_error(&e))?;
         let world_cfg = f.world.clone().unwrap_or_default();
         let net = f.network.clone().unwrap_or_else(empty_network);
         if !net.patches.is_empty() {
-            return Err(l.field_error("network.patches", "a robot's skin network comes from its skin; leave out [[network.patches]]"));
+            return Err(l.field_error(
+                "network.patches",
+                "a robot's skin network comes from its skin; leave out [[network.patches]]",
+            ));
         }
         let run = f.run.unwrap_or_default();
         if !(run.duration_s.is_finite() && run.duration_s > 0.0) {
-            return Err(l.field_error("run.duration_s", &format!("must be > 0, got {}", run.duration_s)));
+            return Err(l.field_error(
+                "run.duration_s",
+                &format!("must be > 0, got {}", run.duration_s),
+            ));
         }
         if !(run.world_state_period_s.is_finite() && run.world_state_period_s > 0.0) {
-            return Err(l.field_error("run.world_state_period_s", &format!("must be > 0, got {}", run.world_state_period_s)));
+            return Err(l.field_error(
+                "run.world_state_period_s",
+                &format!("must be > 0, got {}", run.world_state_period_s),
+            ));
         }
         let world = World::new(robot, skin, world_cfg, seed).map_err(|e| l.body_error(&e))?;
-        let topo = skin_topology(world.skin()).map_err(|e| l.field_error(&format!("skin.{}", e.path), &e.msg))?;
+        let topo = skin_topology(world.skin())
+            .map_err(|e| l.field_error(&format!("skin.{}", e.path), &e.msg))?;
         Self::new(world, topo, &net, seed, run.world_state_period_s)
     }
 
     /// Wire a world and a topology together.
-    pub fn new(world: World, topo: Topology, net: &NetworkConfig, seed: u64, world_state_period_s: f64) -> Result<CoSim, CliError> {
+    pub fn new(
+        world: World,
+        topo: Topology,
+        net: &NetworkConfig,
+        seed: u64,
+        world_state_period_s: f64,
+    ) -> Result<CoSim, CliError> {
         let mut sim = Sim::new(topo, net, seed);
         sim.host.set_collect_outputs(true);
         sim.boot();
@@ -191,9 +244,15 @@ impl CoSim {
 
     /// One world step with joint velocity commands, then the network up to the same time; every
     /// observation produced goes to `sink`.
-    pub fn step(&mut self, joint_velocity_cmd_rad_s: &[f64], sink: &mut dyn ObservationSink) -> Result<(), CliError> {
+    pub fn step(
+        &mut self,
+        joint_velocity_cmd_rad_s: &[f64],
+        sink: &mut dyn ObservationSink,
+    ) -> Result<(), CliError> {
         let dt = self.world.config().step_s;
-        self.world.step(dt, joint_velocity_cmd_rad_s).map_err(|e| CliError::runtime(e.to_string()))?;
+        self.world
+            .step(dt, joint_velocity_cmd_rad_s)
+            .map_err(|e| CliError::runtime(e.to_string()))?;
         self.body_stimuli.clear();
         self.world.cell_stimuli(&mut self.body_stimuli);
         for (s, b) in self.stimuli.iter_mut().zip(&self.body_stimuli) {
@@ -215,7 +274,11 @@ impl CoSim {
         }
         self.outputs = outputs;
         self.outputs.clear();
-        if self.sim.host.started_ns().is_some() && self.topology_emitted_at.is_none_or(|e| self.sim.host.last_view_change_ns() > e) {
+        if self.sim.host.started_ns().is_some()
+            && self
+                .topology_emitted_at
+                .is_none_or(|e| self.sim.host.last_view_change_ns() > e)
+        {
             let snap = self.topology_snapshot(t);
             self.topology_emitted_at = Some(t);
             sink.observe(&Observation::Topology(snap))?;
@@ -231,13 +294,20 @@ impl CoSim {
         match *o {
             HostOutput::Raw { t_ns, iface, wire } => {
                 self.received.packets += 1;
-                Some(Observation::Packet(RawPacket { t_ns, interface: iface, bytes: wire.to_vec() }))
+                Some(Observation::Packet(RawPacket {
+                    t_ns,
+                    interface: iface,
+                    bytes: wire.to_vec(),
+                }))
             }
             HostOutput::Sample { id, t_ns, sample } => {
                 self.received.samples += 1;
                 let force_n = sample.force.map(force_from_code);
                 let proximity = proximity_from_code(sample.proximity);
-                let pc = self.per_cell.entry(id).or_insert_with(|| PerCell { cell_id: id, ..Default::default() });
+                let pc = self.per_cell.entry(id).or_insert_with(|| PerCell {
+                    cell_id: id,
+                    ..Default::default()
+                });
                 pc.samples += 1;
                 pc.max_force_n = pc.max_force_n.max(force_n.iter().sum());
                 pc.max_proximity = pc.max_proximity.max(proximity);
@@ -251,9 +321,18 @@ impl CoSim {
                     temperature_c: temperature_from_code(sample.temperature),
                 }))
             }
-            HostOutput::Event { id, t_ns, modality, level, value } => {
+            HostOutput::Event {
+                id,
+                t_ns,
+                modality,
+                level,
+                value,
+            } => {
                 self.received.events += 1;
-                let pc = self.per_cell.entry(id).or_insert_with(|| PerCell { cell_id: id, ..Default::default() });
+                let pc = self.per_cell.entry(id).or_insert_with(|| PerCell {
+                    cell_id: id,
+                    ..Default::default()
+                });
                 pc.events += 1;
                 let (name, levels, rho) = if modality == 0 {
                     self.received.force_events += 1;
@@ -286,7 +365,12 @@ impl CoSim {
                 .host
                 .reports()
                 .iter()
-                .map(|(&id, r)| CellNeighbors { cell_id: id, neighbors: r.neighbors, hops: r.hops, interface: r.interface })
+                .map(|(&id, r)| CellNeighbors {
+                    cell_id: id,
+                    neighbors: r.neighbors,
+                    hops: r.hops,
+                    interface: r.interface,
+                })
                 .collect(),
         }
     }
@@ -305,14 +389,22 @@ impl CoSim {
             link_names: robot.links.iter().map(|l| l.name.clone()).collect(),
             link_poses: poses.iter().map(Pose::from_isometry).collect(),
             cell_poses: w.cell_poses().iter().map(Pose::from_isometry).collect(),
-            cell_force_n: self.body_stimuli.iter().map(|s| s.total_force_n()).collect(),
+            cell_force_n: self
+                .body_stimuli
+                .iter()
+                .map(|s| s.total_force_n())
+                .collect(),
             cell_proximity_m: self.body_stimuli.iter().map(|s| s.proximity_m).collect(),
             objects: object_states(w),
             contacts: w
                 .contacts()
                 .iter()
                 .map(|c| ContactState {
-                    link: robot.links.get(c.link).map(|l| l.name.clone()).unwrap_or_default(),
+                    link: robot
+                        .links
+                        .get(c.link)
+                        .map(|l| l.name.clone())
+                        .unwrap_or_default(),
                     point_m: [c.point_m.x, c.point_m.y, c.point_m.z],
                     force_n: [c.force_n.x, c.force_n.y, c.force_n.z],
                 })
@@ -340,16 +432,34 @@ fn object_states(w: &World) -> Vec<ObjectState> {
                 .iter()
                 .map(|(local, prim)| {
                     let (shape, size_m) = match *prim {
-                        Primitive::Box { half_extents_m: h } => ("box", [2.0 * h.x, 2.0 * h.y, 2.0 * h.z]),
-                        Primitive::Cylinder { radius_m, half_length_m } => {
-                            ("cylinder", [2.0 * radius_m, 2.0 * radius_m, 2.0 * half_length_m])
+                        Primitive::Box { half_extents_m: h } => {
+                            ("box", [2.0 * h.x, 2.0 * h.y, 2.0 * h.z])
                         }
+                        Primitive::Cylinder {
+                            radius_m,
+                            half_length_m,
+                        } => (
+                            "cylinder",
+                            [2.0 * radius_m, 2.0 * radius_m, 2.0 * half_length_m],
+                        ),
                         Primitive::Sphere { radius_m } => ("sphere", [2.0 * radius_m; 3]),
-                        Primitive::Capsule { radius_m, half_length_m } => {
-                            ("capsule", [2.0 * radius_m, 2.0 * radius_m, 2.0 * (half_length_m + radius_m)])
-                        }
+                        Primitive::Capsule {
+                            radius_m,
+                            half_length_m,
+                        } => (
+                            "capsule",
+                            [
+                                2.0 * radius_m,
+                                2.0 * radius_m,
+                                2.0 * (half_length_m + radius_m),
+                            ],
+                        ),
                     };
-                    PartState { pose: Pose::from_isometry(&(pose * local)), shape: shape.into(), size_m }
+                    PartState {
+                        pose: Pose::from_isometry(&(pose * local)),
+                        shape: shape.into(),
+                        size_m,
+                    }
                 })
                 .collect();
             let kind = match b.kind {
@@ -357,7 +467,12 @@ fn object_states(w: &World) -> Vec<ObjectState> {
                 BodyKind::Human => "human",
                 BodyKind::Table => "table",
             };
-            ObjectState { name: b.name.clone(), kind: kind.into(), pose: Pose::from_isometry(&pose), parts }
+            ObjectState {
+                name: b.name.clone(),
+                kind: kind.into(),
+                pose: Pose::from_isometry(&pose),
+                parts,
+            }
         })
         .collect()
 }

@@ -12,11 +12,17 @@ pub struct CliError {
 impl CliError {
     /// Bad input (a file, a flag, a field): exit code 2.
     pub fn input(msg: impl Into<String>) -> Self {
-        Self { msg: one_line(msg.into()), code: 2 }
+        Self {
+            msg: one_line(msg.into()),
+            code: 2,
+        }
     }
     /// Something went wrong while running valid input: exit code 1.
     pub fn runtime(msg: impl Into<String>) -> Self {
-        Self { msg: one_line(msg.into()), code: 1 }
+        Self {
+            msg: one_line(msg.into()),
+            code: 1,
+        }
     }
 }
 

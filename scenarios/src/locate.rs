@@ -7,7 +7,10 @@ pub fn line_of(text: &str, path: &str) -> Option<usize> {
     let segs: Vec<(String, Option<usize>)> = path
         .split('.')
         .map(|s| match s.find('[') {
-            Some(i) => (s[..i].to_string(), s[i + 1..].trim_end_matches(']').parse().ok()),
+            Some(i) => (
+                s[..i].to_string(),
+                s[i + 1..].trim_end_matches(']').parse().ok(),
+            ),
             None => (s.to_string(), None),
         })
         .collect();
@@ -55,7 +58,10 @@ pub fn line_of(text: &str, path: &str) -> Option<usize> {
     if best.is_none() {
         // a top-level key
         let key = &segs.last()?.0;
-        best = lines.iter().position(|l| l.trim_start().starts_with(key.as_str())).map(|i| i + 1);
+        best = lines
+            .iter()
+            .position(|l| l.trim_start().starts_with(key.as_str()))
+            .map(|i| i + 1);
     }
     best
 }

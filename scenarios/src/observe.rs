@@ -72,7 +72,10 @@ impl Pose {
     pub fn from_isometry(iso: &nalgebra::Isometry3<f64>) -> Self {
         let t = iso.translation.vector;
         let q = iso.rotation.coords; // (i, j, k, w)
-        Self { position: [t.x, t.y, t.z], orientation: [q.x, q.y, q.z, q.w] }
+        Self {
+            position: [t.x, t.y, t.z],
+            orientation: [q.x, q.y, q.z, q.w],
+        }
     }
 }
 

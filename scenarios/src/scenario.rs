@@ -50,7 +50,10 @@ impl Loaded {
         let msg = e.to_string();
         let quoted = msg.split('`').nth(1).filter(|q| !q.is_empty());
         let line = quoted.and_then(|q| {
-            self.text.lines().position(|l| l.contains(&format!("\"{q}\""))).map(|i| i + 1)
+            self.text
+                .lines()
+                .position(|l| l.contains(&format!("\"{q}\"")))
+                .map(|i| i + 1)
         });
         match line {
             Some(l) => CliError::input(format!("{}:{l}: {msg}", self.origin)),

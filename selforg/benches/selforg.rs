@@ -4,8 +4,8 @@
 use criterion::{BenchmarkId, Criterion, black_box, criterion_group, criterion_main};
 use nalgebra::Vector3;
 use selforg::{
-    ActivityMatrix, ExplorerConfig, PatternTiming, SignMethod, StructuralExplorer, evaluate_pattern,
-    extract_tree,
+    ActivityMatrix, ExplorerConfig, PatternTiming, SignMethod, StructuralExplorer,
+    evaluate_pattern, extract_tree,
 };
 
 /// A binary tree of `parts` body parts, one DoF per joint, `cells_per_part` cells each.
@@ -45,7 +45,11 @@ fn bench_evaluate(c: &mut Criterion) {
     let samples: Vec<(f64, Vector3<f64>)> = (0..250)
         .map(|i| {
             let t = i as f64 / 250.0 - 0.3;
-            let a = if (0.0..0.5).contains(&t) { (w * t).cos() } else { 0.0 };
+            let a = if (0.0..0.5).contains(&t) {
+                (w * t).cos()
+            } else {
+                0.0
+            };
             (t, Vector3::new(0.2 * a, 0.1, 9.8 + a))
         })
         .collect();
@@ -69,7 +73,8 @@ fn bench_samples(c: &mut Criterion) {
         b.iter(|| {
             t = (t + 0.004) % 57.0;
             for id in 0..74u16 {
-                x.handle_sample(t, id, Vector3::new(0.1, 0.2, 9.8)).expect("finite");
+                x.handle_sample(t, id, Vector3::new(0.1, 0.2, 9.8))
+                    .expect("finite");
             }
         })
     });

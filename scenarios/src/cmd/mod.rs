@@ -1,10 +1,10 @@
 //! One module per subcommand.
 
-pub mod run;
-pub mod topology;
-pub mod watch;
-pub mod recognize;
-pub mod train;
-pub mod localize;
 pub mod explore;
+pub mod localize;
+pub mod recognize;
+pub mod run;
 pub mod teach;
+pub mod topology;
+pub mod train;
+pub mod watch;

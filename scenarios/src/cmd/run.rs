@@ -86,7 +86,10 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let steps = (duration_s * 1e9 / cosim.step_ns() as f64).round() as u64;
     let mut counter = Counter::default();
     let mut recorder = match &args.record {
-        Some(path) => Some(crate::record::McapRecorder::create(path, crate::record::RecordOptions::default())?),
+        Some(path) => Some(crate::record::McapRecorder::create(
+            path,
+            crate::record::RecordOptions::default(),
+        )?),
         None => None,
     };
     let mut bus = args.bus.open_for(&cosim.robot)?;
@@ -175,5 +178,8 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         wall_s,
         report["real_time_factor"].as_f64().unwrap_or(0.0),
     );
-    Ok(Output { json: report, human })
+    Ok(Output {
+        json: report,
+        human,
+    })
 }

@@ -66,11 +66,16 @@ pub fn network_config(args: &Args) -> Result<(NetworkConfig, Option<scenario::Lo
     let loaded = args.file.as_deref().map(scenario::load).transpose()?;
     let mut cfg = match &loaded {
         Some(l) => l.file.network.clone().ok_or_else(|| {
-            CliError::input(format!("{}: no [network] section (needed by `hexskin topology`)", l.origin))
+            CliError::input(format!(
+                "{}: no [network] section (needed by `hexskin topology`)",
+                l.origin
+            ))
         })?,
         None => {
             if args.cells.is_none() && args.rows.is_none() {
-                return Err(CliError::input("give a scenario FILE, or --cells N, or --rows R --cols C"));
+                return Err(CliError::input(
+                    "give a scenario FILE, or --cells N, or --rows R --cols C",
+                ));
             }
             NetworkConfig {
                 patches: vec![],
@@ -84,7 +89,13 @@ pub fn network_config(args: &Args) -> Result<(NetworkConfig, Option<scenario::Lo
         }
     };
     let flag = |name: &str, v: i64| -> Result<i64, CliError> {
-        if v <= 0 { Err(CliError::input(format!("--{name}: must be at least 1, got {v}"))) } else { Ok(v) }
+        if v <= 0 {
+            Err(CliError::input(format!(
+                "--{name}: must be at least 1, got {v}"
+            )))
+        } else {
+            Ok(v)
+        }
     };
     let mut n_cells = None;
     if let Some(n) = args.cells {
@@ -96,11 +107,19 @@ pub fn network_config(args: &Args) -> Result<(NetworkConfig, Option<scenario::Lo
         n_cells = Some(patches);
         cfg.patches = (0..patches)
             .map(|i| PatchConfig {
-                name: if patches == 1 { "skin".into() } else { format!("patch{i}") },
+                name: if patches == 1 {
+                    "skin".into()
+                } else {
+                    format!("patch{i}")
+                },
                 shape: PatchShape::Compact,
                 rows: None,
                 cols: None,
-                cells: Some(if i + 1 == patches { n - per * (patches - 1) } else { per }),
+                cells: Some(if i + 1 == patches {
+                    n - per * (patches - 1)
+                } else {
+                    per
+                }),
                 holes: vec![],
             })
             .collect();
@@ -110,13 +129,22 @@ pub fn network_config(args: &Args) -> Result<(NetworkConfig, Option<scenario::Lo
     if let (Some(r), Some(c)) = (args.rows, args.cols) {
         let (r, c) = (flag("rows", r)?, flag("cols", c)?);
         n_cells = Some(((r * c) + 63) / 64);
-        cfg.patches = vec![PatchConfig { name: "skin".into(), shape: PatchShape::Rect, rows: Some(r), cols: Some(c), cells: None, holes: vec![] }];
+        cfg.patches = vec![PatchConfig {
+            name: "skin".into(),
+            shape: PatchShape::Rect,
+            rows: Some(r),
+            cols: Some(c),
+            cells: None,
+            holes: vec![],
+        }];
         cfg.joins.clear();
         cfg.interfaces.ports.clear();
     }
     if let Some(k) = args.interfaces {
         if k < 0 {
-            return Err(CliError::input(format!("--interfaces: must not be negative, got {k}")));
+            return Err(CliError::input(format!(
+                "--interfaces: must not be negative, got {k}"
+            )));
         }
         cfg.interfaces.auto = Some(k);
     } else if let Some(patches) = n_cells {
@@ -137,7 +165,9 @@ pub fn network_config(args: &Args) -> Result<(NetworkConfig, Option<scenario::Lo
     }
     if let Some(f) = args.fail_links {
         if !(0.0..=1.0).contains(&f) {
-            return Err(CliError::input(format!("--fail-links: a fraction in [0, 1], got {f}")));
+            return Err(CliError::input(format!(
+                "--fail-links: a fraction in [0, 1], got {f}"
+            )));
         }
         cfg.faults.push(FaultConfig {
             at_s: cfg.stream.duration_s / 2.0,
@@ -164,19 +194,28 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let (mut json, report) = match args.runtime {
         Runtime::Sim => {
             let report = network::run(&cfg, common.seed).map_err(|e| config_error(e, &loaded))?;
-            (serde_json::to_value(&report).map_err(|e| CliError::runtime(e.to_string()))?, Some(report))
+            (
+                serde_json::to_value(&report).map_err(|e| CliError::runtime(e.to_string()))?,
+                Some(report),
+            )
         }
         Runtime::Actors => {
-            let topo = network::Topology::from_config(&cfg, common.seed).map_err(|e| config_error(e, &loaded))?;
-            let report = network::actors::run_blocking(topo, &cfg, common.seed).map_err(CliError::runtime)?;
-            (serde_json::to_value(&report).map_err(|e| CliError::runtime(e.to_string()))?, None)
+            let topo = network::Topology::from_config(&cfg, common.seed)
+                .map_err(|e| config_error(e, &loaded))?;
+            let report = network::actors::run_blocking(topo, &cfg, common.seed)
+                .map_err(CliError::runtime)?;
+            (
+                serde_json::to_value(&report).map_err(|e| CliError::runtime(e.to_string()))?,
+                None,
+            )
         }
     };
     if args.timing {
         let wall_s = wall.elapsed().as_secs_f64();
         let sim_s = json["sim_time_s"].as_f64().unwrap_or(0.0);
         json["wall_time_s"] = serde_json::json!(wall_s);
-        json["real_time_factor"] = serde_json::json!(if wall_s > 0.0 { sim_s / wall_s } else { 0.0 });
+        json["real_time_factor"] =
+            serde_json::json!(if wall_s > 0.0 { sim_s / wall_s } else { 0.0 });
         if let Some(ev) = json["events_processed"].as_f64() {
             json["events_per_s"] = serde_json::json!(ev / wall_s.max(1e-9));
         }
@@ -188,7 +227,10 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     }
     let human = match &report {
         Some(r) => human_table(r, &json),
-        None => format!("{}\n", serde_json::to_string_pretty(&json).unwrap_or_default()),
+        None => format!(
+            "{}\n",
+            serde_json::to_string_pretty(&json).unwrap_or_default()
+        ),
     };
     Ok(Output { json, human })
 }
@@ -197,20 +239,68 @@ fn human_table(r: &NetworkReport, json: &serde_json::Value) -> String {
     let yes = |b: bool| if b { "yes" } else { "NO" };
     let opt = |v: Option<f64>| v.map_or("—".to_string(), |x| format!("{x:.1} µs"));
     let mut s = String::new();
-    s += &format!("cells {}  interfaces {}  mode {:?} at {} Hz\n", r.cells, r.interfaces, r.traffic.mode, 1e6 / r.deadline_us);
-    s += &format!("organized          {}   (ids unique {}, adjacency {}, shortest trees {})\n", yes(r.organized), yes(r.ids_unique), yes(r.adjacency_correct), yes(r.trees_shortest));
+    s += &format!(
+        "cells {}  interfaces {}  mode {:?} at {} Hz\n",
+        r.cells,
+        r.interfaces,
+        r.traffic.mode,
+        1e6 / r.deadline_us
+    );
+    s += &format!(
+        "organized          {}   (ids unique {}, adjacency {}, shortest trees {})\n",
+        yes(r.organized),
+        yes(r.ids_unique),
+        yes(r.adjacency_correct),
+        yes(r.trees_shortest)
+    );
     s += &format!("organize time      {}\n", opt(r.organize_time_us));
-    s += &format!("unreachable cells  {}   dead cells {}\n", r.unreachable_cells, r.dead_cells);
+    s += &format!(
+        "unreachable cells  {}   dead cells {}\n",
+        r.unreachable_cells, r.dead_cells
+    );
     s += &format!("max depth          {}\n", r.max_depth);
-    s += &format!("per hop            p50 {:.1} µs   worst {:.1} µs   bound {:.1} µs\n", r.per_hop_p50_us, r.per_hop_worst_us, r.per_hop_bound_us);
-    s += &format!("end to end         p50 {:.1} µs   p99 {:.1} µs   max {:.1} µs\n", r.e2e_latency_us.p50, r.e2e_latency_us.p99, r.e2e_latency_us.max);
-    s += &format!("worst case         {:.1} µs against a deadline of {:.1} µs: {}\n", r.worst_case_e2e_us, r.deadline_us, if r.deadline_met { "met" } else { "NOT met" });
-    s += &format!("port load          utilization {:.3}  demand {:.3}  cells per port {}  busiest engine {:.3}{}\n", r.port_load.max_utilization, r.port_load.demand, r.port_load.max_cells_per_port, r.port_load.max_engine_utilization, if r.overloaded { "  OVERLOADED" } else { "" });
-    s += &format!("packets            delivered {}  dropped {}\n", r.delivered, r.dropped);
-    s += &format!("traffic            {} data packets = {:.3} × periodic; {} self-organization packets\n", r.traffic.data_packets, r.traffic.ratio, r.traffic.selforg_packets);
-    s += &format!("reorganizations    {}   recovery {}   affected cells {}\n", r.reorganizations, opt(r.recovery_time_us), r.affected_cells);
+    s += &format!(
+        "per hop            p50 {:.1} µs   worst {:.1} µs   bound {:.1} µs\n",
+        r.per_hop_p50_us, r.per_hop_worst_us, r.per_hop_bound_us
+    );
+    s += &format!(
+        "end to end         p50 {:.1} µs   p99 {:.1} µs   max {:.1} µs\n",
+        r.e2e_latency_us.p50, r.e2e_latency_us.p99, r.e2e_latency_us.max
+    );
+    s += &format!(
+        "worst case         {:.1} µs against a deadline of {:.1} µs: {}\n",
+        r.worst_case_e2e_us,
+        r.deadline_us,
+        if r.deadline_met { "met" } else { "NOT met" }
+    );
+    s += &format!(
+        "port load          utilization {:.3}  demand {:.3}  cells per port {}  busiest engine {:.3}{}\n",
+        r.port_load.max_utilization,
+        r.port_load.demand,
+        r.port_load.max_cells_per_port,
+        r.port_load.max_engine_utilization,
+        if r.overloaded { "  OVERLOADED" } else { "" }
+    );
+    s += &format!(
+        "packets            delivered {}  dropped {}\n",
+        r.delivered, r.dropped
+    );
+    s += &format!(
+        "traffic            {} data packets = {:.3} × periodic; {} self-organization packets\n",
+        r.traffic.data_packets, r.traffic.ratio, r.traffic.selforg_packets
+    );
+    s += &format!(
+        "reorganizations    {}   recovery {}   affected cells {}\n",
+        r.reorganizations,
+        opt(r.recovery_time_us),
+        r.affected_cells
+    );
     if let Some(rtf) = json.get("real_time_factor").and_then(|v| v.as_f64()) {
-        s += &format!("speed              {:.2} × real time ({:.2} s wall)\n", rtf, json["wall_time_s"].as_f64().unwrap_or(0.0));
+        s += &format!(
+            "speed              {:.2} × real time ({:.2} s wall)\n",
+            rtf,
+            json["wall_time_s"].as_f64().unwrap_or(0.0)
+        );
     }
     s
 }
