@@ -25,6 +25,14 @@ pub struct PortLoad {
     pub max_engine_utilization: f64,
 }
 
+/// One tree: the cells whose way out ends at one interface port, and how deep it is.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TreeStats {
+    pub interface: usize,
+    pub cells: usize,
+    pub depth: u32,
+}
+
 /// Packets created while streaming, against what periodic streaming would have sent.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Traffic {
@@ -72,6 +80,8 @@ pub struct NetworkReport {
     pub worst_case_e2e_us: f64,
     pub airtime_us: f64,
     pub traffic: Traffic,
+    /// Per interface port, as the host's neighbour reports give it.
+    pub trees: Vec<TreeStats>,
     pub affected_cells: usize,
     pub sim_time_s: f64,
     pub events_processed: u64,
@@ -256,9 +266,20 @@ fn measure(
     let window_ns = (end - start).max(1) as f64;
     let k = sim.topo.interfaces.len();
     let mut per_port = vec![0usize; k];
+    let mut trees: Vec<TreeStats> = (0..k)
+        .map(|i| TreeStats {
+            interface: i,
+            cells: 0,
+            depth: 0,
+        })
+        .collect();
     for (_, r) in sim.host.current_reports() {
         if let Some(c) = per_port.get_mut(r.interface as usize) {
             *c += 1;
+        }
+        if let Some(t) = trees.get_mut(r.interface as usize) {
+            t.cells += 1;
+            t.depth = t.depth.max(r.hops as u32);
         }
     }
     let max_cells_per_port = per_port.iter().copied().max().unwrap_or(0);
@@ -353,6 +374,7 @@ fn measure(
             selforg_packets: sim.m.selforg_transmissions,
             presses,
         },
+        trees,
         affected_cells: sim.m.affected_cells.iter().sum(),
         sim_time_s: sim.now_ns() as f64 * 1e-9,
         events_processed: sim.events_processed(),

@@ -37,6 +37,9 @@ fn small_rect_organizes() {
     assert!(r.organized);
     assert_eq!(r.unreachable_cells, 0);
     assert!(r.delivered > 0);
+    assert_eq!(r.trees.len(), 1);
+    assert_eq!(r.trees[0].cells, 20);
+    assert_eq!(r.trees[0].depth, r.max_depth);
 }
 
 #[test]

@@ -63,9 +63,14 @@ pub fn main() -> i32 {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
-            let code = if e.use_stderr() { 2 } else { 0 };
-            let _ = e.print();
-            return code;
+            if !e.use_stderr() {
+                // --help, --version
+                let _ = e.print();
+                return 0;
+            }
+            // bad arguments: one line (clap's own text spreads over several)
+            eprintln!("hexskin: {}", one_line_clap_error(&e.render().to_string()));
+            return 2;
         }
     };
     match dispatch(&cli) {
@@ -108,4 +113,13 @@ fn dispatch(cli: &Cli) -> Result<Output, CliError> {
         Command::Train(a) => cmd::train::run(a, &cli.common),
         Command::Explore(a) => cmd::explore::run(a, &cli.common),
     }
+}
+
+/// Fold clap's multi-line usage error into one line, dropping the "--help" hint.
+fn one_line_clap_error(text: &str) -> String {
+    text.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with("For more information"))
+        .collect::<Vec<_>>()
+        .join("; ")
 }

@@ -106,7 +106,15 @@ fn scripted_session_touches_corrects_saves_and_reloads() {
         (half - 0.3).abs() < 0.05,
         "half the push, about half the knee: {half}"
     );
-    assert_eq!(lines[3]["motion"]["keyframes"].as_array().unwrap().len(), 3);
+    // the still motion's two ends, the corrected posture at 0.5 s, and the touch at 1.0 s, which
+    // edits the posture there and makes it a keyframe (issue 8, item 2)
+    let times: Vec<f64> = lines[3]["motion"]["keyframes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|k| k["time_s"].as_f64().unwrap())
+        .collect();
+    assert_eq!(times, [0.0, 0.5, 1.0, 2.0]);
     assert_eq!(lines[4]["done"]["corrections"], 1);
     assert!(file.exists());
 
