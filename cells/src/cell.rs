@@ -707,8 +707,8 @@ impl Cell {
     fn send_report(&mut self, now_ns: u64) {
         let Some(m) = self.master else { return };
         let mut neighbors = [ID_NONE; PORTS];
-        for p in 0..PORTS {
-            neighbors[p] = match self.ports[p] {
+        for (p, n) in neighbors.iter_mut().enumerate() {
+            *n = match self.ports[p] {
                 PortState::Interface => ID_INTERFACE,
                 PortState::Active => self.neighbor_ids[p],
                 _ => ID_NONE,

@@ -240,13 +240,13 @@ fn report(
             .map(|r| r.neighbors)
             .unwrap_or([ID_NONE; 4]);
         reported_neighbors.push(r);
-        for p in 0..4 {
+        for (p, &got) in r.iter().enumerate() {
             let expect = match topo.peers[i][p] {
                 Peer::Cell { cell, .. } => ids[cell as usize],
                 Peer::Interface(_) => ID_INTERFACE,
                 Peer::None => ID_NONE,
             };
-            if r[p] != expect {
+            if got != expect {
                 adjacency_correct = false;
             }
         }

@@ -65,12 +65,11 @@ pub fn compact(n: u32) -> Vec<Axial> {
     while v.len() < n as usize {
         // start at DIRS[4] * radius and walk the six sides
         let mut cur = (DIRS[4].0 * radius, DIRS[4].1 * radius);
-        for side in 0..6 {
+        for d in DIRS {
             for _ in 0..radius {
                 if v.len() < n as usize {
                     v.push(cur);
                 }
-                let d = DIRS[side];
                 cur = (cur.0 + d.0, cur.1 + d.1);
             }
         }
