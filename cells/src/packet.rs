@@ -147,7 +147,7 @@ impl Route {
 }
 
 /// Sensor values carried by a `Sample` packet: raw ADC codes, bit-packed (001 Table 1 widths).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub struct SampleBody {
     /// Local timestamp, in cell ticks of 64 µs (wraps).
     pub ticks: u16,

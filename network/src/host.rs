@@ -71,7 +71,7 @@ pub enum HostOutput {
     Sample {
         id: u16,
         t_ns: u64,
-        sample: SampleBodyOut,
+        sample: SampleBody,
     },
     Event {
         id: u16,
@@ -84,30 +84,6 @@ pub enum HostOutput {
         t_ns: u64,
         epoch: u16,
     },
-}
-
-/// Serializable copy of a sample's codes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub struct SampleBodyOut {
-    pub ticks: u16,
-    pub fresh: u8,
-    pub force: [u16; 3],
-    pub proximity: u16,
-    pub accel: [i16; 3],
-    pub temperature: i16,
-}
-
-impl From<SampleBody> for SampleBodyOut {
-    fn from(s: SampleBody) -> Self {
-        Self {
-            ticks: s.ticks,
-            fresh: s.fresh,
-            force: s.force,
-            proximity: s.proximity,
-            accel: s.accel,
-            temperature: s.temperature,
-        }
-    }
 }
 
 /// Counters of the host.

@@ -77,15 +77,15 @@ pub fn load_robot(
     }
 }
 
-/// The skin of a robot: the scenario's patches, the built-in skin of `hrp2-upper`, or the default
-/// skin tiled over the links' collision geometry.
+/// The skin of a robot: the scenario's patches, else the skin the built-in robot comes with
+/// (`body::builtin::builtin_skin`), else the default skin tiled over the links' collision geometry.
 pub fn load_skin(robot: &Robot, skin: Option<&SkinConfig>) -> Result<SkinLayout, BodyError> {
     match skin {
         Some(s) if !s.patches.is_empty() => body::skin::mount_skin(robot, s),
-        _ if robot.name == "hrp2-upper" => {
-            body::skin::mount_skin(robot, &body::builtin::hrp2::hrp2_skin_config())
-        }
-        _ => body::skin::default_skin(robot),
+        _ => match body::builtin::builtin_skin(&robot.name) {
+            Some(cfg) => body::skin::mount_skin(robot, &cfg),
+            None => body::skin::default_skin(robot),
+        },
     }
 }
 

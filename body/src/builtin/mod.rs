@@ -21,3 +21,12 @@ pub fn builtin(name: &str) -> Result<Robot, BodyError> {
         ))),
     }
 }
+
+/// The skin a built-in robot is made with, if it has one (`hrp2-upper`: its 74-cell skin); other
+/// robots get the default skin tiled over their collision geometry.
+pub fn builtin_skin(name: &str) -> Option<crate::skin::SkinConfig> {
+    match name {
+        "hrp2-upper" => Some(hrp2::hrp2_skin_config()),
+        _ => None,
+    }
+}
