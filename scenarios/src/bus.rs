@@ -265,7 +265,10 @@ pub enum KeyKind {
     ControlState,
     Selforg(String),
     WorldState,
-    /// A key of §7.2 whose payload type is not one of `observe.rs` (buttons, estimator, …).
+    EstimatorContacts,
+    TouchSymbols,
+    Button(String),
+    /// A key of §7.2 whose payload type is not one of `observe.rs` (teach, …).
     Other,
 }
 
@@ -285,6 +288,9 @@ pub fn classify_key(key: &str) -> KeyKind {
         ["control", "state"] => KeyKind::ControlState,
         ["selforg", stage] => KeyKind::Selforg((*stage).to_string()),
         ["world", "state"] => KeyKind::WorldState,
+        ["estimator", "contacts"] => KeyKind::EstimatorContacts,
+        ["touch", "symbols"] => KeyKind::TouchSymbols,
+        ["buttons", name] => KeyKind::Button((*name).to_string()),
         _ => KeyKind::Other,
     }
 }
@@ -307,6 +313,9 @@ pub fn payload_to_json(key: &str, encoding: Option<Encoding>, bytes: &[u8]) -> s
             KeyKind::SkinPackets => typed::<RawPacket>(bytes),
             KeyKind::ControlState | KeyKind::Selforg(_) => typed::<StateChange>(bytes),
             KeyKind::WorldState => typed::<WorldState>(bytes),
+            KeyKind::EstimatorContacts => typed::<ContactEstimates>(bytes),
+            KeyKind::TouchSymbols => typed::<RecognizedSymbol>(bytes),
+            KeyKind::Button(_) => typed::<ButtonEvent>(bytes),
             KeyKind::Other => None,
         },
         None => None,
@@ -736,6 +745,9 @@ impl<B: Bus> BusSink<B> {
                     self.keys.control_state()
                 }
             }
+            Observation::Contacts(_) => self.keys.estimator_contacts(),
+            Observation::Symbol(_) => self.keys.touch_symbols(),
+            Observation::Button(b) => self.keys.button(&sanitize_segment(&b.name)).ok()?,
         })
     }
 }
@@ -753,6 +765,9 @@ impl<B: Bus> ObservationSink for BusSink<B> {
             Observation::Topology(x) => self.bus.publish_value(&key, x, e)?,
             Observation::World(x) => self.bus.publish_value(&key, x, e)?,
             Observation::State(x) => self.bus.publish_value(&key, x, e)?,
+            Observation::Contacts(x) => self.bus.publish_value(&key, x, e)?,
+            Observation::Symbol(x) => self.bus.publish_value(&key, x, e)?,
+            Observation::Button(x) => self.bus.publish_value(&key, x, e)?,
         }
         self.published += 1;
         Ok(())
@@ -939,6 +954,38 @@ mod tests {
                 state: "structure".into(),
                 detail: "{\"fraction\":0.5}".into(),
             }),
+            Observation::Contacts(ContactEstimates {
+                t_ns: 8,
+                method: "intrinsic".into(),
+                contacts: vec![ContactEstimate {
+                    link: "link4".into(),
+                    point_m: [0.1, 0.2, 0.3],
+                    force_n: [0.0, -4.0, 1.5],
+                }],
+            }),
+            Observation::Symbol(RecognizedSymbol {
+                t_ns: 9,
+                label: "7".into(),
+                confidence: 0.9,
+                top3: vec![
+                    LabelScore {
+                        label: "7".into(),
+                        confidence: 0.9,
+                    },
+                    LabelScore {
+                        label: "1".into(),
+                        confidence: 0.05,
+                    },
+                ],
+                charset: "digits".into(),
+            }),
+            Observation::Button(ButtonEvent {
+                t_ns: 10,
+                name: "F1".into(),
+                kind: "function".into(),
+                active: true,
+                value: 1.0,
+            }),
         ]
     }
 
@@ -953,6 +1000,11 @@ mod tests {
             KeyKind::ControlState | KeyKind::Selforg(_) => {
                 Observation::State(decode(&r.bytes, r.encoding).unwrap())
             }
+            KeyKind::EstimatorContacts => {
+                Observation::Contacts(decode(&r.bytes, r.encoding).unwrap())
+            }
+            KeyKind::TouchSymbols => Observation::Symbol(decode(&r.bytes, r.encoding).unwrap()),
+            KeyKind::Button(_) => Observation::Button(decode(&r.bytes, r.encoding).unwrap()),
             KeyKind::Other => panic!("unexpected key {}", r.key),
         }
     }
@@ -1015,7 +1067,16 @@ mod tests {
             KeyKind::Selforg("smm".into())
         );
         assert_eq!(classify_key(&k.world_state()), KeyKind::WorldState);
-        assert_eq!(classify_key(&k.touch_symbols()), KeyKind::Other);
+        assert_eq!(classify_key(&k.touch_symbols()), KeyKind::TouchSymbols);
+        assert_eq!(
+            classify_key(&k.estimator_contacts()),
+            KeyKind::EstimatorContacts
+        );
+        assert_eq!(
+            classify_key(&k.button("F1").unwrap()),
+            KeyKind::Button("F1".into())
+        );
+        assert_eq!(classify_key(&k.teach(TeachStream::Touch)), KeyKind::Other);
         assert_eq!(
             classify_key("hexskin/r/skin/cells/notanumber/data"),
             KeyKind::Other
@@ -1072,6 +1133,9 @@ mod tests {
                     "hexskin/hrp2/world/state",
                     "hexskin/hrp2/control/state",
                     "hexskin/hrp2/selforg/structure",
+                    "hexskin/hrp2/estimator/contacts",
+                    "hexskin/hrp2/touch/symbols",
+                    "hexskin/hrp2/buttons/F1",
                 ]
             );
         }

@@ -13,6 +13,9 @@
 //! | `/world/state` | `hexskin.WorldState` | ground truth, decimated |
 //! | `/tf` | `foxglove.FrameTransforms` | one transform per link (parent `world`), decimated |
 //! | `/scene` | `foxglove.SceneUpdate` | cells coloured by force / proximity, objects, contacts, decimated |
+//! | `/estimator/contacts` | `hexskin.ContactEstimates` | contacts estimated by a localization method |
+//! | `/touch/symbols` | `hexskin.RecognizedSymbol` | symbols read from touch trajectories |
+//! | `/buttons` | `hexskin.ButtonEvent` | virtual button and slider changes |
 //!
 //! The `hexskin.*` messages are what serde writes for the types of [`crate::observe`] (field names
 //! as in Rust); their schemas list every field as required and allow no others. World states can
@@ -48,10 +51,16 @@ pub mod topics {
     pub const WORLD: &str = "/world/state";
     pub const TF: &str = "/tf";
     pub const SCENE: &str = "/scene";
+    pub const CONTACTS: &str = "/estimator/contacts";
+    pub const SYMBOLS: &str = "/touch/symbols";
+    pub const BUTTONS: &str = "/buttons";
 }
 
-/// Every channel of a recording, in channel-ID order (IDs 1…8), with its schema name.
-pub const CHANNELS: [(&str, &str); 8] = [
+/// Number of channels in every recording.
+pub const N_CHANNELS: usize = 11;
+
+/// Every channel of a recording, in channel-ID order (IDs 1…11), with its schema name.
+pub const CHANNELS: [(&str, &str); N_CHANNELS] = [
     (topics::PACKETS, "hexskin.RawPacket"),
     (topics::SAMPLES, "hexskin.CellSample"),
     (topics::EVENTS, "hexskin.TactileEvent"),
@@ -60,6 +69,9 @@ pub const CHANNELS: [(&str, &str); 8] = [
     (topics::WORLD, "hexskin.WorldState"),
     (topics::TF, "foxglove.FrameTransforms"),
     (topics::SCENE, "foxglove.SceneUpdate"),
+    (topics::CONTACTS, "hexskin.ContactEstimates"),
+    (topics::SYMBOLS, "hexskin.RecognizedSymbol"),
+    (topics::BUTTONS, "hexskin.ButtonEvent"),
 ];
 
 const PACKETS: usize = 0;
@@ -70,6 +82,9 @@ const STATE: usize = 4;
 const WORLD: usize = 5;
 const TF: usize = 6;
 const SCENE: usize = 7;
+const CONTACTS: usize = 8;
+const SYMBOLS: usize = 9;
+const BUTTONS: usize = 10;
 
 /// How to record.
 #[derive(Debug, Clone, PartialEq)]
@@ -115,8 +130,8 @@ pub struct McapRecorder {
     path: PathBuf,
     tmp: PathBuf,
     writer: Option<mcap::Writer<BufWriter<File>>>,
-    channel_ids: [u16; 8],
-    counts: [u64; 8],
+    channel_ids: [u16; N_CHANNELS],
+    counts: [u64; N_CHANNELS],
     options: RecordOptions,
     last_world_ns: Option<u64>,
     skipped_world: u64,
@@ -164,8 +179,8 @@ impl McapRecorder {
             path: path.to_path_buf(),
             tmp,
             writer: None,
-            channel_ids: [0; 8],
-            counts: [0; 8],
+            channel_ids: [0; N_CHANNELS],
+            counts: [0; N_CHANNELS],
             options,
             last_world_ns: None,
             skipped_world: 0,
@@ -278,6 +293,9 @@ impl ObservationSink for McapRecorder {
             Observation::Topology(t) => self.write_json(TOPOLOGY, t.t_ns, t),
             Observation::State(s) => self.write_json(STATE, s.t_ns, s),
             Observation::World(w) => self.world(w),
+            Observation::Contacts(c) => self.write_json(CONTACTS, c.t_ns, c),
+            Observation::Symbol(x) => self.write_json(SYMBOLS, x.t_ns, x),
+            Observation::Button(b) => self.write_json(BUTTONS, b.t_ns, b),
         }
     }
 
@@ -854,6 +872,9 @@ pub fn schemas() -> Vec<Value> {
         world_state_schema(),
         frame_transforms_schema(),
         scene_update_schema(),
+        contact_estimates_schema(),
+        recognized_symbol_schema(),
+        button_event_schema(),
     ]
 }
 
@@ -1026,6 +1047,75 @@ fn state_change_schema() -> Value {
             ("source", string("What changed state")),
             ("state", string("The new state")),
             ("detail", string("Free-form detail")),
+        ],
+    )
+}
+
+fn contact_estimates_schema() -> Value {
+    let contact = strict(
+        None,
+        "One estimated contact",
+        vec![
+            ("link", string("Link the contact is on")),
+            ("point_m", numbers(3, "Contact point, world frame (m)")),
+            ("force_n", numbers(3, "Force on the robot, world frame (N)")),
+        ],
+    );
+    strict(
+        Some("hexskin.ContactEstimates"),
+        "The contacts one localization method sees at one instant",
+        vec![
+            ("t_ns", uint(u64::MAX, "Simulated time (ns)")),
+            ("method", string("`intrinsic` or `skin`")),
+            (
+                "contacts",
+                array(contact, "Estimated contacts (empty: none)"),
+            ),
+        ],
+    )
+}
+
+fn recognized_symbol_schema() -> Value {
+    let score = strict(
+        None,
+        "A label and its confidence",
+        vec![
+            ("label", string("Class label")),
+            ("confidence", number("Softmax probability")),
+        ],
+    );
+    strict(
+        Some("hexskin.RecognizedSymbol"),
+        "A symbol read from a touch trajectory",
+        vec![
+            ("t_ns", uint(u64::MAX, "Simulated time (ns)")),
+            ("label", string("Best label")),
+            ("confidence", number("Its softmax probability")),
+            ("top3", array(score, "The three best labels, best first")),
+            ("charset", string("`digits`, `letters` or `all`")),
+        ],
+    )
+}
+
+fn button_event_schema() -> Value {
+    strict(
+        Some("hexskin.ButtonEvent"),
+        "A virtual button or slider on the skin changed",
+        vec![
+            ("t_ns", uint(u64::MAX, "Simulated time (ns)")),
+            ("name", string("Button name")),
+            (
+                "kind",
+                string("`function`, `continuous`, `slider` or `arrow`"),
+            ),
+            (
+                "active",
+                json!({"type": "boolean", "description": "Pressed now"}),
+            ),
+            (
+                "value",
+                number("1/0, force (N), or normalized slider position"),
+            ),
         ],
     )
 }

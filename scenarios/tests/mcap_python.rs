@@ -56,6 +56,42 @@ fn synthetic() -> Vec<Observation> {
             state: "idle".into(),
             detail: String::new(),
         }),
+        Observation::Contacts(ContactEstimates {
+            t_ns: 1_000_000,
+            method: "intrinsic".into(),
+            contacts: vec![ContactEstimate {
+                link: "link4".into(),
+                point_m: [0.1, 0.0, 0.5],
+                force_n: [0.0, 0.0, -5.0],
+            }],
+        }),
+        Observation::Symbol(RecognizedSymbol {
+            t_ns: 2_000_000,
+            label: "3".into(),
+            confidence: 0.8,
+            top3: vec![
+                LabelScore {
+                    label: "3".into(),
+                    confidence: 0.8,
+                },
+                LabelScore {
+                    label: "5".into(),
+                    confidence: 0.1,
+                },
+                LabelScore {
+                    label: "8".into(),
+                    confidence: 0.05,
+                },
+            ],
+            charset: "digits".into(),
+        }),
+        Observation::Button(ButtonEvent {
+            t_ns: 3_000_000,
+            name: "F1".into(),
+            kind: "function".into(),
+            active: true,
+            value: 1.0,
+        }),
         Observation::Topology(TopologySnapshot {
             t_ns: 0,
             epoch: 1,

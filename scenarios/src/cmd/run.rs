@@ -55,6 +55,7 @@ struct Counter {
     topology: u64,
     world: u64,
     states: u64,
+    other: u64,
 }
 
 impl ObservationSink for Counter {
@@ -66,6 +67,9 @@ impl ObservationSink for Counter {
             Observation::Topology(_) => self.topology += 1,
             Observation::World(_) => self.world += 1,
             Observation::State(_) => self.states += 1,
+            Observation::Contacts(_) | Observation::Symbol(_) | Observation::Button(_) => {
+                self.other += 1
+            }
         }
         Ok(())
     }
@@ -152,6 +156,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         "observations": {
             "packets": counter.packets, "samples": counter.samples, "events": counter.events,
             "topology": counter.topology, "world": counter.world, "states": counter.states,
+            "other": counter.other,
         },
         "per_cell": cosim.per_cell(),
         "sim_time_s": sim_s,
