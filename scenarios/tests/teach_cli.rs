@@ -197,5 +197,5 @@ fn corrupt_example_file_is_an_error_and_stays_untouched() {
 
     let (code, _, err) = hexskin(&["teach"], "");
     assert_eq!(code, 2);
-    assert!(err.contains("--simulate or --script"), "{err}");
+    assert!(err.contains("--simulate, --script or --serve"), "{err}");
 }
