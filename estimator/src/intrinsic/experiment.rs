@@ -20,9 +20,10 @@ use serde::{Deserialize, Serialize};
 
 use super::IntrinsicError;
 use super::geometry::{area, contains, sample_surface};
+use super::localize::ContactEstimate;
 use super::pipeline::{IntrinsicConfig, IntrinsicTouch};
 use super::sensors::{IntrinsicSensors, SensorConfig, SensorLayout};
-use super::skin::{SkinModel, SkinSensing, project_on_link};
+use super::skin::{SkinEstimate, SkinModel, SkinSensing, project_on_link};
 use super::trajectory::{ContactTracker, TrackerConfig};
 use crate::touch::TouchFile;
 
@@ -710,6 +711,46 @@ pub fn run_experiment_with_progress(
     seed: u64,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<ExperimentResult, IntrinsicError> {
+    run_experiment_observed(
+        robot,
+        frames,
+        skin_layout,
+        touches,
+        motion,
+        config,
+        seed,
+        progress,
+        &mut |_| {},
+    )
+}
+
+/// What one simulated sensor step shows, for publishing or recording (the experiment itself
+/// does no I/O): the robot's state, the contacts applied to it (ground truth), the intrinsic
+/// estimates of the step (000 eq. 10–11) and, on the steps the skin is sampled, the skin's.
+#[derive(Debug, Clone, Copy)]
+pub struct StepView<'a> {
+    pub t_s: f64,
+    pub q_rad: &'a [f64],
+    pub qd_rad_s: &'a [f64],
+    pub contacts: &'a [PointForce],
+    pub intrinsic: &'a [ContactEstimate],
+    /// `None` on the steps between two skin samples.
+    pub skin: Option<&'a [SkinEstimate]>,
+}
+
+/// [`run_experiment_with_progress`], also handing every sensor step (8 kHz) to `on_step`.
+#[allow(clippy::too_many_arguments)]
+pub fn run_experiment_observed(
+    robot: &Robot,
+    frames: &FtSensorFrames,
+    skin_layout: &SkinLayout,
+    touches: &[Touch],
+    motion: &Motion,
+    config: &ExperimentConfig,
+    seed: u64,
+    progress: &mut dyn FnMut(usize, usize),
+    on_step: &mut dyn FnMut(&StepView<'_>),
+) -> Result<ExperimentResult, IntrinsicError> {
     motion.validate(robot.dof())?;
     if !(config.skin_rate_hz > 0.0 && config.ramp_s > 0.0 && config.settle_s >= config.ramp_s) {
         return Err(IntrinsicError::BadParameter(
@@ -803,9 +844,19 @@ pub fn run_experiment_with_progress(
                 config.ramp_s,
             );
         }
-        if k % skin_every == 0 {
+        let sk = (k % skin_every == 0).then(|| {
             let readings = skin.readings(&poses, &contacts, &mut skin_rng);
-            let sk = skin.localize(&poses, &readings);
+            skin.localize(&poses, &readings)
+        });
+        on_step(&StepView {
+            t_s: t,
+            q_rad: &q,
+            qd_rad_s: &qd,
+            contacts: &contacts,
+            intrinsic: &est,
+            skin: sk.as_deref(),
+        });
+        if let Some(sk) = &sk {
             let e: Vec<Est> = sk
                 .iter()
                 .map(|e| Est {

@@ -9,16 +9,29 @@
 //! `{touches, methods: {skin: M, intrinsic: M}}` (see `estimator::intrinsic::experiment::MethodReport`).
 //! `--trajectories DIR` writes the intrinsic contact estimates as touch trajectory files
 //! (SPEC §7.4), `DIR/touch_000.json`, ….
+//!
+//! `--zenoh` (the bus flags of `hexskin run`) publishes, and `--record FILE.mcap` records, the
+//! contact estimates of both methods (`hexskin/sara/estimator/contacts`, MCAP channel
+//! `/estimator/contacts`, one [`ContactEstimates`] per method and instant, `method` = `intrinsic`
+//! or `skin`) and the arm's ground truth (`…/world/state`, `/world/state` + `/tf`, 50 Hz). The
+//! 8 kHz intrinsic stream and the 250 Hz skin stream are decimated to `--publish-rate` (default
+//! 100 Hz) while a method sees a contact, plus one message whenever the set of touched links
+//! changes (an empty list: the contact is gone). Times are simulated.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use body::builtin::sara::{FtSensorFrames, sara};
 use body::skin::default_skin;
 use estimator::intrinsic::experiment::{
-    ExperimentConfig, MethodReport, Motion, RandomTouches, Report, Touch, random_touches,
-    run_experiment_with_progress,
+    ExperimentConfig, MethodReport, Motion, RandomTouches, Report, StepView, Touch, random_touches,
+    run_experiment_observed,
 };
+use serde_json::json;
 
+use crate::cmd::run::Fanout;
+use crate::observe::{
+    ContactEstimate, ContactEstimates, ContactState, Observation, ObservationSink, Pose, WorldState,
+};
 use crate::{CliError, Common, Output, config, progress};
 
 #[derive(Debug, Clone, clap::Args)]
@@ -38,9 +51,18 @@ pub struct Args {
     /// Write the intrinsic contact estimates as touch trajectory files into this directory.
     #[arg(long)]
     pub trajectories: Option<PathBuf>,
+    /// Record the contact estimates of both methods and the arm's ground truth to an MCAP file.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub record: Option<PathBuf>,
+    /// Contact estimates per second and method on the bus and in the recording (plus one at
+    /// every change of the touched links).
+    #[arg(long, value_name = "HZ", default_value_t = 100.0)]
+    pub publish_rate: f64,
+    #[command(flatten)]
+    pub bus: crate::bus::BusArgs,
 }
 
-fn load_touches(path: &PathBuf, robot: &body::Robot) -> Result<Vec<Touch>, CliError> {
+fn load_touches(path: &Path, robot: &body::Robot) -> Result<Vec<Touch>, CliError> {
     let touches: Vec<Touch> = config::load_json(path)?;
     for (i, t) in touches.iter().enumerate() {
         if robot.link_index(&t.link).is_none() {
@@ -62,6 +84,49 @@ fn load_touches(path: &PathBuf, robot: &body::Robot) -> Result<Vec<Touch>, CliEr
 }
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
+    let mut recorder = match &args.record {
+        Some(path) => Some(crate::record::McapRecorder::create(
+            path,
+            crate::record::RecordOptions::default(),
+        )?),
+        None => None,
+    };
+    check_rate(args.publish_rate)?;
+    let mut bus = args.bus.open_for("sara")?;
+    let mut sinks: Vec<&mut dyn ObservationSink> = Vec::new();
+    if let Some(r) = recorder.as_mut() {
+        sinks.push(r);
+    }
+    if let Some(b) = bus.as_mut() {
+        sinks.push(b);
+    }
+    if sinks.is_empty() {
+        return run_with_sink(args, common, None);
+    }
+    let mut fan = Fanout(sinks);
+    let out = run_with_sink(args, common, Some(&mut fan))?;
+    fan.finish()?;
+    Ok(out)
+}
+
+fn check_rate(hz: f64) -> Result<(), CliError> {
+    if !(hz.is_finite() && hz > 0.0 && hz <= 8000.0) {
+        return Err(CliError::input(format!(
+            "--publish-rate: must be in (0, 8000] Hz, got {hz}"
+        )));
+    }
+    Ok(())
+}
+
+/// [`run`] with the observations going to `sink` (the bus, the recorder, a test's vector; the
+/// sink is not finished here). With a sink the JSON report gains
+/// `published: {contacts_intrinsic, contacts_skin, world}`, the messages handed to it.
+pub fn run_with_sink(
+    args: &Args,
+    common: &Common,
+    sink: Option<&mut dyn ObservationSink>,
+) -> Result<Output, CliError> {
+    check_rate(args.publish_rate)?;
     let robot = sara().map_err(|e| CliError::runtime(e.to_string()))?;
     let frames = FtSensorFrames::sara();
     let skin = default_skin(&robot).map_err(|e| CliError::runtime(e.to_string()))?;
@@ -92,7 +157,8 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         .as_ref()
         .map(|p| format!("{}: ", p.display()))
         .unwrap_or_default();
-    let result = run_experiment_with_progress(
+    let mut publisher = sink.map(|s| Decimator::new(&robot, s, args.publish_rate));
+    let result = run_experiment_observed(
         &robot,
         &frames,
         &skin,
@@ -101,9 +167,15 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         &cfg,
         common.seed,
         &mut |d, n| bar.set_position((100 * d / n.max(1)) as u64),
+        &mut |v| {
+            if let Some(p) = publisher.as_mut() {
+                p.step(v)
+            }
+        },
     )
     .map_err(|e| CliError::input(format!("{origin}{e}")))?;
     bar.finish_and_clear();
+    let published = publisher.map(Decimator::finish).transpose()?;
     if let Some(dir) = &args.trajectories {
         std::fs::create_dir_all(dir).map_err(|e| {
             CliError::runtime(format!("{}: cannot create directory: {e}", dir.display()))
@@ -115,12 +187,154 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             config::write_atomic(&path, &text)?;
         }
     }
-    let json =
+    let mut json =
         serde_json::to_value(&result.report).map_err(|e| CliError::runtime(e.to_string()))?;
+    if let Some(published) = published {
+        json["published"] = json!({
+            "contacts_intrinsic": published.contacts[0],
+            "contacts_skin": published.contacts[1],
+            "world": published.world,
+        });
+    }
     Ok(Output {
         json,
         human: human(&result.report, args, result.trajectories.len()),
     })
+}
+
+/// Messages handed to the sink.
+#[derive(Debug, Clone, Copy, Default)]
+struct Published {
+    /// Contact estimate messages: intrinsic, skin.
+    contacts: [u64; 2],
+    world: u64,
+}
+
+/// Simulated time between two world states (50 Hz, the recorder's default).
+const WORLD_PERIOD_NS: u64 = 20_000_000;
+const METHODS: [&str; 2] = ["intrinsic", "skin"];
+
+/// Thins the experiment's steps into observations: per method, a [`ContactEstimates`] at most
+/// every `period_ns` while contacts are seen, and one whenever the touched links change; a
+/// [`WorldState`] every [`WORLD_PERIOD_NS`]. The first sink error stops the publishing and is
+/// reported by [`Decimator::finish`].
+struct Decimator<'a> {
+    robot: &'a body::Robot,
+    sink: &'a mut dyn ObservationSink,
+    period_ns: u64,
+    /// Per method: time of the last message and the links it named.
+    last: [(Option<u64>, Vec<String>); 2],
+    last_world: Option<u64>,
+    joint_names: Vec<String>,
+    link_names: Vec<String>,
+    published: Published,
+    error: Option<CliError>,
+}
+
+impl<'a> Decimator<'a> {
+    fn new(robot: &'a body::Robot, sink: &'a mut dyn ObservationSink, rate_hz: f64) -> Self {
+        Self {
+            robot,
+            sink,
+            period_ns: (1e9 / rate_hz).round() as u64,
+            last: [(None, Vec::new()), (None, Vec::new())],
+            last_world: None,
+            joint_names: robot.dof_names().iter().map(|s| s.to_string()).collect(),
+            link_names: robot.links.iter().map(|l| l.name.clone()).collect(),
+            published: Published::default(),
+            error: None,
+        }
+    }
+
+    fn emit(&mut self, o: Observation) {
+        if self.error.is_none()
+            && let Err(e) = self.sink.observe(&o)
+        {
+            self.error = Some(e);
+        }
+    }
+
+    fn contacts(&mut self, method: usize, t_ns: u64, contacts: Vec<ContactEstimate>) {
+        let mut links: Vec<String> = contacts.iter().map(|c| c.link.clone()).collect();
+        links.sort();
+        let (last_t, last_links) = &self.last[method];
+        let changed = &links != last_links;
+        let due = !links.is_empty() && last_t.is_none_or(|l| t_ns >= l + self.period_ns);
+        if !(changed || due) {
+            return;
+        }
+        self.last[method] = (Some(t_ns), links);
+        self.published.contacts[method] += 1;
+        self.emit(Observation::Contacts(ContactEstimates {
+            t_ns,
+            method: METHODS[method].into(),
+            contacts,
+        }));
+    }
+
+    fn step(&mut self, v: &StepView<'_>) {
+        if self.error.is_some() {
+            return;
+        }
+        let t_ns = (v.t_s * 1e9).round() as u64;
+        let v3 = |x: &nalgebra::Vector3<f64>| [x.x, x.y, x.z];
+        let intrinsic = v
+            .intrinsic
+            .iter()
+            .map(|e| ContactEstimate {
+                link: e.link.clone(),
+                point_m: v3(&e.point_m),
+                force_n: v3(&e.force_n),
+            })
+            .collect();
+        self.contacts(0, t_ns, intrinsic);
+        if let Some(skin) = v.skin {
+            let skin = skin
+                .iter()
+                .map(|e| ContactEstimate {
+                    link: e.link.clone(),
+                    point_m: v3(&e.point_m),
+                    force_n: v3(&e.force_n),
+                })
+                .collect();
+            self.contacts(1, t_ns, skin);
+        }
+        if self.last_world.is_none_or(|l| t_ns >= l + WORLD_PERIOD_NS) {
+            self.last_world = Some(t_ns);
+            self.published.world += 1;
+            let poses = self.robot.link_poses(v.q_rad);
+            let world = WorldState {
+                t_ns,
+                robot: self.robot.name.clone(),
+                joint_names: self.joint_names.clone(),
+                q_rad: v.q_rad.to_vec(),
+                qd_rad_s: v.qd_rad_s.to_vec(),
+                link_names: self.link_names.clone(),
+                link_poses: poses.iter().map(Pose::from_isometry).collect(),
+                cell_poses: Vec::new(),
+                cell_force_n: Vec::new(),
+                cell_proximity_m: Vec::new(),
+                objects: Vec::new(),
+                contacts: v
+                    .contacts
+                    .iter()
+                    .map(|c| ContactState {
+                        link: self.link_names[c.link].clone(),
+                        point_m: v3(&c.point_m),
+                        force_n: v3(&c.force_n),
+                    })
+                    .collect(),
+            };
+            self.emit(Observation::World(world));
+        }
+    }
+
+    fn finish(self) -> Result<Published, CliError> {
+        match self.error {
+            Some(e) => Err(e),
+            None => Ok(self.published),
+        }
+    }
 }
 
 fn mm(v: Option<f64>) -> String {
