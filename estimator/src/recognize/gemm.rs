@@ -1,66 +1,185 @@
-//! Small dense f32 matrix products for the convolutions (row-major slices). The inner loops run
-//! over contiguous memory so that the compiler vectorizes them; on x86-64 with AVX2 the same code
-//! is compiled a second time for 8-wide vectors and picked at run time. The order of every sum is
-//! fixed by the code (no fused or reordered arithmetic), so both paths give the same bits.
+//! Small dense f32 matrix products for the convolutions (row-major slices), register-blocked:
+//! a tile of 4 rows × 16 columns of C stays in registers while the shared dimension streams by,
+//! so every loaded value of B feeds four multiply–adds and C is loaded and stored once per tile
+//! instead of once per term. On x86-64 with AVX2 the same code is compiled a second time for
+//! 8-wide vectors and picked at run time.
+//!
+//! The order of every sum is fixed by the code, independent of the vector width and the tiling
+//! (no fused or reordered arithmetic): in [`gemm_nn`] and [`gemm_tn`] each element of C adds its
+//! terms one after the other in the order of the shared index, exactly like the naive triple
+//! loop; in [`gemm_nt`] each element is a dot product summed in 8 lanes and reduced in a fixed
+//! tree. Both code paths therefore give the same bits.
 
+/// Rows of C per tile.
+const R: usize = 4;
+/// Columns of C per tile.
+const W: usize = 16;
+
+/// One tile of `C += A·B`: rows `rows` of C (each given by a closure that yields the `R'` values
+/// of A in column `p`), columns `j0..j0 + WW`.
 #[inline(always)]
-fn axpy(a: f32, x: &[f32], y: &mut [f32]) {
-    for (yv, xv) in y.iter_mut().zip(x) {
-        *yv += a * xv;
+fn tile<const RR: usize, const WW: usize>(
+    k: usize,
+    a_col: impl Fn(usize) -> [f32; RR],
+    b: &[f32],
+    ldb: usize,
+    c: &mut [f32],
+    ldc: usize,
+    j0: usize,
+) {
+    let mut acc = [[0f32; WW]; RR];
+    for (i, row) in acc.iter_mut().enumerate() {
+        row.copy_from_slice(&c[i * ldc + j0..][..WW]);
+    }
+    for p in 0..k {
+        let bp: &[f32; WW] = b[p * ldb + j0..][..WW].try_into().expect("WW wide");
+        let av = a_col(p);
+        for i in 0..RR {
+            for j in 0..WW {
+                acc[i][j] += av[i] * bp[j];
+            }
+        }
+    }
+    for (i, row) in acc.iter().enumerate() {
+        c[i * ldc + j0..][..WW].copy_from_slice(row);
     }
 }
 
+/// All columns of a block of `RR` rows of C.
 #[inline(always)]
-fn dot(x: &[f32], y: &[f32]) -> f32 {
-    let mut acc = [0f32; 8];
-    let xc = x.chunks_exact(8);
-    let yc = y.chunks_exact(8);
-    let (xr, yr) = (xc.remainder(), yc.remainder());
-    for (a, b) in xc.zip(yc) {
-        for l in 0..8 {
-            acc[l] += a[l] * b[l];
-        }
+fn row_block<const RR: usize>(
+    k: usize,
+    n: usize,
+    a_col: impl Fn(usize) -> [f32; RR] + Copy,
+    b: &[f32],
+    c: &mut [f32],
+) {
+    let mut j = 0;
+    while j + W <= n {
+        tile::<RR, W>(k, a_col, b, n, c, n, j);
+        j += W;
     }
-    let mut tail = 0f32;
-    for (a, b) in xr.iter().zip(yr) {
-        tail += a * b;
+    if j + 8 <= n {
+        tile::<RR, 8>(k, a_col, b, n, c, n, j);
+        j += 8;
     }
-    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail
+    while j < n {
+        tile::<RR, 1>(k, a_col, b, n, c, n, j);
+        j += 1;
+    }
 }
 
 #[inline(always)]
 fn nn_body(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
-    for i in 0..m {
-        let ci = &mut c[i * n..(i + 1) * n];
-        for p in 0..k {
-            let av = a[i * k + p];
-            if av != 0.0 {
-                axpy(av, &b[p * n..(p + 1) * n], ci);
+    let mut i = 0;
+    while i + R <= m {
+        let rows: [&[f32]; R] = std::array::from_fn(|r| &a[(i + r) * k..][..k]);
+        row_block::<R>(
+            k,
+            n,
+            |p| std::array::from_fn(|r| rows[r][p]),
+            b,
+            &mut c[i * n..],
+        );
+        i += R;
+    }
+    while i < m {
+        let row = &a[i * k..][..k];
+        row_block::<1>(k, n, |p| [row[p]], b, &mut c[i * n..]);
+        i += 1;
+    }
+}
+
+#[inline(always)]
+fn tn_body(m: usize, n: usize, k: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    let mut i = 0;
+    while i + R <= m {
+        row_block::<R>(
+            k,
+            n,
+            |p| a[p * m + i..][..R].try_into().expect("R wide"),
+            b,
+            &mut c[i * n..],
+        );
+        i += R;
+    }
+    while i < m {
+        row_block::<1>(k, n, |p| [a[p * m + i]], b, &mut c[i * n..]);
+        i += 1;
+    }
+}
+
+/// Dot products of `RR` rows of A with `CC` rows of B (length k each), added to C.
+#[inline(always)]
+fn dot_tile<const RR: usize, const CC: usize>(
+    k: usize,
+    a: [&[f32]; RR],
+    b: [&[f32]; CC],
+    c: &mut [f32],
+    ldc: usize,
+    j0: usize,
+) {
+    let mut acc = [[[0f32; 8]; CC]; RR];
+    let chunks = k / 8;
+    for q in 0..chunks {
+        let av: [&[f32; 8]; RR] =
+            std::array::from_fn(|r| a[r][q * 8..][..8].try_into().expect("8 wide"));
+        let bv: [&[f32; 8]; CC] =
+            std::array::from_fn(|s| b[s][q * 8..][..8].try_into().expect("8 wide"));
+        for r in 0..RR {
+            for s in 0..CC {
+                for l in 0..8 {
+                    acc[r][s][l] += av[r][l] * bv[s][l];
+                }
             }
+        }
+    }
+    for r in 0..RR {
+        for s in 0..CC {
+            let x = &acc[r][s];
+            let mut tail = 0f32;
+            for p in chunks * 8..k {
+                tail += a[r][p] * b[s][p];
+            }
+            c[r * ldc + j0 + s] +=
+                ((x[0] + x[4]) + (x[1] + x[5])) + ((x[2] + x[6]) + (x[3] + x[7])) + tail;
         }
     }
 }
 
 #[inline(always)]
 fn nt_body(m: usize, n: usize, k: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
-    for i in 0..m {
-        let ai = &a[i * k..(i + 1) * k];
-        for j in 0..n {
-            c[i * n + j] += dot(ai, &b[j * k..(j + 1) * k]);
-        }
-    }
-}
-
-#[inline(always)]
-fn tn_body(m: usize, n: usize, k: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
-    for p in 0..k {
-        let bp = &b[p * n..(p + 1) * n];
-        for i in 0..m {
-            let av = a[p * m + i];
-            if av != 0.0 {
-                axpy(av, bp, &mut c[i * n..(i + 1) * n]);
+    const RA: usize = 2;
+    const CB: usize = 4;
+    let brow = |j: usize| &b[j * k..][..k];
+    let mut i = 0;
+    while i < m {
+        let rr = (m - i).min(RA);
+        let mut j = 0;
+        while j < n {
+            let cc = (n - j).min(CB);
+            let ci = &mut c[i * n..];
+            if rr == RA && cc == CB {
+                let ar: [&[f32]; RA] = std::array::from_fn(|r| &a[(i + r) * k..][..k]);
+                let br: [&[f32]; CB] = std::array::from_fn(|s| brow(j + s));
+                dot_tile::<RA, CB>(k, ar, br, ci, n, j);
+            } else {
+                for r in 0..rr {
+                    for s in 0..cc {
+                        dot_tile::<1, 1>(
+                            k,
+                            [&a[(i + r) * k..][..k]],
+                            [brow(j + s)],
+                            &mut ci[r * n..],
+                            n,
+                            j + s,
+                        );
+                    }
+                }
             }
+            j += cc;
         }
+        i += rr;
     }
 }
 
@@ -130,8 +249,9 @@ pub fn gemm_tn(m: usize, n: usize, k: usize, a: &[f32], b: &[f32], c: &mut [f32]
 mod tests {
     use super::*;
 
-    fn naive(m: usize, k: usize, n: usize, a: &[f32], b: &[f32]) -> Vec<f32> {
-        let mut c = vec![0f32; m * n];
+    /// The reference: each element sums its terms in the order of the shared index.
+    fn naive(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c0: &[f32]) -> Vec<f32> {
+        let mut c = c0.to_vec();
         for i in 0..m {
             for j in 0..n {
                 for p in 0..k {
@@ -144,25 +264,39 @@ mod tests {
 
     #[test]
     fn the_three_products_agree_with_a_naive_one() {
-        let (m, k, n) = (5, 19, 11);
-        let a: Vec<f32> = (0..m * k)
-            .map(|i| ((i * 7 % 13) as f32 - 6.0) * 0.1)
-            .collect();
-        let b: Vec<f32> = (0..k * n)
-            .map(|i| ((i * 5 % 11) as f32 - 5.0) * 0.1)
-            .collect();
-        let want = naive(m, k, n, &a, &b);
-        let mut c = vec![0f32; m * n];
-        gemm_nn(m, k, n, &a, &b, &mut c);
-        let close = |x: &[f32]| x.iter().zip(&want).all(|(u, v)| (u - v).abs() < 1e-4);
-        assert!(close(&c));
-        let bt: Vec<f32> = (0..n * k).map(|i| b[(i % k) * n + i / k]).collect();
-        let mut c = vec![0f32; m * n];
-        gemm_nt(m, n, k, &a, &bt, &mut c);
-        assert!(close(&c));
-        let at: Vec<f32> = (0..k * m).map(|i| a[(i % m) * k + i / m]).collect();
-        let mut c = vec![0f32; m * n];
-        gemm_tn(m, n, k, &at, &b, &mut c);
-        assert!(close(&c));
+        // shapes that exercise full tiles, the 8-wide and 1-wide column tails and row tails
+        for (m, k, n) in [(5, 19, 11), (12, 72, 196), (9, 25, 49), (3, 3, 3)] {
+            let a: Vec<f32> = (0..m * k)
+                .map(|i| ((i * 7 % 13) as f32 - 6.0) * 0.1)
+                .collect();
+            let b: Vec<f32> = (0..k * n)
+                .map(|i| ((i * 5 % 11) as f32 - 5.0) * 0.1)
+                .collect();
+            let c0: Vec<f32> = (0..m * n).map(|i| (i % 3) as f32 * 0.25).collect();
+            let want = naive(m, k, n, &a, &b, &c0);
+            let mut c = c0.clone();
+            gemm_nn(m, k, n, &a, &b, &mut c);
+            // same order of the sums: the same bits
+            assert_eq!(c, want, "nn {m}×{k}×{n}");
+            let at: Vec<f32> = (0..k * m).map(|i| a[(i % m) * k + i / m]).collect();
+            let mut c = c0.clone();
+            gemm_tn(m, n, k, &at, &b, &mut c);
+            assert_eq!(c, want, "tn {m}×{k}×{n}");
+            let bt: Vec<f32> = (0..n * k).map(|i| b[(i % k) * n + i / k]).collect();
+            let mut c = c0.clone();
+            gemm_nt(m, n, k, &a, &bt, &mut c);
+            let close = c
+                .iter()
+                .zip(&want)
+                .all(|(u, v)| (u - v).abs() < 1e-4 * (1.0 + v.abs()));
+            assert!(close, "nt {m}×{k}×{n}");
+            // the portable path gives the same bits as the vectorized one
+            let mut p = c0.clone();
+            nt_body(m, n, k, &a, &bt, &mut p);
+            assert_eq!(p, c);
+            let mut p = c0.clone();
+            nn_body(m, k, n, &a, &b, &mut p);
+            assert_eq!(p, want);
+        }
     }
 }

@@ -98,6 +98,15 @@ pub struct Recognizer {
     pub unfold: UnfoldParams,
     pub raster: RasterParams,
     pub method: UnfoldMethod,
+    /// The filters of `net` turned to every orientation, and the parameters they were turned
+    /// from (if `net.params` changed since, [`Recognizer::classify`] turns them afresh).
+    rotated: net::Rotated,
+    rotated_from: Vec<f32>,
+}
+
+thread_local! {
+    /// Scratch space of the forward pass, reused by every classification on this thread.
+    static FORWARD_CACHE: std::cell::RefCell<net::Cache> = std::cell::RefCell::new(net::Cache::default());
 }
 
 impl Recognizer {
@@ -118,6 +127,8 @@ impl Recognizer {
 
     pub fn new(net: Net, classes: Vec<String>) -> Self {
         Self {
+            rotated: net.rotated(),
+            rotated_from: net.params.clone(),
             net,
             classes,
             trajectory: TrajectoryParams::default(),
@@ -129,7 +140,17 @@ impl Recognizer {
 
     /// Classify a 28 × 28 image among the classes `charset` allows.
     pub fn classify(&self, image: &GreyImage, charset: Charset) -> Recognition {
-        let logits = self.net.logits(&image.to_f32());
+        let fresh;
+        let rot = if self.rotated_from == self.net.params {
+            &self.rotated
+        } else {
+            fresh = self.net.rotated();
+            &fresh
+        };
+        let logits = FORWARD_CACHE.with(|c| {
+            self.net
+                .forward_with(rot, &image.to_f32(), &mut c.borrow_mut())
+        });
         let allowed: Vec<usize> = (0..logits.len()).filter(|&c| charset.allows(c)).collect();
         let sub: Vec<f32> = allowed.iter().map(|&c| logits[c]).collect();
         let p = net::softmax(&sub);

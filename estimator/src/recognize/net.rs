@@ -38,7 +38,7 @@ impl Arch {
             theta_support: 3,
             lift_kernel: 5,
             lift_channels: 8,
-            group_layers: vec![(12, 3), (16, 3)],
+            group_layers: vec![(12, 3), (16, 3), (24, 3)],
             classes,
         }
     }
@@ -49,7 +49,7 @@ impl Arch {
             theta_support: 1,
             lift_kernel: 5,
             lift_channels: 12,
-            group_layers: vec![(24, 3), (40, 3)],
+            group_layers: vec![(24, 3), (32, 3), (32, 3)],
             classes,
         }
     }
@@ -65,20 +65,27 @@ impl Arch {
             return Err("kernel sides must be odd".into());
         }
         if self.group_layers.is_empty()
-            || self.group_layers.len() > 2
+            || self.group_layers.len() > 3
             || self.classes == 0
             || self.lift_channels == 0
         {
-            return Err("need 1 or 2 group layers, ≥ 1 class and ≥ 1 channel".into());
+            return Err("need 1 to 3 group layers, ≥ 1 class and ≥ 1 channel".into());
         }
         Ok(())
     }
 
+    /// Whether group layer `l`, working on maps of side `s`, is followed by a 2 × 2 max pool:
+    /// every layer but the last, as long as the maps stay at least 7 × 7 (so a third layer works
+    /// on 7 × 7 maps like the second, widening the receptive field without losing resolution).
+    fn pooled_after(&self, l: usize, s: usize) -> bool {
+        l + 1 < self.group_layers.len() && s / 2 >= 7
+    }
+
+    /// Side of the input maps of group layer `layer` (the lifting output is pooled once).
     fn side_after(&self, layer: usize) -> usize {
-        // lifting output pooled once; every group layer but the last pooled again
         let mut s = IMAGE_SIDE / 2;
         for l in 0..layer {
-            if l + 1 < self.group_layers.len() {
+            if self.pooled_after(l, s) {
                 s /= 2;
             }
         }
@@ -235,11 +242,11 @@ fn col2im(cols: &[f32], c: usize, s: usize, k: usize, img: &mut [f32]) {
     }
 }
 
-/// 2 × 2 max pooling of `maps` maps of side `s`; returns pooled values and argmax indices.
-fn max_pool(x: &[f32], maps: usize, s: usize) -> (Vec<f32>, Vec<u32>) {
+/// 2 × 2 max pooling of `maps` maps of side `s` into `out`, with the argmax indices in `arg`.
+fn max_pool(x: &[f32], maps: usize, s: usize, out: &mut Vec<f32>, arg: &mut Vec<u32>) {
     let h = s / 2;
-    let mut out = vec![0f32; maps * h * h];
-    let mut arg = vec![0u32; maps * h * h];
+    out.resize(maps * h * h, 0.0);
+    arg.resize(maps * h * h, 0);
     for m in 0..maps {
         for y in 0..h {
             for xx in 0..h {
@@ -256,7 +263,6 @@ fn max_pool(x: &[f32], maps: usize, s: usize) -> (Vec<f32>, Vec<u32>) {
             }
         }
     }
-    (out, arg)
 }
 
 /// A network: its shape, its parameters (one flat vector in the order of [`Arch::tensors`]) and
@@ -269,19 +275,41 @@ pub struct Net {
     group_taps: Vec<Vec<Vec<Vec<(usize, f32)>>>>,
 }
 
-/// What the forward pass keeps for the backward pass.
+/// The filters of a network turned to all N_θ orientations, laid out as the matrices the
+/// convolutions multiply with. Rotating costs as much as a sizeable part of a forward pass, so it
+/// is done once per set of parameters — once per mini-batch in training, once per loaded network
+/// in inference — not once per image. The same shape holds the gradient with respect to the
+/// rotated filters, which is turned back ([`Net::unrotate_grad`]) once per mini-batch too: the
+/// back-rotation is linear, so summing first and turning back once gives the same gradient.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Rotated {
+    /// Lifting filters: [θ][channel][k²].
+    pub lift: Vec<f32>,
+    /// Group filters of layer l: [θ_out][c_out][dθ][c_in][k²]; row (θ_out, c_out) of this matrix
+    /// multiplies the im2col columns of the input orientations θ_out − ⌊t/2⌋ … θ_out + ⌊t/2⌋.
+    pub group: Vec<Vec<f32>>,
+}
+
+/// What the forward pass keeps for the backward pass, and the scratch space of both; reusing one
+/// `Cache` for many images allocates nothing after the first.
 #[derive(Debug, Clone, Default)]
 pub struct Cache {
     lift_cols: Vec<f32>,
     lift_pre: Vec<f32>,
     lift_arg: Vec<u32>,
+    /// im2col columns of each group layer's input, for N_θ + t − 1 orientations (cyclically
+    /// extended so that the t input orientations of every output orientation are contiguous).
     layer_in_cols: Vec<Vec<f32>>,
     layer_out: Vec<Vec<f32>>,
     layer_arg: Vec<Vec<u32>>,
-    rotated: Vec<Vec<f32>>,
     pooled: Vec<f32>,
     best_theta: Vec<u32>,
     features: Vec<f32>,
+    // scratch
+    x: Vec<f32>,
+    dx: Vec<f32>,
+    dcols: Vec<f32>,
+    din: Vec<f32>,
 }
 
 impl Net {
@@ -344,129 +372,226 @@ impl Net {
             .collect()
     }
 
+    /// Input channels of group layer `l`.
+    fn c_in(&self, l: usize) -> usize {
+        if l == 0 {
+            self.arch.lift_channels
+        } else {
+            self.arch.group_layers[l - 1].0
+        }
+    }
+
+    /// A zero [`Rotated`] of this network's shape (to accumulate gradients in).
+    pub fn rotated_zeros(&self) -> Rotated {
+        let a = &self.arch;
+        let n = a.n_theta;
+        Rotated {
+            lift: vec![0.0; n * a.lift_channels * a.lift_kernel * a.lift_kernel],
+            group: a
+                .group_layers
+                .iter()
+                .enumerate()
+                .map(|(l, &(c_out, k))| {
+                    vec![0.0; n * c_out * a.theta_support * self.c_in(l) * k * k]
+                })
+                .collect(),
+        }
+    }
+
+    /// The filters turned to every orientation (000's lifting and group filters, "Touch
+    /// recognition with group-equivariant deep learning": the kernel for orientation θ_r is the
+    /// base kernel rotated by θ_r = 2πr/N_θ; a group filter is also shifted cyclically in θ).
+    pub fn rotated(&self) -> Rotated {
+        let a = &self.arch;
+        let n = a.n_theta;
+        let offs = self.offsets();
+        let mut rot = self.rotated_zeros();
+        let kk = a.lift_kernel * a.lift_kernel;
+        let c1 = a.lift_channels;
+        let (wo, _) = offs[0];
+        for r in 0..n {
+            for c in 0..c1 {
+                rotate_kernel(
+                    &self.lift_taps[r],
+                    &self.params[wo + c * kk..][..kk],
+                    &mut rot.lift[(r * c1 + c) * kk..][..kk],
+                );
+            }
+        }
+        let t = a.theta_support;
+        for (l, &(c_out, k)) in a.group_layers.iter().enumerate() {
+            let kk = k * k;
+            let c_in = self.c_in(l);
+            let block = c_in * kk;
+            let (wo, _) = offs[2 + 2 * l];
+            let g = &mut rot.group[l];
+            for r in 0..n {
+                for co in 0..c_out {
+                    for d in 0..t {
+                        for ci in 0..c_in {
+                            let src = &self.params[wo + ((co * t + d) * c_in + ci) * kk..][..kk];
+                            let dst = &mut g[((r * c_out + co) * t + d) * block + ci * kk..][..kk];
+                            rotate_kernel(&self.group_taps[l][r], src, dst);
+                        }
+                    }
+                }
+            }
+        }
+        rot
+    }
+
+    /// Add the gradient with respect to the rotated filters, turned back, to `grad` (the adjoint
+    /// of [`Net::rotated`]).
+    pub fn unrotate_grad(&self, grad_rot: &Rotated, grad: &mut [f32]) {
+        let a = &self.arch;
+        let n = a.n_theta;
+        let offs = self.offsets();
+        let kk = a.lift_kernel * a.lift_kernel;
+        let c1 = a.lift_channels;
+        let (wo, _) = offs[0];
+        for r in 0..n {
+            for c in 0..c1 {
+                rotate_kernel_back(
+                    &self.lift_taps[r],
+                    &grad_rot.lift[(r * c1 + c) * kk..][..kk],
+                    &mut grad[wo + c * kk..][..kk],
+                );
+            }
+        }
+        let t = a.theta_support;
+        for (l, &(c_out, k)) in a.group_layers.iter().enumerate() {
+            let kk = k * k;
+            let c_in = self.c_in(l);
+            let block = c_in * kk;
+            let (wo, _) = offs[2 + 2 * l];
+            let g = &grad_rot.group[l];
+            for r in 0..n {
+                for co in 0..c_out {
+                    for d in 0..t {
+                        for ci in 0..c_in {
+                            let src = &g[((r * c_out + co) * t + d) * block + ci * kk..][..kk];
+                            let dst = &mut grad[wo + ((co * t + d) * c_in + ci) * kk..][..kk];
+                            rotate_kernel_back(&self.group_taps[l][r], src, dst);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     /// Class scores (logits) of a 28 × 28 image with values in 0…1.
     pub fn logits(&self, image: &[f32]) -> Vec<f32> {
         let mut cache = Cache::default();
         self.forward(image, &mut cache)
     }
 
-    /// Forward pass, filling `cache`.
+    /// Forward pass, filling `cache` (rotates the filters first; see [`Net::forward_with`]).
     pub fn forward(&self, image: &[f32], cache: &mut Cache) -> Vec<f32> {
+        self.forward_with(&self.rotated(), image, cache)
+    }
+
+    /// Forward pass with filters rotated beforehand by [`Net::rotated`] (from the current
+    /// parameters), filling `cache`.
+    pub fn forward_with(&self, rot: &Rotated, image: &[f32], cache: &mut Cache) -> Vec<f32> {
         let a = &self.arch;
         let n = a.n_theta;
         let offs = self.offsets();
         let s0 = IMAGE_SIDE;
         let hw0 = s0 * s0;
-        // lifting: rotated filters stacked as [θ][c][k²]
+        // lifting (000: correlation of the image with N_θ rotated filters, ℝ² → SE(2)):
+        // [θ·c × k²] · [k² × 28²]
         let k = a.lift_kernel;
         let kk = k * k;
-        let (wo, _) = offs[0];
         let (bo, _) = offs[1];
         let c1 = a.lift_channels;
-        let mut rot = vec![0f32; n * c1 * kk];
-        for r in 0..n {
-            for c in 0..c1 {
-                rotate_kernel(
-                    &self.lift_taps[r],
-                    &self.params[wo + c * kk..][..kk],
-                    &mut rot[(r * c1 + c) * kk..][..kk],
-                );
-            }
-        }
         cache.lift_cols.resize(kk * hw0, 0.0);
         im2col(image, 1, s0, k, &mut cache.lift_cols);
-        let mut pre = vec![0f32; n * c1 * hw0];
+        let pre = &mut cache.lift_pre;
+        pre.resize(n * c1 * hw0, 0.0);
         for r in 0..n {
             for c in 0..c1 {
                 pre[(r * c1 + c) * hw0..][..hw0].fill(self.params[bo + c]);
             }
         }
-        gemm_nn(n * c1, kk, hw0, &rot, &cache.lift_cols, &mut pre);
+        gemm_nn(n * c1, kk, hw0, &rot.lift, &cache.lift_cols, pre);
         pre.iter_mut().for_each(|v| *v = v.max(0.0));
-        let (mut x, arg) = max_pool(&pre, n * c1, s0);
-        cache.lift_pre = pre;
-        cache.lift_arg = arg;
-        cache.rotated = vec![rot];
-        cache.layer_in_cols.clear();
-        cache.layer_out.clear();
-        cache.layer_arg.clear();
-        // group layers
+        max_pool(pre, n * c1, s0, &mut cache.x, &mut cache.lift_arg);
+        let nl = a.group_layers.len();
+        cache.layer_in_cols.resize(nl, Vec::new());
+        cache.layer_out.resize(nl, Vec::new());
+        cache.layer_arg.resize(nl, Vec::new());
+        // group layers (000: group correlation over (x, y, θ) with filters rotated in space and
+        // shifted in θ): per output orientation one product [c_out × t·c_in·k²] · [t·c_in·k² × s²]
         let mut c_in = c1;
         let mut s = s0 / 2;
-        let nl = a.group_layers.len();
+        let t = a.theta_support;
+        let half = t / 2;
+        let ne = n + t - 1;
         for (l, &(c_out, k)) in a.group_layers.iter().enumerate() {
             let kk = k * k;
             let hw = s * s;
-            let t = a.theta_support;
-            let (wo, _) = offs[2 + 2 * l];
             let (bo, _) = offs[3 + 2 * l];
             let block = c_in * kk; // columns of one input orientation
-            // rotated weights [θo][dθ][c_out][c_in·k²]
-            let mut rot = vec![0f32; n * t * c_out * block];
-            for r in 0..n {
-                for co in 0..c_out {
-                    for d in 0..t {
-                        for ci in 0..c_in {
-                            let src = &self.params[wo + ((co * t + d) * c_in + ci) * kk..][..kk];
-                            let dst =
-                                &mut rot[((r * t + d) * c_out + co) * block + ci * kk..][..kk];
-                            rotate_kernel(&self.group_taps[l][r], src, dst);
-                        }
-                    }
-                }
-            }
-            let mut cols = vec![0f32; n * block * hw];
-            for r in 0..n {
+            let bl = block * hw;
+            let cols = &mut cache.layer_in_cols[l];
+            cols.resize(ne * bl, 0.0);
+            for o in 0..n {
                 im2col(
-                    &x[r * c_in * hw..][..c_in * hw],
+                    &cache.x[o * c_in * hw..][..c_in * hw],
                     c_in,
                     s,
                     k,
-                    &mut cols[r * block * hw..][..block * hw],
+                    &mut cols[(o + half) * bl..][..bl],
                 );
             }
-            let mut out = vec![0f32; n * c_out * hw];
+            // the cyclic extension: slot e holds orientation (e − ⌊t/2⌋) mod N_θ
+            for e in (0..half).chain(n + half..ne) {
+                let src = (e + n - half) % n + half;
+                cols.copy_within(src * bl..(src + 1) * bl, e * bl);
+            }
+            let out = &mut cache.layer_out[l];
+            out.resize(n * c_out * hw, 0.0);
+            let wr = c_out * t * block;
             for r in 0..n {
                 let o = &mut out[r * c_out * hw..][..c_out * hw];
                 for co in 0..c_out {
                     o[co * hw..][..hw].fill(self.params[bo + co]);
                 }
-                for d in 0..t {
-                    let ri = (r + d + n - t / 2) % n;
-                    gemm_nn(
-                        c_out,
-                        block,
-                        hw,
-                        &rot[(r * t + d) * c_out * block..][..c_out * block],
-                        &cols[ri * block * hw..][..block * hw],
-                        o,
-                    );
-                }
+                gemm_nn(
+                    c_out,
+                    t * block,
+                    hw,
+                    &rot.group[l][r * wr..][..wr],
+                    &cols[r * bl..][..t * bl],
+                    o,
+                );
             }
             out.iter_mut().for_each(|v| *v = v.max(0.0));
-            cache.rotated.push(rot);
-            cache.layer_in_cols.push(cols);
-            if l + 1 < nl {
-                let (p, arg) = max_pool(&out, n * c_out, s);
-                cache.layer_out.push(out);
-                cache.layer_arg.push(arg);
-                x = p;
+            if a.pooled_after(l, s) {
+                max_pool(out, n * c_out, s, &mut cache.x, &mut cache.layer_arg[l]);
                 s /= 2;
             } else {
-                cache.layer_out.push(out.clone());
-                cache.layer_arg.push(Vec::new());
-                x = out;
+                cache.layer_arg[l].clear();
+                if l + 1 < nl {
+                    cache.x.clear();
+                    cache.x.extend_from_slice(out);
+                }
             }
             c_in = c_out;
         }
         // global average over space, then the best orientation per feature
         let hw = s * s;
-        let mut pooled = vec![0f32; n * c_in];
-        for (i, p) in pooled.iter_mut().enumerate() {
-            *p = x[i * hw..(i + 1) * hw].iter().sum::<f32>() / hw as f32;
-        }
-        let mut feat = vec![f32::NEG_INFINITY; c_in];
-        let mut best = vec![0u32; c_in];
+        let x = &cache.layer_out[nl - 1];
+        cache.pooled.clear();
+        cache
+            .pooled
+            .extend((0..n * c_in).map(|i| x[i * hw..(i + 1) * hw].iter().sum::<f32>() / hw as f32));
+        let pooled = &cache.pooled;
+        cache.features.clear();
+        cache.features.resize(c_in, f32::NEG_INFINITY);
+        cache.best_theta.clear();
+        cache.best_theta.resize(c_in, 0);
+        let (feat, best) = (&mut cache.features, &mut cache.best_theta);
         for r in 0..n {
             for c in 0..c_in {
                 if pooled[r * c_in + c] > feat[c] {
@@ -477,22 +602,35 @@ impl Net {
         }
         let (fw, _) = offs[2 + 2 * nl];
         let (fb, _) = offs[3 + 2 * nl];
-        let logits = (0..a.classes)
+        (0..a.classes)
             .map(|j| {
                 self.params[fb + j]
                     + (0..c_in)
                         .map(|c| self.params[fw + j * c_in + c] * feat[c])
                         .sum::<f32>()
             })
-            .collect();
-        cache.pooled = pooled;
-        cache.best_theta = best;
-        cache.features = feat;
-        logits
+            .collect()
     }
 
-    /// Backward pass: add ∂loss/∂params to `grad` given ∂loss/∂logits.
-    pub fn backward(&self, cache: &Cache, dlogits: &[f32], grad: &mut [f32]) {
+    /// Backward pass: add ∂loss/∂params to `grad` given ∂loss/∂logits (rotates the filters and
+    /// turns the gradient back itself; training uses [`Net::backward_with`]).
+    pub fn backward(&self, cache: &mut Cache, dlogits: &[f32], grad: &mut [f32]) {
+        let rot = self.rotated();
+        let mut grad_rot = self.rotated_zeros();
+        self.backward_with(&rot, cache, dlogits, grad, &mut grad_rot);
+        self.unrotate_grad(&grad_rot, grad);
+    }
+
+    /// Backward pass after [`Net::forward_with`] with the same `rot`: adds the gradients of the
+    /// biases and the head to `grad` and those of the rotated filters to `grad_rot`.
+    pub fn backward_with(
+        &self,
+        rot: &Rotated,
+        cache: &mut Cache,
+        dlogits: &[f32],
+        grad: &mut [f32],
+        grad_rot: &mut Rotated,
+    ) {
         let a = &self.arch;
         let n = a.n_theta;
         let offs = self.offsets();
@@ -509,96 +647,81 @@ impl Net {
             }
         }
         // sizes per layer
-        let mut sides = vec![IMAGE_SIDE / 2];
-        for l in 0..nl {
-            let s = sides[l];
-            sides.push(if l + 1 < nl { s / 2 } else { s });
-        }
+        let sides: Vec<usize> = (0..nl).map(|l| a.side_after(l)).collect();
         let s_last = sides[nl - 1];
         let hw = s_last * s_last;
         // gradient at the output of the last layer (post-ReLU)
-        let mut dx = vec![0f32; n * c_last * hw];
+        let mut dx = std::mem::take(&mut cache.dx);
+        dx.clear();
+        dx.resize(n * c_last * hw, 0.0);
         for c in 0..c_last {
             let r = cache.best_theta[c] as usize;
             let g = dfeat[c] / hw as f32;
-            if cache.pooled[r * c_last + c] > 0.0 || g != 0.0 {
-                dx[(r * c_last + c) * hw..][..hw].fill(g);
-            }
+            dx[(r * c_last + c) * hw..][..hw].fill(g);
         }
+        let t = a.theta_support;
+        let half = t / 2;
+        let ne = n + t - 1;
+        let mut up = std::mem::take(&mut cache.x);
         for l in (0..nl).rev() {
             let (c_out, k) = a.group_layers[l];
-            let c_in = if l == 0 {
-                a.lift_channels
-            } else {
-                a.group_layers[l - 1].0
-            };
+            let c_in = self.c_in(l);
             let s = sides[l];
             let hw = s * s;
             let kk = k * k;
-            let t = a.theta_support;
             let block = c_in * kk;
+            let bl = block * hw;
             // dx is the gradient w.r.t. this layer's post-ReLU output: apply the ReLU mask
-            let mut dpre = dx;
-            for (g, o) in dpre.iter_mut().zip(&cache.layer_out[l]) {
+            for (g, o) in dx.iter_mut().zip(&cache.layer_out[l]) {
                 if *o <= 0.0 {
                     *g = 0.0;
                 }
             }
-            let (wo, _) = offs[2 + 2 * l];
             let (bo, _) = offs[3 + 2 * l];
-            let rot = &cache.rotated[l + 1];
+            let rl = &rot.group[l];
             let cols = &cache.layer_in_cols[l];
-            let mut drot = vec![0f32; rot.len()];
-            let mut dcols = vec![0f32; cols.len()];
+            let drot = &mut grad_rot.group[l];
+            let dcols = &mut cache.dcols;
+            dcols.clear();
+            dcols.resize(ne * bl, 0.0);
+            let wr = c_out * t * block;
             for r in 0..n {
-                let g = &dpre[r * c_out * hw..][..c_out * hw];
+                let g = &dx[r * c_out * hw..][..c_out * hw];
                 for co in 0..c_out {
                     grad[bo + co] += g[co * hw..][..hw].iter().sum::<f32>();
                 }
-                for d in 0..t {
-                    let ri = (r + d + n - t / 2) % n;
-                    let wi = (r * t + d) * c_out * block;
-                    gemm_nt(
-                        c_out,
-                        block,
-                        hw,
-                        g,
-                        &cols[ri * block * hw..][..block * hw],
-                        &mut drot[wi..][..c_out * block],
-                    );
-                    gemm_tn(
-                        block,
-                        hw,
-                        c_out,
-                        &rot[wi..][..c_out * block],
-                        g,
-                        &mut dcols[ri * block * hw..][..block * hw],
-                    );
-                }
-            }
-            for r in 0..n {
-                for co in 0..c_out {
-                    for d in 0..t {
-                        for ci in 0..c_in {
-                            let gsrc = &drot[((r * t + d) * c_out + co) * block + ci * kk..][..kk];
-                            let dst = &mut grad[wo + ((co * t + d) * c_in + ci) * kk..][..kk];
-                            rotate_kernel_back(&self.group_taps[l][r], gsrc, dst);
-                        }
-                    }
-                }
+                gemm_nt(
+                    c_out,
+                    t * block,
+                    hw,
+                    g,
+                    &cols[r * bl..][..t * bl],
+                    &mut drot[r * wr..][..wr],
+                );
+                gemm_tn(
+                    t * block,
+                    hw,
+                    c_out,
+                    &rl[r * wr..][..wr],
+                    g,
+                    &mut dcols[r * bl..][..t * bl],
+                );
             }
             // gradient w.r.t. this layer's input (pooled output of the layer below)
-            let mut din = vec![0f32; n * c_in * hw];
-            for r in 0..n {
+            let din = &mut cache.din;
+            din.clear();
+            din.resize(n * c_in * hw, 0.0);
+            for e in 0..ne {
+                let o = (e + n - half) % n;
                 col2im(
-                    &dcols[r * block * hw..][..block * hw],
+                    &dcols[e * bl..][..bl],
                     c_in,
                     s,
                     k,
-                    &mut din[r * c_in * hw..][..c_in * hw],
+                    &mut din[o * c_in * hw..][..c_in * hw],
                 );
             }
-            // un-pool into the layer below
+            // un-pool into the layer below (or pass straight on where there was no pooling)
             let (below_len, arg) = if l == 0 {
                 (
                     n * a.lift_channels * IMAGE_SIDE * IMAGE_SIDE,
@@ -607,11 +730,16 @@ impl Net {
             } else {
                 (cache.layer_out[l - 1].len(), &cache.layer_arg[l - 1])
             };
-            let mut up = vec![0f32; below_len];
+            if l > 0 && !a.pooled_after(l - 1, sides[l - 1]) {
+                std::mem::swap(&mut dx, din);
+                continue;
+            }
+            up.clear();
+            up.resize(below_len, 0.0);
             for (g, &i) in din.iter().zip(arg.iter()) {
                 up[i as usize] += g;
             }
-            dx = up;
+            std::mem::swap(&mut dx, &mut up);
         }
         // lifting layer: dx is w.r.t. its post-ReLU output [θ][c][28²]
         let c1 = a.lift_channels;
@@ -623,24 +751,15 @@ impl Net {
                 *g = 0.0;
             }
         }
-        let (wo, _) = offs[0];
         let (bo, _) = offs[1];
         for r in 0..n {
             for c in 0..c1 {
                 grad[bo + c] += dx[(r * c1 + c) * hw0..][..hw0].iter().sum::<f32>();
             }
         }
-        let mut drot = vec![0f32; n * c1 * kk];
-        gemm_nt(n * c1, kk, hw0, &dx, &cache.lift_cols, &mut drot);
-        for r in 0..n {
-            for c in 0..c1 {
-                rotate_kernel_back(
-                    &self.lift_taps[r],
-                    &drot[(r * c1 + c) * kk..][..kk],
-                    &mut grad[wo + c * kk..][..kk],
-                );
-            }
-        }
+        gemm_nt(n * c1, kk, hw0, &dx, &cache.lift_cols, &mut grad_rot.lift);
+        cache.dx = dx;
+        cache.x = up;
     }
 }
 
@@ -665,13 +784,13 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
 
-    fn tiny(n_theta: usize, t: usize) -> Arch {
+    fn tiny(n_theta: usize, t: usize, layers: usize) -> Arch {
         Arch {
             n_theta,
             theta_support: t,
             lift_kernel: 3,
             lift_channels: 2,
-            group_layers: vec![(3, 3), (2, 3)],
+            group_layers: [(3, 3), (2, 3), (2, 3)][..layers].to_vec(),
             classes: 3,
         }
     }
@@ -755,9 +874,10 @@ mod tests {
 
     #[test]
     fn gradients_match_finite_differences() {
-        for (n, t) in [(4, 3), (1, 1)] {
+        // two group layers, and three (the third without pooling before it)
+        for (n, t, layers) in [(4, 3, 2), (1, 1, 2), (4, 3, 3)] {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-            let mut net = Net::init(tiny(n, t), &mut rng);
+            let mut net = Net::init(tiny(n, t, layers), &mut rng);
             // small positive biases keep most ReLUs away from their kink
             let offs = net.offsets();
             for &(o, len) in offs.iter().skip(1).step_by(2) {
@@ -769,12 +889,12 @@ mod tests {
             let logits = net.forward(&img, &mut cache);
             let (_, dl) = cross_entropy(&logits, label);
             let mut grad = vec![0f32; net.params.len()];
-            net.backward(&cache, &dl, &mut grad);
+            net.backward(&mut cache, &dl, &mut grad);
             let loss_at = |net: &Net| cross_entropy(&net.logits(&img), label).0 as f64;
             let mut checked = 0;
             let mut bad = Vec::new();
             for i in (0..net.params.len()).step_by(3) {
-                let h = 1e-2f32;
+                let h = 2e-3f32;
                 let mut plus = net.clone();
                 plus.params[i] += h;
                 let mut minus = net.clone();

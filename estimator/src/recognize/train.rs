@@ -9,7 +9,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::mnist::Digit;
-use super::net::{Arch, Cache, Net, cross_entropy};
+use super::net::{Arch, Cache, Net, Rotated, cross_entropy};
 use super::synth::{Variation, design, upright_image};
 use super::{RecognizeError, font};
 use crate::touch::RasterParams;
@@ -37,7 +37,7 @@ impl TrainConfig {
     pub fn new(arch: Arch) -> Self {
         Self {
             arch,
-            epochs: 5,
+            epochs: 20,
             batch: 32,
             learning_rate: 3e-3,
             seed: 1,
@@ -167,6 +167,34 @@ impl Adam {
     }
 }
 
+/// One training thread's gradient accumulators and scratch space, kept across mini-batches.
+struct Worker {
+    cache: Cache,
+    grad: Vec<f32>,
+    grad_rot: Rotated,
+    loss: f64,
+    correct: usize,
+}
+
+impl Worker {
+    fn new(net: &Net) -> Self {
+        Self {
+            cache: Cache::default(),
+            grad: vec![0.0; net.params.len()],
+            grad_rot: net.rotated_zeros(),
+            loss: 0.0,
+            correct: 0,
+        }
+    }
+    fn reset(&mut self) {
+        self.grad.fill(0.0);
+        self.grad_rot.lift.fill(0.0);
+        self.grad_rot.group.iter_mut().for_each(|g| g.fill(0.0));
+        self.loss = 0.0;
+        self.correct = 0;
+    }
+}
+
 /// Train a network; `on_epoch` hears after every epoch (and may print progress).
 pub fn train(
     cfg: &TrainConfig,
@@ -194,6 +222,7 @@ pub fn train(
         t: 0,
     };
     let threads = cfg.threads.max(1);
+    let mut workers: Vec<Worker> = (0..threads).map(|_| Worker::new(&net)).collect();
     let first = epoch_samples(cfg, mnist, 0);
     let steps_per_epoch = first.len().div_ceil(cfg.batch);
     let total_steps = (steps_per_epoch * cfg.epochs).max(1);
@@ -205,43 +234,46 @@ pub fn train(
             .unwrap_or_else(|| epoch_samples(cfg, mnist, epoch));
         let (mut loss_sum, mut correct) = (0f64, 0usize);
         for batch in data.chunks(cfg.batch) {
+            // the filters are turned once per mini-batch, shared by the threads
+            let rot = net.rotated();
             let per = batch.len().div_ceil(threads);
-            let parts: Vec<(Vec<f32>, f64, usize)> = std::thread::scope(|scope| {
-                let handles: Vec<_> = batch
-                    .chunks(per)
-                    .map(|chunk| {
-                        let net = &net;
-                        scope.spawn(move || {
-                            let mut grad = vec![0f32; np];
-                            let mut cache = Cache::default();
-                            let (mut loss, mut ok) = (0f64, 0usize);
-                            for (img, label) in chunk {
-                                let logits = net.forward(img, &mut cache);
-                                let best = (0..logits.len())
-                                    .max_by(|&a, &b| logits[a].total_cmp(&logits[b]))
-                                    .unwrap_or(0);
-                                ok += usize::from(best == *label);
-                                let (l, dl) = cross_entropy(&logits, *label);
-                                loss += l as f64;
-                                net.backward(&cache, &dl, &mut grad);
-                            }
-                            (grad, loss, ok)
-                        })
-                    })
-                    .collect();
-                handles
-                    .into_iter()
-                    .map(|h| h.join().unwrap_or_else(|_| (vec![0f32; np], 0.0, 0)))
-                    .collect()
+            std::thread::scope(|scope| {
+                for (chunk, w) in batch.chunks(per).zip(workers.iter_mut()) {
+                    let (net, rot) = (&net, &rot);
+                    scope.spawn(move || {
+                        for (img, label) in chunk {
+                            let logits = net.forward_with(rot, img, &mut w.cache);
+                            let best = (0..logits.len())
+                                .max_by(|&a, &b| logits[a].total_cmp(&logits[b]))
+                                .unwrap_or(0);
+                            w.correct += usize::from(best == *label);
+                            let (l, dl) = cross_entropy(&logits, *label);
+                            w.loss += l as f64;
+                            net.backward_with(rot, &mut w.cache, &dl, &mut w.grad, &mut w.grad_rot);
+                        }
+                    });
+                }
             });
+            // sum in thread order (deterministic for a given thread count), then turn back once
             let mut grad = vec![0f32; np];
-            for (g, l, ok) in &parts {
-                for (a, b) in grad.iter_mut().zip(g) {
+            let mut grad_rot = net.rotated_zeros();
+            for w in &mut workers {
+                for (a, b) in grad.iter_mut().zip(&w.grad) {
                     *a += b;
                 }
-                loss_sum += l;
-                correct += ok;
+                for (a, b) in grad_rot.lift.iter_mut().zip(&w.grad_rot.lift) {
+                    *a += b;
+                }
+                for (ga, gb) in grad_rot.group.iter_mut().zip(&w.grad_rot.group) {
+                    for (a, b) in ga.iter_mut().zip(gb) {
+                        *a += b;
+                    }
+                }
+                loss_sum += w.loss;
+                correct += w.correct;
+                w.reset();
             }
+            net.unrotate_grad(&grad_rot, &mut grad);
             let scale = 1.0 / batch.len() as f32;
             grad.iter_mut().for_each(|g| *g *= scale);
             let progress = step as f32 / total_steps as f32;
