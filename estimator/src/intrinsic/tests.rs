@@ -291,3 +291,93 @@ fn bad_touches_and_robots_without_ft_frames_are_errors() {
         .is_err()
     );
 }
+
+/// Pairs of structure touches pressed at once, one on a link in `near`, one on a link in `far`.
+fn structure_pairs(near: &[&str], far: &[&str], seed: u64) -> Vec<Touch> {
+    let m = Motion::sara_rest();
+    let all = structure_only(random(160, 1, [4.0, 20.0], &m, seed));
+    let a: Vec<&Touch> = all
+        .iter()
+        .filter(|t| near.contains(&t.link.as_str()))
+        .collect();
+    let b: Vec<&Touch> = all
+        .iter()
+        .filter(|t| far.contains(&t.link.as_str()))
+        .collect();
+    a.iter()
+        .zip(&b)
+        .enumerate()
+        .flat_map(|(i, (x, y))| {
+            let t0 = FIRST_TOUCH_S + 0.05 + 0.65 * i as f64;
+            [
+                Touch {
+                    t0,
+                    duration_s: 0.5,
+                    ..(*x).clone()
+                },
+                Touch {
+                    t0,
+                    duration_s: 0.5,
+                    ..(*y).clone()
+                },
+            ]
+        })
+        .collect()
+}
+
+/// Two contacts both on the structure with at least four joints between their links (base or
+/// link 1 with link 5, 6 or 7): the joints between feel only the distal contact, which splits the
+/// structure wrench (see `Localizer::two_on_structure`); both are localized.
+#[test]
+fn two_contacts_on_the_structure_four_joints_apart_are_separated() {
+    let touches = structure_pairs(
+        &["sara/base", "sara/link1"],
+        &["sara/link5", "sara/link6", "sara/link7"],
+        21,
+    );
+    assert!(touches.len() >= 12, "{} touches", touches.len());
+    let r = run(&touches, &Motion::sara_rest(), 21);
+    let bin = &r.report.methods.intrinsic.by_contacts[0];
+    assert_eq!(bin.contacts, 2);
+    let p = bin.loc_err_mm.p95.unwrap();
+    eprintln!(
+        "two on the structure, ≥ 4 joints apart ({} touches): detected {:?}, loc p50 {:.2} mm p95 {p:.2} mm, force p95 {:?} N",
+        bin.touches,
+        bin.detection_rate,
+        bin.loc_err_mm.p50.unwrap(),
+        r.report.methods.intrinsic.force_err_n.p95
+    );
+    assert_eq!(bin.detection_rate, Some(1.0));
+    assert!(p <= 10.0, "p95 {p} mm");
+}
+
+/// Closer pairs (one to three joints between the touched links) are not separated reliably: the
+/// split needs four joints that feel only the distal contact. What happens instead (printed for
+/// docs/LOCALIZATION.md): a merged line (one estimate or none), or, when a point lies near a joint
+/// so that a pair four joints apart also fits, a split that may be right or wrong.
+#[test]
+fn two_contacts_on_the_structure_close_together_are_not_reliably_separated() {
+    let touches = structure_pairs(
+        &["sara/link2", "sara/link3"],
+        &["sara/link4", "sara/link5"],
+        22,
+    );
+    let r = run(&touches, &Motion::sara_rest(), 22);
+    let bin = &r.report.methods.intrinsic.by_contacts[0];
+    let right = |o: &TouchOutcome| o.intrinsic.loc_err_m.is_some_and(|e| e <= 0.01);
+    let both = r
+        .outcomes
+        .chunks(2)
+        .filter(|c| right(&c[0]) && right(&c[1]))
+        .count();
+    eprintln!(
+        "two on the structure, < 4 joints apart ({} touches): matched {:?}, loc p50 {:?} mm p95 {:?} mm, pairs with both within 10 mm: {both} of {}",
+        bin.touches,
+        bin.detection_rate,
+        bin.loc_err_mm.p50,
+        bin.loc_err_mm.p95,
+        r.outcomes.len() / 2
+    );
+    assert!(bin.loc_err_mm.p95.is_none_or(|p| p > 10.0));
+    assert!(both < r.outcomes.len() / 2);
+}
