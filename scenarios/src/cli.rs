@@ -56,6 +56,10 @@ enum Command {
     Explore(cmd::explore::Args),
     /// Touches on the sara arm localized by the skin and by the intrinsic sense of touch.
     Localize(cmd::localize::Args),
+    /// The whole-body hug grasp (001 §6) of a shipped object scenario or a scenario file.
+    Grasp(cmd::grasp::Args),
+    /// Virtual buttons and sliders on the skin: a scripted teach-and-press sequence (000).
+    Buttons(cmd::buttons::Args),
 }
 
 /// Parse the process arguments, run, print; returns the exit code.
@@ -112,6 +116,8 @@ fn dispatch(cli: &Cli) -> Result<Output, CliError> {
         Command::Recognize(a) => cmd::recognize::run(a, &cli.common),
         Command::Train(a) => cmd::train::run(a, &cli.common),
         Command::Explore(a) => cmd::explore::run(a, &cli.common),
+        Command::Grasp(a) => cmd::grasp::run(a, &cli.common),
+        Command::Buttons(a) => cmd::buttons::run(a, &cli.common),
     }
 }
 

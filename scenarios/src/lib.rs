@@ -5,9 +5,11 @@
 //! `run(&Args, &Common) -> Result<Output, CliError>`; `cli` parses, dispatches and prints.
 
 pub mod bus;
+pub mod buttons_loop;
 pub mod cli;
 pub mod cmd;
 pub mod config;
+pub mod control_loop;
 pub mod cosim;
 pub mod error;
 pub mod locate;

@@ -94,6 +94,11 @@ impl GraspController {
         &self.machine
     }
 
+    /// The sensory-motor map the reactions use.
+    pub fn map(&self) -> &SensoryMotorMap {
+        &self.map
+    }
+
     pub fn areas(&self) -> &TouchAreas {
         &self.areas
     }

@@ -1,6 +1,8 @@
 //! One module per subcommand.
 
+pub mod buttons;
 pub mod explore;
+pub mod grasp;
 pub mod localize;
 pub mod recognize;
 pub mod run;

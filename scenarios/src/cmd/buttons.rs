@@ -1,0 +1,91 @@
+//! `hexskin buttons FILE.toml`: virtual buttons and sliders on the skin (seed 000, "Virtual
+//! buttons and applications"): a scripted finger teaches shapes, presses F1–F4, sweeps a slider,
+//! holds direction arrows and drags a button; the report lists every activation and checks the
+//! scenario's probes. Button events go on the bus (`hexskin/<robot>/buttons/<name>`) and into the
+//! MCAP recording (`/buttons`).
+
+use std::path::PathBuf;
+
+use serde_json::json;
+
+use crate::buttons_loop::run_buttons;
+use crate::cmd::run::Fanout;
+use crate::control_loop::load_control;
+use crate::observe::ObservationSink;
+use crate::record::{McapRecorder, RecordOptions};
+use crate::{CliError, Common, Output};
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// The buttons scenario file (see `scenarios/configs/buttons/`).
+    pub file: PathBuf,
+    /// Record every raw packet, event, state change and button event to MCAP.
+    #[arg(long, value_name = "OUT.mcap")]
+    pub record: Option<PathBuf>,
+    #[command(flatten)]
+    pub bus: crate::bus::BusArgs,
+}
+
+pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
+    let loaded = load_control(&args.file)?;
+    let robot = loaded
+        .file
+        .robot
+        .as_ref()
+        .and_then(|r| r.builtin.clone())
+        .unwrap_or_else(|| "robot".into());
+    let mut recorder = match &args.record {
+        Some(p) => Some(McapRecorder::create(p, RecordOptions::default())?),
+        None => None,
+    };
+    let mut bus = args.bus.open_for(&robot)?;
+    let mut sinks: Vec<&mut dyn ObservationSink> = Vec::new();
+    if let Some(r) = recorder.as_mut() {
+        sinks.push(r);
+    }
+    if let Some(b) = bus.as_mut() {
+        sinks.push(b);
+    }
+    let mut fan = Fanout(sinks);
+    let r = run_buttons(&loaded, common.seed, &mut fan)?;
+    fan.finish()?;
+    drop(fan);
+    let name = loaded
+        .file
+        .name
+        .clone()
+        .unwrap_or_else(|| args.file.display().to_string());
+    let mut human = format!("{name}: {} activations\n", r.activations.len());
+    for a in &r.activations {
+        if a.event != "level" {
+            human.push_str(&format!("  {:7.2} s  {:<10} {}\n", a.t, a.name, a.event));
+        }
+    }
+    for p in &r.probes {
+        human.push_str(&format!(
+            "probe {}: {}\n",
+            p["name"].as_str().unwrap_or(""),
+            if p["ok"].as_bool() == Some(true) {
+                "ok"
+            } else {
+                "FAILED"
+            }
+        ));
+    }
+    let report = json!({
+        "scenario": name,
+        "activations": r.activations,
+        "taught": r.taught,
+        "buttons": r.buttons,
+        "probes": r.probes,
+        "probes_ok": r.probes_ok,
+        "arrows": r.arrow_displacement_m,
+        "sim_time_s": r.sim_time_s,
+        "recorded": args.record.as_ref().map(|p| p.display().to_string()),
+        "seed": common.seed,
+    });
+    Ok(Output {
+        json: report,
+        human,
+    })
+}

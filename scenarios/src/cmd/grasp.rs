@@ -1,0 +1,144 @@
+//! `hexskin grasp --object NAME|FILE.toml`: the whole-body hug grasp of 001 §6 in the
+//! co-simulation. The robot (`hrp2-upper`) first explores its sensory-motor map (001 §4.3) in a
+//! world without the object, then a pat on the shoulder launches the grasp state machine
+//! (001 Figure 15, Table 4 defaults in `scenarios/configs/grasp/machine.toml`), which the skin's
+//! events and samples drive through the emulated network (`control_loop`).
+//!
+//! `NAME` is one of the shipped scenarios in `scenarios/configs/grasp/` (`trash-bin`,
+//! `sponge-rock`, `moving-box`, `paper-lid`, `computer-box`, `human`, `none`, `wrist-touch`,
+//! `pain-push`); anything ending in `.toml` is a file.
+
+use std::path::PathBuf;
+
+use serde_json::json;
+
+use crate::cmd::run::Fanout;
+use crate::control_loop::{load_control, outcome_str, run_grasp};
+use crate::observe::ObservationSink;
+use crate::record::{McapRecorder, RecordOptions};
+use crate::{CliError, Common, Output};
+
+/// The shipped grasp scenarios, by name.
+pub const OBJECTS: [&str; 9] = [
+    "trash-bin",
+    "sponge-rock",
+    "moving-box",
+    "paper-lid",
+    "computer-box",
+    "human",
+    "none",
+    "wrist-touch",
+    "pain-push",
+];
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// A shipped object scenario (trash-bin, sponge-rock, moving-box, paper-lid, computer-box,
+    /// human, none, wrist-touch, pain-push) or a scenario file (`*.toml`).
+    #[arg(long, value_name = "NAME|FILE.toml")]
+    pub object: String,
+    /// Record every raw packet, event, state change and the world's ground truth to MCAP.
+    #[arg(long, value_name = "OUT.mcap")]
+    pub record: Option<PathBuf>,
+    #[command(flatten)]
+    pub bus: crate::bus::BusArgs,
+}
+
+/// Directory of the shipped grasp scenarios.
+pub fn configs_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("configs/grasp")
+}
+
+/// The scenario file `--object` names.
+pub fn scenario_path(object: &str) -> Result<PathBuf, CliError> {
+    if object.to_ascii_lowercase().ends_with(".toml") {
+        return Ok(PathBuf::from(object));
+    }
+    if OBJECTS.contains(&object) {
+        return Ok(configs_dir().join(format!("{object}.toml")));
+    }
+    Err(CliError::input(format!(
+        "--object {object}: not a shipped object ({}) nor a .toml file",
+        OBJECTS.join(", ")
+    )))
+}
+
+pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
+    let path = scenario_path(&args.object)?;
+    let loaded = load_control(&path)?;
+    let robot = match loaded.file.robot.as_ref().and_then(|r| r.builtin.clone()) {
+        Some(r) => r,
+        None => "robot".into(),
+    };
+    let mut recorder = match &args.record {
+        Some(p) => Some(McapRecorder::create(p, RecordOptions::default())?),
+        None => None,
+    };
+    let mut bus = args.bus.open_for(&robot)?;
+    let mut sinks: Vec<&mut dyn ObservationSink> = Vec::new();
+    if let Some(r) = recorder.as_mut() {
+        sinks.push(r);
+    }
+    if let Some(b) = bus.as_mut() {
+        sinks.push(b);
+    }
+    let mut fan = Fanout(sinks);
+    let wall = std::time::Instant::now();
+    let r = run_grasp(&loaded, common.seed, &mut fan)?;
+    fan.finish()?;
+    drop(fan);
+    let name = loaded
+        .file
+        .name
+        .clone()
+        .unwrap_or_else(|| path.display().to_string());
+    let report = json!({
+        "scenario": name,
+        "outcome": outcome_str(r.outcome),
+        "reason": r.reason,
+        "states": r.states,
+        "max_cell_force_n": r.max_cell_force_n,
+        "time_to_hold_s": r.time_to_hold_s,
+        "object_displacement_m": r.object_displacement_m,
+        "object": r.object,
+        "damage_bound_n": r.damage_bound_n,
+        "damage_ok": r.damage_ok,
+        "safe_path_rad": r.safe_path_rad,
+        "safe_min_speed_rad_s": r.safe_min_speed_rad_s,
+        "sim_time_s": r.sim_time_s,
+        "explore_time_s": r.explore_time_s,
+        "cells": r.cells,
+        "area_cells": r.area_cells,
+        "expect": loaded.file.grasp.as_ref().and_then(|g| g.expect.clone()),
+        "wall_time_s": wall.elapsed().as_secs_f64(),
+        "recorded": args.record.as_ref().map(|p| p.display().to_string()),
+        "seed": common.seed,
+    });
+    let mut human = format!(
+        "{name}: {} ({})\nstates: {}\nlargest cell force {:.2} N (damage bound {:.1} N: {})\n",
+        outcome_str(r.outcome),
+        r.reason,
+        r.states
+            .iter()
+            .map(|s| format!("{}@{:.2}s", s.state, s.t))
+            .collect::<Vec<_>>()
+            .join(" → "),
+        r.max_cell_force_n,
+        r.damage_bound_n,
+        if r.damage_ok { "ok" } else { "EXCEEDED" },
+    );
+    if let Some(t) = r.time_to_hold_s {
+        human.push_str(&format!("held {t:.2} s after the launch\n"));
+    }
+    if let Some(d) = r.object_displacement_m {
+        human.push_str(&format!(
+            "{} moved {:.3} m\n",
+            r.object.as_deref().unwrap_or("object"),
+            d
+        ));
+    }
+    Ok(Output {
+        json: report,
+        human,
+    })
+}

@@ -1,0 +1,947 @@
+//! The closed tactile control loop over the co-simulation (issue 5, 001 §5–6, ARCHITECTURE
+//! "one clock, one loop"): what the host decodes from the skin (samples and tactile events, by
+//! cell ID) goes to the controller, whose joint velocity commands drive [`CoSim::step`].
+//!
+//! The controller sees only what a real host sees: joint encoders, decoded cell samples and events
+//! by cell ID, and the sensory-motor map that the robot explored itself first
+//! ([`explore_map`], `selforg::SmmExplorer`, 001 eq. 5–12) — never the ground-truth Jacobian. The
+//! world's ground truth is read only to report (largest cell force, object displacement).
+//!
+//! Scenario files for `hexskin grasp` and `hexskin buttons` are ordinary scenario files with a
+//! `[grasp]` or `[buttons]` section ([`ControlFile`]).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use cells::events::{FORCE_THRESHOLDS, LevelTracker, Modality, PROXIMITY_THRESHOLDS};
+use cells::sensors::force_normalized;
+use control::areas::{AreaKind, AreaSpec, TouchAreas};
+use control::grasp::{GraspConfig, GraspController, LevelEvent, Outcome};
+use control::reaction::CellReading;
+use control::trajectory::KeyPoses;
+use nalgebra::{Point3, Vector3};
+use selforg::{NamedPose, PatternConfig, SensoryMotorMap, SmmExplorer};
+use serde::{Deserialize, Serialize};
+
+use crate::cosim::CoSim;
+use crate::observe::{Observation, ObservationSink, StateChange};
+use crate::scenario::{Loaded, ScenarioFile};
+use crate::{CliError, config, locate};
+
+/// A scenario file with a control section: the sections of [`ScenarioFile`] plus `[grasp]`
+/// (`hexskin grasp`) or `[buttons]` (`hexskin buttons`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControlFile {
+    pub name: Option<String>,
+    pub description: Option<String>,
+    pub network: Option<network::NetworkConfig>,
+    pub robot: Option<crate::cosim::RobotSection>,
+    pub skin: Option<body::skin::SkinConfig>,
+    pub world: Option<body::WorldConfig>,
+    pub run: Option<crate::cosim::RunSection>,
+    pub grasp: Option<GraspSection>,
+    pub buttons: Option<crate::buttons_loop::ButtonsSection>,
+}
+
+/// A control scenario with its text (for error lines).
+pub struct LoadedControl {
+    pub file: ControlFile,
+    pub text: String,
+    pub origin: String,
+}
+
+impl LoadedControl {
+    /// `FILE:LINE: path: msg` (the line where `path` is, when found).
+    pub fn field_error(&self, path: &str, msg: &str) -> CliError {
+        field_error(&self.text, &self.origin, path, msg)
+    }
+
+    /// The scenario part, for [`CoSim::from_scenario`]; `bare` drops objects, humans and touches
+    /// (the world the robot explores itself in).
+    pub fn scenario(&self, bare: bool) -> Loaded {
+        let f = &self.file;
+        let mut world = f.world.clone();
+        if bare {
+            if let Some(w) = world.as_mut() {
+                w.objects.clear();
+                w.humans.clear();
+                w.touches.clear();
+            }
+        }
+        Loaded {
+            file: ScenarioFile {
+                name: f.name.clone(),
+                description: f.description.clone(),
+                network: f.network.clone(),
+                robot: f.robot.clone(),
+                skin: f.skin.clone(),
+                world,
+                run: f.run,
+            },
+            text: self.text.clone(),
+            origin: self.origin.clone(),
+        }
+    }
+
+    /// Directory that relative paths in the file are relative to.
+    pub fn base_dir(&self) -> PathBuf {
+        Path::new(&self.origin)
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from("."))
+    }
+}
+
+/// `FILE:LINE: path: msg`, the line of `path` found with [`locate::line_of`].
+pub fn field_error(text: &str, origin: &str, path: &str, msg: &str) -> CliError {
+    match locate::line_of(text, path) {
+        Some(line) => CliError::input(format!("{origin}:{line}: {path}: {msg}")),
+        None => CliError::input(format!("{origin}: {path}: {msg}")),
+    }
+}
+
+/// Read a control scenario file.
+pub fn load_control(path: &Path) -> Result<LoadedControl, CliError> {
+    let text = config::read_text(path)?;
+    let origin = path.display().to_string();
+    let file = config::parse_toml::<ControlFile>(&text, &origin)?;
+    Ok(LoadedControl { file, text, origin })
+}
+
+// ---------------------------------------------------------------------------------------------
+// Touch areas by link and region
+
+/// Keep only the cells whose outward normal, with the robot in key pose `pose`, points within
+/// `max_angle_deg` of the direction from the cell to `point_m` (base frame of the world).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Facing {
+    pub pose: String,
+    pub point_m: [f64; 3],
+    pub max_angle_deg: f64,
+}
+
+/// One touch area of the scenario (001 §6.3): the cells on `links`, optionally only those that
+/// face a point ([`Facing`]); resolved to cell IDs once the network has given them out.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AreaConfig {
+    pub name: String,
+    pub kind: AreaKind,
+    pub links: Vec<String>,
+    #[serde(default)]
+    pub facing: Option<Facing>,
+    /// Leave out the cells of these (earlier) areas.
+    #[serde(default)]
+    pub except: Vec<String>,
+}
+
+/// Resolve the areas to cell IDs (`ids[i]` = network ID of skin cell `i`). Errors name the file
+/// line and the field: an unknown link, an unknown pose, an area with no cells, two areas sharing
+/// a cell.
+pub fn resolve_areas(
+    l: &LoadedControl,
+    prefix: &str,
+    areas: &[AreaConfig],
+    cosim: &CoSim,
+    poses: &KeyPoses,
+    ids: &[u16],
+) -> Result<TouchAreas, CliError> {
+    let robot = cosim.world.robot();
+    let cells: Vec<_> = cosim.world.skin().cells().collect();
+    let mut specs = Vec::new();
+    for (i, a) in areas.iter().enumerate() {
+        let at = format!("{prefix}[{i}]");
+        let mut links = Vec::new();
+        for name in &a.links {
+            let li = robot.link_index(name).ok_or_else(|| {
+                l.field_error(
+                    &format!("{at}.links"),
+                    &format!("link \"{name}\" does not exist on robot `{}`", robot.name),
+                )
+            })?;
+            links.push(li);
+        }
+        let facing = match &a.facing {
+            Some(f) => {
+                let q = poses
+                    .get(&f.pose)
+                    .map_err(|e| l.field_error(&format!("{at}.facing.pose"), &e.to_string()))?;
+                if !(f.max_angle_deg.is_finite() && f.max_angle_deg > 0.0) {
+                    return Err(l.field_error(
+                        &format!("{at}.facing.max_angle_deg"),
+                        &format!("must be > 0, got {}", f.max_angle_deg),
+                    ));
+                }
+                Some((robot.link_poses(q), f))
+            }
+            None => None,
+        };
+        let mut chosen = Vec::new();
+        for (ci, c) in cells.iter().enumerate() {
+            if !links.contains(&c.link) {
+                continue;
+            }
+            if let Some((lp, f)) = &facing {
+                let w = lp[c.link] * c.pose_in_link;
+                let n = w.rotation * Vector3::z();
+                let to = Point3::from(f.point_m) - Point3::from(w.translation.vector);
+                let cos = n.dot(&to) / to.norm().max(1e-9);
+                if cos < f.max_angle_deg.to_radians().cos() {
+                    continue;
+                }
+            }
+            if specs
+                .iter()
+                .any(|s: &AreaSpec| a.except.contains(&s.name) && s.cells.contains(&ids[ci]))
+            {
+                continue;
+            }
+            chosen.push(ids[ci]);
+        }
+        for (j, e) in a.except.iter().enumerate() {
+            if !specs.iter().any(|s: &AreaSpec| &s.name == e) {
+                return Err(l.field_error(
+                    &format!("{at}.except"),
+                    &format!("except[{j}]: \"{e}\" is not an area defined before this one"),
+                ));
+            }
+        }
+        if chosen.is_empty() {
+            return Err(l.field_error(&at, &format!("touch area \"{}\" names no cells", a.name)));
+        }
+        specs.push(AreaSpec {
+            name: a.name.clone(),
+            kind: a.kind,
+            cells: chosen,
+        });
+    }
+    TouchAreas::new(specs, ids.iter().copied()).map_err(|e| {
+        let culprit = match &e {
+            control::areas::AreaError::Overlap { second, .. }
+            | control::areas::AreaError::DuplicateName { name: second } => {
+                areas.iter().position(|a| &a.name == second)
+            }
+            control::areas::AreaError::Empty { name } => areas.iter().position(|a| &a.name == name),
+        };
+        match culprit {
+            Some(i) => l.field_error(&format!("{prefix}[{i}]"), &e.to_string()),
+            None => l.field_error(prefix, &e.to_string()),
+        }
+    })
+}
+
+// ---------------------------------------------------------------------------------------------
+// The grasp section and the machine file
+
+fn rate() -> f64 {
+    200.0
+}
+fn damage() -> f64 {
+    15.0
+}
+fn after() -> f64 {
+    2.0
+}
+
+/// `[grasp]` of a scenario file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GraspSection {
+    /// The state machine and key poses file (TOML, [`MachineFile`]), relative to the scenario.
+    pub machine: PathBuf,
+    /// Deep-merged onto the machine file's tables before it is read (override any default).
+    #[serde(default)]
+    pub overrides: Option<toml::Table>,
+    /// Touch areas (001 §6.3); every cell no area names is NCA `remaining`.
+    pub areas: Vec<AreaConfig>,
+    /// Controller rate (Hz).
+    #[serde(default = "rate")]
+    pub control_rate_hz: f64,
+    /// Damage bound: the largest total normal force (N) any cell may carry (ground truth,
+    /// checked every control step of every run).
+    #[serde(default = "damage")]
+    pub damage_bound_n: f64,
+    /// Simulated time the run goes on after the machine reaches an outcome state.
+    #[serde(default = "after")]
+    pub after_outcome_s: f64,
+    /// The body whose displacement is reported (default: the first object or human).
+    #[serde(default)]
+    pub object: Option<String>,
+    /// What the scenario should show (documentation; tests compare with it).
+    #[serde(default)]
+    pub expect: Option<String>,
+}
+
+/// The state machine file: key poses (rad, in DoF order) and the machine (001 Table 4 defaults
+/// in `scenarios/configs/grasp/machine.toml`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MachineFile {
+    pub key_poses: BTreeMap<String, Vec<f64>>,
+    pub machine: GraspConfig,
+}
+
+fn merge(base: &mut toml::Table, over: &toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            _ => {
+                base.insert(k.clone(), v.clone());
+            }
+        }
+    }
+}
+
+/// Read the machine file named by `[grasp] machine`, apply `[grasp.overrides]`, validate.
+/// Errors name the file (and line) and the field.
+pub fn load_machine(
+    l: &LoadedControl,
+    g: &GraspSection,
+    dof: usize,
+) -> Result<(KeyPoses, GraspConfig), CliError> {
+    let path = if g.machine.is_absolute() {
+        g.machine.clone()
+    } else {
+        l.base_dir().join(&g.machine)
+    };
+    let text = config::read_text(&path)?;
+    let origin = path.display().to_string();
+    let mut table = config::parse_toml::<toml::Table>(&text, &origin)?;
+    let (text, origin) = match &g.overrides {
+        Some(o) => {
+            merge(&mut table, o);
+            (l.text.clone(), format!("{} (grasp.overrides)", l.origin))
+        }
+        None => (text, origin),
+    };
+    let file: MachineFile =
+        toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| {
+                CliError::input(format!("{origin}: {}", e.message().trim()))
+            })?;
+    let poses = KeyPoses::new(dof, file.key_poses.clone())
+        .map_err(|e| field_error(&text, &origin, "key_poses", &e.to_string()))?;
+    file.machine.validate().map_err(|e| {
+        // point at the line that names the culprit state, when there is one
+        let msg = e.to_string();
+        let quoted = msg.split('"').nth(3).or_else(|| msg.split('"').nth(1));
+        let line = quoted.and_then(|q| {
+            text.lines()
+                .position(|line| line.contains(&format!("\"{q}\"")))
+                .map(|i| i + 1)
+        });
+        match line {
+            Some(n) => CliError::input(format!("{origin}:{n}: machine: {msg}")),
+            None => CliError::input(format!("{origin}: machine: {msg}")),
+        }
+    })?;
+    for (name, s) in &file.machine.states {
+        if let Some(m) = &s.pose {
+            poses.get(&m.pose).map_err(|e| {
+                field_error(
+                    &text,
+                    &origin,
+                    &format!("machine.states.{name}.pose"),
+                    &e.to_string(),
+                )
+            })?;
+        }
+    }
+    Ok((poses, file.machine))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Host-side taps
+
+/// Drops every observation.
+pub struct NullSink;
+
+impl ObservationSink for NullSink {
+    fn observe(&mut self, _: &Observation) -> Result<(), CliError> {
+        Ok(())
+    }
+}
+
+/// What the host has decoded so far: the latest normalized readings and the new tactile events,
+/// by cell ID. Readings are corrected by a per-cell baseline (what the cell reads of the robot
+/// itself with nothing around, learnt during the self-exploration), and the events are made
+/// host-side from the corrected readings with the levels and hysteresis of 001 Table 3 — 001 §5.2:
+/// "currently, this is still done on the computer".
+#[derive(Debug, Default)]
+pub struct HostView {
+    pub readings: BTreeMap<u16, CellReading>,
+    pub events: Vec<LevelEvent>,
+    /// Latest force level per cell.
+    pub force_level: BTreeMap<u16, u8>,
+    /// Latest decoded samples (force per sensor, N), by ID.
+    pub force_n: BTreeMap<u16, [f64; 3]>,
+    /// Baseline (force ρ, proximity ρ) per cell, subtracted from the readings.
+    pub baseline: BTreeMap<u16, (f64, f64)>,
+    /// Smallest raw (force ρ, proximity ρ) seen per cell (to learn a baseline).
+    pub minimum: BTreeMap<u16, (f64, f64)>,
+    /// Baselines per key pose (the cells see other parts of the robot differently in each), and
+    /// the key pose they are taken from now (the nearest tile of the map).
+    pub tile_baseline: BTreeMap<String, BTreeMap<u16, (f64, f64)>>,
+    pub tile: Option<String>,
+    trackers: BTreeMap<u16, (LevelTracker, LevelTracker)>,
+}
+
+impl HostView {
+    fn sample(&mut self, id: u16, force_n: [f64; 3], proximity: f64) {
+        // ρ_F of a cell: its largest sensor, normalized (001 §5.3 calibration points)
+        let force_raw = force_n
+            .iter()
+            .map(|&f| force_normalized(f))
+            .fold(0.0, f64::max);
+        let m = self.minimum.entry(id).or_insert((force_raw, proximity));
+        m.0 = m.0.min(force_raw);
+        m.1 = m.1.min(proximity);
+        let (b_f, b_p) = self
+            .tile
+            .as_ref()
+            .and_then(|t| self.tile_baseline.get(t))
+            .and_then(|b| b.get(&id))
+            .or_else(|| self.baseline.get(&id))
+            .copied()
+            .unwrap_or((0.0, 0.0));
+        let force_rho = (force_raw - b_f).max(0.0);
+        let proximity_rho = (proximity - b_p).max(0.0);
+        self.readings.insert(
+            id,
+            CellReading {
+                cell_id: id,
+                force_rho,
+                proximity_rho,
+            },
+        );
+        self.force_n.insert(id, force_n);
+        let (tf, tp) = self.trackers.entry(id).or_insert_with(|| {
+            (
+                LevelTracker::new(FORCE_THRESHOLDS),
+                LevelTracker::new(PROXIMITY_THRESHOLDS),
+            )
+        });
+        if let Some(level) = tf.update(force_rho) {
+            self.force_level.insert(id, level);
+            self.events.push(LevelEvent {
+                cell_id: id,
+                modality: Modality::Force,
+                level,
+            });
+        }
+        if let Some(level) = tp.update(proximity_rho) {
+            self.events.push(LevelEvent {
+                cell_id: id,
+                modality: Modality::Proximity,
+                level,
+            });
+        }
+    }
+}
+
+/// Forwards every observation and keeps what the controller needs.
+pub struct Tap<'a> {
+    pub next: &'a mut dyn ObservationSink,
+    pub view: &'a mut HostView,
+}
+
+impl ObservationSink for Tap<'_> {
+    fn observe(&mut self, o: &Observation) -> Result<(), CliError> {
+        if let Observation::Sample(s) = o {
+            if s.fresh & 0b11 != 0 {
+                self.view.sample(s.cell_id, s.force_n, s.proximity);
+            }
+        }
+        self.next.observe(o)
+    }
+}
+
+/// Step at rest until the network is organized and every cell has sent a sample.
+pub fn wait_for_network(
+    cosim: &mut CoSim,
+    sink: &mut dyn ObservationSink,
+    view: &mut HostView,
+) -> Result<(), CliError> {
+    let zero = vec![0.0; cosim.world.robot().dof()];
+    let cells = cosim.world.skin().cell_count();
+    loop {
+        cosim.step(&zero, &mut Tap { next: sink, view })?;
+        if cosim.sim.host.view_complete() && view.readings.len() >= cells {
+            return Ok(());
+        }
+        if cosim.world.time_s() > 5.0 {
+            return Err(CliError::runtime(format!(
+                "the skin network did not organize within 5 s: {} of {cells} cells streamed",
+                view.readings.len()
+            )));
+        }
+    }
+}
+
+/// Network ID of every skin cell, in skin order.
+pub fn cell_ids(cosim: &CoSim) -> Vec<u16> {
+    cosim.sim.cells.iter().map(|c| c.id()).collect()
+}
+
+struct Accel<'a> {
+    next: &'a mut dyn ObservationSink,
+    samples: Vec<(u64, u16, [f64; 3])>,
+    view: HostView,
+}
+
+impl ObservationSink for Accel<'_> {
+    fn observe(&mut self, o: &Observation) -> Result<(), CliError> {
+        if let Observation::Sample(s) = o {
+            if s.fresh & 0b11 != 0 {
+                self.view.sample(s.cell_id, s.force_n, s.proximity);
+            }
+            if s.fresh & 0b100 != 0 {
+                self.samples.push((s.t_ns, s.cell_id, s.accel_mps2));
+            }
+        }
+        self.next.observe(o)
+    }
+}
+
+/// The robot explores its sensory-motor map itself (001 §4.3, eq. 5–12: `selforg::SmmExplorer`
+/// over the key poses, accelerometer samples by cell ID through the emulated network) in
+/// `cosim`, a world without objects. Returns the raw map (eq. 12), the smallest readings every
+/// cell gave on the way (its baseline: what it sees of the robot itself) and the simulated time.
+pub fn explore_map(
+    cosim: &mut CoSim,
+    poses: &KeyPoses,
+    sink: &mut dyn ObservationSink,
+) -> Result<(SensoryMotorMap, HostView, f64), CliError> {
+    let dof = cosim.world.robot().dof();
+    let named: Vec<NamedPose> = poses
+        .poses
+        .iter()
+        .map(|(name, q)| NamedPose {
+            name: name.clone(),
+            joints_rad: q.clone(),
+        })
+        .collect();
+    let bad = |e: selforg::ExploreError| CliError::runtime(format!("sensory-motor map: {e}"));
+    let mut x = SmmExplorer::new(PatternConfig::default(), dof, named).map_err(bad)?;
+    let mut view = HostView::default();
+    wait_for_network(cosim, sink, &mut view)?;
+    let start = cosim.world.time_s();
+    let mut acc = Accel {
+        next: sink,
+        samples: Vec::new(),
+        view: HostView::default(),
+    };
+    let mut cmd = vec![0.0; dof];
+    let mut k = 0u64;
+    let mut current: Option<String> = None;
+    loop {
+        if k % 5 == 0 {
+            match x
+                .poll_command(cosim.world.time_s(), cosim.world.q())
+                .map_err(bad)?
+            {
+                Some(v) => cmd = v.velocities_rad_s,
+                None => break,
+            }
+        }
+        let pose = x.progress().pose;
+        if pose != current {
+            if let Some(name) = current.take() {
+                acc.view
+                    .tile_baseline
+                    .insert(name, std::mem::take(&mut acc.view.minimum));
+            }
+            acc.view.minimum.clear();
+            current = pose;
+        }
+        cosim.step(&cmd, &mut acc)?;
+        for (t, id, a) in acc.samples.drain(..) {
+            x.handle_sample(t as f64 * 1e-9, id, Vector3::from(a))
+                .map_err(bad)?;
+        }
+        k += 1;
+    }
+    let r = x.finish().map_err(bad)?;
+    if let Some(name) = current.take() {
+        let m = std::mem::take(&mut acc.view.minimum);
+        acc.view.tile_baseline.insert(name, m);
+    }
+    // the overall baseline: the smallest over every pose
+    let mut all: BTreeMap<u16, (f64, f64)> = BTreeMap::new();
+    for b in acc.view.tile_baseline.values() {
+        for (&id, &(f, p)) in b {
+            let e = all.entry(id).or_insert((f, p));
+            e.0 = e.0.min(f);
+            e.1 = e.1.min(p);
+        }
+    }
+    acc.view.baseline = all;
+    Ok((r.map, acc.view, cosim.world.time_s() - start))
+}
+
+// ---------------------------------------------------------------------------------------------
+// The grasp loop
+
+/// One entered state of the run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StateAt {
+    pub state: String,
+    pub t: f64,
+}
+
+/// What a grasp run did.
+#[derive(Debug, Clone, Serialize)]
+pub struct GraspReport {
+    /// held | cancelled | failed | safe.
+    pub outcome: Outcome,
+    pub reason: String,
+    pub states: Vec<StateAt>,
+    /// Largest total normal force on any cell (N, ground truth, every control step).
+    pub max_cell_force_n: f64,
+    /// From the launch (entering `open`) to entering `hold`, simulated seconds.
+    pub time_to_hold_s: Option<f64>,
+    /// How far the reported body moved from its start (m, ground truth).
+    pub object_displacement_m: Option<f64>,
+    pub object: Option<String>,
+    pub damage_bound_n: f64,
+    /// No cell carried more than the damage bound.
+    pub damage_ok: bool,
+    /// After entering `safe`: joint-space path (rad, Σ of the largest DoF step) and the slowest
+    /// commanded speed (rad/s, largest DoF) while some cell still felt a force.
+    pub safe_path_rad: Option<f64>,
+    pub safe_min_speed_rad_s: Option<f64>,
+    /// Simulated time of the grasp run and of the exploration before it.
+    pub sim_time_s: f64,
+    pub explore_time_s: f64,
+    pub cells: usize,
+    pub area_cells: BTreeMap<String, usize>,
+}
+
+/// Name of the map tile nearest to `q` (whose baseline the readings use).
+fn map_tile(c: &GraspController, q: &[f64]) -> String {
+    c.map()
+        .nearest_tile(q)
+        .map(|t| t.name.clone())
+        .unwrap_or_default()
+}
+
+fn outcome_name(o: Outcome) -> &'static str {
+    match o {
+        Outcome::Held => "held",
+        Outcome::Cancelled => "cancelled",
+        Outcome::Failed => "failed",
+        Outcome::Safe => "safe",
+    }
+}
+
+pub fn outcome_str(o: Outcome) -> &'static str {
+    outcome_name(o)
+}
+
+/// Run a grasp scenario: explore the map in a bare world, then the grasp in the scenario's world.
+/// Every observation (with the `grasp` and `reaction` state changes) goes to `sink`.
+pub fn run_grasp(
+    l: &LoadedControl,
+    seed: u64,
+    sink: &mut dyn ObservationSink,
+) -> Result<GraspReport, CliError> {
+    let g = l
+        .file
+        .grasp
+        .as_ref()
+        .ok_or_else(|| CliError::input(format!("{}: no [grasp] section", l.origin)))?;
+    if !(g.control_rate_hz.is_finite() && g.control_rate_hz > 0.0 && g.control_rate_hz <= 1000.0) {
+        return Err(l.field_error(
+            "grasp.control_rate_hz",
+            &format!("a rate in (0, 1000] Hz, got {}", g.control_rate_hz),
+        ));
+    }
+    if !(g.damage_bound_n.is_finite() && g.damage_bound_n > 0.0) {
+        return Err(l.field_error(
+            "grasp.damage_bound_n",
+            &format!("must be > 0, got {}", g.damage_bound_n),
+        ));
+    }
+    if !(g.after_outcome_s.is_finite() && g.after_outcome_s >= 0.0) {
+        return Err(l.field_error(
+            "grasp.after_outcome_s",
+            &format!("must be >= 0, got {}", g.after_outcome_s),
+        ));
+    }
+    let mut cosim = CoSim::from_scenario(&l.scenario(false), seed)?;
+    let dof = cosim.world.robot().dof();
+    let (poses, machine) = load_machine(l, g, dof)?;
+    // The network gives out the cell IDs while it organizes (a few ms of simulated time).
+    let mut view = HostView::default();
+    wait_for_network(&mut cosim, sink, &mut view)?;
+    let ids = cell_ids(&cosim);
+    let areas = resolve_areas(l, "grasp.areas", &g.areas, &cosim, &poses, &ids)?;
+    let area_cells = areas
+        .areas()
+        .iter()
+        .map(|a| (a.name.clone(), a.cells.len()))
+        .collect();
+
+    // 1. Self-exploration of the map, in the same robot without the objects.
+    let mut bare = CoSim::from_scenario(&l.scenario(true), seed)?;
+    // (its observations stay private: its clock is not the grasp run's)
+    let (map, learnt, explore_time_s) = explore_map(&mut bare, &poses, &mut NullSink)?;
+    view.baseline = learnt.baseline;
+    view.tile_baseline = learnt.tile_baseline;
+    if cell_ids(&bare) != ids {
+        return Err(CliError::runtime(
+            "the exploration run gave the cells other IDs than the grasp run",
+        ));
+    }
+    drop(bare);
+
+    // 2. The grasp.
+    let mut controller = GraspController::new(machine, areas, poses, map)
+        .map_err(|e| CliError::input(format!("{}: grasp: {e}", l.origin)))?;
+    let run = l.file.run.unwrap_or_default();
+    let step_s = cosim.world.config().step_s;
+    let every = ((1.0 / g.control_rate_hz) / step_s).round().max(1.0) as u64;
+    let total_steps = (run.duration_s / step_s).round() as u64;
+    let object_name = g.object.clone().or_else(|| {
+        cosim
+            .world
+            .bodies()
+            .iter()
+            .find(|b| b.kind != body::world::bodies::BodyKind::Table)
+            .map(|b| b.name.clone())
+    });
+    let object_pos = |c: &CoSim| {
+        object_name.as_ref().and_then(|n| {
+            c.world
+                .bodies()
+                .iter()
+                .find(|b| &b.name == n)
+                .map(|b| b.world_pose().translation.vector)
+        })
+    };
+    if let Some(n) = &g.object {
+        if object_pos(&cosim).is_none() {
+            return Err(l.field_error("grasp.object", &format!("no body named \"{n}\" in [world]")));
+        }
+    }
+    let start_pos = object_pos(&cosim);
+
+    let publish =
+        |sink: &mut dyn ObservationSink, t_ns: u64, source: &str, state: &str, detail: String| {
+            sink.observe(&Observation::State(StateChange {
+                t_ns,
+                source: source.into(),
+                state: state.into(),
+                detail,
+            }))
+        };
+    let mut states = vec![StateAt {
+        state: controller.state().to_string(),
+        t: 0.0,
+    }];
+    publish(sink, 0, "grasp", controller.state(), "initial".into())?;
+    let mut cmd = vec![0.0; dof];
+    let mut stimuli = Vec::new();
+    let mut max_force: f64 = 0.0;
+    let mut reaction_active = false;
+    let mut outcome_at: Option<f64> = None;
+    let mut last_reason = String::new();
+    let mut launch_s: Option<f64> = None;
+    let mut hold_s: Option<f64> = None;
+    let mut safe_path: Option<f64> = None;
+    let mut safe_min: Option<f64> = None;
+    let mut last_q = cosim.world.q().to_vec();
+    for k in 0..total_steps {
+        if k % every == 0 {
+            let t = cosim.world.time_s();
+            let t_ns = cosim.now_ns();
+            for ev in view.events.drain(..) {
+                controller.handle_event(ev);
+            }
+            let readings: Vec<CellReading> = view.readings.values().copied().collect();
+            let q = cosim.world.q().to_vec();
+            view.tile = Some(map_tile(&controller, &q));
+            let step = controller
+                .step(t, &q, &readings)
+                .map_err(|e| CliError::runtime(format!("grasp controller: {e}")))?;
+            if let Some(tr) = &step.transition {
+                states.push(StateAt {
+                    state: tr.to.clone(),
+                    t,
+                });
+                let detail = serde_json::json!({
+                    "from": tr.from, "trigger": tr.trigger, "reason": tr.reason,
+                })
+                .to_string();
+                publish(sink, t_ns, "grasp", &tr.to, detail)?;
+                let directives = serde_json::to_string(&controller.machine().spec().directives)
+                    .unwrap_or_default();
+                publish(sink, t_ns, "reaction", &tr.to, directives)?;
+                if tr.to == control::grasp::states::OPEN && launch_s.is_none() {
+                    launch_s = Some(t);
+                }
+                if tr.to == control::grasp::states::HOLD && hold_s.is_none() {
+                    hold_s = Some(t);
+                }
+                if tr.to == control::grasp::states::SAFE && safe_path.is_none() {
+                    safe_path = Some(0.0);
+                }
+                match controller.outcome() {
+                    Some(_) => {
+                        last_reason = if tr.reason.is_empty() {
+                            tr.trigger.clone()
+                        } else {
+                            tr.reason.clone()
+                        };
+                        outcome_at.get_or_insert(t);
+                    }
+                    None => outcome_at = None,
+                }
+            }
+            let tactile = step.tactile_rad_s.amax();
+            if (tactile > 0.005) != reaction_active {
+                reaction_active = !reaction_active;
+                let active_cells: Vec<u16> = readings
+                    .iter()
+                    .filter(|r| controller.reaction().gains(r.cell_id).drive(r) != 0.0)
+                    .map(|r| r.cell_id)
+                    .collect();
+                let detail = serde_json::json!({
+                    "max_rad_s": tactile, "cells": active_cells,
+                })
+                .to_string();
+                let state = if reaction_active { "active" } else { "idle" };
+                publish(sink, t_ns, "reaction", state, detail)?;
+            }
+            cmd = step.omega_rad_s.iter().copied().collect();
+            if std::env::var_os("HEXSKIN_GRASP_TRACE").is_some() && k % (every * 100) == 0 {
+                let top: Vec<(u16, f64, f64)> = readings
+                    .iter()
+                    .filter(|r| controller.reaction().gains(r.cell_id).drive(r) != 0.0)
+                    .map(|r| (r.cell_id, r.force_rho, r.proximity_rho))
+                    .collect();
+                eprintln!(
+                    "t {t:.2} {} q {:?} tact {:?} traj {:?} active {:?}",
+                    controller.state(),
+                    q.iter()
+                        .map(|v| (v * 100.0).round() / 100.0)
+                        .collect::<Vec<_>>(),
+                    step.tactile_rad_s
+                        .iter()
+                        .map(|v| (v * 1000.0).round() / 1000.0)
+                        .collect::<Vec<_>>(),
+                    step.trajectory_rad_s
+                        .iter()
+                        .map(|v| (v * 1000.0).round() / 1000.0)
+                        .collect::<Vec<_>>(),
+                    top
+                );
+            }
+            if let Some(p) = safe_path.as_mut() {
+                let d = q
+                    .iter()
+                    .zip(&last_q)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                *p += d;
+                if view.force_level.values().any(|&lv| lv >= 1) {
+                    let speed = step.omega_rad_s.amax();
+                    safe_min = Some(safe_min.map_or(speed, |m: f64| m.min(speed)));
+                }
+            }
+            last_q = q;
+            cosim.world.cell_stimuli(&mut stimuli);
+            for s in &stimuli {
+                max_force = max_force.max(s.total_force_n());
+            }
+            if outcome_at.is_some_and(|t0| t - t0 >= g.after_outcome_s) {
+                break;
+            }
+        }
+        cosim.step(
+            &cmd,
+            &mut Tap {
+                next: sink,
+                view: &mut view,
+            },
+        )?;
+    }
+    let (outcome, reason) = match controller.outcome() {
+        Some(o) => (o, last_reason),
+        None => (
+            Outcome::Failed,
+            format!(
+                "run ended after {:.1} s in state {}",
+                cosim.world.time_s(),
+                controller.state()
+            ),
+        ),
+    };
+    let end_pos = object_pos(&cosim);
+    Ok(GraspReport {
+        outcome,
+        reason,
+        states,
+        max_cell_force_n: max_force,
+        time_to_hold_s: match (launch_s, hold_s) {
+            (Some(a), Some(b)) => Some(b - a),
+            _ => None,
+        },
+        object_displacement_m: match (start_pos, end_pos) {
+            (Some(a), Some(b)) => Some((b - a).norm()),
+            _ => None,
+        },
+        object: object_name,
+        damage_bound_n: g.damage_bound_n,
+        damage_ok: max_force <= g.damage_bound_n,
+        safe_path_rad: safe_path,
+        safe_min_speed_rad_s: safe_min,
+        sim_time_s: cosim.world.time_s(),
+        explore_time_s,
+        cells: ids.len(),
+        area_cells,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shipped machine file is exactly the Table 4 defaults of `GraspConfig::default()`.
+    #[test]
+    fn shipped_machine_file_is_table_4() {
+        let dir = crate::cmd::grasp::configs_dir();
+        let text = std::fs::read_to_string(dir.join("machine.toml")).unwrap();
+        let f: MachineFile = toml::from_str(&text).unwrap();
+        assert_eq!(f.machine, GraspConfig::default());
+        assert_eq!(f.key_poses.len(), 4);
+    }
+
+    #[test]
+    #[ignore]
+    fn show_pose() {
+        let robot = body::builtin::builtin("hrp2-upper").unwrap();
+        for spec in std::env::var("Q").unwrap().split(';') {
+            let r: Vec<f64> = spec.split(',').map(|x| x.parse().unwrap()).collect();
+            let mut q = vec![0.0; 14];
+            q[..7].copy_from_slice(&r);
+            let lp = robot.link_poses(&q);
+            let e = lp[4].translation.vector;
+            let w = lp[7].translation.vector;
+            let tip = lp[7] * nalgebra::Point3::new(0.0, 0.0, -0.16);
+            println!(
+                "{r:?}: elbow [{:.3} {:.3} {:.3}] wrist [{:.3} {:.3} {:.3}] tip [{:.3} {:.3} {:.3}]",
+                e.x, e.y, e.z, w.x, w.y, w.z, tip.x, tip.y, tip.z
+            );
+        }
+    }
+
+    #[test]
+    #[ignore]
+    fn print_default_machine() {
+        println!("{}", toml::to_string(&GraspConfig::default()).unwrap());
+    }
+}

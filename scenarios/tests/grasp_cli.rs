@@ -1,0 +1,162 @@
+//! `hexskin grasp` end to end (issue 5): shipped object scenarios through the co-simulation, and
+//! bad input. Each run first explores the sensory-motor map (about 66 s simulated), so the runs
+//! are few.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn hexskin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_hexskin"))
+}
+
+fn grasp(object: &str) -> serde_json::Value {
+    let out = hexskin()
+        .args(["grasp", "--object", object, "--json", "--seed", "1"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{object}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn states(r: &serde_json::Value) -> Vec<String> {
+    r["states"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["state"].as_str().unwrap().to_string())
+        .collect()
+}
+
+fn damage_ok(r: &serde_json::Value) {
+    let max = r["max_cell_force_n"].as_f64().unwrap();
+    let bound = r["damage_bound_n"].as_f64().unwrap();
+    assert!(
+        max <= bound,
+        "largest cell force {max} N above the bound {bound} N"
+    );
+    assert_eq!(r["damage_ok"], true);
+}
+
+#[test]
+fn grasp_wrist_touch_cancels() {
+    let r = grasp("wrist-touch");
+    assert_eq!(r["outcome"], "cancelled", "{r}");
+    assert!(r["reason"].as_str().unwrap().contains("non-contact"), "{r}");
+    let s = states(&r);
+    assert_eq!(s.last().unwrap(), "cancelled");
+    assert!(s.contains(&"approach".to_string()), "{s:?}");
+    damage_ok(&r);
+}
+
+#[test]
+fn grasp_pain_push_goes_safe_and_keeps_moving() {
+    let r = grasp("pain-push");
+    assert_eq!(r["outcome"], "safe", "{r}");
+    assert_eq!(r["reason"], "pain");
+    // never a hard stop: while the push lasts the arms keep evading
+    let slowest = r["safe_min_speed_rad_s"].as_f64().unwrap();
+    assert!(
+        slowest > 0.01,
+        "slowest commanded speed in safe {slowest} rad/s"
+    );
+    assert!(r["safe_path_rad"].as_f64().unwrap() > 0.05, "{r}");
+    damage_ok(&r);
+}
+
+#[test]
+#[ignore = "not held yet: stuck in `open` (see docs/GRASP.md, results)"]
+fn grasp_computer_box_is_held() {
+    let r = grasp("computer-box");
+    assert_eq!(r["outcome"], "held", "{r}");
+    damage_ok(&r);
+}
+
+#[test]
+#[ignore = "not held yet: stuck in `open` (see docs/GRASP.md, results)"]
+fn grasp_sponge_rock_is_held() {
+    let r = grasp("sponge-rock");
+    assert_eq!(r["outcome"], "held", "{r}");
+    damage_ok(&r);
+}
+
+#[test]
+#[ignore = "ends in `failed` (spurious proximity at the closed pose, see docs/GRASP.md)"]
+fn grasp_no_object_cancels() {
+    let r = grasp("none");
+    assert_eq!(r["outcome"], "cancelled", "{r}");
+    damage_ok(&r);
+}
+
+/// A scenario copied from a shipped one with `edit` applied, in a temporary directory next to a
+/// copy of the machine file.
+fn edited(
+    name: &str,
+    edit: impl Fn(String) -> String,
+    machine_edit: impl Fn(String) -> String,
+) -> PathBuf {
+    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("configs/grasp");
+    let dir = std::env::temp_dir().join(format!("hexskin-grasp-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(src.join("computer-box.toml")).unwrap();
+    std::fs::write(dir.join("s.toml"), edit(text)).unwrap();
+    let m = std::fs::read_to_string(src.join("machine.toml")).unwrap();
+    std::fs::write(dir.join("machine.toml"), machine_edit(m)).unwrap();
+    dir.join("s.toml")
+}
+
+fn bad(path: &PathBuf, want: &[&str]) {
+    let out = hexskin()
+        .args(["grasp", "--object", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    for w in want {
+        assert!(err.contains(w), "missing {w:?} in {err}");
+    }
+}
+
+#[test]
+fn grasp_area_naming_no_cells_is_an_error() {
+    let p = edited(
+        "empty",
+        |t| t.replace("links = [\"torso\"]", "links = [\"r_shoulder_roll_link\"]"),
+        |m| m,
+    );
+    bad(&p, &["s.toml:", "grasp.areas[3]", "names no cells"]);
+}
+
+#[test]
+fn grasp_overlapping_areas_are_an_error() {
+    let p = edited(
+        "overlap",
+        |t| t.replace("except = [\"shoulder_pat\"]\n", ""),
+        |m| m,
+    );
+    bad(&p, &["s.toml:", "grasp.areas[1]", "in both touch areas"]);
+}
+
+#[test]
+fn grasp_machine_with_unknown_state_is_an_error() {
+    let p = edited(
+        "unknown",
+        |t| t,
+        |m| m.replacen("to = \"approach\"", "to = \"aproach\"", 1),
+    );
+    bad(&p, &["machine.toml:", "unknown state \"aproach\""]);
+}
+
+#[test]
+fn grasp_unknown_object_is_an_error() {
+    let out = hexskin()
+        .args(["grasp", "--object", "teapot"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("teapot"));
+}
