@@ -468,6 +468,26 @@ impl Cell {
     }
 
     fn on_packet(&mut self, now_ns: u64, port: u8, wire: &Wire, trace: Trace) {
+        // Relayed kinds (the bulk of the traffic) go up without unpacking their bodies.
+        match Packet::check_relayed(wire) {
+            Ok(Some(_)) => {
+                let was_unknown = matches!(
+                    self.ports[port as usize],
+                    PortState::Unknown | PortState::Down
+                );
+                self.mark_active(port, false);
+                if was_unknown {
+                    self.on_port_discovered(now_ns, port);
+                }
+                self.route_up(now_ns, port, *wire, trace);
+                return;
+            }
+            Ok(None) => {}
+            Err(_) => {
+                self.stats.decode_errors += 1;
+                return;
+            }
+        }
         let pkt = match Packet::decode(wire) {
             Ok(p) => p,
             Err(_) => {

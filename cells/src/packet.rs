@@ -252,51 +252,73 @@ pub enum DecodeError {
 pub fn crc8(bytes: &[u8]) -> u8 {
     let mut crc = 0u8;
     for &b in bytes {
-        crc ^= b;
-        for _ in 0..8 {
+        crc = CRC8_TABLE[(crc ^ b) as usize];
+    }
+    crc
+}
+
+/// `CRC8_TABLE[x]` = the CRC-8 (0x07) register after shifting the byte `x` through it.
+const CRC8_TABLE: [u8; 256] = {
+    let mut t = [0u8; 256];
+    let mut i = 0;
+    while i < 256 {
+        let mut crc = i as u8;
+        let mut k = 0;
+        while k < 8 {
             crc = if crc & 0x80 != 0 {
                 (crc << 1) ^ 0x07
             } else {
                 crc << 1
             };
+            k += 1;
+        }
+        t[i] = crc;
+        i += 1;
+    }
+    t
+};
+
+/// Packs fields LSB first into up to 128 bits (the sample body uses 96 = 12 bytes).
+struct BitWriter {
+    acc: u128,
+    bit: u32,
+}
+
+impl BitWriter {
+    fn new() -> Self {
+        Self { acc: 0, bit: 0 }
+    }
+    fn put(&mut self, value: u32, bits: u32) {
+        let mask = (1u128 << bits) - 1;
+        self.acc |= (value as u128 & mask) << self.bit;
+        self.bit += bits;
+    }
+    /// The packed bits as little-endian bytes into `out` (at most 16).
+    fn write_to(&self, out: &mut [u8]) {
+        let bytes = self.acc.to_le_bytes();
+        out.copy_from_slice(&bytes[..out.len()]);
+    }
+}
+
+/// Reads fields LSB first from up to 16 little-endian bytes.
+struct BitReader {
+    acc: u128,
+}
+
+impl BitReader {
+    fn new(buf: &[u8]) -> Self {
+        let mut bytes = [0u8; 16];
+        bytes[..buf.len()].copy_from_slice(buf);
+        Self {
+            acc: u128::from_le_bytes(bytes),
         }
     }
-    crc
-}
-
-struct BitWriter<'a> {
-    buf: &'a mut [u8],
-    bit: usize,
-}
-
-impl BitWriter<'_> {
-    fn put(&mut self, value: u32, bits: usize) {
-        for i in 0..bits {
-            if value >> i & 1 == 1 {
-                self.buf[self.bit / 8] |= 1 << (self.bit % 8);
-            }
-            self.bit += 1;
-        }
-    }
-}
-
-struct BitReader<'a> {
-    buf: &'a [u8],
-    bit: usize,
-}
-
-impl BitReader<'_> {
-    fn get(&mut self, bits: usize) -> u32 {
-        let mut v = 0u32;
-        for i in 0..bits {
-            if self.buf[self.bit / 8] >> (self.bit % 8) & 1 == 1 {
-                v |= 1 << i;
-            }
-            self.bit += 1;
-        }
+    fn get(&mut self, bits: u32) -> u32 {
+        let v = (self.acc & ((1u128 << bits) - 1)) as u32;
+        self.acc >>= bits;
         v
     }
-    fn get_signed(&mut self, bits: usize) -> i16 {
+    fn get_signed(&mut self, bits: u32) -> i16 {
         let v = self.get(bits);
         let shift = 32 - bits;
         (((v << shift) as i32) >> shift) as i16
@@ -367,10 +389,7 @@ impl Packet {
             Body::Sample(s) => {
                 p[0..2].copy_from_slice(&s.ticks.to_le_bytes());
                 p[2] = s.fresh & 0x0F;
-                let mut bw = BitWriter {
-                    buf: &mut p[3..15],
-                    bit: 0,
-                };
+                let mut bw = BitWriter::new();
                 for f in s.force {
                     bw.put(f as u32 & 0xFFF, 12);
                 }
@@ -379,6 +398,7 @@ impl Packet {
                     bw.put(a as u16 as u32 & 0x3FF, 10);
                 }
                 bw.put(s.temperature as u16 as u32 & 0x3FFF, 14);
+                bw.write_to(&mut p[3..15]);
             }
             Body::Event {
                 modality,
@@ -413,6 +433,30 @@ impl Packet {
     }
 
     /// Decode 20 wire bytes; never panics.
+    /// For the kinds a cell only relays towards an interface (neighbour reports, samples,
+    /// events): `Ok(Some(kind))` when [`Packet::decode`] would accept the bytes — the same check
+    /// byte, kind and field tests, without building the body — `Ok(None)` for every other kind,
+    /// and decode's error otherwise. A relaying cell needs no more than this (its firmware reads
+    /// the header and the check byte; the host unpacks the body).
+    pub fn check_relayed(w: &Wire) -> Result<Option<Kind>, DecodeError> {
+        if crc8(&w[..19]) != w[19] {
+            return Err(DecodeError::Check);
+        }
+        let kind = Kind::from_u8(w[0]).ok_or(DecodeError::Kind(w[0]))?;
+        let p = &w[4..19];
+        let valid = match kind {
+            Kind::NeighborReport => p[10] & 0x7F <= 4,
+            Kind::Sample => p[2] & 0xF0 == 0,
+            Kind::Event => p[0] <= 1 && p[1] <= 4,
+            _ => return Ok(None),
+        };
+        if valid {
+            Ok(Some(kind))
+        } else {
+            Err(DecodeError::Field(kind))
+        }
+    }
+
     pub fn decode(w: &Wire) -> Result<Packet, DecodeError> {
         if crc8(&w[..19]) != w[19] {
             return Err(DecodeError::Check);
@@ -472,10 +516,7 @@ impl Packet {
                 if p[2] & 0xF0 != 0 {
                     return Err(DecodeError::Field(kind));
                 }
-                let mut br = BitReader {
-                    buf: &p[3..15],
-                    bit: 0,
-                };
+                let mut br = BitReader::new(&p[3..15]);
                 let force = [br.get(12) as u16, br.get(12) as u16, br.get(12) as u16];
                 let proximity = br.get(16) as u16;
                 let accel = [br.get_signed(10), br.get_signed(10), br.get_signed(10)];
@@ -635,6 +676,68 @@ mod tests {
             w[bit / 8] ^= 1 << (bit % 8);
             prop_assert!(Packet::decode(&w).is_err());
         }
+    }
+
+    proptest! {
+        /// The relay check agrees with a full decode on arbitrary bytes (half with a valid
+        /// check byte so the field tests are reached).
+        #[test]
+        fn relay_check_agrees_with_decode(mut w in any::<[u8; 20]>(), kind in prop::sample::select(vec![0x09u8, 0x10, 0x11, 0x01, 0x20, 0x42])) {
+            w[0] = kind;
+            if w[1] & 1 == 0 {
+                w[19] = crc8(&w[..19]);
+            }
+            let full = Packet::decode(&w);
+            match Packet::check_relayed(&w) {
+                Ok(Some(k)) => prop_assert_eq!(full.map(|p| p.kind()), Ok(k)),
+                Ok(None) => prop_assert!(!matches!(full.map(|p| p.kind()), Ok(Kind::NeighborReport | Kind::Sample | Kind::Event))),
+                Err(e) => prop_assert_eq!(full, Err(e)),
+            }
+        }
+    }
+
+    #[test]
+    fn crc8_matches_the_standard_check_value() {
+        // CRC-8 (poly 0x07, init 0, no reflection) of "123456789" is 0xF4.
+        assert_eq!(crc8(b"123456789"), 0xF4);
+        assert_eq!(crc8(&[]), 0);
+    }
+
+    #[test]
+    fn sample_fields_are_packed_lsb_first_in_the_documented_order() {
+        let s = SampleBody {
+            ticks: 0xBEEF,
+            fresh: 0b1010,
+            force: [0xABC, 0x123, 0xFFF],
+            proximity: 0x1234,
+            accel: [-1, 511, -512],
+            temperature: -8192,
+        };
+        let w = Packet::new(7, 9, Body::Sample(s)).encode();
+        // Reference: bit by bit, LSB first, force ×3 (12), proximity (16), accel ×3 (10), temp (14).
+        let fields: [(u32, u32); 8] = [
+            (0xABC, 12),
+            (0x123, 12),
+            (0xFFF, 12),
+            (0x1234, 16),
+            (0x3FF, 10),
+            (0x1FF, 10),
+            (0x200, 10),
+            (0x2000, 14),
+        ];
+        let mut want = [0u8; 12];
+        let mut bit = 0;
+        for (v, n) in fields {
+            for i in 0..n {
+                if v >> i & 1 == 1 {
+                    want[bit / 8] |= 1 << (bit % 8);
+                }
+                bit += 1;
+            }
+        }
+        assert_eq!(bit, 96);
+        assert_eq!(&w[7..19], &want);
+        assert_eq!(Packet::decode(&w).unwrap().body, Body::Sample(s));
     }
 
     #[test]
