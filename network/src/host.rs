@@ -353,7 +353,7 @@ impl Host {
                     self.outputs.push(HostOutput::Sample {
                         id: pkt.addr,
                         t_ns: now_ns,
-                        sample: s.into(),
+                        sample: s,
                     });
                 }
             }

@@ -7,6 +7,7 @@ pub mod actors;
 pub mod config;
 pub mod host;
 pub mod lattice;
+pub mod queue;
 pub mod report;
 pub mod sim;
 pub mod stats;

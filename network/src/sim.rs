@@ -6,8 +6,7 @@
 //! capacity are therefore measured, not assumed. Events at equal times are ordered by insertion, so
 //! the same seed and configuration always give the same run.
 
-use std::cmp::Ordering;
-use std::collections::{BinaryHeap, HashMap, VecDeque};
+use std::collections::{HashMap, VecDeque};
 
 use cells::packet::{Body, ID_NONE, Kind, Mode, Packet, Wire};
 use cells::scheduler::Trace;
@@ -17,6 +16,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::config::NetworkConfig;
 use crate::host::{Host, HostConfig, HostOutput};
+use crate::queue::EventQueue;
 use crate::stats::Histogram;
 use crate::stimulus::StimulusSource;
 use crate::topology::{Peer, PortAt, Topology};
@@ -45,30 +45,6 @@ enum Ev {
         port: u8,
     },
     InterfaceDown(u16),
-}
-
-#[derive(Clone)]
-struct Entry {
-    t: u64,
-    seq: u64,
-    ev: Ev,
-}
-
-impl PartialEq for Entry {
-    fn eq(&self, o: &Self) -> bool {
-        self.t == o.t && self.seq == o.seq
-    }
-}
-impl Eq for Entry {}
-impl PartialOrd for Entry {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
-impl Ord for Entry {
-    fn cmp(&self, o: &Self) -> Ordering {
-        (o.t, o.seq).cmp(&(self.t, self.seq))
-    }
 }
 
 /// Measurements of one run.
@@ -103,6 +79,8 @@ pub struct Measurements {
     pub recovery_ns: Vec<Option<u64>>,
     /// Per fault: cells whose way to the interface went through a failure.
     pub affected_cells: Vec<usize>,
+    /// Wake-ups served after a newer one replaced them (the queue's overhead, for profiling).
+    pub stale_wakes: u64,
 }
 
 /// The cells of a network: serial numbers, oscillator drift and sensor offsets drawn from `seed`,
@@ -160,10 +138,13 @@ pub struct Sim {
     pub cells: Vec<Cell>,
     pub host: Host,
     cfg: NetworkConfig,
-    queue: BinaryHeap<Entry>,
-    seq: u64,
+    queue: EventQueue<Ev>,
     now_ns: u64,
+    /// Per cell: when it next needs to run (u64::MAX: nothing requested).
     wake_at: Vec<u64>,
+    /// Per cell: the times of its `Wake` events in the queue (a handful at most), so that a
+    /// wake-up already queued is reused instead of scheduled again.
+    wakes_queued: Vec<Vec<u64>>,
     host_wake_at: u64,
     link_gen: Vec<[u32; 4]>,
     link_up: Vec<[bool; 4]>,
@@ -196,10 +177,10 @@ impl Sim {
             host: Host::new(host_cfg, k),
             cells,
             cfg: cfg.clone(),
-            queue: BinaryHeap::new(),
-            seq: 0,
+            queue: EventQueue::new(),
             now_ns: 0,
             wake_at: vec![u64::MAX; n],
+            wakes_queued: vec![Vec::new(); n],
             host_wake_at: u64::MAX,
             link_gen: vec![[0; 4]; n],
             link_up: vec![[true; 4]; n],
@@ -230,6 +211,10 @@ impl Sim {
     pub fn streaming_since(&self) -> Option<u64> {
         self.streaming_since
     }
+    /// Events scheduled and not yet served.
+    pub fn pending_events(&self) -> usize {
+        self.queue.len()
+    }
     pub fn events_processed(&self) -> u64 {
         self.events_processed
     }
@@ -247,12 +232,7 @@ impl Sim {
     }
 
     fn push(&mut self, t: u64, ev: Ev) {
-        self.seq += 1;
-        self.queue.push(Entry {
-            t,
-            seq: self.seq,
-            ev,
-        });
+        self.queue.push(t, ev);
     }
 
     /// Power everything up at t = 0.
@@ -273,9 +253,15 @@ impl Sim {
         };
         if let Some(t) = next {
             let t = t.max(self.now_ns);
-            if t < self.wake_at[c as usize] || self.wake_at[c as usize] < self.now_ns {
-                self.wake_at[c as usize] = t;
-                self.push(t, Ev::Wake(c));
+            let ci = c as usize;
+            if t < self.wake_at[ci] || self.wake_at[ci] < self.now_ns {
+                self.wake_at[ci] = t;
+                // A cell typically has its next sampling instant queued when a packet makes it
+                // wake earlier; once the packet is out it wants that instant again — reuse it.
+                if !self.wakes_queued[ci].contains(&t) {
+                    self.wakes_queued[ci].push(t);
+                    self.push(t, Ev::Wake(c));
+                }
             }
         }
     }
@@ -413,18 +399,20 @@ impl Sim {
 
     /// Process events until simulated time `until_ns` (inclusive) or until nothing is left.
     pub fn run_until(&mut self, until_ns: u64, src: &mut dyn StimulusSource) {
-        while let Some(top) = self.queue.peek() {
-            if top.t > until_ns {
-                break;
-            }
-            let Entry { t, ev, .. } = self.queue.pop().expect("peeked");
+        while let Some((t, ev)) = self.queue.pop_at_most(until_ns) {
             self.now_ns = t;
             self.events_processed += 1;
             match ev {
                 Ev::Wake(c) => {
+                    let q = &mut self.wakes_queued[c as usize];
+                    if let Some(i) = q.iter().position(|&w| w == t) {
+                        q.swap_remove(i);
+                    }
                     if self.wake_at[c as usize] == t {
                         self.wake_at[c as usize] = u64::MAX;
                         self.run_cell(c, src);
+                    } else {
+                        self.m.stale_wakes += 1;
                     }
                 }
                 Ev::ArriveCell {
@@ -504,7 +492,7 @@ impl Sim {
         }
         self.now_ns = self
             .now_ns
-            .max(until_ns.min(self.queue.peek().map_or(until_ns, |e| e.t)));
+            .max(until_ns.min(self.queue.peek_t().unwrap_or(until_ns)));
     }
 
     fn after_host(&mut self, was_started: Option<u64>) {
