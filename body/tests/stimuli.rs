@@ -680,3 +680,52 @@ fn a_lying_robot_at_rest_reads_gravity_along_its_new_frame() {
         s.accel_mps2
     );
 }
+
+#[test]
+fn cached_stimuli_equal_the_full_sweep_step_by_step() {
+    use body::physics::StimulusCache;
+    let human = HumanConfig {
+        name: "bob".into(),
+        pose: PoseConfig {
+            xyz_m: [0.42, 0.0, 0.0],
+            rpy_rad: [0.0, 0.0, std::f64::consts::PI],
+        },
+        height_m: 1.7,
+        stiffness_n_per_m: 2000.0,
+        friction: 0.6,
+        breathing_m: 0.004,
+        breathing_hz: 0.25,
+        sway_m: 0.002,
+        skin_temperature_c: 34.0,
+        path: vec![],
+    };
+    let config = WorldConfig {
+        humans: vec![human],
+        ..WorldConfig::default()
+    };
+    let mut world = hrp2_world(config, 5);
+    let mut cache = StimulusCache::new();
+    let mut out = Vec::new();
+    let mut seen_force = false;
+    for k in 0..120 {
+        let v = 3.0 * pattern(k as f64 * 0.001);
+        let mut cmd = [0.0; 14];
+        cmd[0] = v;
+        cmd[7] = -v;
+        world.step(0.001, &cmd).unwrap();
+        cache.invalidate();
+        world.cell_stimuli(&mut out);
+        // Ask in a scrambled order, some cells twice, some not at all.
+        for i in 0..out.len() {
+            let c = (i * 29 + k) % out.len();
+            if (c + k) % 3 == 0 {
+                continue;
+            }
+            let a = world.cached_stimulus(&mut cache, c);
+            assert_eq!(a, out[c], "step {k}, cell {c}");
+            assert_eq!(world.cached_stimulus(&mut cache, c), out[c]);
+            seen_force |= out[c].force_n.iter().sum::<f64>() > 0.0 || out[c].proximity_m.is_some();
+        }
+    }
+    assert!(seen_force, "the human is near some cells");
+}

@@ -5,10 +5,9 @@
 //! Sampling is sample-and-hold: a cell sampling at time t ∈ (tₖ₋₁, tₖ] sees the world as stepped to
 //! tₖ (the world step is 1 ms by default, so a sample is at most one step stale).
 
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use body::physics::World;
+use body::physics::{StimulusCache, World};
 use body::skin::{SkinConfig, SkinLayout};
 use body::{BodyError, Robot, WorldConfig};
 use cells::Stimulus;
@@ -111,15 +110,29 @@ pub fn skin_topology(skin: &SkinLayout) -> Result<Topology, network::ConfigError
     Topology::from_wiring(names, sites, &skin.neighbors(), &interfaces)
 }
 
-/// Cell stimuli of the current world step, as the firmware's sensors see them.
-struct Held<'a>(&'a [Stimulus]);
+/// Cell stimuli of the current world step, as the firmware's sensors see them, computed only for
+/// the cells that sample during the step (a cell at 250 Hz on a 1 kHz world samples every fourth
+/// step) and remembered for the rest of it.
+struct Held<'a> {
+    world: &'a World,
+    cache: &'a mut StimulusCache,
+}
 
 impl StimulusSource for Held<'_> {
     fn stimulus(&mut self, cell: u32, _now_ns: u64) -> Stimulus {
-        self.0
-            .get(cell as usize)
-            .copied()
-            .unwrap_or_else(Stimulus::at_rest)
+        if cell as usize >= self.world.skin().cell_count() {
+            return Stimulus::at_rest();
+        }
+        to_cell_stimulus(&self.world.cached_stimulus(self.cache, cell as usize))
+    }
+}
+
+fn to_cell_stimulus(b: &body::physics::CellStimulus) -> Stimulus {
+    Stimulus {
+        force_n: b.force_n,
+        proximity_signal: b.proximity_signal,
+        accel_mps2: [b.accel_mps2.x, b.accel_mps2.y, b.accel_mps2.z],
+        temperature_c: b.temperature_c,
     }
 }
 
@@ -151,15 +164,15 @@ pub struct CoSim {
     pub sim: Sim,
     pub robot: String,
     step_ns: u64,
-    stimuli: Vec<Stimulus>,
-    body_stimuli: Vec<body::physics::CellStimulus>,
+    cache: StimulusCache,
     outputs: Vec<HostOutput>,
     accel_range: AccelRange,
     next_world_state_ns: u64,
     world_state_period_ns: u64,
     topology_emitted_at: Option<u64>,
     pub received: Received,
-    per_cell: HashMap<u16, PerCell>,
+    /// Indexed by cell ID (grown on demand); `samples + events == 0` means "not heard from".
+    per_cell: Vec<PerCell>,
 }
 
 impl CoSim {
@@ -212,21 +225,19 @@ impl CoSim {
         sim.host.set_collect_outputs(true);
         sim.boot();
         let step_ns = (world.config().step_s * 1e9).round().max(1.0) as u64;
-        let n = world.skin().cell_count();
         Ok(CoSim {
+            cache: StimulusCache::new(),
             robot: world.robot().name.clone(),
             world,
             sim,
             step_ns,
-            stimuli: vec![Stimulus::at_rest(); n],
-            body_stimuli: Vec::with_capacity(n),
             outputs: Vec::new(),
             accel_range: AccelRange::G2,
             next_world_state_ns: 0,
             world_state_period_ns: (world_state_period_s * 1e9).round().max(1.0) as u64,
             topology_emitted_at: None,
             received: Received::default(),
-            per_cell: HashMap::new(),
+            per_cell: Vec::new(),
         })
     }
 
@@ -253,18 +264,15 @@ impl CoSim {
         self.world
             .step(dt, joint_velocity_cmd_rad_s)
             .map_err(|e| CliError::runtime(e.to_string()))?;
-        self.body_stimuli.clear();
-        self.world.cell_stimuli(&mut self.body_stimuli);
-        for (s, b) in self.stimuli.iter_mut().zip(&self.body_stimuli) {
-            *s = Stimulus {
-                force_n: b.force_n,
-                proximity_signal: b.proximity_signal,
-                accel_mps2: [b.accel_mps2.x, b.accel_mps2.y, b.accel_mps2.z],
-                temperature_c: b.temperature_c,
-            };
-        }
+        self.cache.invalidate();
         let t = self.time_ns();
-        self.sim.run_until(t, &mut Held(&self.stimuli));
+        self.sim.run_until(
+            t,
+            &mut Held {
+                world: &self.world,
+                cache: &mut self.cache,
+            },
+        );
         self.sim.host.drain_outputs_into(&mut self.outputs);
         let outputs = std::mem::take(&mut self.outputs);
         for o in &outputs {
@@ -304,10 +312,7 @@ impl CoSim {
                 self.received.samples += 1;
                 let force_n = sample.force.map(force_from_code);
                 let proximity = proximity_from_code(sample.proximity);
-                let pc = self.per_cell.entry(id).or_insert_with(|| PerCell {
-                    cell_id: id,
-                    ..Default::default()
-                });
+                let pc = self.per_cell_entry(id);
                 pc.samples += 1;
                 pc.max_force_n = pc.max_force_n.max(force_n.iter().sum());
                 pc.max_proximity = pc.max_proximity.max(proximity);
@@ -329,10 +334,7 @@ impl CoSim {
                 value,
             } => {
                 self.received.events += 1;
-                let pc = self.per_cell.entry(id).or_insert_with(|| PerCell {
-                    cell_id: id,
-                    ..Default::default()
-                });
+                let pc = self.per_cell_entry(id);
                 pc.events += 1;
                 let (name, levels, rho) = if modality == 0 {
                     self.received.force_events += 1;
@@ -380,6 +382,8 @@ impl CoSim {
         let w = &self.world;
         let robot = w.robot();
         let poses = w.link_poses();
+        let mut stimuli = Vec::with_capacity(w.skin().cell_count());
+        w.cell_stimuli(&mut stimuli);
         WorldState {
             t_ns,
             robot: robot.name.clone(),
@@ -389,12 +393,8 @@ impl CoSim {
             link_names: robot.links.iter().map(|l| l.name.clone()).collect(),
             link_poses: poses.iter().map(Pose::from_isometry).collect(),
             cell_poses: w.cell_poses().iter().map(Pose::from_isometry).collect(),
-            cell_force_n: self
-                .body_stimuli
-                .iter()
-                .map(|s| s.total_force_n())
-                .collect(),
-            cell_proximity_m: self.body_stimuli.iter().map(|s| s.proximity_m).collect(),
+            cell_force_n: stimuli.iter().map(|s| s.total_force_n()).collect(),
+            cell_proximity_m: stimuli.iter().map(|s| s.proximity_m).collect(),
             objects: object_states(w),
             contacts: w
                 .contacts()
@@ -412,11 +412,25 @@ impl CoSim {
         }
     }
 
-    /// Per-cell counters, sorted by cell ID.
+    fn per_cell_entry(&mut self, id: u16) -> &mut PerCell {
+        let i = id as usize;
+        if self.per_cell.len() <= i {
+            let from = self.per_cell.len();
+            self.per_cell.extend((from..=i).map(|k| PerCell {
+                cell_id: k as u16,
+                ..Default::default()
+            }));
+        }
+        &mut self.per_cell[i]
+    }
+
+    /// Per-cell counters of every cell heard from, sorted by cell ID.
     pub fn per_cell(&self) -> Vec<PerCell> {
-        let mut v: Vec<PerCell> = self.per_cell.values().cloned().collect();
-        v.sort_by_key(|p| p.cell_id);
-        v
+        self.per_cell
+            .iter()
+            .filter(|p| p.samples + p.events > 0)
+            .cloned()
+            .collect()
     }
 }
 

@@ -170,6 +170,26 @@ pub struct World {
     candidates: Vec<usize>,
 }
 
+/// Per-step memory of [`World::cached_stimulus`]: call [`StimulusCache::invalidate`] after every
+/// [`World::step`] (or any change of the world).
+#[derive(Debug, Clone, Default)]
+pub struct StimulusCache {
+    generation: u64,
+    cells: Vec<(u64, Option<CellStimulus>)>,
+    sets: Vec<(u64, Vec<usize>, Vec<usize>)>,
+    cell_set: Vec<usize>,
+}
+
+impl StimulusCache {
+    pub fn new() -> Self {
+        Self::default()
+    }
+    /// Forget everything computed so far (the world moved on).
+    pub fn invalidate(&mut self) {
+        self.generation += 1;
+    }
+}
+
 fn series(a: f64, b: f64) -> f64 {
     a * b / (a + b)
 }
@@ -841,6 +861,62 @@ impl World {
                 out[c] = self.stimulus_with(c, near.iter().map(|&i| &self.parts[i]).chain(own));
             }
         }
+    }
+
+    /// The stimulus of cell `c` now, through `cache`: the first cell of a cluster asked for after
+    /// a [`StimulusCache::invalidate`] culls the bodies near its cluster (as [`Self::cell_stimuli`]
+    /// does), later cells of the cluster reuse that list, and a cell asked twice reuses its
+    /// stimulus. Gives exactly what `cell_stimuli` gives for that cell. For drivers whose cells
+    /// sample less often than the world steps (force at 250 Hz on a 1 kHz world).
+    pub fn cached_stimulus(&self, cache: &mut StimulusCache, c: usize) -> CellStimulus {
+        if cache.cells.len() != self.cell_link.len() || cache.sets.len() != self.links.len() {
+            cache.cells = vec![(0, None); self.cell_link.len()];
+            cache.sets = vec![(0, Vec::new(), Vec::new()); self.links.len()];
+            cache.cell_set = vec![usize::MAX; self.cell_link.len()];
+            for (si, set) in self.links.iter().enumerate() {
+                for &cc in &set.cells {
+                    cache.cell_set[cc] = si;
+                }
+            }
+            cache.generation += 1;
+        }
+        let g = cache.generation;
+        if let (cg, Some(s)) = &cache.cells[c]
+            && *cg == g
+        {
+            return *s;
+        }
+        let si = cache.cell_set[c];
+        if si == usize::MAX {
+            let s = self.cell_stimulus(c);
+            cache.cells[c] = (g, Some(s));
+            return s;
+        }
+        let set = &self.links[si];
+        let entry = &mut cache.sets[si];
+        if entry.0 != g {
+            let centre = self.poses[set.link] * set.centre;
+            entry.0 = g;
+            entry.1.clear();
+            entry.1.extend(
+                (0..self.parts.len()).filter(|&i| {
+                    self.parts[i].may_reach(&centre, set.radius_m + PROXIMITY_RANGE_M)
+                }),
+            );
+            entry.2.clear();
+            entry.2.extend((0..self.self_parts.len()).filter(|&i| {
+                !self.blind(set.link, i)
+                    && self.self_parts[i].may_reach(&centre, set.radius_m + PROXIMITY_RANGE_M)
+            }));
+        }
+        let (near, near_self) = (&entry.1, &entry.2);
+        let own = near_self
+            .iter()
+            .filter(|i| !self.cell_blind_parts[c].contains(i))
+            .map(|&i| &self.self_parts[i]);
+        let s = self.stimulus_with(c, near.iter().map(|&i| &self.parts[i]).chain(own));
+        cache.cells[c] = (g, Some(s));
+        s
     }
 
     /// The stimulus of one cell now.

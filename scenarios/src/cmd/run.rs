@@ -152,6 +152,9 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             "selforg_transmissions": cosim.sim.m.selforg_transmissions,
             "e2e_latency_us": cosim.sim.m.e2e.percentiles(),
             "per_hop_worst_us": cosim.sim.m.per_hop.max_us(),
+            "sim_events": cosim.sim.events_processed(),
+            "sim_events_pending_at_end": cosim.sim.pending_events(),
+            "sim_stale_wakes": cosim.sim.m.stale_wakes,
         },
         "observations": {
             "packets": counter.packets, "samples": counter.samples, "events": counter.events,
