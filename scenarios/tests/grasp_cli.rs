@@ -135,10 +135,10 @@ fn grasp_area_naming_no_cells_is_an_error() {
 fn grasp_overlapping_areas_are_an_error() {
     let p = edited(
         "overlap",
-        |t| t.replace("except = [\"shoulder_pat\"]\n", ""),
+        |t| t.replace("links = [\"torso\"]", "links = [\"torso\", \"r_forearm\"]"),
         |m| m,
     );
-    bad(&p, &["s.toml:", "grasp.areas[1]", "in both touch areas"]);
+    bad(&p, &["s.toml:", "grasp.areas[3]", "in both touch areas"]);
 }
 
 #[test]
