@@ -13,6 +13,8 @@
 //! Because α_i = 0 whenever example i pushed a sensor that is not pushed now, the subset rule does
 //! not change the α·β answer: it only lets the interpreter skip those examples before computing
 //! their distances, which is the speed-up 003 §2.2 reports ([`Inference::evaluated`] counts the work).
+//! The examples are indexed by their set of pushed sensors, so the rule is checked once per
+//! distinct set and the examples of a non-matching set are never visited.
 
 use serde::{Deserialize, Serialize};
 
@@ -133,6 +135,33 @@ pub struct Inference {
     pub evaluated: usize,
 }
 
+/// The examples that pushed exactly one set of sensors (a bit mask, 64 sensors per word).
+#[derive(Debug, Clone, PartialEq)]
+struct PushedGroup {
+    mask: Vec<u64>,
+    examples: Vec<usize>,
+}
+
+fn index_example(groups: &mut Vec<PushedGroup>, pushed: &[usize], i: usize) {
+    let words = pushed.iter().max().map_or(1, |&m| m / 64 + 1);
+    let mut mask = vec![0u64; words];
+    for &s in pushed {
+        mask[s / 64] |= 1 << (s % 64);
+    }
+    // Trailing zero words do not matter: compare the shorter prefix and the rest must be zero.
+    let same = |g: &PushedGroup| {
+        let n = g.mask.len().max(mask.len());
+        (0..n).all(|w| g.mask.get(w).copied().unwrap_or(0) == mask.get(w).copied().unwrap_or(0))
+    };
+    match groups.iter_mut().find(|g| same(g)) {
+        Some(g) => g.examples.push(i),
+        None => groups.push(PushedGroup {
+            mask,
+            examples: vec![i],
+        }),
+    }
+}
+
 /// The k-NN touch interpreter with its example set.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TouchInterpreter {
@@ -141,6 +170,8 @@ pub struct TouchInterpreter {
     config: InterpreterConfig,
     examples: Vec<Example>,
     pushed: Vec<Vec<usize>>,
+    /// The subset rule's index: example indices (ascending) by their set of pushed sensors.
+    by_pushed: Vec<PushedGroup>,
     spread: Spread,
 }
 
@@ -153,6 +184,7 @@ impl TouchInterpreter {
             config,
             examples: Vec::new(),
             pushed: Vec::new(),
+            by_pushed: Vec::new(),
             spread: Spread::of(&[], n_sensors, n_joints),
         }
     }
@@ -170,6 +202,9 @@ impl TouchInterpreter {
         }
         let mut me = Self::new(n_sensors, n_joints, config);
         me.pushed = examples.iter().map(|e| e.touch.pushed()).collect();
+        for (i, p) in me.pushed.iter().enumerate() {
+            index_example(&mut me.by_pushed, p, i);
+        }
         me.examples = examples;
         me.spread = Spread::of(&me.examples, n_sensors, n_joints);
         Ok(me)
@@ -178,7 +213,9 @@ impl TouchInterpreter {
     /// Add one example online (003 §2.1: when the user corrects a guess) and update the spread.
     pub fn add_example(&mut self, example: Example) -> Result<(), TeachError> {
         example.check(self.n_sensors, self.n_joints)?;
-        self.pushed.push(example.touch.pushed());
+        let pushed = example.touch.pushed();
+        index_example(&mut self.by_pushed, &pushed, self.examples.len());
+        self.pushed.push(pushed);
         self.examples.push(example);
         self.spread = Spread::of(&self.examples, self.n_sensors, self.n_joints);
         Ok(())
@@ -239,9 +276,9 @@ impl TouchInterpreter {
         }
         context.check(self.n_joints)?;
         let now = touch.pushed();
-        let mut is_now = vec![false; self.n_sensors];
+        let mut now_mask = vec![0u64; self.n_sensors.div_ceil(64)];
         for &s in &now {
-            is_now[s] = true;
+            now_mask[s / 64] |= 1 << (s % 64);
         }
         let sp = &self.spread;
         // Σ over the pushed sensors of (T*[s]/σ_s)²; the part of d_i from sensors example i did
@@ -252,11 +289,8 @@ impl TouchInterpreter {
             .sum();
         let mut sum = vec![0.0; self.n_joints];
         let (mut norm, mut considered, mut evaluated) = (0.0, 0usize, 0usize);
-        for (ex, pushed) in self.examples.iter().zip(&self.pushed) {
-            let subset = pushed.iter().all(|&s| is_now[s]);
-            if self.config.subset_rule && !subset {
-                continue;
-            }
+        let mut visit = |i: usize| {
+            let (ex, pushed) = (&self.examples[i], &self.pushed[i]);
             evaluated += 1;
             let ctx_d2 = self.context_d2(context, &ex.context);
             let (weight, beta) = match self.config.weighting {
@@ -284,13 +318,27 @@ impl TouchInterpreter {
                 }
             };
             if weight == 0.0 {
-                continue;
+                return;
             }
             considered += 1;
             norm += beta;
             for (m, mi) in sum.iter_mut().zip(&ex.modification_rad) {
                 *m += weight * mi;
             }
+        };
+        if self.config.subset_rule {
+            // 003 eq. 2 once per distinct pushed set; the matching examples in their original
+            // order, so that the sum is the same as without the rule.
+            let mut matching: Vec<usize> = self
+                .by_pushed
+                .iter()
+                .filter(|g| g.mask.iter().zip(&now_mask).all(|(m, n)| m & !n == 0))
+                .flat_map(|g| g.examples.iter().copied())
+                .collect();
+            matching.sort_unstable();
+            matching.into_iter().for_each(&mut visit);
+        } else {
+            (0..self.examples.len()).for_each(&mut visit);
         }
         if self.config.normalization == Normalization::SumBeta && norm > 0.0 {
             for m in &mut sum {

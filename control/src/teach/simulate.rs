@@ -83,6 +83,44 @@ pub struct MdsPoint {
     pub y: f64,
 }
 
+/// The subset rule's work ratio for one teacher's example set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SubsetSpeedup {
+    pub name: String,
+    pub examples: usize,
+    /// Distinct sets of pushed sensors among the examples.
+    pub pushed_sets: usize,
+    pub speedup: f64,
+}
+
+/// Distance evaluations without / with the subset rule, every example a query against `examples`.
+fn work_ratio(
+    examples: &[Example],
+    n_sensors: usize,
+    dof: usize,
+) -> Result<f64, crate::teach::TeachError> {
+    let with_rule = TouchInterpreter::with_examples(
+        n_sensors,
+        dof,
+        InterpreterConfig::default(),
+        examples.to_vec(),
+    )?;
+    let without = with_rule.with_config(InterpreterConfig {
+        subset_rule: false,
+        ..InterpreterConfig::default()
+    });
+    let (mut work_with, mut work_without) = (0usize, 0usize);
+    for e in examples {
+        work_with += with_rule.infer(&e.touch, &e.context)?.evaluated;
+        work_without += without.infer(&e.touch, &e.context)?.evaluated;
+    }
+    Ok(if work_with == 0 {
+        1.0
+    } else {
+        work_without as f64 / work_with as f64
+    })
+}
+
 /// The simulation report (the `hexskin teach --simulate --json` object).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SimulationReport {
@@ -91,6 +129,8 @@ pub struct SimulationReport {
     /// Distance evaluations without the subset rule / with it, over all teachers' examples as
     /// both the example set and the queries (a work ratio; wall time is in `benches/teach.rs`).
     pub subset_speedup: f64,
+    /// The same ratio per teacher on its own examples (one user's mapping, as in 003 §2.2).
+    pub subset_speedup_by_teacher: Vec<SubsetSpeedup>,
     pub mds: Vec<MdsPoint>,
     /// Teacher names in matrix order and the mapping distances −log|corr| between them.
     pub mapping_distances: Vec<Vec<f64>>,
@@ -291,26 +331,21 @@ pub fn simulate(config: &SimulationConfig) -> Result<SimulationReport, TeachErro
         .iter()
         .flat_map(|i| i.examples().iter().cloned())
         .collect();
-    let with_rule = TouchInterpreter::with_examples(
-        n_sensors,
-        dof,
-        InterpreterConfig::default(),
-        pooled.clone(),
-    )?;
-    let without = with_rule.with_config(InterpreterConfig {
-        subset_rule: false,
-        ..InterpreterConfig::default()
-    });
-    let (mut work_with, mut work_without) = (0usize, 0usize);
-    for e in &pooled {
-        work_with += with_rule.infer(&e.touch, &e.context)?.evaluated;
-        work_without += without.infer(&e.touch, &e.context)?.evaluated;
-    }
-    let subset_speedup = if work_with == 0 {
-        1.0
-    } else {
-        work_without as f64 / work_with as f64
-    };
+    let subset_speedup = work_ratio(&pooled, n_sensors, dof)?;
+    let subset_speedup_by_teacher = reports
+        .iter()
+        .zip(&learned)
+        .map(|(r, i)| {
+            let sets: std::collections::BTreeSet<Vec<usize>> =
+                i.examples().iter().map(|e| e.touch.pushed()).collect();
+            Ok(SubsetSpeedup {
+                name: r.name.clone(),
+                examples: i.examples().len(),
+                pushed_sets: sets.len(),
+                speedup: work_ratio(i.examples(), n_sensors, dof)?,
+            })
+        })
+        .collect::<Result<Vec<_>, crate::teach::TeachError>>()?;
 
     // Mapping distances and MDS (003 Fig. 16): every teacher's mapping on the pooled inputs.
     let outputs: Vec<Vec<Vec<f64>>> = learned
@@ -340,6 +375,7 @@ pub fn simulate(config: &SimulationConfig) -> Result<SimulationReport, TeachErro
         teachers: reports,
         knn_vs_ridge: table,
         subset_speedup,
+        subset_speedup_by_teacher,
         mds: mds_points,
         mapping_distances,
     })

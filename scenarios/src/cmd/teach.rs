@@ -167,9 +167,16 @@ fn human_report(r: &SimulationReport) -> String {
     }
     let _ = writeln!(
         s,
-        "\nsubset rule: {:.1}x fewer distance evaluations",
+        "\nsubset rule: {:.1}x fewer distance evaluations (all teachers' examples pooled)",
         r.subset_speedup
     );
+    for t in &r.subset_speedup_by_teacher {
+        let _ = writeln!(
+            s,
+            "  {:<13} own {:>3} examples, {:>3} pushed sets: {:.1}x",
+            t.name, t.examples, t.pushed_sets, t.speedup
+        );
+    }
     let _ = writeln!(s, "MDS of the learned mappings:");
     for p in &r.mds {
         let _ = writeln!(s, "  {:<13} {:>7.3} {:>7.3}", p.name, p.x, p.y);
