@@ -90,6 +90,9 @@ fn decode_by_key(key: &str, enc: Encoding, bytes: &[u8]) -> Observation {
         bus::KeyKind::SkinTopology => Observation::Topology(bus::decode(bytes, enc).unwrap()),
         bus::KeyKind::ControlState => Observation::State(bus::decode(bytes, enc).unwrap()),
         bus::KeyKind::WorldState => Observation::World(bus::decode(bytes, enc).unwrap()),
+        bus::KeyKind::EstimatorContacts => Observation::Contacts(bus::decode(bytes, enc).unwrap()),
+        bus::KeyKind::TouchSymbols => Observation::Symbol(bus::decode(bytes, enc).unwrap()),
+        bus::KeyKind::Button(_) => Observation::Button(bus::decode(bytes, enc).unwrap()),
         other => panic!("unexpected key {key} ({other:?})"),
     }
 }
@@ -234,6 +237,9 @@ fn watch_prints_and_decodes_what_the_bus_publishes() {
             Observation::State(x) => serde_json::to_value(x).unwrap(),
             Observation::World(x) => serde_json::to_value(x).unwrap(),
             Observation::Packet(x) => serde_json::to_value(x).unwrap(),
+            Observation::Contacts(x) => serde_json::to_value(x).unwrap(),
+            Observation::Symbol(x) => serde_json::to_value(x).unwrap(),
+            Observation::Button(x) => serde_json::to_value(x).unwrap(),
         };
         assert_eq!(s["payload"], want, "{}", s["key"]);
     }
