@@ -41,6 +41,36 @@ fn two_contact_measurement(qd: &[f64]) -> estimator::intrinsic::Measurement {
         .unwrap()
 }
 
+/// Two contacts on the structure, link 1 and link 6 (five joints between them): the split of
+/// `Localizer::two_on_structure` runs every step (warm-started from the last one).
+fn two_on_structure_measurement() -> estimator::intrinsic::Measurement {
+    let robot = sara().unwrap();
+    let layout = SensorLayout::new(&robot, &FtSensorFrames::sara()).unwrap();
+    let config = SensorConfig {
+        offsets: SensorConfig::noiseless().offsets,
+        ..SensorConfig::default()
+    };
+    let mut sensors = IntrinsicSensors::new(layout, config, 1).unwrap();
+    let poses = robot.link_poses(&HOME_Q_RAD);
+    let contacts: Vec<PointForce> = [("sara/link1", 0.2, 7.0), ("sara/link6", 0.1, 5.0)]
+        .iter()
+        .map(|&(name, lift, force)| {
+            let li = robot.link_index(name).unwrap();
+            let centre = poses[li] * Point3::new(0.0, 0.0, 0.05);
+            let guess = centre + Vector3::new(0.0, 0.0, lift) + Vector3::new(0.3, 0.2, 0.0);
+            let p = estimator::intrinsic::skin::project_on_link(&robot, li, &poses[li], &guess);
+            PointForce {
+                link: li,
+                point_m: p.coords,
+                force_n: (centre - p).normalize() * force,
+            }
+        })
+        .collect();
+    sensors
+        .sample(0.0, &HOME_Q_RAD, &[0.0; 7], &[0.0; 7], &contacts)
+        .unwrap()
+}
+
 fn bench(c: &mut Criterion) {
     let robot = sara().unwrap();
     for (name, qd) in [
@@ -67,5 +97,25 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench);
+fn bench_two_on_structure(c: &mut Criterion) {
+    let robot = sara().unwrap();
+    let m = two_on_structure_measurement();
+    let mut touch = IntrinsicTouch::new(
+        &robot,
+        &FtSensorFrames::sara(),
+        IntrinsicConfig::default(),
+        8000.0,
+    )
+    .unwrap();
+    for _ in 0..2000 {
+        touch.step(&m);
+    }
+    let found = touch.step(&m);
+    eprintln!("two on the structure: {found:?}");
+    c.bench_function("intrinsic_step_7dof_two_on_structure_rest", |b| {
+        b.iter(|| black_box(touch.step(black_box(&m))))
+    });
+}
+
+criterion_group!(benches, bench, bench_two_on_structure);
 criterion_main!(benches);
