@@ -437,6 +437,29 @@ impl World {
     fn check_start_overlap(&self) -> Result<(), BodyError> {
         for b in &self.bodies {
             let bp = b.world_pose();
+            // Volumes: a body part whose centre lies inside a link's collision geometry, or a
+            // link geometry whose centre lies inside the body (a box swallowed by the torso
+            // touches none of its surface points).
+            for (li, link) in self.robot.links.iter().enumerate() {
+                for g in &link.collision {
+                    let Some(prim) = inflated(&g.shape, 0.0) else {
+                        continue;
+                    };
+                    let gw = self.poses[li] * g.origin;
+                    let mut depth: f64 = -b.signed_distance(&bp, &Point3::from(gw.translation.vector));
+                    for (pp, _) in &b.parts {
+                        let centre = Point3::from((bp * pp).translation.vector);
+                        depth = depth.max(-prim.signed_distance(&gw.inverse_transform_point(&centre)));
+                    }
+                    if depth > START_OVERLAP_TOLERANCE_M {
+                        return Err(BodyError::Overlap {
+                            object: b.name.clone(),
+                            link: link.name.clone(),
+                            depth_m: depth,
+                        });
+                    }
+                }
+            }
             for (si, set) in self.links.iter().enumerate() {
                 if !self.near(si, b, &bp, 0.0) {
                     continue;
