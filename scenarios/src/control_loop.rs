@@ -20,7 +20,13 @@ use control::grasp::{GraspConfig, GraspController, LevelEvent, Outcome};
 use control::reaction::CellReading;
 use control::trajectory::KeyPoses;
 use nalgebra::{Point3, Vector3};
-use selforg::{NamedPose, PatternConfig, SensoryMotorMap, SmmExplorer};
+use selforg::{
+    ActivityMatrix, ExplorerConfig, NamedPose, PatternConfig, SensoryMotorMap, SmmExplorer,
+    StructuralExplorer,
+};
+
+/// Reaction vectors shorter than this are cut when the map is decoupled (eq. 13).
+pub const SUPPRESSION_THRESHOLD: f64 = 0.2;
 use serde::{Deserialize, Serialize};
 
 use crate::cosim::CoSim;
@@ -535,6 +541,53 @@ pub fn explore_map(
         view: HostView::default(),
     };
     let mut cmd = vec![0.0; dof];
+    // 1. Structural exploration (001 §4.2, eq. 4): which DoF moves which cell. Standing; lying
+    //    as well when a DoF column stays empty (§4.2.1), the two matrices OR-ed.
+    let standing = cosim.world.robot().base_pose;
+    let mut activity: Option<ActivityMatrix> = None;
+    for lying in [false, true] {
+        if lying {
+            cosim
+                .world
+                .set_base_pose(crate::cmd::explore::lying_pose(&standing));
+        }
+        let mut s = StructuralExplorer::new(ExplorerConfig::default(), dof).map_err(bad)?;
+        let mut k = 0u64;
+        loop {
+            if k % 5 == 0 {
+                match s
+                    .poll_command(cosim.world.time_s(), cosim.world.q())
+                    .map_err(bad)?
+                {
+                    Some(v) => cmd = v.velocities_rad_s,
+                    None => break,
+                }
+            }
+            cosim.step(&cmd, &mut acc)?;
+            for (t, id, a) in acc.samples.drain(..) {
+                s.handle_sample(t as f64 * 1e-9, id, Vector3::from(a))
+                    .map_err(bad)?;
+            }
+            k += 1;
+        }
+        let r = s.finish().map_err(bad)?;
+        let again = !lying && r.needs_second_orientation();
+        activity = Some(match activity {
+            None => r.matrix,
+            Some(m) => m.or(&r.matrix).map_err(|e| {
+                CliError::runtime(format!("activity matrix: OR of the orientations: {e}"))
+            })?,
+        });
+        if !again {
+            break;
+        }
+    }
+    cosim.world.set_base_pose(standing);
+    let activity = activity.expect("one orientation explored");
+    cmd.iter_mut().for_each(|v| *v = 0.0);
+    cosim.step(&cmd, &mut acc)?;
+    acc.samples.clear();
+    // 2. The sensory-motor map over the key poses (eq. 5–12).
     let mut k = 0u64;
     let mut current: Option<String> = None;
     loop {
@@ -565,6 +618,14 @@ pub fn explore_map(
         k += 1;
     }
     let r = x.finish().map_err(bad)?;
+    // 3. Decoupling (eq. 13): W_p ∘ AM, reaction vectors shorter than the suppression threshold
+    //    cut, the others normalized. Without it every cell's row holds eq. 12's noise ratio
+    //    (about ±1/3 per DoF) for the DoFs that do not move it — the chest cells, on the static
+    //    torso, would drive every arm joint.
+    let map = r
+        .map
+        .decoupled(&activity, SUPPRESSION_THRESHOLD)
+        .map_err(|e| CliError::runtime(format!("sensory-motor map: {e}")))?;
     if let Some(name) = current.take() {
         let m = std::mem::take(&mut acc.view.minimum);
         acc.view.tile_baseline.insert(name, m);
@@ -579,7 +640,7 @@ pub fn explore_map(
         }
     }
     acc.view.baseline = all;
-    Ok((r.map, acc.view, cosim.world.time_s() - start))
+    Ok((map, acc.view, cosim.world.time_s() - start))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -943,5 +1004,64 @@ mod tests {
     #[ignore]
     fn print_default_machine() {
         println!("{}", toml::to_string(&GraspConfig::default()).unwrap());
+    }
+}
+
+#[cfg(test)]
+mod diag {
+    use super::*;
+
+    /// Ground-truth proximity of every cell in a key pose, scenario world vs the exploration world.
+    #[test]
+    #[ignore]
+    fn diag_proximity() {
+        let obj = std::env::var("OBJ").unwrap_or("computer-box".into());
+        let pose = std::env::var("POSE").unwrap_or("open".into());
+        let p = crate::cmd::grasp::scenario_path(&obj).unwrap();
+        let l = load_control(&p).unwrap();
+        let g = l.file.grasp.as_ref().unwrap();
+        let mut a = CoSim::from_scenario(&l.scenario(false), 1).unwrap();
+        let mut b = CoSim::from_scenario(&l.scenario(true), 1).unwrap();
+        let (poses, _) = load_machine(&l, g, a.world.robot().dof()).unwrap();
+        let q = poses.get(&pose).unwrap().to_vec();
+        a.world.set_joint_positions(&q).unwrap();
+        b.world.set_joint_positions(&q).unwrap();
+        let (mut sa, mut sb) = (Vec::new(), Vec::new());
+        a.world.cell_stimuli(&mut sa);
+        b.world.cell_stimuli(&mut sb);
+        let cells: Vec<_> = a.world.skin().cells().collect();
+        let links = &a.world.robot().links;
+        for (i, (x, y)) in sa.iter().zip(&sb).enumerate() {
+            if x.proximity_m.is_some() || y.proximity_m.is_some() {
+                println!(
+                    "cell {i:2} {:12} world {:?} ({:.3}) bare {:?} ({:.3})",
+                    links[cells[i].link].name,
+                    x.proximity_m.map(|v| (v * 1000.0).round() / 1000.0),
+                    x.proximity_signal,
+                    y.proximity_m.map(|v| (v * 1000.0).round() / 1000.0),
+                    y.proximity_signal
+                );
+            }
+        }
+        if std::env::var_os("MAP").is_some() {
+            let mut bare = CoSim::from_scenario(&l.scenario(true), 1).unwrap();
+            let (map, _, _) = explore_map(&mut bare, &poses, &mut NullSink).unwrap();
+            let ids = cell_ids(&bare);
+            for t in &map.tiles {
+                for (ci, c) in cells.iter().enumerate() {
+                    let row = map.row_of(ids[ci]).unwrap();
+                    let w = &t.weights[row];
+                    let n = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+                    println!(
+                        "{} cell {ci:2} {:12} |w| {n:.3} {:?}",
+                        t.name,
+                        links[c.link].name,
+                        w.iter()
+                            .map(|v| (v * 100.0).round() / 100.0)
+                            .collect::<Vec<_>>()
+                    );
+                }
+            }
+        }
     }
 }
