@@ -386,8 +386,11 @@ pub struct HostView {
     pub force_n: BTreeMap<u16, [f64; 3]>,
     /// Baseline (force ρ, proximity ρ) per cell, subtracted from the readings.
     pub baseline: BTreeMap<u16, (f64, f64)>,
-    /// Smallest raw (force ρ, proximity ρ) seen per cell (to learn a baseline).
+    /// Smallest raw (force ρ, proximity ρ) seen per cell while `learning` (to learn a baseline).
     pub minimum: BTreeMap<u16, (f64, f64)>,
+    /// Record `minimum`: only while the robot stands still in a key pose, not while it travels
+    /// between poses (the travel's readings belong to other poses) nor during the patterns.
+    pub learning: bool,
     /// Baselines per key pose (the cells see other parts of the robot differently in each), and
     /// the key pose they are taken from now (the nearest tile of the map).
     pub tile_baseline: BTreeMap<String, BTreeMap<u16, (f64, f64)>>,
@@ -402,9 +405,11 @@ impl HostView {
             .iter()
             .map(|&f| force_normalized(f))
             .fold(0.0, f64::max);
-        let m = self.minimum.entry(id).or_insert((force_raw, proximity));
-        m.0 = m.0.min(force_raw);
-        m.1 = m.1.min(proximity);
+        if self.learning {
+            let m = self.minimum.entry(id).or_insert((force_raw, proximity));
+            m.0 = m.0.min(force_raw);
+            m.1 = m.1.min(proximity);
+        }
         let (b_f, b_p) = self
             .tile
             .as_ref()
@@ -600,7 +605,12 @@ pub fn explore_map(
                 None => break,
             }
         }
-        let pose = x.progress().pose;
+        let progress = x.progress();
+        // the baseline of a pose: what the cells read while the robot stands still in it
+        // (the settle before the patterns; the patterns turn cells towards or away from the
+        // robot's own parts, their minimum would under-correct the pose itself)
+        acc.view.learning = progress.phase == selforg::Phase::PoseSettle;
+        let pose = progress.pose;
         if pose != current {
             if let Some(name) = current.take() {
                 acc.view
@@ -1023,7 +1033,10 @@ mod diag {
         let mut a = CoSim::from_scenario(&l.scenario(false), 1).unwrap();
         let mut b = CoSim::from_scenario(&l.scenario(true), 1).unwrap();
         let (poses, _) = load_machine(&l, g, a.world.robot().dof()).unwrap();
-        let q = poses.get(&pose).unwrap().to_vec();
+        let q = match poses.get(&pose) {
+            Ok(q) => q.to_vec(),
+            Err(_) => pose.split(',').map(|x| x.trim().parse().unwrap()).collect(),
+        };
         a.world.set_joint_positions(&q).unwrap();
         b.world.set_joint_positions(&q).unwrap();
         let (mut sa, mut sb) = (Vec::new(), Vec::new());
