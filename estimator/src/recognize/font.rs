@@ -252,18 +252,17 @@ mod tests {
 
     #[test]
     fn every_class_has_variants_of_finite_points_in_the_box() {
-        for c in 0..CLASSES.len() {
+        for (c, name) in CLASSES.iter().enumerate() {
             let vs = variants(c);
-            assert!(!vs.is_empty(), "class {}", CLASSES[c]);
+            assert!(!vs.is_empty(), "class {name}");
             for g in vs {
                 assert!(!g.is_empty());
                 for s in g {
-                    assert!(s.len() >= 2, "class {}", CLASSES[c]);
+                    assert!(s.len() >= 2, "class {name}");
                     for p in s {
                         assert!(
                             p.x > -0.1 && p.x < 1.1 && p.y > -0.1 && p.y < 1.1,
-                            "class {} point {p:?}",
-                            CLASSES[c]
+                            "class {name} point {p:?}"
                         );
                     }
                 }

@@ -28,6 +28,23 @@ pub struct Arch {
     pub group_layers: Vec<(usize, usize)>,
     /// Number of classes.
     pub classes: usize,
+    /// How the head becomes invariant (files without the field: [`Head::MaxFeature`]).
+    #[serde(default)]
+    pub head: Head,
+}
+
+/// The final projection over orientations (000: "a final projection that takes the best
+/// orientation"). Both are invariant to the rotations of the group.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Head {
+    /// Every feature takes its own best orientation, then one linear layer: relative orientations
+    /// between features are lost (an H turned by 22° has two "legs at 22°" like an A).
+    #[default]
+    MaxFeature,
+    /// The linear layer is applied at every orientation and every class takes its best one: the
+    /// evidence for a class comes from one consistent frame.
+    MaxLogit,
 }
 
 impl Arch {
@@ -40,6 +57,7 @@ impl Arch {
             lift_channels: 8,
             group_layers: vec![(12, 3), (16, 3), (24, 3)],
             classes,
+            head: Head::MaxLogit,
         }
     }
     /// An ordinary CNN with about as many parameters.
@@ -51,6 +69,7 @@ impl Arch {
             lift_channels: 12,
             group_layers: vec![(24, 3), (32, 3), (32, 3)],
             classes,
+            head: Head::MaxFeature,
         }
     }
 
@@ -271,9 +290,12 @@ fn max_pool(x: &[f32], maps: usize, s: usize, out: &mut Vec<f32>, arg: &mut Vec<
 pub struct Net {
     pub arch: Arch,
     pub params: Vec<f32>,
-    lift_taps: Vec<Vec<Vec<(usize, f32)>>>,
-    group_taps: Vec<Vec<Vec<Vec<(usize, f32)>>>>,
+    lift_taps: Vec<Taps>,
+    group_taps: Vec<Vec<Taps>>,
 }
+
+/// For each output tap of a rotated kernel, its source taps and weights.
+type Taps = Vec<Vec<(usize, f32)>>;
 
 /// The filters of a network turned to all N_θ orientations, laid out as the matrices the
 /// convolutions multiply with. Rotating costs as much as a sizeable part of a forward pass, so it
@@ -587,29 +609,45 @@ impl Net {
             .pooled
             .extend((0..n * c_in).map(|i| x[i * hw..(i + 1) * hw].iter().sum::<f32>() / hw as f32));
         let pooled = &cache.pooled;
-        cache.features.clear();
-        cache.features.resize(c_in, f32::NEG_INFINITY);
-        cache.best_theta.clear();
-        cache.best_theta.resize(c_in, 0);
-        let (feat, best) = (&mut cache.features, &mut cache.best_theta);
-        for r in 0..n {
-            for c in 0..c_in {
-                if pooled[r * c_in + c] > feat[c] {
-                    feat[c] = pooled[r * c_in + c];
-                    best[c] = r as u32;
-                }
-            }
-        }
         let (fw, _) = offs[2 + 2 * nl];
         let (fb, _) = offs[3 + 2 * nl];
-        (0..a.classes)
-            .map(|j| {
-                self.params[fb + j]
-                    + (0..c_in)
-                        .map(|c| self.params[fw + j * c_in + c] * feat[c])
-                        .sum::<f32>()
-            })
-            .collect()
+        let score = |j: usize, v: &[f32]| {
+            self.params[fb + j]
+                + (0..c_in)
+                    .map(|c| self.params[fw + j * c_in + c] * v[c])
+                    .sum::<f32>()
+        };
+        cache.best_theta.clear();
+        match a.head {
+            Head::MaxFeature => {
+                cache.features.clear();
+                cache.features.resize(c_in, f32::NEG_INFINITY);
+                cache.best_theta.resize(c_in, 0);
+                let (feat, best) = (&mut cache.features, &mut cache.best_theta);
+                for r in 0..n {
+                    for c in 0..c_in {
+                        if pooled[r * c_in + c] > feat[c] {
+                            feat[c] = pooled[r * c_in + c];
+                            best[c] = r as u32;
+                        }
+                    }
+                }
+                (0..a.classes).map(|j| score(j, feat)).collect()
+            }
+            Head::MaxLogit => (0..a.classes)
+                .map(|j| {
+                    let mut best = (f32::NEG_INFINITY, 0u32);
+                    for r in 0..n {
+                        let z = score(j, &pooled[r * c_in..][..c_in]);
+                        if z > best.0 {
+                            best = (z, r as u32);
+                        }
+                    }
+                    cache.best_theta.push(best.1);
+                    best.0
+                })
+                .collect(),
+        }
     }
 
     /// Backward pass: add ∂loss/∂params to `grad` given ∂loss/∂logits (rotates the filters and
@@ -638,12 +676,20 @@ impl Net {
         let c_last = a.group_layers[nl - 1].0;
         let (fw, _) = offs[2 + 2 * nl];
         let (fb, _) = offs[3 + 2 * nl];
-        let mut dfeat = vec![0f32; c_last];
+        // gradient w.r.t. the pooled features [θ][c]
+        let mut dpooled = vec![0f32; n * c_last];
         for (j, &g) in dlogits.iter().enumerate() {
             grad[fb + j] += g;
             for c in 0..c_last {
-                grad[fw + j * c_last + c] += g * cache.features[c];
-                dfeat[c] += g * self.params[fw + j * c_last + c];
+                let (r, v) = match a.head {
+                    Head::MaxFeature => (cache.best_theta[c] as usize, cache.features[c]),
+                    Head::MaxLogit => {
+                        let r = cache.best_theta[j] as usize;
+                        (r, cache.pooled[r * c_last + c])
+                    }
+                };
+                grad[fw + j * c_last + c] += g * v;
+                dpooled[r * c_last + c] += g * self.params[fw + j * c_last + c];
             }
         }
         // sizes per layer
@@ -654,10 +700,10 @@ impl Net {
         let mut dx = std::mem::take(&mut cache.dx);
         dx.clear();
         dx.resize(n * c_last * hw, 0.0);
-        for c in 0..c_last {
-            let r = cache.best_theta[c] as usize;
-            let g = dfeat[c] / hw as f32;
-            dx[(r * c_last + c) * hw..][..hw].fill(g);
+        for (i, &g) in dpooled.iter().enumerate() {
+            if g != 0.0 {
+                dx[i * hw..][..hw].fill(g / hw as f32);
+            }
         }
         let t = a.theta_support;
         let half = t / 2;
@@ -792,6 +838,11 @@ mod tests {
             lift_channels: 2,
             group_layers: [(3, 3), (2, 3), (2, 3)][..layers].to_vec(),
             classes: 3,
+            head: if layers == 3 {
+                Head::MaxLogit
+            } else {
+                Head::MaxFeature
+            },
         }
     }
 
@@ -852,6 +903,7 @@ mod tests {
             lift_channels: 2,
             group_layers: vec![(2, 3)],
             classes: 2,
+            head: Head::MaxFeature,
         };
         let net = Net::init(arch, &mut rng);
         let img = image(6);

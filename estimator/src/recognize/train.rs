@@ -305,6 +305,7 @@ mod tests {
             lift_channels: 3,
             group_layers: vec![(4, 3), (6, 3)],
             classes: 19,
+            head: crate::recognize::net::Head::MaxLogit,
         };
         let mut cfg = TrainConfig::new(arch);
         cfg.epochs = 3;

@@ -39,13 +39,56 @@ pub fn to_safetensors(
     for (k, v) in info {
         meta.insert((*k).to_string(), v.clone());
     }
-    safetensors::serialize(views, Some(meta)).map_err(|e| RecognizeError::Weights(e.to_string()))
+    let bytes = safetensors::serialize(views, Some(meta))
+        .map_err(|e| RecognizeError::Weights(e.to_string()))?;
+    canonical_header(&bytes)
 }
 
+/// The same file with its JSON header's keys sorted: `safetensors` writes the metadata from a
+/// `HashMap`, whose order changes from run to run, so the same network would give different
+/// bytes. The tensor data and its offsets (relative to the end of the header) are untouched; the
+/// header is padded with spaces to a multiple of 8 bytes as `safetensors` does.
+fn canonical_header(bytes: &[u8]) -> Result<Vec<u8>, RecognizeError> {
+    let bad = |m: &str| RecognizeError::Weights(format!("serialized file: {m}"));
+    let len_bytes: [u8; 8] = bytes
+        .get(..8)
+        .and_then(|b| b.try_into().ok())
+        .ok_or_else(|| bad("too short"))?;
+    let n = usize::try_from(u64::from_le_bytes(len_bytes)).map_err(|_| bad("header too long"))?;
+    let header = bytes
+        .get(8..8 + n)
+        .ok_or_else(|| bad("header past the end"))?;
+    let value: serde_json::Value =
+        serde_json::from_slice(header).map_err(|e| bad(&e.to_string()))?;
+    fn sorted(v: serde_json::Value) -> serde_json::Value {
+        match v {
+            serde_json::Value::Object(m) => {
+                let b: std::collections::BTreeMap<String, serde_json::Value> =
+                    m.into_iter().map(|(k, v)| (k, sorted(v))).collect();
+                serde_json::Value::Object(b.into_iter().collect())
+            }
+            serde_json::Value::Array(a) => {
+                serde_json::Value::Array(a.into_iter().map(sorted).collect())
+            }
+            other => other,
+        }
+    }
+    let mut text = serde_json::to_string(&sorted(value)).map_err(|e| bad(&e.to_string()))?;
+    while text.len() % 8 != 0 {
+        text.push(' ');
+    }
+    let mut out = Vec::with_capacity(8 + text.len() + bytes.len() - 8 - n);
+    out.extend_from_slice(&(text.len() as u64).to_le_bytes());
+    out.extend_from_slice(text.as_bytes());
+    out.extend_from_slice(&bytes[8 + n..]);
+    Ok(out)
+}
+
+/// A loaded network with its class names and metadata.
+pub type Loaded = (Net, Vec<String>, HashMap<String, String>);
+
 /// Load a network; returns it with its class names and metadata.
-pub fn from_safetensors(
-    bytes: &[u8],
-) -> Result<(Net, Vec<String>, HashMap<String, String>), RecognizeError> {
+pub fn from_safetensors(bytes: &[u8]) -> Result<Loaded, RecognizeError> {
     let bad = |m: String| RecognizeError::Weights(m);
     let st =
         SafeTensors::deserialize(bytes).map_err(|e| bad(format!("not a safetensors file: {e}")))?;
@@ -111,5 +154,19 @@ mod tests {
         assert_eq!(classes, ["a", "b", "c"]);
         assert_eq!(meta.get("seed").map(String::as_str), Some("3"));
         assert!(from_safetensors(b"not a file").is_err());
+        // the same network gives the same bytes (the metadata comes from a HashMap, whose order
+        // differs between instances)
+        let info: Vec<(&str, String)> = ["seed", "epochs", "trained_by", "mnist_digits", "x", "y"]
+            .iter()
+            .map(|k| (*k, k.to_uppercase()))
+            .collect();
+        let first = to_safetensors(&net, &["a", "b", "c"], &info).unwrap();
+        for _ in 0..8 {
+            assert_eq!(
+                to_safetensors(&net, &["a", "b", "c"], &info).unwrap(),
+                first
+            );
+        }
+        assert_eq!(from_safetensors(&first).unwrap().0.params, net.params);
     }
 }

@@ -336,7 +336,7 @@ fn knn_graph(pts: &[Point3<f64>], k: usize) -> Vec<Vec<(usize, f64)>> {
         }
     }
     for a in &mut adj {
-        a.sort_by(|x, y| x.0.cmp(&y.0));
+        a.sort_by_key(|x| x.0);
         a.dedup_by(|x, y| x.0 == y.0);
     }
     adj
@@ -393,7 +393,7 @@ fn classical_mds(d2: &DMatrix<f64>, pts: &[Point3<f64>]) -> Result<Vec<Vector2<f
     let mut out = vec![Vector2::zeros(); n];
     for (axis, &e) in order.iter().take(2).enumerate() {
         let lambda = eig.eigenvalues[e];
-        if !(lambda > 0.0) {
+        if lambda.is_nan() || lambda <= 0.0 {
             return Err(TouchError::Unfold(
                 "the points span less than two dimensions".into(),
             ));
@@ -416,7 +416,7 @@ fn orthonormalize(v: &mut DMatrix<f64>) -> Result<(), TouchError> {
             col -= pc * d;
         }
         let norm = v.column(c).norm();
-        if !(norm > 1e-300) {
+        if norm.is_nan() || norm <= 1e-300 {
             // a degenerate start (e.g. a planar, axis-aligned patch): fill deterministically
             let n = v.nrows();
             for i in 0..n {
@@ -429,7 +429,7 @@ fn orthonormalize(v: &mut DMatrix<f64>) -> Result<(), TouchError> {
                 col -= pc * d;
             }
             let norm = v.column(c).norm();
-            if !(norm > 1e-300) {
+            if norm.is_nan() || norm <= 1e-300 {
                 return Err(TouchError::Unfold("degenerate point set".into()));
             }
             v.column_mut(c).scale_mut(1.0 / norm);

@@ -60,10 +60,23 @@ pub struct Args {
     /// Compare Isomap with plane projection on N noise-free symbols per part.
     #[arg(long)]
     pub distortion: Option<usize>,
-    /// Write random symbols on the `sara` arm and read them end to end (needs the intrinsic-touch
-    /// simulation, not wired yet).
+    /// Write random symbols on the `sara` arm and read them end to end through the intrinsic
+    /// sense of touch (joint torques + F/T → momentum observer → localization → touch
+    /// trajectory → recognition); prints truth and reading per symbol.
     #[arg(long)]
     pub demo: bool,
+    /// With --demo: how many symbols to write.
+    #[arg(long, default_value_t = 6)]
+    pub symbols: usize,
+    /// With --demo: key poses (e.g. `scenarios/configs/keypose_digits.toml`); digits only are
+    /// written, and after each one the arm moves to the key pose named by the digit it read.
+    #[arg(long)]
+    pub keyposes: Option<PathBuf>,
+    /// With --demo: record the recognized symbols (`/touch/symbols`) to an MCAP file.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    #[command(flatten)]
+    pub bus: crate::bus::BusArgs,
 }
 
 fn recognizer(args: &Args) -> Result<Recognizer, CliError> {
@@ -106,9 +119,7 @@ pub fn load_touch(path: &Path) -> Result<TouchFile, CliError> {
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     if args.demo {
-        return Err(CliError::runtime(
-            "--demo needs the intrinsic-touch simulation of the sara arm, which is not wired into recognition yet",
-        ));
+        return demo::run(args, common);
     }
     if args.evaluate.is_some() || args.distortion.is_some() {
         return evaluate(args, common);
@@ -236,4 +247,513 @@ fn confusion_text(labels: &[String], m: &[Vec<u32>]) -> String {
         s.push('\n');
     }
     s
+}
+
+/// `--demo`: symbols written on the simulated `sara` arm, sensed intrinsically and read.
+pub mod demo {
+    use std::collections::BTreeMap;
+    use std::path::Path;
+
+    use body::Robot;
+    use body::builtin::sara::{FtSensorFrames, HOME_Q_RAD, sara};
+    use body::dynamics::PointForce;
+    use body::robot::Shape;
+    use control::trajectory::{KeyPoses, MoveSpec, TrajectoryEvent, TrajectoryGenerator};
+    use estimator::intrinsic::{
+        ContactEstimate, ContactRegion, IntrinsicConfig, IntrinsicSensors, IntrinsicTouch,
+        SensorConfig, SensorLayout,
+    };
+    use estimator::recognize::synth::{Part, TouchNoise, Variation, design, touch_trajectory};
+    use estimator::recognize::{Charset, font};
+    use estimator::touch::{NoBuiltinLinks, SurfaceMesh, TouchFile, TouchSample};
+    use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector2, Vector3};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+    use serde::{Deserialize, Serialize};
+    use serde_json::json;
+
+    use super::Args;
+    use crate::cmd::run::Fanout;
+    use crate::observe::{LabelScore, Observation, ObservationSink, RecognizedSymbol};
+    use crate::{CliError, Common, Output, config};
+
+    /// The links written on: the three middle capsules of the arm (radius 65, 65 and 55 mm).
+    pub const LINKS: [&str; 3] = ["sara/link3", "sara/link4", "sara/link5"];
+    /// The intrinsic sensors are tared over this window while nothing touches the arm.
+    const TARE_S: [f64; 2] = [0.1, 0.3];
+    /// Writing starts after the tare.
+    const FIRST_SYMBOL_S: f64 = 0.4;
+    /// Quiet time after a symbol (longer than the recognizer's 0.8 s end-of-symbol pause).
+    const PAUSE_S: f64 = 1.0;
+    /// The touch file keeps one sample per this many seconds (as the contact tracker does).
+    const SAMPLE_PERIOD_S: f64 = 0.001;
+    /// A move to a key pose gives up after this long.
+    const MOVE_TIMEOUT_S: f64 = 15.0;
+
+    /// The key-pose file: joint-space targets named by the digit that sends the arm there.
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct KeyPoseFile {
+        /// Peak joint speed of a move (rad/s).
+        pub omega_max_rad_s: f64,
+        /// A move has arrived when every joint is this close (rad).
+        pub accuracy_rad: f64,
+        /// Pose per label (`"0"` … `"8"`), one value per joint of `sara` (rad).
+        pub poses: BTreeMap<String, Vec<f64>>,
+    }
+
+    /// One written symbol and what was read.
+    #[derive(Debug, Clone, PartialEq, Serialize)]
+    pub struct DemoSymbol {
+        pub truth: String,
+        /// `None` when the pipeline refused the trajectory (`error` says why).
+        pub read: Option<String>,
+        pub confidence: f64,
+        pub top3: Vec<LabelScore>,
+        pub error: Option<String>,
+        pub link: String,
+        pub rotation_deg: f64,
+        pub height_mm: f64,
+        /// When writing started and the symbol was read (simulated time).
+        pub t_start_s: f64,
+        pub t_read_s: f64,
+        /// Samples in the touch trajectory built from the intrinsic contact estimates, and how
+        /// many of them carried a contact estimate.
+        pub samples: usize,
+        pub estimated: usize,
+        /// Mean distance of the estimated contact points from the true ones (mm).
+        pub loc_err_mm: Option<f64>,
+        /// With key poses: the pose the arm moved to after reading, and whether it arrived.
+        pub moved_to: Option<String>,
+        pub arrived: Option<bool>,
+    }
+
+    fn rt(e: impl std::fmt::Display) -> CliError {
+        CliError::runtime(e.to_string())
+    }
+
+    /// The simulated arm with its intrinsic sensors and estimator, stepped at the sensor rate.
+    struct Sim {
+        sensors: IntrinsicSensors,
+        intrinsic: IntrinsicTouch,
+        q: Vec<f64>,
+        qd: Vec<f64>,
+        qdd: Vec<f64>,
+        k: u64,
+        dt: f64,
+    }
+
+    impl Sim {
+        fn t(&self) -> f64 {
+            self.k as f64 * self.dt
+        }
+
+        fn step(&mut self, contacts: &[PointForce]) -> Result<Vec<ContactEstimate>, CliError> {
+            let t = self.t();
+            if (t - TARE_S[0]).abs() < 0.5 * self.dt {
+                self.intrinsic.observer.begin_tare();
+            }
+            if (t - TARE_S[1]).abs() < 0.5 * self.dt {
+                self.intrinsic.observer.end_tare();
+            }
+            let m = self
+                .sensors
+                .sample(t, &self.q, &self.qd, &self.qdd, contacts)
+                .map_err(rt)?;
+            let est = self.intrinsic.step(&m);
+            self.k += 1;
+            Ok(est)
+        }
+
+        /// Stand still (no contact) for `seconds`.
+        fn rest(&mut self, seconds: f64) -> Result<(), CliError> {
+            self.qd.iter_mut().for_each(|v| *v = 0.0);
+            self.qdd.iter_mut().for_each(|v| *v = 0.0);
+            let end = self.t() + seconds;
+            while self.t() < end {
+                self.step(&[])?;
+            }
+            Ok(())
+        }
+
+        /// Move to a key pose with the trajectory generator (joint velocities integrated at the
+        /// sensor rate); true when the pose was reached.
+        fn move_to(
+            &mut self,
+            traj: &mut TrajectoryGenerator,
+            spec: MoveSpec,
+        ) -> Result<bool, CliError> {
+            traj.start(spec).map_err(rt)?;
+            let end = self.t() + MOVE_TIMEOUT_S;
+            let mut reached = false;
+            while self.t() < end && !reached {
+                let st = traj.step(&self.q).map_err(rt)?;
+                reached = matches!(st.event, Some(TrajectoryEvent::Reached { .. }));
+                for i in 0..self.q.len() {
+                    let w = st.omega_rad_s[i];
+                    self.qdd[i] = (w - self.qd[i]) / self.dt;
+                    self.qd[i] = w;
+                    self.q[i] += w * self.dt;
+                }
+                self.step(&[])?;
+            }
+            traj.cancel();
+            Ok(reached)
+        }
+    }
+
+    /// Where a flat symbol coordinate lands on a link: the link's capsule, its cylinder part
+    /// unrolled (u around, v along the axis), turned to azimuth `azimuth` and centred on the
+    /// capsule's middle. Returns the frame (link → geometry → azimuth) and the radius.
+    fn writing_frame(
+        robot: &Robot,
+        li: usize,
+        azimuth: f64,
+    ) -> Result<(Isometry3<f64>, f64), CliError> {
+        let g = robot.links[li]
+            .collision
+            .first()
+            .ok_or_else(|| rt(format!("{} has no surface", robot.links[li].name)))?;
+        let radius = match g.shape {
+            Shape::Capsule { radius_m, .. } | Shape::Cylinder { radius_m, .. } => radius_m,
+            _ => return Err(rt(format!("{} is not a cylinder", robot.links[li].name))),
+        };
+        let turn = Isometry3::from_parts(
+            Translation3::identity(),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), azimuth),
+        );
+        Ok((g.origin * turn, radius))
+    }
+
+    fn sink_observe(
+        sink: &mut Option<&mut dyn ObservationSink>,
+        o: &Observation,
+    ) -> Result<(), CliError> {
+        match sink {
+            Some(s) => s.observe(o),
+            None => Ok(()),
+        }
+    }
+
+    pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
+        let mut recorder = match &args.record {
+            Some(path) => Some(crate::record::McapRecorder::create(
+                path,
+                crate::record::RecordOptions::default(),
+            )?),
+            None => None,
+        };
+        let mut bus = args.bus.open_for("sara")?;
+        let mut sinks: Vec<&mut dyn ObservationSink> = Vec::new();
+        if let Some(r) = recorder.as_mut() {
+            sinks.push(r);
+        }
+        if let Some(b) = bus.as_mut() {
+            sinks.push(b);
+        }
+        if sinks.is_empty() {
+            return run_with_sink(args, common, None);
+        }
+        let mut fan = Fanout(sinks);
+        let out = run_with_sink(args, common, Some(&mut fan))?;
+        fan.finish()?;
+        Ok(out)
+    }
+
+    fn load_keyposes(path: &Path, dof: usize) -> Result<(KeyPoses, f64, f64), CliError> {
+        let f: KeyPoseFile = config::load_toml(path)?;
+        let poses = KeyPoses::new(dof, f.poses)
+            .map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
+        for (what, v) in [
+            ("omega_max_rad_s", f.omega_max_rad_s),
+            ("accuracy_rad", f.accuracy_rad),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(CliError::input(format!(
+                    "{}: {what} must be a positive number, not {v}",
+                    path.display()
+                )));
+            }
+        }
+        Ok((poses, f.omega_max_rad_s, f.accuracy_rad))
+    }
+
+    /// [`run`] with the recognized symbols going to `sink`.
+    pub fn run_with_sink(
+        args: &Args,
+        common: &Common,
+        mut sink: Option<&mut dyn ObservationSink>,
+    ) -> Result<Output, CliError> {
+        let robot = sara().map_err(rt)?;
+        let frames = FtSensorFrames::sara();
+        let keyposes = match &args.keyposes {
+            Some(p) => Some(load_keyposes(p, robot.dof())?),
+            None => None,
+        };
+        let rec = super::recognizer(args)?;
+        let charset: Charset = args.charset.into();
+        // the classes to write: digits only with key poses, else those of --charset
+        let classes: Vec<usize> = (0..font::CLASSES.len())
+            .filter(|&c| {
+                if keyposes.is_some() {
+                    Charset::Digits.allows(c)
+                } else {
+                    charset.allows(c)
+                }
+            })
+            .collect();
+        let sensor_cfg = SensorConfig::default();
+        let layout = SensorLayout::new(&robot, &frames).map_err(rt)?;
+        let mut sim = Sim {
+            sensors: IntrinsicSensors::new(layout, sensor_cfg.clone(), common.seed).map_err(rt)?,
+            intrinsic: IntrinsicTouch::new(
+                &robot,
+                &frames,
+                IntrinsicConfig::default(),
+                sensor_cfg.rate_hz,
+            )
+            .map_err(rt)?,
+            q: HOME_Q_RAD.to_vec(),
+            qd: vec![0.0; robot.dof()],
+            qdd: vec![0.0; robot.dof()],
+            k: 0,
+            dt: sensor_cfg.dt_s(),
+        };
+        let mut traj = keyposes
+            .as_ref()
+            .map(|(p, _, _)| TrajectoryGenerator::new(p.clone()));
+        let mut rng = ChaCha8Rng::seed_from_u64(common.seed ^ 0xde30_5a7a);
+        // the touch of the writer: no sensor noise in the path itself (the noise is in the
+        // intrinsic sensors), sampled at the sensor rate
+        let noise = TouchNoise {
+            rate_hz: sensor_cfg.rate_hz,
+            localization_m: 0.0,
+            bias_m: 0.0,
+            force_n: 0.0,
+            ..TouchNoise::default()
+        };
+        let var = Variation {
+            height_m: (0.04, 0.06),
+            ..Variation::default()
+        };
+        let thin = ((SAMPLE_PERIOD_S / sim.dt).round() as u64).max(1);
+        sim.rest(FIRST_SYMBOL_S)?;
+        let mut out = Vec::new();
+        for _ in 0..args.symbols {
+            let class = classes[rng.random_range(0..classes.len())];
+            let link = LINKS[rng.random_range(0..LINKS.len())];
+            let li = robot
+                .link_index(link)
+                .ok_or_else(|| rt(format!("sara has no {link}")))?;
+            let azimuth = rng.random_range(0.0..std::f64::consts::TAU);
+            let rotation = rng.random_range(0.0..std::f64::consts::TAU);
+            let (frame, radius) = writing_frame(&robot, li, azimuth)?;
+            let part = Part::Cylinder { radius_m: radius };
+            let d = design(class, &var, &mut rng);
+            let path = touch_trajectory(&d, part, rotation, &noise, &mut rng);
+            // the writer's finger: the path on the link (it moves with the link), pushing along
+            // the inward normal with the path's force
+            let poses = robot.link_poses(&sim.q);
+            let to_world = poses[li] * frame;
+            let t_start = sim.t();
+            let (mut samples, mut estimated, mut err_sum) = (Vec::new(), 0usize, 0.0);
+            let mut last_p = [0.0; 3];
+            for (sample, q) in path.file.samples.iter().zip(&path.intended) {
+                let (p, n) = part.map(*q);
+                let mag = Vector3::from(sample.f).norm();
+                let pw = to_world * p;
+                let nw = to_world.rotation * n;
+                let contact = PointForce {
+                    link: li,
+                    point_m: pw.coords,
+                    force_n: -nw * mag,
+                };
+                let thinned = sim.k % thin == 0;
+                let t = sim.t();
+                let est = sim.step(if mag > 0.0 {
+                    std::slice::from_ref(&contact)
+                } else {
+                    &[]
+                })?;
+                if !thinned {
+                    continue;
+                }
+                // the intrinsic estimate on the structure becomes a touch sample; no estimate,
+                // no force (the pen is up)
+                match est.iter().find(|e| e.region == ContactRegion::Structure) {
+                    Some(e) => {
+                        last_p = [e.point_m.x, e.point_m.y, e.point_m.z];
+                        samples.push(TouchSample {
+                            t,
+                            p: last_p,
+                            f: [e.force_n.x, e.force_n.y, e.force_n.z],
+                        });
+                        estimated += 1;
+                        err_sum += (e.point_m - pw.coords).norm();
+                    }
+                    None => samples.push(TouchSample {
+                        t,
+                        p: last_p,
+                        f: [0.0; 3],
+                    }),
+                }
+            }
+            // samples before the first estimate have no position yet: drop them
+            let first = samples
+                .iter()
+                .position(|s| s.f != [0.0; 3])
+                .unwrap_or(samples.len());
+            samples.drain(..first);
+            // the quiet pause ends the symbol; the robot knows its own link surface
+            let end = sim.t() + PAUSE_S;
+            while sim.t() < end {
+                let t = sim.t();
+                let thinned = sim.k % thin == 0;
+                let est = sim.step(&[])?;
+                if thinned && !samples.is_empty() && t < end - PAUSE_S + 0.05 {
+                    let f = est
+                        .iter()
+                        .find(|e| e.region == ContactRegion::Structure)
+                        .map_or([0.0; 3], |e| [e.force_n.x, e.force_n.y, e.force_n.z]);
+                    samples.push(TouchSample { t, p: last_p, f });
+                }
+            }
+            let (mut lo, mut hi) = (Vector2::repeat(f64::MAX), Vector2::repeat(f64::MIN));
+            for q in &path.intended {
+                lo = lo.inf(q);
+                hi = hi.sup(q);
+            }
+            let margin = Vector2::repeat(0.012);
+            let flat_mesh = part.mesh(lo - margin, hi + margin, 0.003);
+            let surface = SurfaceMesh {
+                vertices: flat_mesh
+                    .vertices
+                    .iter()
+                    .map(|v| {
+                        let p = to_world * Point3::from(*v);
+                        [p.x, p.y, p.z]
+                    })
+                    .collect(),
+                triangles: flat_mesh.triangles,
+            };
+            let file = TouchFile {
+                frame: "base".into(),
+                samples,
+                surface: Some(surface),
+                link: Some(link.to_string()),
+            };
+            let read_charset = if charset == Charset::All {
+                // 000 scores digits and letters as separate sets: the writer says which
+                if Charset::Digits.allows(class) {
+                    Charset::Digits
+                } else {
+                    Charset::Letters
+                }
+            } else {
+                charset
+            };
+            let t_read = sim.t();
+            let result = rec.recognize(&file, &NoBuiltinLinks, read_charset);
+            let mut item = DemoSymbol {
+                truth: font::CLASSES[class].to_string(),
+                read: None,
+                confidence: 0.0,
+                top3: Vec::new(),
+                error: None,
+                link: link.to_string(),
+                rotation_deg: rotation.to_degrees(),
+                height_mm: 1e3 * (hi.y - lo.y).max(hi.x - lo.x),
+                t_start_s: t_start,
+                t_read_s: t_read,
+                samples: file.samples.len(),
+                estimated,
+                loc_err_mm: (estimated > 0).then(|| 1e3 * err_sum / estimated as f64),
+                moved_to: None,
+                arrived: None,
+            };
+            match result {
+                Ok(found) if !found.is_empty() => {
+                    // a symbol split by a long pause: the longest part is the symbol
+                    let r = &found[0];
+                    item.read = Some(r.label.clone());
+                    item.confidence = r.confidence as f64;
+                    item.top3 = r
+                        .top3
+                        .iter()
+                        .map(|c| LabelScore {
+                            label: c.label.clone(),
+                            confidence: c.confidence as f64,
+                        })
+                        .collect();
+                    sink_observe(
+                        &mut sink,
+                        &Observation::Symbol(RecognizedSymbol {
+                            t_ns: (t_read * 1e9).round() as u64,
+                            label: r.label.clone(),
+                            confidence: r.confidence as f64,
+                            top3: item.top3.clone(),
+                            charset: format!("{read_charset:?}").to_lowercase(),
+                        }),
+                    )?;
+                }
+                Ok(_) => item.error = Some("no symbol found".into()),
+                Err(e) => item.error = Some(e.to_string()),
+            }
+            if let (Some(g), Some((poses, omega, acc)), Some(label)) =
+                (traj.as_mut(), keyposes.as_ref(), item.read.as_ref())
+                && poses.poses.contains_key(label)
+            {
+                let reached = sim.move_to(g, MoveSpec::new(label, *omega, *acc))?;
+                item.moved_to = Some(label.clone());
+                item.arrived = Some(reached);
+                sim.rest(0.3)?;
+            }
+            out.push(item);
+        }
+        let correct = out
+            .iter()
+            .filter(|s| s.read.as_deref() == Some(s.truth.as_str()))
+            .count();
+        let mut human = format!(
+            "{} symbols written on sara, read through the intrinsic sense of touch: {correct} right\n",
+            out.len()
+        );
+        for s in &out {
+            human.push_str(&format!(
+                "  {:<11} truth {}  read {}  ({:.0} %, rotated {:.0}°, {} mm, contact error {})",
+                s.link,
+                s.truth,
+                s.read.as_deref().unwrap_or("-"),
+                100.0 * s.confidence,
+                s.rotation_deg,
+                s.height_mm.round(),
+                s.loc_err_mm
+                    .map_or("-".to_string(), |e| format!("{e:.1} mm")),
+            ));
+            if let Some(e) = &s.error {
+                human.push_str(&format!("  [{e}]"));
+            }
+            if let Some(m) = &s.moved_to {
+                human.push_str(&format!(
+                    "  → key pose {m}{}",
+                    if s.arrived == Some(true) {
+                        ""
+                    } else {
+                        " (not reached)"
+                    }
+                ));
+            }
+            human.push('\n');
+        }
+        let final_q = sim.q.clone();
+        Ok(Output {
+            json: json!({
+                "symbols": out,
+                "correct": correct,
+                "final_q_rad": final_q,
+                "simulated_s": sim.t(),
+            }),
+            human,
+        })
+    }
 }

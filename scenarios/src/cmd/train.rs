@@ -37,7 +37,7 @@ pub struct Args {
     /// Where the .safetensors files go.
     #[arg(long, default_value = "estimator/weights")]
     pub out_dir: PathBuf,
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 20)]
     pub epochs: usize,
     #[arg(long, default_value_t = 32)]
     pub batch: usize,
