@@ -825,6 +825,15 @@ pub fn run_grasp(
     let mut safe_path: Option<f64> = None;
     let mut safe_min: Option<f64> = None;
     let mut last_q = cosim.world.q().to_vec();
+    // HEXSKIN_GRASP_TRACE=1 (every 0.5 s) or =SECONDS: a trace line per period on stderr
+    let trace_every = std::env::var("HEXSKIN_GRASP_TRACE").ok().map(|v| {
+        let period_s = v
+            .parse::<f64>()
+            .ok()
+            .filter(|p| *p > 0.0 && *p != 1.0)
+            .unwrap_or(0.5);
+        ((period_s * g.control_rate_hz).round() as u64).max(1)
+    });
     for k in 0..total_steps {
         if k % every == 0 {
             let t = cosim.world.time_s();
@@ -888,10 +897,12 @@ pub fn run_grasp(
                 publish(sink, t_ns, "reaction", state, detail)?;
             }
             cmd = step.omega_rad_s.iter().copied().collect();
-            if std::env::var_os("HEXSKIN_GRASP_TRACE").is_some() && k % (every * 100) == 0 {
+            if trace_every.is_some_and(|n| k % (every * n) == 0) {
                 let top: Vec<(u16, f64, f64)> = readings
                     .iter()
-                    .filter(|r| controller.reaction().gains(r.cell_id).drive(r) != 0.0)
+                    .filter(|r| {
+                        controller.reaction().gains(r.cell_id).drive(r) != 0.0 || r.force_rho > 0.04
+                    })
                     .map(|r| (r.cell_id, r.force_rho, r.proximity_rho))
                     .collect();
                 eprintln!(
@@ -1042,8 +1053,8 @@ mod diag {
         let (mut sa, mut sb) = (Vec::new(), Vec::new());
         a.world.cell_stimuli(&mut sa);
         b.world.cell_stimuli(&mut sb);
-        let cells: Vec<_> = a.world.skin().cells().collect();
-        let links = &a.world.robot().links;
+        let cells: Vec<_> = a.world.skin().cells().cloned().collect();
+        let links = a.world.robot().links.clone();
         for (i, (x, y)) in sa.iter().zip(&sb).enumerate() {
             if x.proximity_m.is_some() || y.proximity_m.is_some() {
                 println!(
@@ -1054,6 +1065,23 @@ mod diag {
                     y.proximity_m.map(|v| (v * 1000.0).round() / 1000.0),
                     y.proximity_signal
                 );
+            }
+        }
+        if std::env::var_os("SWEEP").is_some() {
+            let (o, c) = (poses.get("open").unwrap(), poses.get("closed").unwrap());
+            for i in 0..=40 {
+                let f = i as f64 / 40.0;
+                let q: Vec<f64> = o.iter().zip(c).map(|(a, b)| a + f * (b - a)).collect();
+                a.world.set_joint_positions(&q).unwrap();
+                for ct in a.world.contacts() {
+                    println!(
+                        "f {f:.3} {} {:?} at {:.3?} {:.2} N",
+                        links[ct.link].name,
+                        ct.source,
+                        ct.point_m.coords.as_slice(),
+                        ct.force_n.norm()
+                    );
+                }
             }
         }
         if std::env::var_os("MAP").is_some() {
