@@ -168,7 +168,11 @@ pub struct World {
     /// Reused lists of parts near a cluster (so reading stimuli does not allocate).
     stimuli_scratch: std::cell::RefCell<(Vec<usize>, Vec<usize>)>,
     candidates: Vec<usize>,
+    /// The (q, q̇, q̈, base pose) the link poses, motions and cell frames were computed for.
+    kinematics_of: Option<KinematicsKey>,
 }
+
+type KinematicsKey = (Vec<f64>, Vec<f64>, Vec<f64>, Isometry3<f64>);
 
 /// Per-step memory of [`World::cached_stimulus`]: call [`StimulusCache::invalidate`] after every
 /// [`World::step`] (or any change of the world).
@@ -414,6 +418,7 @@ impl World {
             cell_blind_parts: vec![Vec::new(); nc],
             stimuli_scratch: std::cell::RefCell::new((Vec::new(), Vec::new())),
             candidates: Vec::new(),
+            kinematics_of: None,
             config,
         };
         world.update_kinematics();
@@ -446,10 +451,12 @@ impl World {
                         continue;
                     };
                     let gw = self.poses[li] * g.origin;
-                    let mut depth: f64 = -b.signed_distance(&bp, &Point3::from(gw.translation.vector));
+                    let mut depth: f64 =
+                        -b.signed_distance(&bp, &Point3::from(gw.translation.vector));
                     for (pp, _) in &b.parts {
                         let centre = Point3::from((bp * pp).translation.vector);
-                        depth = depth.max(-prim.signed_distance(&gw.inverse_transform_point(&centre)));
+                        depth =
+                            depth.max(-prim.signed_distance(&gw.inverse_transform_point(&centre)));
                     }
                     if depth > START_OVERLAP_TOLERANCE_M {
                         return Err(BodyError::Overlap {
@@ -498,6 +505,33 @@ impl World {
     }
 
     fn update_kinematics(&mut self) {
+        // A robot standing still (the usual case while it is being touched) has the same link
+        // poses, motions and cell frames as one step ago: keep them.
+        if self
+            .kinematics_of
+            .as_ref()
+            .is_some_and(|(q, qd, qdd, base)| {
+                *q == self.q && *qd == self.qd && *qdd == self.qdd && *base == self.robot.base_pose
+            })
+        {
+            return;
+        }
+        match &mut self.kinematics_of {
+            Some((q, qd, qdd, base)) => {
+                q.copy_from_slice(&self.q);
+                qd.copy_from_slice(&self.qd);
+                qdd.copy_from_slice(&self.qdd);
+                *base = self.robot.base_pose;
+            }
+            None => {
+                self.kinematics_of = Some((
+                    self.q.clone(),
+                    self.qd.clone(),
+                    self.qdd.clone(),
+                    self.robot.base_pose,
+                ))
+            }
+        }
         self.robot.link_poses_into(&self.q, &mut self.poses);
         self.self_parts.clear();
         for (li, origin, prim) in &self.self_part_defs {
