@@ -176,12 +176,14 @@ pub fn sanitize_segment(s: &str) -> String {
     if out.is_empty() { "_".into() } else { out }
 }
 
-/// Which teaching stream (`hexskin/<robot>/teach/{touch,correct,motion}`).
+/// Which teaching stream (`hexskin/<robot>/teach/{touch,correct,motion}`, and `stop`, which
+/// ends a `hexskin teach --serve` session).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TeachStream {
     Touch,
     Correct,
     Motion,
+    Stop,
 }
 
 /// The key expressions of SPEC §7.2 for one robot.
@@ -246,6 +248,7 @@ impl Keys {
             TeachStream::Touch => "touch",
             TeachStream::Correct => "correct",
             TeachStream::Motion => "motion",
+            TeachStream::Stop => "stop",
         };
         format!("{}/teach/{s}", self.prefix)
     }
@@ -1023,6 +1026,7 @@ mod tests {
         assert_eq!(k.teach(TeachStream::Touch), "hexskin/hrp2/teach/touch");
         assert_eq!(k.teach(TeachStream::Correct), "hexskin/hrp2/teach/correct");
         assert_eq!(k.teach(TeachStream::Motion), "hexskin/hrp2/teach/motion");
+        assert_eq!(k.teach(TeachStream::Stop), "hexskin/hrp2/teach/stop");
         assert_eq!(k.world_state(), "hexskin/hrp2/world/state");
         // Every key is a valid zenoh key expression.
         for key in [

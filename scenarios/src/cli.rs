@@ -42,7 +42,8 @@ struct Cli {
 enum Command {
     /// Build, self-organize and load a skin network.
     Topology(cmd::topology::Args),
-    /// Teach motions by touching: simulated teachers or a scripted session (JSON lines).
+    /// Teach motions by touching: simulated teachers, a scripted session (JSON lines) or the zenoh
+    /// interaction API (`--serve`).
     Teach(cmd::teach::Args),
     /// Print what arrives on the zenoh bus, one line per sample.
     Watch(cmd::watch::Args),
