@@ -68,7 +68,7 @@ fn grasp_pain_push_goes_safe_and_keeps_moving() {
 }
 
 #[test]
-#[ignore = "not held yet: stuck in `open` (see docs/GRASP.md, results)"]
+#[ignore = "not held: the forearms' cell-less distal ends push the box into the chest (pain → safe); see docs/GRASP.md, results"]
 fn grasp_computer_box_is_held() {
     let r = grasp("computer-box");
     assert_eq!(r["outcome"], "held", "{r}");
@@ -76,18 +76,18 @@ fn grasp_computer_box_is_held() {
 }
 
 #[test]
-#[ignore = "not held yet: stuck in `open` (see docs/GRASP.md, results)"]
 fn grasp_sponge_rock_is_held() {
     let r = grasp("sponge-rock");
     assert_eq!(r["outcome"], "held", "{r}");
+    assert!(r["time_to_hold_s"].as_f64().is_some(), "{r}");
     damage_ok(&r);
 }
 
 #[test]
-#[ignore = "ends in `failed` (spurious proximity at the closed pose, see docs/GRASP.md)"]
 fn grasp_no_object_cancels() {
     let r = grasp("none");
     assert_eq!(r["outcome"], "cancelled", "{r}");
+    assert_eq!(r["reason"], "no object between the arms", "{r}");
     damage_ok(&r);
 }
 
