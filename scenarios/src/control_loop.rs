@@ -672,6 +672,10 @@ pub struct GraspReport {
     pub states: Vec<StateAt>,
     /// Largest total normal force on any cell (N, ground truth, every control step).
     pub max_cell_force_n: f64,
+    /// Largest contact force on any link (N, ground truth, every control step): what the skin
+    /// feels and what lands on the links' bare, cell-less spots. The damage bound is checked on
+    /// cells (`max_cell_force_n`); this shows what the skin cannot see.
+    pub max_link_force_n: f64,
     /// From the launch (entering `open`) to entering `hold`, simulated seconds.
     pub time_to_hold_s: Option<f64>,
     /// How far the reported body moved from its start (m, ground truth).
@@ -817,6 +821,7 @@ pub fn run_grasp(
     let mut cmd = vec![0.0; dof];
     let mut stimuli = Vec::new();
     let mut max_force: f64 = 0.0;
+    let mut max_link_force: f64 = 0.0;
     let mut reaction_active = false;
     let mut outcome_at: Option<f64> = None;
     let mut last_reason = String::new();
@@ -921,6 +926,18 @@ pub fn run_grasp(
                         .collect::<Vec<_>>(),
                     top
                 );
+                if std::env::var_os("HEXSKIN_GRASP_TRACE_CONTACTS").is_some() {
+                    let links = &cosim.world.robot().links;
+                    for ct in cosim.world.contacts() {
+                        eprintln!(
+                            "  contact {} {:?} at {:.3?} {:.2} N",
+                            links[ct.link].name,
+                            ct.source,
+                            ct.point_m.coords.as_slice(),
+                            ct.force_n.norm()
+                        );
+                    }
+                }
             }
             if let Some(p) = safe_path.as_mut() {
                 let d = q
@@ -938,6 +955,9 @@ pub fn run_grasp(
             cosim.world.cell_stimuli(&mut stimuli);
             for s in &stimuli {
                 max_force = max_force.max(s.total_force_n());
+            }
+            for ct in cosim.world.contacts() {
+                max_link_force = max_link_force.max(ct.force_n.norm());
             }
             if outcome_at.is_some_and(|t0| t - t0 >= g.after_outcome_s) {
                 break;
@@ -968,6 +988,7 @@ pub fn run_grasp(
         reason,
         states,
         max_cell_force_n: max_force,
+        max_link_force_n: max_link_force,
         time_to_hold_s: match (launch_s, hold_s) {
             (Some(a), Some(b)) => Some(b - a),
             _ => None,
@@ -1064,6 +1085,16 @@ mod diag {
                     x.proximity_signal,
                     y.proximity_m.map(|v| (v * 1000.0).round() / 1000.0),
                     y.proximity_signal
+                );
+            }
+        }
+        if std::env::var_os("CELLS").is_some() {
+            for (i, c) in cells.iter().enumerate() {
+                let t = c.pose_in_link.translation.vector;
+                let n = c.pose_in_link.rotation * Vector3::z();
+                println!(
+                    "cellpos {i} {} [{:.3}, {:.3}, {:.3}] n [{:.2}, {:.2}, {:.2}]",
+                    links[c.link].name, t.x, t.y, t.z, n.x, n.y, n.z
                 );
             }
         }

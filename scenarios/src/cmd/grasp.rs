@@ -98,6 +98,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         "reason": r.reason,
         "states": r.states,
         "max_cell_force_n": r.max_cell_force_n,
+        "max_link_force_n": r.max_link_force_n,
         "time_to_hold_s": r.time_to_hold_s,
         "object_displacement_m": r.object_displacement_m,
         "object": r.object,
@@ -115,7 +116,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         "seed": common.seed,
     });
     let mut human = format!(
-        "{name}: {} ({})\nstates: {}\nlargest cell force {:.2} N (damage bound {:.1} N: {})\n",
+        "{name}: {} ({})\nstates: {}\nlargest cell force {:.2} N (damage bound {:.1} N: {}); largest link contact {:.2} N\n",
         outcome_str(r.outcome),
         r.reason,
         r.states
@@ -126,6 +127,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         r.max_cell_force_n,
         r.damage_bound_n,
         if r.damage_ok { "ok" } else { "EXCEEDED" },
+        r.max_link_force_n,
     );
     if let Some(t) = r.time_to_hold_s {
         human.push_str(&format!("held {t:.2} s after the launch\n"));
