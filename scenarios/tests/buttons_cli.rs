@@ -118,3 +118,56 @@ fn buttons_demo_circle_slider_and_moved_button() {
         assert!(!presses(&r, b).is_empty(), "{b} never pressed");
     }
 }
+
+/// Button events are observations: recorded to MCAP on `/buttons` (the same
+/// `Observation::Button` the zenoh bus publishes on `hexskin/<robot>/buttons/<name>`), one per
+/// reported activation, with the simulated time as log time.
+#[test]
+fn buttons_demo_events_are_recorded_on_buttons_topic() {
+    let dir = std::env::temp_dir().join(format!("hexskin-buttons-rec-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rec = dir.join("b.mcap");
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/buttons/demo.toml");
+    let out = Command::new(env!("CARGO_BIN_EXE_hexskin"))
+        .args([
+            "buttons",
+            p.to_str().unwrap(),
+            "--json",
+            "--seed",
+            "1",
+            "--record",
+        ])
+        .arg(&rec)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let bytes = std::fs::read(&rec).unwrap();
+    let mut events = Vec::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic == "/buttons" {
+            let e: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            assert_eq!(
+                m.log_time,
+                e["t_ns"].as_u64().unwrap(),
+                "simulated log time"
+            );
+            events.push(e);
+        }
+    }
+    assert_eq!(events.len(), r["activations"].as_array().unwrap().len());
+    for (name, kind) in [("F1", "function"), ("stiffness", "slider"), ("up", "arrow")] {
+        assert!(
+            events
+                .iter()
+                .any(|e| e["name"] == name && e["kind"] == kind && e["active"] == true),
+            "no active {kind} event of {name}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -108,7 +108,7 @@ fn edited(
     dir.join("s.toml")
 }
 
-fn bad(path: &PathBuf, want: &[&str]) {
+fn bad(path: &std::path::Path, want: &[&str]) {
     let out = hexskin()
         .args(["grasp", "--object", path.to_str().unwrap()])
         .output()
