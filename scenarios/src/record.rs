@@ -691,7 +691,8 @@ pub fn scene_update(w: &WorldState, o: &RecordOptions) -> SceneUpdate {
     for c in &w.contacts {
         let f = nalgebra::Vector3::from(c.force_n);
         let mag = f.norm();
-        if !(mag > 1e-9) {
+        // no arrow for a vanishing force, nor for a NaN one
+        if mag.is_nan() || mag <= 1e-9 {
             continue;
         }
         let dir = f / mag;
