@@ -170,6 +170,24 @@ pub struct World {
     candidates: Vec<usize>,
     /// The (q, q̇, q̈, base pose) the link poses, motions and cell frames were computed for.
     kinematics_of: Option<KinematicsKey>,
+    /// Scratch: world centres of the contact clusters this step.
+    set_centres: Vec<Point3<f64>>,
+}
+
+/// A sphere holding every part's bounding sphere (centre: the mean of the part centres), so
+/// `part.may_reach(x, r)` implies `|x − centre| ≤ radius + r`. No parts: the origin and radius 0
+/// (such a body has no candidates to test anyway).
+fn bounding_sphere(parts: &[PartWorld]) -> (Point3<f64>, f64) {
+    if parts.is_empty() {
+        return (Point3::origin(), 0.0);
+    }
+    let c = parts.iter().map(|p| p.centre.coords).sum::<Vector3<f64>>() / parts.len() as f64;
+    let centre = Point3::from(c);
+    let r = parts
+        .iter()
+        .map(|p| (p.centre - centre).norm() + p.radius_m)
+        .fold(0.0, f64::max);
+    (centre, r)
 }
 
 type KinematicsKey = (Vec<f64>, Vec<f64>, Vec<f64>, Isometry3<f64>);
@@ -419,6 +437,7 @@ impl World {
             stimuli_scratch: std::cell::RefCell::new((Vec::new(), Vec::new())),
             candidates: Vec::new(),
             kinematics_of: None,
+            set_centres: Vec::new(),
             config,
         };
         world.update_kinematics();
@@ -638,20 +657,35 @@ impl World {
         self.accum.resize(self.robot.links.len(), Accum::default());
         let foam = self.config.skin.foam_stiffness_n_per_m;
         let gravity = self.robot.gravity_mps2;
+        // Broad phase: every cluster's world centre once per step, and one bounding sphere per
+        // body, so a (body, cluster) pair far apart costs one distance test.
+        let mut set_centres = std::mem::take(&mut self.set_centres);
+        set_centres.clear();
+        set_centres.extend(
+            self.links
+                .iter()
+                .map(|set| self.poses[set.link] * set.centre),
+        );
         for bi in 0..self.bodies.len() {
             let b = &self.bodies[bi];
             let k_cell = series(b.stiffness_n_per_m, foam);
             let mut on_body = Vector3::zeros();
             let mut k_sum = 0.0;
             self.touched_links.clear();
+            let (body_centre, body_radius) =
+                bounding_sphere(&self.parts[self.body_parts[bi].clone()]);
             for si in 0..self.links.len() {
                 let set = &self.links[si];
                 if set.cells.is_empty() && set.probes.is_empty() {
                     continue;
                 }
+                let link_centre = set_centres[si];
+                let reach = body_radius + set.radius_m;
+                if (link_centre - body_centre).norm_squared() > reach * reach {
+                    continue;
+                }
                 let li = set.link;
                 let lp = self.poses[li];
-                let link_centre = lp * set.centre;
                 self.candidates.clear();
                 for pi in self.body_parts[bi].clone() {
                     if self.parts[pi].may_reach(&link_centre, set.radius_m) {
@@ -720,6 +754,7 @@ impl World {
                 self.move_free_body(bi, on_body, k_sum, dt_s, &gravity);
             }
         }
+        self.set_centres = set_centres;
         self.refresh_parts();
         self.apply_touches();
     }
