@@ -157,6 +157,10 @@ impl Arch {
 /// Bilinear rotation of a k × k kernel by `angle` (counter-clockwise, image y down): for each
 /// output tap the source taps and weights. Rotations by multiples of 90° are exact permutations.
 fn rotation_taps(k: usize, angle: f64) -> Vec<Vec<(usize, f32)>> {
+    let eighths = angle / std::f64::consts::FRAC_PI_4;
+    if k % 2 == 1 && (eighths - eighths.round()).abs() < 1e-9 {
+        return ring_shift_taps(k, eighths.round() as i64);
+    }
     let c = (k as f64 - 1.0) / 2.0;
     let (s, co) = angle.sin_cos();
     let snap = |v: f64| {
@@ -186,6 +190,36 @@ fn rotation_taps(k: usize, angle: f64) -> Vec<Vec<(usize, f32)>> {
                 }
             }
             taps.push(t);
+        }
+    }
+    taps
+}
+
+/// Rotation of an odd k × k kernel by `eighths` × 45° as a permutation: each square ring of taps
+/// (radius r, 8r taps) is shifted cyclically by r taps per 45°. Multiples of 90° are the exact
+/// rotations (same permutation as [`rotation_taps`] gives); at odd multiples of 45° the kernel is
+/// moved, not blurred — bilinear interpolation at 45° smears a 3 × 3 kernel over its centre and
+/// clips its corners, so upright-trained filters at 45° would not match the ones at 0°.
+fn ring_shift_taps(k: usize, eighths: i64) -> Vec<Vec<(usize, f32)>> {
+    let c = (k / 2) as i64;
+    let ring = |r: i64| -> Vec<(i64, i64)> {
+        // clockwise in the y-down frame, from the top-left corner
+        let mut v = Vec::with_capacity(8 * r as usize);
+        v.extend((-r..r).map(|x| (x, -r)));
+        v.extend((-r..r).map(|y| (r, y)));
+        v.extend((-r + 1..=r).rev().map(|x| (x, r)));
+        v.extend((-r + 1..=r).rev().map(|y| (-r, y)));
+        v
+    };
+    let idx = |(x, y): (i64, i64)| ((y + c) * k as i64 + (x + c)) as usize;
+    let mut taps = vec![Vec::new(); k * k];
+    taps[idx((0, 0))] = vec![(idx((0, 0)), 1.0)];
+    for r in 1..=c {
+        let pts = ring(r);
+        let len = pts.len() as i64;
+        for (i, &p) in pts.iter().enumerate() {
+            let src = pts[(i as i64 + r * eighths).rem_euclid(len) as usize];
+            taps[idx(p)] = vec![(idx(src), 1.0)];
         }
     }
     taps
@@ -867,6 +901,43 @@ mod tests {
             }
         }
         out
+    }
+
+    #[test]
+    fn ring_shift_matches_exact_quarter_turns_and_is_a_cyclic_group() {
+        for k in [3, 5] {
+            for q in 0..4i64 {
+                let ring = ring_shift_taps(k, 2 * q);
+                // the bilinear rotation, bypassing the ring shift with a tiny offset-free angle path
+                let bil = bilinear_taps_for_test(k, q as f64 * std::f64::consts::FRAC_PI_2);
+                assert_eq!(ring, bil, "k {k} quarter turns {q}");
+            }
+            let src: Vec<f32> = (0..k * k).map(|i| i as f32).collect();
+            let mut cur = src.clone();
+            let one = ring_shift_taps(k, 1);
+            for _ in 0..8 {
+                let mut next = vec![0.0; k * k];
+                rotate_kernel(&one, &cur, &mut next);
+                cur = next;
+            }
+            assert_eq!(cur, src, "eight 45° steps are the identity");
+        }
+    }
+
+    fn bilinear_taps_for_test(k: usize, angle: f64) -> Vec<Vec<(usize, f32)>> {
+        // rotation_taps takes the ring shift at multiples of 45°; recompute bilinearly here
+        let c = (k as f64 - 1.0) / 2.0;
+        let (s, co) = angle.sin_cos();
+        let mut taps = Vec::new();
+        for y in 0..k {
+            for x in 0..k {
+                let (dx, dy) = (x as f64 - c, y as f64 - c);
+                let sx = (co * dx - s * dy + c).round() as usize;
+                let sy = (s * dx + co * dy + c).round() as usize;
+                taps.push(vec![(sy * k + sx, 1.0)]);
+            }
+        }
+        taps
     }
 
     #[test]
