@@ -79,6 +79,25 @@ fn accelerometer_vertical_axis_sees_centripetal_and_tangential_only() {
     }
 }
 
+/// A standing, breathing, swaying person `x_m` in front of the robot, facing it.
+fn facing_human(name: &str, x_m: f64) -> HumanConfig {
+    HumanConfig {
+        name: name.into(),
+        pose: PoseConfig {
+            xyz_m: [x_m, 0.0, 0.0],
+            rpy_rad: [0.0, 0.0, std::f64::consts::PI],
+        },
+        height_m: 1.7,
+        stiffness_n_per_m: 2000.0,
+        friction: 0.6,
+        breathing_m: 0.004,
+        breathing_hz: 0.25,
+        sway_m: 0.002,
+        skin_temperature_c: 34.0,
+        path: vec![],
+    }
+}
+
 fn hrp2_world(config: WorldConfig, seed: u64) -> World {
     let robot = builtin("hrp2-upper").unwrap();
     let skin = mount_skin(&robot, &hrp2_skin_config()).unwrap();
@@ -415,21 +434,7 @@ fn object_pressing_the_chest_loads_only_cells_it_touches() {
 #[test]
 fn same_seed_gives_same_stimuli_and_another_seed_differs() {
     let run = |seed: u64| -> String {
-        let human = HumanConfig {
-            name: "alice".into(),
-            pose: PoseConfig {
-                xyz_m: [0.45, 0.0, 0.0],
-                rpy_rad: [0.0, 0.0, std::f64::consts::PI],
-            },
-            height_m: 1.7,
-            stiffness_n_per_m: 2000.0,
-            friction: 0.6,
-            breathing_m: 0.004,
-            breathing_hz: 0.25,
-            sway_m: 0.002,
-            skin_temperature_c: 34.0,
-            path: vec![],
-        };
+        let human = facing_human("alice", 0.45);
         let config = WorldConfig {
             humans: vec![human],
             ..WorldConfig::default()
@@ -684,21 +689,7 @@ fn a_lying_robot_at_rest_reads_gravity_along_its_new_frame() {
 #[test]
 fn cached_stimuli_equal_the_full_sweep_step_by_step() {
     use body::physics::StimulusCache;
-    let human = HumanConfig {
-        name: "bob".into(),
-        pose: PoseConfig {
-            xyz_m: [0.42, 0.0, 0.0],
-            rpy_rad: [0.0, 0.0, std::f64::consts::PI],
-        },
-        height_m: 1.7,
-        stiffness_n_per_m: 2000.0,
-        friction: 0.6,
-        breathing_m: 0.004,
-        breathing_hz: 0.25,
-        sway_m: 0.002,
-        skin_temperature_c: 34.0,
-        path: vec![],
-    };
+    let human = facing_human("bob", 0.42);
     let config = WorldConfig {
         humans: vec![human],
         ..WorldConfig::default()

@@ -36,7 +36,7 @@ fn schedstat_cpu_s() -> Option<f64> {
         };
         ns += text.split_whitespace().next()?.parse::<u64>().ok()?;
     }
-    (ns > 0).then(|| ns as f64 * 1e-9)
+    (ns > 0).then_some(ns as f64 * 1e-9)
 }
 
 fn stat_cpu_s() -> Option<f64> {

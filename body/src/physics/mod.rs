@@ -674,12 +674,11 @@ impl World {
             self.touched_links.clear();
             let (body_centre, body_radius) =
                 bounding_sphere(&self.parts[self.body_parts[bi].clone()]);
-            for si in 0..self.links.len() {
+            for (si, &link_centre) in set_centres.iter().enumerate() {
                 let set = &self.links[si];
                 if set.cells.is_empty() && set.probes.is_empty() {
                     continue;
                 }
-                let link_centre = set_centres[si];
                 let reach = body_radius + set.radius_m;
                 if (link_centre - body_centre).norm_squared() > reach * reach {
                     continue;

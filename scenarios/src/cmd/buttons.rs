@@ -9,10 +9,10 @@ use std::path::PathBuf;
 use serde_json::json;
 
 use crate::buttons_loop::run_buttons;
-use crate::cmd::run::Fanout;
+
 use crate::control_loop::load_control;
-use crate::observe::ObservationSink;
-use crate::record::{McapRecorder, RecordOptions};
+use crate::observe::{ObservationSink, Outputs};
+
 use crate::{CliError, Common, Output};
 
 #[derive(Debug, Clone, clap::Args)]
@@ -34,19 +34,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         .as_ref()
         .and_then(|r| r.builtin.clone())
         .unwrap_or_else(|| "robot".into());
-    let mut recorder = match &args.record {
-        Some(p) => Some(McapRecorder::create(p, RecordOptions::default())?),
-        None => None,
-    };
-    let mut bus = args.bus.open_for(&robot)?;
-    let mut sinks: Vec<&mut dyn ObservationSink> = Vec::new();
-    if let Some(r) = recorder.as_mut() {
-        sinks.push(r);
-    }
-    if let Some(b) = bus.as_mut() {
-        sinks.push(b);
-    }
-    let mut fan = Fanout(sinks);
+    let mut fan = Outputs::open(args.record.as_deref(), &args.bus, &robot)?;
     let r = run_buttons(&loaded, common.seed, &mut fan)?;
     fan.finish()?;
     drop(fan);

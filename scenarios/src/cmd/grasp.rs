@@ -12,10 +12,9 @@ use std::path::PathBuf;
 
 use serde_json::json;
 
-use crate::cmd::run::Fanout;
 use crate::control_loop::{load_control, outcome_str, run_grasp};
-use crate::observe::ObservationSink;
-use crate::record::{McapRecorder, RecordOptions};
+use crate::observe::{ObservationSink, Outputs};
+
 use crate::{CliError, Common, Output};
 
 /// The shipped grasp scenarios, by name.
@@ -70,19 +69,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         Some(r) => r,
         None => "robot".into(),
     };
-    let mut recorder = match &args.record {
-        Some(p) => Some(McapRecorder::create(p, RecordOptions::default())?),
-        None => None,
-    };
-    let mut bus = args.bus.open_for(&robot)?;
-    let mut sinks: Vec<&mut dyn ObservationSink> = Vec::new();
-    if let Some(r) = recorder.as_mut() {
-        sinks.push(r);
-    }
-    if let Some(b) = bus.as_mut() {
-        sinks.push(b);
-    }
-    let mut fan = Fanout(sinks);
+    let mut fan = Outputs::open(args.record.as_deref(), &args.bus, &robot)?;
     let wall = std::time::Instant::now();
     let r = run_grasp(&loaded, common.seed, &mut fan)?;
     fan.finish()?;

@@ -28,9 +28,9 @@ use estimator::intrinsic::experiment::{
 };
 use serde_json::json;
 
-use crate::cmd::run::Fanout;
 use crate::observe::{
-    ContactEstimate, ContactEstimates, ContactState, Observation, ObservationSink, Pose, WorldState,
+    ContactEstimate, ContactEstimates, ContactState, Observation, ObservationSink, Outputs, Pose,
+    WorldState,
 };
 use crate::{CliError, Common, Output, config, progress};
 
@@ -84,28 +84,13 @@ fn load_touches(path: &Path, robot: &body::Robot) -> Result<Vec<Touch>, CliError
 }
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
-    let mut recorder = match &args.record {
-        Some(path) => Some(crate::record::McapRecorder::create(
-            path,
-            crate::record::RecordOptions::default(),
-        )?),
-        None => None,
-    };
+    let mut outputs = Outputs::open(args.record.as_deref(), &args.bus, "sara")?;
     check_rate(args.publish_rate)?;
-    let mut bus = args.bus.open_for("sara")?;
-    let mut sinks: Vec<&mut dyn ObservationSink> = Vec::new();
-    if let Some(r) = recorder.as_mut() {
-        sinks.push(r);
-    }
-    if let Some(b) = bus.as_mut() {
-        sinks.push(b);
-    }
-    if sinks.is_empty() {
+    if outputs.is_empty() {
         return run_with_sink(args, common, None);
     }
-    let mut fan = Fanout(sinks);
-    let out = run_with_sink(args, common, Some(&mut fan))?;
-    fan.finish()?;
+    let out = run_with_sink(args, common, Some(&mut outputs))?;
+    outputs.finish()?;
     Ok(out)
 }
 

@@ -273,7 +273,7 @@ pub mod demo {
     use serde_json::json;
 
     use super::Args;
-    use crate::cmd::run::Fanout;
+
     use crate::observe::{LabelScore, Observation, ObservationSink, RecognizedSymbol};
     use crate::{CliError, Common, Output, config};
 
@@ -436,27 +436,12 @@ pub mod demo {
     }
 
     pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
-        let mut recorder = match &args.record {
-            Some(path) => Some(crate::record::McapRecorder::create(
-                path,
-                crate::record::RecordOptions::default(),
-            )?),
-            None => None,
-        };
-        let mut bus = args.bus.open_for("sara")?;
-        let mut sinks: Vec<&mut dyn ObservationSink> = Vec::new();
-        if let Some(r) = recorder.as_mut() {
-            sinks.push(r);
-        }
-        if let Some(b) = bus.as_mut() {
-            sinks.push(b);
-        }
-        if sinks.is_empty() {
+        let mut outputs = crate::observe::Outputs::open(args.record.as_deref(), &args.bus, "sara")?;
+        if outputs.is_empty() {
             return run_with_sink(args, common, None);
         }
-        let mut fan = Fanout(sinks);
-        let out = run_with_sink(args, common, Some(&mut fan))?;
-        fan.finish()?;
+        let out = run_with_sink(args, common, Some(&mut outputs))?;
+        outputs.finish()?;
         Ok(out)
     }
 
