@@ -35,7 +35,9 @@ use crate::scenario::{Loaded, ScenarioFile};
 use crate::{CliError, config, locate};
 
 /// A scenario file with a control section: the sections of [`ScenarioFile`] plus `[grasp]`
-/// (`hexskin grasp`) or `[buttons]` (`hexskin buttons`).
+/// (`hexskin grasp`) or `[buttons]` (`hexskin buttons`). The shared sections are repeated rather
+/// than `#[serde(flatten)]`ed because serde cannot combine `flatten` with `deny_unknown_fields`,
+/// and a misspelt key must stay an error.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControlFile {
@@ -1022,33 +1024,10 @@ mod tests {
         assert_eq!(f.machine, GraspConfig::default());
         assert_eq!(f.key_poses.len(), 4);
     }
-
-    #[test]
-    #[ignore]
-    fn show_pose() {
-        let robot = body::builtin::builtin("hrp2-upper").unwrap();
-        for spec in std::env::var("Q").unwrap().split(';') {
-            let r: Vec<f64> = spec.split(',').map(|x| x.parse().unwrap()).collect();
-            let mut q = vec![0.0; 14];
-            q[..7].copy_from_slice(&r);
-            let lp = robot.link_poses(&q);
-            let e = lp[4].translation.vector;
-            let w = lp[7].translation.vector;
-            let tip = lp[7] * nalgebra::Point3::new(0.0, 0.0, -0.16);
-            println!(
-                "{r:?}: elbow [{:.3} {:.3} {:.3}] wrist [{:.3} {:.3} {:.3}] tip [{:.3} {:.3} {:.3}]",
-                e.x, e.y, e.z, w.x, w.y, w.z, tip.x, tip.y, tip.z
-            );
-        }
-    }
-
-    #[test]
-    #[ignore]
-    fn print_default_machine() {
-        println!("{}", toml::to_string(&GraspConfig::default()).unwrap());
-    }
 }
 
+/// A diagnostic, not a test (it asserts nothing; run it by name with `--ignored --nocapture`):
+/// docs/GRASP.md cites its output. `OBJ`, `POSE`, and `CELLS`, `SWEEP`, `MAP` choose what it prints.
 #[cfg(test)]
 mod diag {
     use super::*;
