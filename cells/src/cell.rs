@@ -378,6 +378,26 @@ impl Cell {
         })
     }
 
+    /// The engine's next transmission, decided now although it starts later at `t`, when nothing
+    /// that can still happen before `t` could change the choice. The engine serves at
+    /// `t = max(earliest eligible, busy until)`, and a packet that enters a queue after `now_ns`
+    /// (a reception, a sample, a timer's message) is eligible only a processing delay later, i.e.
+    /// after `now_ns + processing`. So for `t ≤ now_ns + processing` the round-robin choice at `t`
+    /// is already the one made now — up to a packet entering in this same nanosecond, which then
+    /// waits for the committed one (the cell serves in order of reception). A driver may put the
+    /// result on the wire at `t` and skip waking the cell for it; it must not when links or cells
+    /// can fail before `t` (a failure purges queues, and the packet would already be out).
+    pub fn commit_transmit(&mut self, now_ns: u64) -> Option<(u64, Transmit)> {
+        if !self.powered {
+            return None;
+        }
+        let t = self.sched.next_eligible_ns()?.max(self.busy_until_ns);
+        if t <= now_ns || t > now_ns + self.cfg.processing_ns {
+            return None;
+        }
+        self.poll_transmit(t).map(|tx| (t, tx))
+    }
+
     /// Feed one input.
     pub fn handle(&mut self, now_ns: u64, input: Input<'_>) {
         if !self.powered {

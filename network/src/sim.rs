@@ -333,48 +333,63 @@ impl Sim {
         let now = self.now_ns;
         let ci = c as usize;
         while let Some(tx) = self.cells[ci].poll_transmit(now) {
-            self.m.transmissions += 1;
-            if self.streaming_since.is_none() {
-                self.m.selforg_transmissions += 1;
-            } else {
-                self.m.cell_busy_ns[ci] += self.airtime_ns;
+            self.put_on_wire(ci, now, &tx);
+        }
+        // The next transmission, if the cell can decide it already (`Cell::commit_transmit`):
+        // one event per hop instead of a reception and a wake-up for the end of processing.
+        // Not while faults may strike (a failure before the start would purge the packet) nor
+        // before streaming (the counters split self-organization from streaming by send time).
+        if self.topo.faults.is_empty()
+            && self.streaming_since.is_some()
+            && let Some((t, tx)) = self.cells[ci].commit_transmit(now)
+        {
+            self.put_on_wire(ci, t, &tx);
+        }
+        self.schedule_cell(c);
+    }
+
+    /// Cell `ci` starts sending `tx` at `start_ns`: arrivals one airtime later on its ports.
+    fn put_on_wire(&mut self, ci: usize, start_ns: u64, tx: &cells::Transmit) {
+        self.m.transmissions += 1;
+        if self.streaming_since.is_none() {
+            self.m.selforg_transmissions += 1;
+        } else {
+            self.m.cell_busy_ns[ci] += self.airtime_ns;
+        }
+        let t = start_ns + self.airtime_ns;
+        for p in 0..4u8 {
+            if tx.ports & (1 << p) == 0 || !self.link_up[ci][p as usize] {
+                continue;
             }
-            let t = now + self.airtime_ns;
-            for p in 0..4u8 {
-                if tx.ports & (1 << p) == 0 || !self.link_up[ci][p as usize] {
-                    continue;
-                }
-                let link_gen = self.link_gen[ci][p as usize];
-                match self.topo.peers[ci][p as usize] {
-                    Peer::Cell { cell, port } => self.push(
+            let link_gen = self.link_gen[ci][p as usize];
+            match self.topo.peers[ci][p as usize] {
+                Peer::Cell { cell, port } => self.push(
+                    t,
+                    Ev::ArriveCell {
+                        cell,
+                        port,
+                        wire: tx.wire,
+                        trace: tx.trace,
+                        link_gen,
+                    },
+                ),
+                Peer::Interface(k) => {
+                    if self.streaming_since.is_some() {
+                        self.m.interface_busy_ns[k as usize] += self.airtime_ns;
+                    }
+                    self.push(
                         t,
-                        Ev::ArriveCell {
-                            cell,
-                            port,
+                        Ev::ArriveInterface {
+                            iface: k,
                             wire: tx.wire,
                             trace: tx.trace,
                             link_gen,
                         },
-                    ),
-                    Peer::Interface(k) => {
-                        if self.streaming_since.is_some() {
-                            self.m.interface_busy_ns[k as usize] += self.airtime_ns;
-                        }
-                        self.push(
-                            t,
-                            Ev::ArriveInterface {
-                                iface: k,
-                                wire: tx.wire,
-                                trace: tx.trace,
-                                link_gen,
-                            },
-                        )
-                    }
-                    Peer::None => {}
+                    )
                 }
+                Peer::None => {}
             }
         }
-        self.schedule_cell(c);
     }
 
     fn is_data(wire: &Wire) -> bool {
