@@ -249,13 +249,45 @@ pub enum DecodeError {
 }
 
 /// CRC-8, polynomial x⁸ + x² + x + 1 (0x07), init 0.
+///
+/// Eight bytes at a time ("slicing by 8"): the register is linear over GF(2), so after eight
+/// bytes it is `T₇[r ⊕ b₀] ⊕ T₆[b₁] ⊕ … ⊕ T₀[b₇]` with `Tₖ` the byte table followed by `k` zero
+/// bytes — eight independent lookups instead of a chain of eight dependent ones (every relaying
+/// cell checks every packet). The tail goes byte by byte. Equal to the bytewise form (tested).
 pub fn crc8(bytes: &[u8]) -> u8 {
     let mut crc = 0u8;
-    for &b in bytes {
+    let mut chunks = bytes.chunks_exact(8);
+    for c in &mut chunks {
+        crc = CRC8_SLICES[7][(crc ^ c[0]) as usize]
+            ^ CRC8_SLICES[6][c[1] as usize]
+            ^ CRC8_SLICES[5][c[2] as usize]
+            ^ CRC8_SLICES[4][c[3] as usize]
+            ^ CRC8_SLICES[3][c[4] as usize]
+            ^ CRC8_SLICES[2][c[5] as usize]
+            ^ CRC8_SLICES[1][c[6] as usize]
+            ^ CRC8_SLICES[0][c[7] as usize];
+    }
+    for &b in chunks.remainder() {
         crc = CRC8_TABLE[(crc ^ b) as usize];
     }
     crc
 }
+
+/// `CRC8_SLICES[k][x]` = `CRC8_TABLE[x]` followed by `k` zero bytes.
+const CRC8_SLICES: [[u8; 256]; 8] = {
+    let mut t = [[0u8; 256]; 8];
+    t[0] = CRC8_TABLE;
+    let mut k = 1;
+    while k < 8 {
+        let mut i = 0;
+        while i < 256 {
+            t[k][i] = CRC8_TABLE[t[k - 1][i] as usize];
+            i += 1;
+        }
+        k += 1;
+    }
+    t
+};
 
 /// `CRC8_TABLE[x]` = the CRC-8 (0x07) register after shifting the byte `x` through it.
 const CRC8_TABLE: [u8; 256] = {
@@ -693,6 +725,18 @@ mod tests {
                 Ok(None) => prop_assert!(!matches!(full.map(|p| p.kind()), Ok(Kind::NeighborReport | Kind::Sample | Kind::Event))),
                 Err(e) => prop_assert_eq!(full, Err(e)),
             }
+        }
+    }
+
+    proptest! {
+        /// The sliced CRC equals the plain one-byte-at-a-time register for any length.
+        #[test]
+        fn crc8_sliced_equals_bytewise(bytes in proptest::collection::vec(any::<u8>(), 0..64)) {
+            let mut crc = 0u8;
+            for &b in &bytes {
+                crc = CRC8_TABLE[(crc ^ b) as usize];
+            }
+            prop_assert_eq!(crc8(&bytes), crc);
         }
     }
 

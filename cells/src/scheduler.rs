@@ -43,6 +43,8 @@ pub struct Queued {
 #[derive(Debug, Clone)]
 pub struct RoundRobin {
     queues: [VecDeque<Queued>; SOURCES],
+    /// Bit `s` set: `queues[s]` is not empty (the engine looks only at those).
+    nonempty: u8,
     capacity: usize,
     next: usize,
     dropped: [u64; SOURCES],
@@ -52,6 +54,7 @@ impl RoundRobin {
     pub fn new(capacity: usize) -> Self {
         Self {
             queues: Default::default(),
+            nonempty: 0,
             capacity: capacity.max(1),
             next: 0,
             dropped: [0; SOURCES],
@@ -65,19 +68,28 @@ impl RoundRobin {
             return false;
         }
         self.queues[source].push_back(q);
+        self.nonempty |= 1 << source;
         true
     }
 
     /// The next packet in round-robin order whose processing is done by `now_ns`.
     pub fn pop_eligible(&mut self, now_ns: u64) -> Option<(usize, Queued)> {
+        if self.nonempty == 0 {
+            return None;
+        }
         for k in 0..SOURCES {
             let s = (self.next + k) % SOURCES;
-            if self.queues[s]
-                .front()
-                .is_some_and(|q| q.eligible_ns <= now_ns)
+            if self.nonempty & (1 << s) != 0
+                && self.queues[s]
+                    .front()
+                    .is_some_and(|q| q.eligible_ns <= now_ns)
             {
                 self.next = (s + 1) % SOURCES;
-                return self.queues[s].pop_front().map(|q| (s, q));
+                let q = self.queues[s].pop_front();
+                if self.queues[s].is_empty() {
+                    self.nonempty &= !(1 << s);
+                }
+                return q.map(|q| (s, q));
             }
         }
         None
@@ -85,14 +97,20 @@ impl RoundRobin {
 
     /// Earliest time a queued packet becomes eligible.
     pub fn next_eligible_ns(&self) -> Option<u64> {
-        self.queues
-            .iter()
-            .filter_map(|q| q.front().map(|h| h.eligible_ns))
-            .min()
+        let mut mask = self.nonempty;
+        let mut best: Option<u64> = None;
+        while mask != 0 {
+            let s = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            if let Some(h) = self.queues[s].front() {
+                best = Some(best.map_or(h.eligible_ns, |b| b.min(h.eligible_ns)));
+            }
+        }
+        best
     }
 
     pub fn is_empty(&self) -> bool {
-        self.queues.iter().all(|q| q.is_empty())
+        self.nonempty == 0
     }
 
     pub fn len(&self, source: usize) -> usize {
@@ -110,6 +128,7 @@ impl RoundRobin {
         for q in &mut self.queues {
             q.clear();
         }
+        self.nonempty = 0;
         n
     }
 
@@ -123,6 +142,12 @@ impl RoundRobin {
             let before = q.len();
             q.retain(|item| item.ports != 0);
             n += before - q.len();
+        }
+        self.nonempty = 0;
+        for (s, q) in self.queues.iter().enumerate() {
+            if !q.is_empty() {
+                self.nonempty |= 1 << s;
+            }
         }
         n
     }
@@ -170,5 +195,71 @@ mod tests {
         assert!(rr.push(1, q(0)));
         assert!(!rr.push(1, q(0)));
         assert_eq!(rr.dropped()[1], 1);
+    }
+    /// The occupancy mask never disagrees with the queues: against a plain scan of all five
+    /// queues (the arbiter without the mask), random pushes, pops, purges and clears give the
+    /// same packets in the same order and the same next eligible time.
+    #[test]
+    fn mask_matches_a_plain_scan() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut rr = RoundRobin::new(3);
+        let mut model: [VecDeque<Queued>; SOURCES] = Default::default();
+        let mut next = 0usize;
+        let mut now = 0u64;
+        for _ in 0..20_000 {
+            match rng.random_range(0..10) {
+                0..=4 => {
+                    let s = rng.random_range(0..SOURCES);
+                    let mut p = q(now + rng.random_range(0..100));
+                    p.ports = rng.random_range(1..16);
+                    let ok = rr.push(s, p);
+                    assert_eq!(ok, model[s].len() < 3);
+                    if ok {
+                        model[s].push_back(p);
+                    }
+                }
+                5..=7 => {
+                    let want = (0..SOURCES)
+                        .map(|k| (next + k) % SOURCES)
+                        .find(|&s| model[s].front().is_some_and(|p| p.eligible_ns <= now));
+                    let got = rr.pop_eligible(now);
+                    match want {
+                        Some(s) => {
+                            next = (s + 1) % SOURCES;
+                            assert_eq!(got, model[s].pop_front().map(|p| (s, p)));
+                        }
+                        None => assert_eq!(got, None),
+                    }
+                }
+                8 => {
+                    let port = rng.random_range(0..4u8);
+                    let mut n = 0;
+                    for m in &mut model {
+                        for p in m.iter_mut() {
+                            p.ports &= !(1 << port);
+                        }
+                        let before = m.len();
+                        m.retain(|p| p.ports != 0);
+                        n += before - m.len();
+                    }
+                    assert_eq!(rr.purge_port(port), n);
+                }
+                _ => {
+                    if rng.random_range(0..50) == 0 {
+                        let n: usize = model.iter().map(|m| m.len()).sum();
+                        assert_eq!(rr.clear(), n);
+                        model = Default::default();
+                    }
+                    now += rng.random_range(0..60);
+                }
+            }
+            let want_next = model
+                .iter()
+                .filter_map(|m| m.front().map(|p| p.eligible_ns))
+                .min();
+            assert_eq!(rr.next_eligible_ns(), want_next);
+            assert_eq!(rr.is_empty(), model.iter().all(|m| m.is_empty()));
+        }
     }
 }

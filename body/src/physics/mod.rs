@@ -518,7 +518,7 @@ impl World {
         if set.cells.is_empty() && set.probes.is_empty() {
             return false;
         }
-        let c = self.poses[set.link] * set.centre;
+        let c = self.set_centres[si];
         (c - Point3::from(bp.translation.vector)).norm()
             <= set.radius_m + b.bound_radius_m + margin_m
     }
@@ -567,6 +567,14 @@ impl World {
         for c in 0..self.cell_link.len() {
             self.cell_world[c] = self.poses[self.cell_link[c]] * self.cell_in_link[c];
         }
+        let mut set_centres = std::mem::take(&mut self.set_centres);
+        set_centres.clear();
+        set_centres.extend(
+            self.links
+                .iter()
+                .map(|set| self.poses[set.link] * set.centre),
+        );
+        self.set_centres = set_centres;
     }
 
     /// Advance by `dt_s` with joint velocity commands (one per DoF, rad/s).
@@ -657,15 +665,9 @@ impl World {
         self.accum.resize(self.robot.links.len(), Accum::default());
         let foam = self.config.skin.foam_stiffness_n_per_m;
         let gravity = self.robot.gravity_mps2;
-        // Broad phase: every cluster's world centre once per step, and one bounding sphere per
-        // body, so a (body, cluster) pair far apart costs one distance test.
-        let mut set_centres = std::mem::take(&mut self.set_centres);
-        set_centres.clear();
-        set_centres.extend(
-            self.links
-                .iter()
-                .map(|set| self.poses[set.link] * set.centre),
-        );
+        // Broad phase: every cluster's world centre (kept with the kinematics), and one bounding
+        // sphere per body, so a (body, cluster) pair far apart costs one distance test.
+        let set_centres = std::mem::take(&mut self.set_centres);
         for bi in 0..self.bodies.len() {
             let b = &self.bodies[bi];
             let k_cell = series(b.stiffness_n_per_m, foam);
@@ -928,11 +930,10 @@ impl World {
         out.resize(self.cell_link.len(), blank);
         let mut scratch = self.stimuli_scratch.borrow_mut();
         let (near, near_self) = &mut *scratch;
-        for set in &self.links {
+        for (set, &centre) in self.links.iter().zip(&self.set_centres) {
             if set.cells.is_empty() {
                 continue;
             }
-            let centre = self.poses[set.link] * set.centre;
             near.clear();
             near.extend(
                 (0..self.parts.len()).filter(|&i| {
@@ -986,7 +987,7 @@ impl World {
         let set = &self.links[si];
         let entry = &mut cache.sets[si];
         if entry.0 != g {
-            let centre = self.poses[set.link] * set.centre;
+            let centre = self.set_centres[si];
             entry.0 = g;
             entry.1.clear();
             entry.1.extend(
