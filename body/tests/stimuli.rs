@@ -698,8 +698,15 @@ fn cached_stimuli_equal_the_full_sweep_step_by_step() {
     let mut cache = StimulusCache::new();
     let mut out = Vec::new();
     let mut seen_force = false;
-    for k in 0..120 {
-        let v = 3.0 * pattern(k as f64 * 0.001);
+    for k in 0..160 {
+        // Moving, then standing still for a while (the robot's own parts are culled again only
+        // when it moved), then moving again.
+        let still = (40..100).contains(&k);
+        let v = if still {
+            0.0
+        } else {
+            3.0 * pattern(k as f64 * 0.001)
+        };
         let mut cmd = [0.0; 14];
         cmd[0] = v;
         cmd[7] = -v;
@@ -719,4 +726,45 @@ fn cached_stimuli_equal_the_full_sweep_step_by_step() {
         }
     }
     assert!(seen_force, "the human is near some cells");
+}
+
+/// The robot stands still long enough for the cache to keep its own parts' culling, then both
+/// arms swing far (the hands come round in front of the chest): every cell still gets what the
+/// full sweep gives, so the culling of the robot's own parts follows the robot.
+#[test]
+fn cached_stimuli_follow_a_robot_that_moves_after_standing_still() {
+    use body::physics::StimulusCache;
+    let mut world = hrp2_world(WorldConfig::default(), 9);
+    let mut cache = StimulusCache::new();
+    let mut out = Vec::new();
+    let mut self_seen_late = false;
+    for k in 0..200 {
+        let mut cmd = [0.0; 14];
+        if k >= 50 {
+            // shoulder pitch forward, shoulder yaw inwards, elbow bent: the arms close in front
+            cmd[0] = -2.0;
+            cmd[2] = 2.0;
+            cmd[3] = -2.0;
+            cmd[7] = -2.0;
+            cmd[9] = -2.0;
+            cmd[10] = -2.0;
+        }
+        world.step(0.005, &cmd).unwrap();
+        cache.invalidate();
+        world.cell_stimuli(&mut out);
+        for (c, want) in out.iter().enumerate() {
+            assert_eq!(
+                world.cached_stimulus(&mut cache, c),
+                *want,
+                "step {k}, cell {c}"
+            );
+            if k >= 150 {
+                self_seen_late |= want.proximity_m.is_some();
+            }
+        }
+    }
+    assert!(
+        self_seen_late,
+        "the closed arms see each other or the chest"
+    );
 }

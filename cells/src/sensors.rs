@@ -107,11 +107,25 @@ impl AccelRange {
     }
 }
 
+/// The nearest code (halves away from zero, as `f64::round`), saturated to `lo..=hi`.
+///
+/// Without the libm `round` call (eight per conversion): the value is kept within one code of the
+/// range, so the truncation cannot overflow, and the exact remainder of the truncation decides.
 fn quantize(value: f64, lo: i32, hi: i32) -> i32 {
     if value.is_nan() {
         return lo.max(0).min(hi);
     }
-    (value.round() as i64).clamp(lo as i64, hi as i64) as i32
+    let v = value.clamp(lo as f64 - 1.0, hi as f64 + 1.0);
+    let t = v as i64;
+    let frac = v - t as f64;
+    let r = if frac >= 0.5 {
+        t + 1
+    } else if frac <= -0.5 {
+        t - 1
+    } else {
+        t
+    };
+    r.clamp(lo as i64, hi as i64) as i32
 }
 
 /// Force ADC code for a force (linear over the range, saturating).
@@ -329,6 +343,34 @@ fn _assert_rng_is_rng<R: Rng>(_: R) {}
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    fn quantize_by_round(value: f64, lo: i32, hi: i32) -> i32 {
+        if value.is_nan() {
+            return lo.max(0).min(hi);
+        }
+        (value.round() as i64).clamp(lo as i64, hi as i64) as i32
+    }
+
+    proptest! {
+        /// Same codes as rounding with `f64::round` then saturating, for any value: halves,
+        /// negatives, far out of range, infinities.
+        #[test]
+        fn quantize_equals_round_then_clamp(
+            v in prop_oneof![
+                any::<f64>(),
+                (-70_000i32..70_000).prop_map(|k| k as f64 * 0.5),
+                -1e5f64..1e5,
+                Just(f64::INFINITY),
+                Just(f64::NEG_INFINITY),
+                Just(-0.5),
+                Just(0.49999999999999994),
+            ],
+            range in prop_oneof![Just((0, 4095)), Just((0, 65535)), Just((-512, 511)), Just((-8192, 8191))],
+        ) {
+            prop_assert_eq!(quantize(v, range.0, range.1), quantize_by_round(v, range.0, range.1));
+        }
+    }
 
     #[test]
     fn force_code_saturates_at_range() {

@@ -170,6 +170,8 @@ pub struct World {
     candidates: Vec<usize>,
     /// The (q, q̇, q̈, base pose) the link poses, motions and cell frames were computed for.
     kinematics_of: Option<KinematicsKey>,
+    /// Bumped whenever the link poses are recomputed (the robot moved).
+    kinematics_generation: u64,
     /// Scratch: world centres of the contact clusters this step.
     set_centres: Vec<Point3<f64>>,
 }
@@ -193,13 +195,23 @@ fn bounding_sphere(parts: &[PartWorld]) -> (Point3<f64>, f64) {
 type KinematicsKey = (Vec<f64>, Vec<f64>, Vec<f64>, Isometry3<f64>);
 
 /// Per-step memory of [`World::cached_stimulus`]: call [`StimulusCache::invalidate`] after every
-/// [`World::step`] (or any change of the world).
+/// [`World::step`] (or any change of the world). A cache belongs to one world.
 #[derive(Debug, Clone, Default)]
 pub struct StimulusCache {
     generation: u64,
     cells: Vec<(u64, Option<CellStimulus>)>,
-    sets: Vec<(u64, Vec<usize>, Vec<usize>)>,
+    sets: Vec<SetCache>,
     cell_set: Vec<usize>,
+}
+
+/// What a cluster's cells may see: world body parts (culled again every generation, bodies
+/// move) and the robot's own parts (culled again only when the robot moved).
+#[derive(Debug, Clone, Default)]
+struct SetCache {
+    generation: u64,
+    near: Vec<usize>,
+    kinematics_generation: Option<u64>,
+    near_self: Vec<usize>,
 }
 
 impl StimulusCache {
@@ -437,6 +449,7 @@ impl World {
             stimuli_scratch: std::cell::RefCell::new((Vec::new(), Vec::new())),
             candidates: Vec::new(),
             kinematics_of: None,
+            kinematics_generation: 0,
             set_centres: Vec::new(),
             config,
         };
@@ -551,6 +564,7 @@ impl World {
                 ))
             }
         }
+        self.kinematics_generation += 1;
         self.robot.link_poses_into(&self.q, &mut self.poses);
         self.self_parts.clear();
         for (li, origin, prim) in &self.self_part_defs {
@@ -963,7 +977,7 @@ impl World {
     pub fn cached_stimulus(&self, cache: &mut StimulusCache, c: usize) -> CellStimulus {
         if cache.cells.len() != self.cell_link.len() || cache.sets.len() != self.links.len() {
             cache.cells = vec![(0, None); self.cell_link.len()];
-            cache.sets = vec![(0, Vec::new(), Vec::new()); self.links.len()];
+            cache.sets = vec![SetCache::default(); self.links.len()];
             cache.cell_set = vec![usize::MAX; self.cell_link.len()];
             for (si, set) in self.links.iter().enumerate() {
                 for &cc in &set.cells {
@@ -986,22 +1000,28 @@ impl World {
         }
         let set = &self.links[si];
         let entry = &mut cache.sets[si];
-        if entry.0 != g {
+        if entry.generation != g {
             let centre = self.set_centres[si];
-            entry.0 = g;
-            entry.1.clear();
-            entry.1.extend(
+            entry.generation = g;
+            entry.near.clear();
+            entry.near.extend(
                 (0..self.parts.len()).filter(|&i| {
                     self.parts[i].may_reach(&centre, set.radius_m + PROXIMITY_RANGE_M)
                 }),
             );
-            entry.2.clear();
-            entry.2.extend((0..self.self_parts.len()).filter(|&i| {
-                !self.blind(set.link, i)
-                    && self.self_parts[i].may_reach(&centre, set.radius_m + PROXIMITY_RANGE_M)
-            }));
+            if entry.kinematics_generation != Some(self.kinematics_generation) {
+                entry.kinematics_generation = Some(self.kinematics_generation);
+                entry.near_self.clear();
+                entry
+                    .near_self
+                    .extend((0..self.self_parts.len()).filter(|&i| {
+                        !self.blind(set.link, i)
+                            && self.self_parts[i]
+                                .may_reach(&centre, set.radius_m + PROXIMITY_RANGE_M)
+                    }));
+            }
         }
-        let (near, near_self) = (&entry.1, &entry.2);
+        let (near, near_self) = (&entry.near, &entry.near_self);
         let own = near_self
             .iter()
             .filter(|i| !self.cell_blind_parts[c].contains(i))
