@@ -6,8 +6,8 @@ use std::collections::BTreeSet;
 use cells::events::Modality;
 use control::areas::{AreaKind, AreaSpec, TouchAreas};
 use control::grasp::{
-    CONTACT_CA_PROXIMITY_GAIN, CONTACT_TIMEOUT_S, GraspConfig, GraspError, GraspMachine,
-    LevelEvent, Outcome, PULL_TIMEOUT_S, states::*,
+    COLLISION_TORQUE_NM, CONTACT_CA_PROXIMITY_GAIN, CONTACT_TIMEOUT_S, GraspConfig, GraspError,
+    GraspMachine, LevelEvent, Outcome, PULL_TIMEOUT_S, UNFELT_CONTACT_TORQUE_NM, states::*,
 };
 
 const PAT: u16 = 1;
@@ -188,6 +188,47 @@ fn every_transition() -> BTreeSet<(String, String, String)> {
     assert_eq!(r.force(OTHER, 1).poll(), CANCELLED, "NCA force in hold");
     all.append(&mut r.taken);
 
+    // External joint torque: a contact the skin does not feel cancels Open and Approach; a
+    // collision torque leads to safe from every state; below the thresholds nothing happens.
+    for s in [OPEN, APPROACH] {
+        let mut r = Rig::new();
+        r.to(s);
+        r.m.handle_external_torque(&[0.0, -(UNFELT_CONTACT_TORQUE_NM - 0.05), 0.3]);
+        assert_eq!(r.poll(), s, "below the unfelt-contact torque in {s}");
+        r.m.handle_external_torque(&[0.0, -UNFELT_CONTACT_TORQUE_NM, 0.3]);
+        assert_eq!(r.poll(), CANCELLED, "unfelt contact in {s}");
+        assert_eq!(
+            r.m.log().last().unwrap().reason,
+            "contact on a non-contact area (external joint torque)"
+        );
+        all.append(&mut r.taken);
+    }
+    for s in [
+        F_GUIDE, OPEN, APPROACH, CONTACT, LOAD, PULL, HOLD, RELEASE, CANCELLED, FAILED,
+    ] {
+        let mut r = Rig::new();
+        if s == CANCELLED {
+            r.to(OPEN).pat();
+        } else if s == FAILED {
+            r.to(CONTACT).reached("closed").poll();
+        } else {
+            r.to(s);
+        }
+        assert_eq!(r.m.state(), s);
+        if ![OPEN, APPROACH].contains(&s) {
+            // contact states expect contact forces: the unfelt-contact torque is no event there
+            r.m.handle_external_torque(&[UNFELT_CONTACT_TORQUE_NM + 1.0]);
+            assert_eq!(r.poll(), s, "{s}");
+        }
+        r.m.handle_external_torque(&[0.0, COLLISION_TORQUE_NM]);
+        assert_eq!(r.poll(), SAFE, "collision torque in {s}");
+        assert_eq!(
+            r.m.log().last().unwrap().reason,
+            "collision (external joint torque)"
+        );
+        all.append(&mut r.taken);
+    }
+
     // Approach: closed reached with no object → cancelled.
     let mut r = Rig::new();
     r.to(APPROACH);
@@ -304,6 +345,21 @@ fn control_grasp_config_round_trips_toml_and_rejects_unknown_names() {
     assert!(matches!(
         GraspMachine::new(cfg),
         Err(GraspError::BadLevel { level: 7, .. })
+    ));
+
+    let bad_torque = text.replacen("torque_nm = 8.0", "torque_nm = -8.0", 1);
+    assert_ne!(bad_torque, text);
+    let cfg: GraspConfig = toml::from_str(&bad_torque).unwrap();
+    assert_eq!(
+        GraspMachine::new(cfg).unwrap_err().to_string(),
+        "grasp config: state \"any_state\": external torque -8 N·m, expected a finite value > 0"
+    );
+    let bad_gain = text.replacen("gain_rad_s_per_nm = 0.05", "gain_rad_s_per_nm = -1.0", 1);
+    assert_ne!(bad_gain, text);
+    let cfg: GraspConfig = toml::from_str(&bad_gain).unwrap();
+    assert!(matches!(
+        GraspMachine::new(cfg),
+        Err(GraspError::JointTorque(_))
     ));
 }
 

@@ -267,8 +267,8 @@ pub struct GraspSection {
     /// Controller rate (Hz).
     #[serde(default = "rate")]
     pub control_rate_hz: f64,
-    /// Damage bound: the largest total normal force (N) any cell may carry (ground truth,
-    /// checked every control step of every run).
+    /// Damage bound: the largest contact force (N) any cell, and any link (cells and bare spots
+    /// together), may carry (ground truth, checked every control step of every run).
     #[serde(default = "damage")]
     pub damage_bound_n: f64,
     /// Simulated time the run goes on after the machine reaches an outcome state.
@@ -280,6 +280,100 @@ pub struct GraspSection {
     /// What the scenario should show (documentation; tests compare with it).
     #[serde(default)]
     pub expect: Option<String>,
+    /// The robot's external joint torque estimate ([`JointTorqueSensor`]).
+    #[serde(default)]
+    pub joint_torque_sensor: JointTorqueSensorConfig,
+}
+
+// ---------------------------------------------------------------------------------------------
+// The external joint torque sensor
+
+/// Noise and resolution of the external joint torque estimate (`[grasp.joint_torque_sensor]`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointTorqueSensorConfig {
+    /// Standard deviation of the white noise on every DoF and reading (N·m).
+    #[serde(default = "torque_noise")]
+    pub noise_nm: f64,
+    /// Quantization step of the reading (N·m).
+    #[serde(default = "torque_resolution")]
+    pub resolution_nm: f64,
+}
+
+/// Our estimate for a current-based external torque estimate of an HRP-2-class arm joint
+/// (60 N·m peak effort here): 0.2 N·m noise, 0.05 N·m steps. 001 gives no figure.
+fn torque_noise() -> f64 {
+    0.2
+}
+fn torque_resolution() -> f64 {
+    0.05
+}
+
+impl Default for JointTorqueSensorConfig {
+    fn default() -> Self {
+        Self {
+            noise_nm: torque_noise(),
+            resolution_nm: torque_resolution(),
+        }
+    }
+}
+
+/// What a position-controlled robot like HRP-2 can know of contacts without skin: the external
+/// joint torque, estimated from the motor currents minus the torques of its own dynamic model
+/// (the model error is in the noise). The world's physics gives the true value,
+/// τ_ext = Σ_contacts J_link(p)ᵀ F (every ground-truth contact, skin or bare, object or touch, with
+/// F the force on the robot at the contact's force-weighted point); the robot reads it per DoF
+/// with seeded white noise and quantized — a torque, never the contacts.
+#[derive(Debug, Clone)]
+pub struct JointTorqueSensor {
+    config: JointTorqueSensorConfig,
+    rng: rand_chacha::ChaCha8Rng,
+}
+
+impl JointTorqueSensor {
+    pub fn new(config: JointTorqueSensorConfig, seed: u64) -> Self {
+        use rand::SeedableRng;
+        Self {
+            config,
+            rng: rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x7a75_6a74_6f72_7175),
+        }
+    }
+
+    /// The true external joint torque now (N·m per DoF): physics, not what the robot reads.
+    pub fn true_torque_nm(world: &body::physics::World) -> Vec<f64> {
+        let robot = world.robot();
+        let axes = robot.dof_axes_world(world.link_poses());
+        let mut tau = vec![0.0; robot.dof()];
+        for c in world.contacts() {
+            for (d, (axis, origin)) in axes.iter().enumerate() {
+                if robot.dof_moves_link(d, c.link) {
+                    tau[d] += axis.dot(&(c.point_m - origin).cross(&c.force_n));
+                }
+            }
+        }
+        tau
+    }
+
+    /// One reading (N·m per DoF): the true torque plus noise, quantized.
+    pub fn read(&mut self, world: &body::physics::World) -> Vec<f64> {
+        use rand::Rng;
+        let step = self.config.resolution_nm;
+        Self::true_torque_nm(world)
+            .into_iter()
+            .map(|t| {
+                // Box–Muller: one standard normal draw
+                let u1: f64 = self.rng.random::<f64>().max(f64::MIN_POSITIVE);
+                let u2: f64 = self.rng.random::<f64>();
+                let n = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+                let v = t + self.config.noise_nm * n;
+                if step > 0.0 {
+                    (v / step).round() * step
+                } else {
+                    v
+                }
+            })
+            .collect()
+    }
 }
 
 /// The state machine file: key poses (rad, in DoF order) and the machine (001 Table 4 defaults
@@ -675,16 +769,22 @@ pub struct GraspReport {
     /// Largest total normal force on any cell (N, ground truth, every control step).
     pub max_cell_force_n: f64,
     /// Largest contact force on any link (N, ground truth, every control step): what the skin
-    /// feels and what lands on the links' bare, cell-less spots. The damage bound is checked on
-    /// cells (`max_cell_force_n`); this shows what the skin cannot see.
+    /// feels and what lands on the links' bare, cell-less spots.
     pub max_link_force_n: f64,
+    /// Largest |τ_ext,d| the robot read from its joint torque estimate (N·m).
+    pub max_external_torque_nm: f64,
     /// From the launch (entering `open`) to entering `hold`, simulated seconds.
     pub time_to_hold_s: Option<f64>,
     /// How far the reported body moved from its start (m, ground truth).
     pub object_displacement_m: Option<f64>,
     pub object: Option<String>,
     pub damage_bound_n: f64,
-    /// No cell carried more than the damage bound.
+    /// No cell carried more than the damage bound (`max_cell_force_n`).
+    pub cell_damage_ok: bool,
+    /// No contact on any link, cell or bare, carried more than the damage bound
+    /// (`max_link_force_n`).
+    pub link_damage_ok: bool,
+    /// Both: no contact force above the damage bound in the run.
     pub damage_ok: bool,
     /// After entering `safe`: joint-space path (rad, Σ of the largest DoF step) and the slowest
     /// commanded speed (rad/s, largest DoF) while some cell still felt a force.
@@ -741,6 +841,17 @@ pub fn run_grasp(
             "grasp.damage_bound_n",
             &format!("must be > 0, got {}", g.damage_bound_n),
         ));
+    }
+    for (field, v) in [
+        ("noise_nm", g.joint_torque_sensor.noise_nm),
+        ("resolution_nm", g.joint_torque_sensor.resolution_nm),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(l.field_error(
+                &format!("grasp.joint_torque_sensor.{field}"),
+                &format!("must be >= 0, got {v}"),
+            ));
+        }
     }
     if !(g.after_outcome_s.is_finite() && g.after_outcome_s >= 0.0) {
         return Err(l.field_error(
@@ -824,6 +935,8 @@ pub fn run_grasp(
     let mut stimuli = Vec::new();
     let mut max_force: f64 = 0.0;
     let mut max_link_force: f64 = 0.0;
+    let mut max_torque: f64 = 0.0;
+    let mut torque_sensor = JointTorqueSensor::new(g.joint_torque_sensor, seed);
     let mut reaction_active = false;
     let mut outcome_at: Option<f64> = None;
     let mut last_reason = String::new();
@@ -848,6 +961,9 @@ pub fn run_grasp(
             for ev in view.events.drain(..) {
                 controller.handle_event(ev);
             }
+            let tau = torque_sensor.read(&cosim.world);
+            max_torque = max_torque.max(control::joint_torque::max_abs_nm(&tau));
+            controller.handle_external_torque(&tau);
             let readings: Vec<CellReading> = view.readings.values().copied().collect();
             let q = cosim.world.q().to_vec();
             view.tile = Some(map_tile(&controller, &q));
@@ -913,10 +1029,17 @@ pub fn run_grasp(
                     .map(|r| (r.cell_id, r.force_rho, r.proximity_rho))
                     .collect();
                 eprintln!(
-                    "t {t:.2} {} q {:?} tact {:?} traj {:?} active {:?}",
+                    "t {t:.2} {} q {:?} tau {:?} adm {:?} tact {:?} traj {:?} active {:?}",
                     controller.state(),
                     q.iter()
                         .map(|v| (v * 100.0).round() / 100.0)
+                        .collect::<Vec<_>>(),
+                    tau.iter()
+                        .map(|v| (v * 100.0).round() / 100.0)
+                        .collect::<Vec<_>>(),
+                    step.admittance_rad_s
+                        .iter()
+                        .map(|v| (v * 1000.0).round() / 1000.0)
                         .collect::<Vec<_>>(),
                     step.tactile_rad_s
                         .iter()
@@ -1001,7 +1124,10 @@ pub fn run_grasp(
         },
         object: object_name,
         damage_bound_n: g.damage_bound_n,
-        damage_ok: max_force <= g.damage_bound_n,
+        max_external_torque_nm: max_torque,
+        cell_damage_ok: max_force <= g.damage_bound_n,
+        link_damage_ok: max_link_force <= g.damage_bound_n,
+        damage_ok: max_force <= g.damage_bound_n && max_link_force <= g.damage_bound_n,
         safe_path_rad: safe_path,
         safe_min_speed_rad_s: safe_min,
         sim_time_s: cosim.world.time_s(),

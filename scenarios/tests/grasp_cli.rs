@@ -31,13 +31,22 @@ fn states(r: &serde_json::Value) -> Vec<String> {
         .collect()
 }
 
+/// No contact force above the damage bound: on the cells, and on any link (cells and bare,
+/// cell-less spots together, ground truth).
 fn damage_ok(r: &serde_json::Value) {
-    let max = r["max_cell_force_n"].as_f64().unwrap();
     let bound = r["damage_bound_n"].as_f64().unwrap();
+    let cell = r["max_cell_force_n"].as_f64().unwrap();
     assert!(
-        max <= bound,
-        "largest cell force {max} N above the bound {bound} N"
+        cell <= bound,
+        "largest cell force {cell} N above the bound {bound} N"
     );
+    let link = r["max_link_force_n"].as_f64().unwrap();
+    assert!(
+        link <= bound,
+        "largest link contact force {link} N above the bound {bound} N"
+    );
+    assert_eq!(r["cell_damage_ok"], true);
+    assert_eq!(r["link_damage_ok"], true);
     assert_eq!(r["damage_ok"], true);
 }
 

@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::areas::{AreaDirectives, AreaKind};
+use crate::joint_torque::{TorqueReaction, TorqueReactionError};
 use crate::reaction::{CellGains, ModalityGain, ReactionError};
 use crate::trajectory::{MoveSpec, TrajectoryError};
 
@@ -60,6 +61,9 @@ pub enum Trigger {
     ProximityBelow { area: AreaSelector, level: u8 },
     /// `after_s` of simulated time since the state was entered.
     Timeout { after_s: f64 },
+    /// Some DoF's measured external joint torque |τ_ext,d| is at least `torque_nm` (a collision
+    /// the skin may not see: [`crate::joint_torque`]).
+    ExternalTorqueAtLeast { torque_nm: f64 },
 }
 
 impl Trigger {
@@ -89,6 +93,9 @@ impl Trigger {
                 format!("proximity {} < {level}", a(area))
             }
             Trigger::Timeout { after_s } => format!("timeout {after_s} s"),
+            Trigger::ExternalTorqueAtLeast { torque_nm } => {
+                format!("external joint torque >= {torque_nm} N·m")
+            }
         }
     }
 }
@@ -145,6 +152,9 @@ pub struct GraspConfig {
     /// Clip of the commanded joint velocity per DoF (rad/s).
     #[serde(default = "default_limit")]
     pub omega_limit_rad_s: f64,
+    /// Admittance on the measured external joint torque, in every state (ours; none: off).
+    #[serde(default)]
+    pub joint_torque: Option<TorqueReaction>,
 }
 
 fn default_limit() -> f64 {
@@ -174,6 +184,12 @@ pub enum GraspError {
     },
     #[error("grasp config: omega_limit_rad_s is {0}, expected a finite value > 0")]
     BadLimit(f64),
+    #[error(
+        "grasp config: state \"{state}\": external torque {value} N·m, expected a finite value > 0"
+    )]
+    BadTorque { state: String, value: f64 },
+    #[error("grasp config: {0}")]
+    JointTorque(#[from] TorqueReactionError),
     #[error("grasp: key poses have {poses} DoFs, the sensory-motor map {map}")]
     DofMismatch { poses: usize, map: usize },
     #[error("grasp: {0}")]
@@ -209,6 +225,15 @@ pub const CONTACT_CA_PROXIMITY_GAIN: f64 = 0.04;
 /// without contact and without reaching the pose fails the grasp instead of waiting forever.
 pub const CONTACT_TIMEOUT_S: f64 = 30.0;
 
+/// External joint torque that counts as a collision (ours, → safe from every state): see
+/// docs/GRASP.md for how it relates to the damage bound.
+pub const COLLISION_TORQUE_NM: f64 = 8.0;
+
+/// External joint torque that cancels the grasp in Open and Approach (ours), where no contact is
+/// expected at all: above the launch pat (≤ 1 N·m) and the sensor noise, a contact the skin does
+/// not feel — a contact on a non-contact area.
+pub const UNFELT_CONTACT_TORQUE_NM: f64 = 2.0;
+
 /// Time the pull may take before the object counts as one that cannot be pulled (our choice;
 /// 001 gives no figure).
 pub const PULL_TIMEOUT_S: f64 = 30.0;
@@ -223,6 +248,9 @@ impl GraspConfig {
         }
         if !(self.omega_limit_rad_s.is_finite() && self.omega_limit_rad_s > 0.0) {
             return Err(GraspError::BadLimit(self.omega_limit_rad_s));
+        }
+        if let Some(j) = &self.joint_torque {
+            j.validate()?;
         }
         let check = |from: &str, t: &TransitionSpec| -> Result<(), GraspError> {
             if !self.states.contains_key(&t.to) {
@@ -242,6 +270,14 @@ impl GraspConfig {
                     return Err(GraspError::BadTimeout {
                         state: from.into(),
                         value: after_s,
+                    });
+                }
+            }
+            if let Trigger::ExternalTorqueAtLeast { torque_nm } = t.on {
+                if !(torque_nm.is_finite() && torque_nm > 0.0) {
+                    return Err(GraspError::BadTorque {
+                        state: from.into(),
+                        value: torque_nm,
                     });
                 }
             }
@@ -294,6 +330,11 @@ impl Default for GraspConfig {
     /// | Hold | as Pull | as Pull | – |
     /// | Release | –, 0.0 | 0.01, 0.2 | – |
     ///
+    /// Ours, for contacts the skin cannot see ([`crate::joint_torque`]): every state yields to
+    /// the measured external joint torque ([`TorqueReaction::default`]); an external torque of
+    /// [`UNFELT_CONTACT_TORQUE_NM`] cancels Open and Approach (no contact is expected there), one
+    /// of [`COLLISION_TORQUE_NM`] leads to Safe from every state, like pain.
+    ///
     /// Safe, Cancelled and Failed are ours: Safe evades every contact slowly (force 0.05/0.2,
     /// proximity 0.01/0.1, no move: never a hard stop); Cancelled and Failed evade gently like
     /// Release and yield to pushes (force 0.05/0.5). A pat in any of them returns to F-guide.
@@ -322,6 +363,15 @@ impl Default for GraspConfig {
                 "force on a non-contact area (e.g. the wrist cover)",
             )
         };
+        let unfelt = || {
+            tr(
+                Trigger::ExternalTorqueAtLeast {
+                    torque_nm: UNFELT_CONTACT_TORQUE_NM,
+                },
+                CANCELLED,
+                "contact on a non-contact area (external joint torque)",
+            )
+        };
         let pull_dir = AreaDirectives::split(
             CellGains::new(inh, g(0.01, 0.01)),
             CellGains::new(g(0.10, 0.80), inh),
@@ -345,6 +395,7 @@ impl Default for GraspConfig {
                 transitions: vec![
                     pat(CANCELLED),
                     nca(),
+                    unfelt(),
                     tr(Trigger::PoseReached, APPROACH, ""),
                 ],
                 outcome: None,
@@ -358,6 +409,7 @@ impl Default for GraspConfig {
                 transitions: vec![
                     pat(CANCELLED),
                     nca(),
+                    unfelt(),
                     tr(
                         Trigger::ProximityAtLeast {
                             area: AreaSelector::Contact,
@@ -525,16 +577,26 @@ impl Default for GraspConfig {
         }
         Self {
             initial: F_GUIDE.into(),
-            any_state: vec![tr(
-                Trigger::ForceAtLeast {
-                    area: AreaSelector::Any,
-                    level: PAIN,
-                },
-                SAFE,
-                "pain",
-            )],
+            any_state: vec![
+                tr(
+                    Trigger::ForceAtLeast {
+                        area: AreaSelector::Any,
+                        level: PAIN,
+                    },
+                    SAFE,
+                    "pain",
+                ),
+                tr(
+                    Trigger::ExternalTorqueAtLeast {
+                        torque_nm: COLLISION_TORQUE_NM,
+                    },
+                    SAFE,
+                    "collision (external joint torque)",
+                ),
+            ],
             states: st,
             omega_limit_rad_s: default_limit(),
+            joint_torque: Some(TorqueReaction::default()),
         }
     }
 }

@@ -38,6 +38,8 @@ pub struct GraspMachine {
     proximity: BTreeMap<u16, u8>,
     /// Force rises since the last poll: (cell, previous level, new level).
     rises: Vec<(u16, u8, u8)>,
+    /// Largest |τ_ext,d| of the latest joint torque measurement (N·m).
+    external_torque_nm: f64,
     log: Vec<TransitionRecord>,
 }
 
@@ -53,6 +55,7 @@ impl GraspMachine {
             force: BTreeMap::new(),
             proximity: BTreeMap::new(),
             rises: Vec::new(),
+            external_torque_nm: 0.0,
             log: Vec::new(),
         })
     }
@@ -105,6 +108,11 @@ impl GraspMachine {
         }
     }
 
+    /// Take the latest measured external joint torque (N·m, one per DoF).
+    pub fn handle_external_torque(&mut self, tau_ext_nm: &[f64]) {
+        self.external_torque_nm = crate::joint_torque::max_abs_nm(tau_ext_nm);
+    }
+
     /// Take the trajectory generator's event; counts only for the current state's pose.
     pub fn handle_pose_reached(&mut self, pose: &str) {
         if self.spec().pose.as_ref().is_some_and(|m| m.pose == pose) {
@@ -130,6 +138,7 @@ impl GraspMachine {
             Trigger::ForceBelow { area, level } => cells(&self.force, area) < *level,
             Trigger::ProximityBelow { area, level } => cells(&self.proximity, area) < *level,
             Trigger::Timeout { after_s } => self.entered_s.is_some_and(|e| t_s - e >= *after_s),
+            Trigger::ExternalTorqueAtLeast { torque_nm } => self.external_torque_nm >= *torque_nm,
         }
     }
 

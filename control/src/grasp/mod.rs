@@ -9,8 +9,9 @@ pub mod config;
 pub mod machine;
 
 pub use config::{
-    AreaSelector, CONTACT_CA_PROXIMITY_GAIN, CONTACT_TIMEOUT_S, GraspConfig, GraspError, Outcome,
-    PULL_TIMEOUT_S, StateSpec, TransitionSpec, Trigger, states,
+    AreaSelector, COLLISION_TORQUE_NM, CONTACT_CA_PROXIMITY_GAIN, CONTACT_TIMEOUT_S, GraspConfig,
+    GraspError, Outcome, PULL_TIMEOUT_S, StateSpec, TransitionSpec, Trigger,
+    UNFELT_CONTACT_TORQUE_NM, states,
 };
 pub use machine::{GraspMachine, LevelEvent, TransitionRecord};
 
@@ -27,6 +28,9 @@ pub struct ControlStep {
     /// ω = ω_tactile + s·ω_trajectory, clipped (rad/s, one per DoF).
     pub omega_rad_s: DVector<f64>,
     pub tactile_rad_s: DVector<f64>,
+    /// The joint-torque admittance part of the tactile term (rad/s; zero without
+    /// [`GraspConfig::joint_torque`] or a torque measurement).
+    pub admittance_rad_s: DVector<f64>,
     pub trajectory_rad_s: DVector<f64>,
     /// The transition taken in this step.
     pub transition: Option<TransitionRecord>,
@@ -42,6 +46,8 @@ pub struct GraspController {
     machine: GraspMachine,
     reaction: ReactionController,
     trajectory: TrajectoryGenerator,
+    /// Latest measured external joint torque (N·m per DoF), if any.
+    external_torque_nm: Option<DVector<f64>>,
 }
 
 impl GraspController {
@@ -75,6 +81,7 @@ impl GraspController {
             machine,
             reaction: ReactionController::default(),
             trajectory: TrajectoryGenerator::new(poses),
+            external_torque_nm: None,
         };
         c.enter()?;
         Ok(c)
@@ -124,9 +131,18 @@ impl GraspController {
         self.machine.handle_event(ev);
     }
 
+    /// Take the latest measured external joint torque (N·m, one per DoF, as the robot's joint
+    /// torque estimate gives it): the machine's `external_torque_at_least` triggers look at it, and
+    /// [`GraspConfig::joint_torque`]'s admittance joins the tactile term of the next steps.
+    pub fn handle_external_torque(&mut self, tau_ext_nm: &[f64]) {
+        self.machine.handle_external_torque(tau_ext_nm);
+        self.external_torque_nm = Some(DVector::from_column_slice(tau_ext_nm));
+    }
+
     /// One control step at simulated time `t_s` in pose `pose_rad` with the cells' latest
     /// readings: trajectory step, transition (entry action: directives and move), eq. 14,
-    /// superposition with the tactile term dominant ([`blend`]).
+    /// plus the joint-torque admittance ([`crate::joint_torque`]), superposition with the tactile
+    /// term dominant ([`blend`]).
     pub fn step(
         &mut self,
         t_s: f64,
@@ -147,7 +163,16 @@ impl GraspController {
             }
             reached = traj.event.take().or(reached);
         }
-        let tactile = self.reaction.omega_tactile(&self.map, pose_rad, readings)?;
+        let skin = self.reaction.omega_tactile(&self.map, pose_rad, readings)?;
+        let admittance = match (
+            &self.machine.config().joint_torque,
+            &self.external_torque_nm,
+        ) {
+            (Some(r), Some(tau)) if tau.len() == skin.len() => r.omega(tau),
+            _ => DVector::zeros(skin.len()),
+        };
+        // the joint torque's yield is a reaction like the skin's: tactile dominant
+        let tactile = &skin + &admittance;
         let omega_max = self.trajectory.active().map_or(1.0, |m| m.omega_max_rad_s);
         let omega = blend(
             &tactile,
@@ -158,6 +183,7 @@ impl GraspController {
         Ok(ControlStep {
             omega_rad_s: omega,
             tactile_rad_s: tactile,
+            admittance_rad_s: admittance,
             trajectory_rad_s: traj.omega_rad_s,
             transition,
             reached,

@@ -86,10 +86,13 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         "states": r.states,
         "max_cell_force_n": r.max_cell_force_n,
         "max_link_force_n": r.max_link_force_n,
+        "max_external_torque_nm": r.max_external_torque_nm,
         "time_to_hold_s": r.time_to_hold_s,
         "object_displacement_m": r.object_displacement_m,
         "object": r.object,
         "damage_bound_n": r.damage_bound_n,
+        "cell_damage_ok": r.cell_damage_ok,
+        "link_damage_ok": r.link_damage_ok,
         "damage_ok": r.damage_ok,
         "safe_path_rad": r.safe_path_rad,
         "safe_min_speed_rad_s": r.safe_min_speed_rad_s,
@@ -103,7 +106,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         "seed": common.seed,
     });
     let mut human = format!(
-        "{name}: {} ({})\nstates: {}\nlargest cell force {:.2} N (damage bound {:.1} N: {}); largest link contact {:.2} N\n",
+        "{name}: {} ({})\nstates: {}\nlargest cell force {:.2} N, largest link contact {:.2} N (damage bound {:.1} N: {}); largest external joint torque {:.2} N·m\n",
         outcome_str(r.outcome),
         r.reason,
         r.states
@@ -112,9 +115,10 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             .collect::<Vec<_>>()
             .join(" → "),
         r.max_cell_force_n,
+        r.max_link_force_n,
         r.damage_bound_n,
         if r.damage_ok { "ok" } else { "EXCEEDED" },
-        r.max_link_force_n,
+        r.max_external_torque_nm,
     );
     if let Some(t) = r.time_to_hold_s {
         human.push_str(&format!("held {t:.2} s after the launch\n"));
