@@ -867,6 +867,17 @@ pub fn run_grasp(
     wait_for_network(&mut cosim, sink, &mut view)?;
     let ids = cell_ids(&cosim);
     let areas = resolve_areas(l, "grasp.areas", &g.areas, &cosim, &poses, &ids)?;
+    if std::env::var_os("HEXSKIN_GRASP_TRACE").is_some() {
+        let robot = cosim.world.robot();
+        for (i, c) in cosim.world.skin().cells().enumerate() {
+            eprintln!(
+                "cell {} on {} in {:?}",
+                ids[i],
+                robot.links[c.link].name,
+                areas.kind_of(ids[i])
+            );
+        }
+    }
     let area_cells = areas
         .areas()
         .iter()
@@ -959,6 +970,15 @@ pub fn run_grasp(
             let t = cosim.world.time_s();
             let t_ns = cosim.now_ns();
             for ev in view.events.drain(..) {
+                if trace_every.is_some() && ev.modality == Modality::Force {
+                    eprintln!(
+                        "t {t:.3} force event cell {} ({:?}) level {} rho {:.3}",
+                        ev.cell_id,
+                        controller.areas().kind_of(ev.cell_id),
+                        ev.level,
+                        view.readings.get(&ev.cell_id).map_or(0.0, |r| r.force_rho)
+                    );
+                }
                 controller.handle_event(ev);
             }
             let tau = torque_sensor.read(&cosim.world);

@@ -1,5 +1,5 @@
 //! `hexskin grasp` end to end (issue 5): shipped object scenarios through the co-simulation, and
-//! bad input. Each run first explores the sensory-motor map (about 66 s simulated), so the runs
+//! bad input. Each run first explores the sensory-motor map (about 124 s simulated), so the runs
 //! are few.
 
 use std::path::PathBuf;
@@ -77,11 +77,61 @@ fn grasp_pain_push_goes_safe_and_keeps_moving() {
 }
 
 #[test]
-#[ignore = "not held: the forearms' cell-less distal ends push the box into the chest (pain → safe); see docs/GRASP.md, results"]
+#[ignore = "not held: the forearms' cell-less distal ends meet the box first (external joint torque → cancelled); the band cells cannot reach its front edges, and their Table 4 squeeze (~1 N a side) cannot drag it by friction; see docs/GRASP.md, results"]
 fn grasp_computer_box_is_held() {
     let r = grasp("computer-box");
     assert_eq!(r["outcome"], "held", "{r}");
     damage_ok(&r);
+}
+
+/// The skin cannot see the forearms' bare distal ends that meet the computer box first; the
+/// external joint torque can. With it the grasp is cancelled as a contact on a non-contact area
+/// and no contact carries more than the damage bound; the same run with the joint-torque path
+/// switched off (no admittance, thresholds out of reach) keeps pressing with the bare spots and
+/// exceeds the bound on a link while every cell stays under it.
+#[test]
+fn grasp_joint_torque_keeps_bare_link_forces_under_the_bound() {
+    let r = grasp("computer-box");
+    assert_eq!(r["outcome"], "cancelled", "{r}");
+    assert!(
+        r["reason"].as_str().unwrap().contains("joint torque"),
+        "{r}"
+    );
+    damage_ok(&r);
+
+    let p = edited(
+        "notorque",
+        |t| t,
+        |m| {
+            let off = m
+                .replace("gain_rad_s_per_nm = 0.05", "gain_rad_s_per_nm = 0.0")
+                .replace("torque_nm = 2.0", "torque_nm = 1000.0")
+                .replace("torque_nm = 8.0", "torque_nm = 1000.0");
+            assert_ne!(off, m);
+            off
+        },
+    );
+    let out = hexskin()
+        .args([
+            "grasp",
+            "--object",
+            p.to_str().unwrap(),
+            "--json",
+            "--seed",
+            "1",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let bound = r["damage_bound_n"].as_f64().unwrap();
+    assert!(r["max_link_force_n"].as_f64().unwrap() > bound, "{r}");
+    assert_eq!(r["link_damage_ok"], false, "{r}");
+    assert_eq!(r["damage_ok"], false, "{r}");
 }
 
 #[test]
