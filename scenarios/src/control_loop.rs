@@ -1170,6 +1170,55 @@ mod tests {
         assert_eq!(f.machine, GraspConfig::default());
         assert_eq!(f.key_poses.len(), 4);
     }
+
+    /// The joint torque sensor's truth is Σ Jᵀ F over the world's contacts (checked against
+    /// `Robot::point_jacobian`, which recomputes the kinematics from q), and its readings scatter
+    /// around it with the configured noise, on the configured grid.
+    #[test]
+    fn joint_torque_sensor_reads_jt_f_with_noise() {
+        let p = crate::cmd::grasp::scenario_path("computer-box").unwrap();
+        let l = load_control(&p).unwrap();
+        let g = l.file.grasp.as_ref().unwrap();
+        let mut c = CoSim::from_scenario(&l.scenario(false), 1).unwrap();
+        let (poses, _) = load_machine(&l, g, c.world.robot().dof()).unwrap();
+        // the closed pose reaches into the box: the forearms press on it
+        let q = poses.get("closed").unwrap().to_vec();
+        c.world.set_joint_positions(&q).unwrap();
+        let contacts = c.world.contacts().to_vec();
+        assert!(contacts.len() >= 2, "{contacts:?}");
+        let robot = c.world.robot();
+        let mut want = nalgebra::DVector::zeros(robot.dof());
+        for ct in &contacts {
+            let j = robot.point_jacobian(&q, ct.link, &ct.point_m);
+            want += j.transpose() * ct.force_n;
+        }
+        let truth = JointTorqueSensor::true_torque_nm(&c.world);
+        for (d, (a, b)) in truth.iter().zip(want.iter()).enumerate() {
+            assert!((a - b).abs() < 1e-9, "DoF {d}: {a} vs {b}");
+        }
+        assert!(control::joint_torque::max_abs_nm(&truth) > 2.0, "{truth:?}");
+
+        let cfg = JointTorqueSensorConfig::default();
+        let mut sensor = JointTorqueSensor::new(cfg, 7);
+        let n = 2000;
+        let (mut sum, mut sq) = (0.0, 0.0);
+        for _ in 0..n {
+            for (r, t) in sensor.read(&c.world).iter().zip(&truth) {
+                let k = r / cfg.resolution_nm;
+                assert!((k - k.round()).abs() < 1e-6, "{r} is not on the grid");
+                sum += r - t;
+                sq += (r - t) * (r - t);
+            }
+        }
+        let m = (n * truth.len()) as f64;
+        let (mean, std) = (sum / m, (sq / m - (sum / m).powi(2)).sqrt());
+        assert!(mean.abs() < 0.01, "mean error {mean}");
+        assert!((std - cfg.noise_nm).abs() < 0.01, "noise {std}");
+        // seeded: the same seed reads the same
+        let a = JointTorqueSensor::new(cfg, 7).read(&c.world);
+        let b = JointTorqueSensor::new(cfg, 7).read(&c.world);
+        assert_eq!(a, b);
+    }
 }
 
 /// A diagnostic, not a test (it asserts nothing; run it by name with `--ignored --nocapture`):
