@@ -35,9 +35,9 @@ pub enum TorqueReactionError {
     Bad { field: &'static str, value: f64 },
 }
 
-/// Default yield torque (ours, see docs/GRASP.md): above what the grasp's own contacts give on
-/// the shoulder and elbow joints (≤ 1 N·m with the sponge rock), below the 25 N damage bound at
-/// the shortest lever the arms meet objects with (~0.15 m from the elbow: 3.75 N·m).
+/// Default yield torque (ours, see docs/GRASP.md): above the sensor noise (σ = 0.2 N·m) and the
+/// launch pat (1.0 N·m measured); a contact 0.3 m from a joint axis carries 5 N at this torque.
+/// Measured with it: no link contact above 15 N in the nine shipped grasp runs.
 pub const YIELD_NM: f64 = 1.5;
 /// Default admittance gain (ours): with contact stiffnesses up to 20 kN/m at 0.4 m (3200 N·m/rad
 /// at a shoulder joint) and the 200 Hz control step, k·K·dt = 0.8 < 2, so the yield does not

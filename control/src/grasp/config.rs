@@ -225,8 +225,9 @@ pub const CONTACT_CA_PROXIMITY_GAIN: f64 = 0.04;
 /// without contact and without reaching the pose fails the grasp instead of waiting forever.
 pub const CONTACT_TIMEOUT_S: f64 = 30.0;
 
-/// External joint torque that counts as a collision (ours, → safe from every state): see
-/// docs/GRASP.md for how it relates to the damage bound.
+/// External joint torque that counts as a collision (ours, → safe from every state): above the
+/// admittance's equilibrium against an Approach move (1.5 + 0.2/0.05 = 5.5 N·m), so a contact the
+/// arm yields to is not a collision; 25 N (the shipped damage bound) at a 0.32 m lever.
 pub const COLLISION_TORQUE_NM: f64 = 8.0;
 
 /// External joint torque that cancels the grasp in Open and Approach (ours), where no contact is
