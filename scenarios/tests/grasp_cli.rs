@@ -77,21 +77,27 @@ fn grasp_pain_push_goes_safe_and_keeps_moving() {
 }
 
 #[test]
-#[ignore = "not held: the forearms' cell-less distal ends meet the box first (external joint torque → cancelled); the band cells cannot reach its front edges, and their Table 4 squeeze (~1 N a side) cannot drag it by friction; see docs/GRASP.md, results"]
 fn grasp_computer_box_is_held() {
     let r = grasp("computer-box");
     assert_eq!(r["outcome"], "held", "{r}");
+    let s = states(&r);
+    for want in ["contact", "load", "pull", "hold"] {
+        assert!(s.contains(&want.to_string()), "{want} missing in {s:?}");
+    }
+    assert!(r["time_to_hold_s"].as_f64().is_some(), "{r}");
+    // pulled to the chest, not pushed away
+    assert!(r["object_displacement_m"].as_f64().unwrap() > 0.01, "{r}");
     damage_ok(&r);
 }
 
-/// The skin cannot see the forearms' bare distal ends that meet the computer box first; the
-/// external joint torque can. With it the grasp is cancelled as a contact on a non-contact area
-/// and no contact carries more than the damage bound; the same run with the joint-torque path
-/// switched off (no admittance, thresholds out of reach) keeps pressing with the bare spots and
-/// exceeds the bound on a link while every cell stays under it.
+/// The skin cannot see the bare forearm spots that meet the person first in the hug; the external
+/// joint torque can. With it the grasp is cancelled as a contact on a non-contact area and no
+/// contact carries more than the damage bound; the same run with the joint-torque path switched
+/// off (no admittance, thresholds out of reach) keeps pressing with the bare spots and exceeds the
+/// bound on a link.
 #[test]
 fn grasp_joint_torque_keeps_bare_link_forces_under_the_bound() {
-    let r = grasp("computer-box");
+    let r = grasp("human");
     assert_eq!(r["outcome"], "cancelled", "{r}");
     assert!(
         r["reason"].as_str().unwrap().contains("joint torque"),
@@ -99,7 +105,8 @@ fn grasp_joint_torque_keeps_bare_link_forces_under_the_bound() {
     );
     damage_ok(&r);
 
-    let p = edited(
+    let p = edited_from(
+        "human.toml",
         "notorque",
         |t| t,
         |m| {
@@ -157,10 +164,19 @@ fn edited(
     edit: impl Fn(String) -> String,
     machine_edit: impl Fn(String) -> String,
 ) -> PathBuf {
+    edited_from("computer-box.toml", name, edit, machine_edit)
+}
+
+fn edited_from(
+    source: &str,
+    name: &str,
+    edit: impl Fn(String) -> String,
+    machine_edit: impl Fn(String) -> String,
+) -> PathBuf {
     let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("configs/grasp");
     let dir = std::env::temp_dir().join(format!("hexskin-grasp-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let text = std::fs::read_to_string(src.join("computer-box.toml")).unwrap();
+    let text = std::fs::read_to_string(src.join(source)).unwrap();
     std::fs::write(dir.join("s.toml"), edit(text)).unwrap();
     let m = std::fs::read_to_string(src.join("machine.toml")).unwrap();
     std::fs::write(dir.join("machine.toml"), machine_edit(m)).unwrap();
