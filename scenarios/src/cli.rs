@@ -61,6 +61,8 @@ enum Command {
     Grasp(cmd::grasp::Args),
     /// Virtual buttons and sliders on the skin: a scripted teach-and-press sequence (000).
     Buttons(cmd::buttons::Args),
+    /// Key poses of the grasp taught kinesthetically by proximity guidance (001 §5.3, §6.2).
+    TeachPoses(cmd::teach_poses::Args),
 }
 
 /// Parse the process arguments, run, print; returns the exit code.
@@ -119,6 +121,7 @@ fn dispatch(cli: &Cli) -> Result<Output, CliError> {
         Command::Explore(a) => cmd::explore::run(a, &cli.common),
         Command::Grasp(a) => cmd::grasp::run(a, &cli.common),
         Command::Buttons(a) => cmd::buttons::run(a, &cli.common),
+        Command::TeachPoses(a) => cmd::teach_poses::run(a, &cli.common),
     }
 }
 

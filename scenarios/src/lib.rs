@@ -12,6 +12,7 @@ pub mod config;
 pub mod control_loop;
 pub mod cosim;
 pub mod error;
+pub mod keypose_teach;
 pub mod locate;
 pub mod observe;
 pub mod progress;

@@ -7,6 +7,7 @@ pub mod localize;
 pub mod recognize;
 pub mod run;
 pub mod teach;
+pub mod teach_poses;
 pub mod topology;
 pub mod train;
 pub mod watch;

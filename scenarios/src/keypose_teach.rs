@@ -1,0 +1,1214 @@
+//! Key poses taught kinesthetically by proximity guidance (001 §5.3, §6.2; issue 5): "All key
+//! poses for the grasping application have been taught via the pre-contact sensor" (001 §5.3).
+//!
+//! The robot first explores its sensory-motor map (structural exploration and eq. 5–13, as
+//! `hexskin grasp` does: [`explore_map`]) in the postures `hexskin explore` uses
+//! ([`crate::cmd::explore::key_poses`]) — it does not know the key poses yet. Then it runs
+//! proximity guidance only: every cell gets t_P = 0.01 and a positive P_P (Table 4-like, force
+//! inhibited), no trajectory, so ω = ω_tactile of 001 eq. 14 through the learnt map; a hand near
+//! a cell makes the arm evade it. The robot stores its joint positions (encoders) under the next
+//! pose name each time it is patted on its pat area (a force event rising to ≥ low, 001 Table 3).
+//!
+//! The teacher is a person in the world: it sees the arm (ground truth, never given to the robot)
+//! and knows where the arm should go (the key poses of a machine file, the teacher's intention).
+//! Per arm, one fingertip (a small sphere, a world body) hovers in front of the arm cell whose
+//! evasion would move the arm most towards the target (the cosine of the expected joint motion
+//! with the remaining error), at the distance that gives the speed the teacher wants (VCNL4010
+//! response, [`body::physics::vcnl4010_signal`]); when the arm is there — or when the teacher
+//! runs out of patience (no progress for 8 s, or `pose_timeout_s`) — it withdraws; when both
+//! arms are still it pats the robot's chest. The fingertip never touches the
+//! arm: the teacher keeps it clear of the robot's geometry, and the report gives the largest
+//! ground-truth contact force on the arms during the whole teaching run.
+//!
+//! The world has no API to move a body while it runs, so the teacher re-plans by rebuilding the
+//! world at every teacher tick with its fingertips on new scripted paths (`[[world.objects]]` with
+//! `path`, parked far away at t = 0 so the start-overlap check passes), the joints set to the
+//! current positions and the clock advanced to now ([`rebuild_world`]). The network, the host and
+//! the controller keep running untouched.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use body::physics::{World, vcnl4010_signal};
+use body::robot::Shape;
+use body::world::config::{ObjectConfig, PathPoint, ShapeConfig, TouchConfig, TouchKey};
+use body::world::primitive::Primitive;
+use body::{Robot, WorldConfig};
+use cells::events::Modality;
+use control::areas::AreaKind;
+use control::reaction::{CellGains, CellReading, ModalityGain, ReactionController};
+use control::trajectory::KeyPoses;
+use nalgebra::{DVector, Isometry3, Point3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::control_loop::{
+    AreaConfig, ControlFile, HostView, LoadedControl, MachineFile, NullSink, Tap, cell_ids,
+    explore_map, resolve_areas, wait_for_network,
+};
+use crate::cosim::CoSim;
+use crate::{CliError, config};
+
+// ---------------------------------------------------------------------------------------------
+// The teaching file
+
+/// A teaching scenario: the sections of a scenario file plus `[teach]`. The shared sections are
+/// repeated (not flattened) so that `deny_unknown_fields` keeps misspelt keys errors.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TeachFile {
+    pub name: Option<String>,
+    pub description: Option<String>,
+    pub network: Option<network::NetworkConfig>,
+    pub robot: Option<crate::cosim::RobotSection>,
+    pub skin: Option<body::skin::SkinConfig>,
+    pub world: Option<WorldConfig>,
+    pub run: Option<crate::cosim::RunSection>,
+    pub teach: TeachSection,
+}
+
+fn rate() -> f64 {
+    200.0
+}
+fn guidance() -> ModalityGain {
+    ModalityGain::new(0.01, 1.0)
+}
+fn omega_limit() -> f64 {
+    1.0
+}
+
+/// `[teach]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TeachSection {
+    /// The grasp's machine file (relative to this file): its `[key_poses]` are the teacher's
+    /// intention, and only its pose names can be taught.
+    pub machine: PathBuf,
+    /// The poses to teach, in teaching order (each stored at one pat).
+    pub poses: Vec<String>,
+    /// Proximity guidance on every cell (t_P, P_P; 001 eq. 14, Table 4: t_P = 0.01). Force off.
+    #[serde(default = "guidance")]
+    pub proximity: ModalityGain,
+    /// Joint speed limit of the commanded ω (rad/s), as the grasp's `omega_limit_rad_s`.
+    #[serde(default = "omega_limit")]
+    pub omega_limit_rad_s: f64,
+    #[serde(default = "rate")]
+    pub control_rate_hz: f64,
+    /// The robot's pat area: a pat (force ≥ low) there stores the current pose.
+    pub pat_area: AreaConfig,
+    /// The person.
+    pub teacher: TeacherConfig,
+}
+
+fn radius() -> f64 {
+    0.012
+}
+fn period() -> f64 {
+    0.1
+}
+fn tolerance() -> f64 {
+    0.03
+}
+fn max_speed() -> f64 {
+    0.3
+}
+fn min_speed() -> f64 {
+    0.03
+}
+fn gain() -> f64 {
+    1.5
+}
+fn still() -> f64 {
+    0.5
+}
+fn pose_timeout() -> f64 {
+    60.0
+}
+fn hand_speed() -> f64 {
+    0.4
+}
+fn pat_force() -> f64 {
+    3.0
+}
+
+/// The teacher: one fingertip per arm, a pat, and how it guides.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TeacherConfig {
+    /// One fingertip per kinematic chain to guide (e.g. one per arm).
+    pub hands: Vec<HandConfig>,
+    /// Where the teacher pats when a pose is right.
+    pub pat: PatConfig,
+    /// Radius of a fingertip (m), the sphere the proximity sensors see.
+    #[serde(default = "radius")]
+    pub fingertip_radius_m: f64,
+    /// Re-planning period (s).
+    #[serde(default = "period")]
+    pub period_s: f64,
+    /// The teacher is satisfied when every DoF of the arm is within this of the target (rad).
+    #[serde(default = "tolerance")]
+    pub tolerance_rad: f64,
+    /// Speed the teacher asks for: gain × remaining error, clipped to [min, max] (rad/s).
+    #[serde(default = "max_speed")]
+    pub max_speed_rad_s: f64,
+    #[serde(default = "min_speed")]
+    pub min_speed_rad_s: f64,
+    #[serde(default = "gain")]
+    pub gain_per_s: f64,
+    /// How long both arms must be still (and the fingertips away) before the pat (s).
+    #[serde(default = "still")]
+    pub still_s: f64,
+    /// The teacher gives up on a pose after this long and pats anyway (the report says so).
+    #[serde(default = "pose_timeout")]
+    pub pose_timeout_s: f64,
+    /// Fingertip speed (m/s) when it moves to another cell or away.
+    #[serde(default = "hand_speed")]
+    pub hand_speed_mps: f64,
+}
+
+/// A fingertip that guides the chain of `links` (e.g. upper arm, forearm).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HandConfig {
+    pub name: String,
+    /// The links whose cells the fingertip may hover over.
+    pub links: Vec<String>,
+    /// Where the fingertip waits when it is not guiding (world frame, m); out of the cells' range.
+    pub park_m: [f64; 3],
+}
+
+/// The pat: a fingertip pressing `point_m` (link frame) of `link` with `force_n`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PatConfig {
+    pub link: String,
+    pub point_m: [f64; 3],
+    #[serde(default = "pat_force")]
+    pub force_n: f64,
+}
+
+/// A teaching file with its text (for error lines) and origin.
+pub struct LoadedTeach {
+    pub file: TeachFile,
+    pub text: String,
+    pub origin: String,
+    /// The same file seen as a control scenario (world, network, areas, error lines).
+    pub control: LoadedControl,
+}
+
+/// Read and check a teaching file.
+pub fn load_teach(path: &Path) -> Result<LoadedTeach, CliError> {
+    let text = config::read_text(path)?;
+    let origin = path.display().to_string();
+    let file = config::parse_toml::<TeachFile>(&text, &origin)?;
+    let control = LoadedControl {
+        file: ControlFile {
+            name: file.name.clone(),
+            description: file.description.clone(),
+            network: file.network.clone(),
+            robot: file.robot.clone(),
+            skin: file.skin.clone(),
+            world: file.world.clone(),
+            run: file.run,
+            grasp: None,
+            buttons: None,
+        },
+        text: text.clone(),
+        origin: origin.clone(),
+    };
+    Ok(LoadedTeach {
+        file,
+        text,
+        origin,
+        control,
+    })
+}
+
+impl LoadedTeach {
+    fn field_error(&self, path: &str, msg: &str) -> CliError {
+        self.control.field_error(path, msg)
+    }
+
+    /// The teacher's intention: the machine file's key poses, checked against the pose list.
+    fn targets(&self, dof: usize) -> Result<KeyPoses, CliError> {
+        let t = &self.file.teach;
+        let path = if t.machine.is_absolute() {
+            t.machine.clone()
+        } else {
+            self.control.base_dir().join(&t.machine)
+        };
+        let text = config::read_text(&path)?;
+        let origin = path.display().to_string();
+        let m: MachineFile = config::parse_toml(&text, &origin)?;
+        let poses = KeyPoses::new(dof, m.key_poses)
+            .map_err(|e| CliError::input(format!("{origin}: key_poses: {e}")))?;
+        if t.poses.is_empty() {
+            return Err(self.field_error("teach.poses", "names no pose to teach"));
+        }
+        for (i, name) in t.poses.iter().enumerate() {
+            if poses.get(name).is_err() {
+                return Err(self.field_error(
+                    "teach.poses",
+                    &format!(
+                        "poses[{i}]: \"{name}\" is not a key pose of the grasp ({origin} has {})",
+                        poses.poses.keys().cloned().collect::<Vec<_>>().join(", ")
+                    ),
+                ));
+            }
+            if t.poses[..i].contains(name) {
+                return Err(self.field_error(
+                    "teach.poses",
+                    &format!("poses[{i}]: \"{name}\" is taught twice"),
+                ));
+            }
+        }
+        Ok(poses)
+    }
+
+    fn check(&self) -> Result<(), CliError> {
+        let t = &self.file.teach;
+        let c = &t.teacher;
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        for (field, v) in [
+            ("teach.control_rate_hz", t.control_rate_hz),
+            ("teach.omega_limit_rad_s", t.omega_limit_rad_s),
+            ("teach.teacher.fingertip_radius_m", c.fingertip_radius_m),
+            ("teach.teacher.period_s", c.period_s),
+            ("teach.teacher.tolerance_rad", c.tolerance_rad),
+            ("teach.teacher.max_speed_rad_s", c.max_speed_rad_s),
+            ("teach.teacher.min_speed_rad_s", c.min_speed_rad_s),
+            ("teach.teacher.gain_per_s", c.gain_per_s),
+            ("teach.teacher.still_s", c.still_s),
+            ("teach.teacher.pose_timeout_s", c.pose_timeout_s),
+            ("teach.teacher.hand_speed_mps", c.hand_speed_mps),
+            ("teach.teacher.pat.force_n", c.pat.force_n),
+        ] {
+            if !positive(v) {
+                return Err(self.field_error(field, &format!("must be > 0, got {v}")));
+            }
+        }
+        if t.control_rate_hz > 1000.0 {
+            return Err(self.field_error(
+                "teach.control_rate_hz",
+                &format!("a rate in (0, 1000] Hz, got {}", t.control_rate_hz),
+            ));
+        }
+        if !(t.proximity.gain.is_finite()
+            && t.proximity.gain > 0.0
+            && t.proximity.threshold.is_finite()
+            && (0.0..1.0).contains(&t.proximity.threshold))
+        {
+            return Err(self.field_error(
+                "teach.proximity",
+                "proximity guidance needs a gain > 0 and a threshold in [0, 1)",
+            ));
+        }
+        if c.min_speed_rad_s > c.max_speed_rad_s {
+            return Err(self.field_error(
+                "teach.teacher.min_speed_rad_s",
+                "must not exceed max_speed_rad_s",
+            ));
+        }
+        if c.hands.is_empty() {
+            return Err(self.field_error("teach.teacher.hands", "needs at least one hand"));
+        }
+        Ok(())
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Ground truth the teacher sees (never the robot)
+
+/// The robot's collision geometry as primitives, per link (the skin height added, as the world's
+/// contacts use it).
+fn link_primitives(robot: &Robot) -> Vec<Vec<(Isometry3<f64>, Primitive)>> {
+    robot
+        .links
+        .iter()
+        .map(|l| {
+            l.collision
+                .iter()
+                .filter_map(|g| {
+                    let p = match g.shape {
+                        Shape::Box { half_extents_m } => Primitive::Box {
+                            half_extents_m: half_extents_m.add_scalar(SKIN_M),
+                        },
+                        Shape::Cylinder { radius_m, length_m } => Primitive::Cylinder {
+                            radius_m: radius_m + SKIN_M,
+                            half_length_m: length_m / 2.0 + SKIN_M,
+                        },
+                        Shape::Capsule { radius_m, length_m } => Primitive::Capsule {
+                            radius_m: radius_m + SKIN_M,
+                            half_length_m: length_m / 2.0,
+                        },
+                        Shape::Sphere { radius_m } => Primitive::Sphere {
+                            radius_m: radius_m + SKIN_M,
+                        },
+                        Shape::Mesh { .. } => return None,
+                    };
+                    Some((g.origin, p))
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Skin height over the links' geometry the teacher keeps clear of: the cells on their foam,
+/// plus 2 mm.
+const SKIN_M: f64 = body::skin::MOUNT_HEIGHT_M + 0.002;
+
+/// Distance from a world point to the robot's surface (negative inside).
+fn clearance(
+    prims: &[Vec<(Isometry3<f64>, Primitive)>],
+    poses: &[Isometry3<f64>],
+    p: &Point3<f64>,
+) -> f64 {
+    clearance_but(prims, poses, p, usize::MAX)
+}
+
+/// [`clearance`] to every link but `skip`.
+fn clearance_but(
+    prims: &[Vec<(Isometry3<f64>, Primitive)>],
+    poses: &[Isometry3<f64>],
+    p: &Point3<f64>,
+    skip: usize,
+) -> f64 {
+    let mut best = f64::INFINITY;
+    for (li, parts) in prims.iter().enumerate() {
+        if li == skip {
+            continue;
+        }
+        for (origin, prim) in parts {
+            let local = (poses[li] * origin).inverse_transform_point(p);
+            best = best.min(prim.signed_distance(&local));
+        }
+    }
+    best
+}
+
+/// Is the straight segment a → b at least `r` away from the robot everywhere?
+fn segment_clear(
+    prims: &[Vec<(Isometry3<f64>, Primitive)>],
+    poses: &[Isometry3<f64>],
+    a: &Point3<f64>,
+    b: &Point3<f64>,
+    r: f64,
+) -> bool {
+    let n = (((b - a).norm() / 0.005).ceil() as usize).max(1);
+    (0..=n).all(|i| {
+        let p = a + (b - a) * (i as f64 / n as f64);
+        clearance(prims, poses, &p) >= r
+    })
+}
+
+/// What the teacher expects the robot to do when it hovers in front of cell `ci`: evade along
+/// the cell's inward normal, i.e. move the joints along w = −n·J_d / Σ|R^T J_d| (the ground
+/// truth of the map's weights, 001 eq. 12), normalized (eq. 13). Zero when no DoF moves the cell.
+fn evasion_direction(world: &World, ci: usize, q: &[f64]) -> DVector<f64> {
+    let robot = world.robot();
+    let link = world.skin().cells().nth(ci).map(|c| c.link).unwrap_or(0);
+    let pose = world.cell_poses()[ci];
+    let jac = robot.point_jacobian(q, link, &Point3::from(pose.translation.vector));
+    let mut w = DVector::zeros(robot.dof());
+    for d in 0..robot.dof() {
+        let v: Vector3<f64> =
+            pose.rotation.inverse() * Vector3::new(jac[(0, d)], jac[(1, d)], jac[(2, d)]);
+        let sum = v.x.abs() + v.y.abs() + v.z.abs();
+        if sum > 1e-9 {
+            w[d] = -v.z / sum;
+        }
+    }
+    let n = w.norm();
+    if n > 1e-9 { w / n } else { w }
+}
+
+/// Distance in front of a cell at which the VCNL4010 response minus the threshold, times the
+/// gain, gives `omega_rad_s` (inverse of [`vcnl4010_signal`]).
+fn distance_for_speed(omega_rad_s: f64, g: &ModalityGain) -> f64 {
+    let rho = (g.threshold + omega_rad_s / g.gain).clamp(1e-4, 1.0);
+    let d0 = body::physics::sensors::PROXIMITY_HALF_DISTANCE_M;
+    let d = d0 * (1.0 / rho.sqrt() - 1.0);
+    debug_assert!((vcnl4010_signal(Some(d)) - rho).abs() < 1e-9 || d <= 0.0);
+    d
+}
+
+// ---------------------------------------------------------------------------------------------
+// The teacher
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum HandState {
+    /// Waiting at the park position.
+    Parked,
+    /// Hovering in front of a cell.
+    Guiding { cell: usize },
+    /// Going home (park), arriving at the given time.
+    Leaving { until_s: f64 },
+}
+
+struct Hand {
+    name: String,
+    cells: Vec<usize>,
+    dofs: Vec<usize>,
+    park: Point3<f64>,
+    state: HandState,
+    /// Where the fingertip is now (world) and its planned path from now on.
+    pos: Point3<f64>,
+    path: Vec<(f64, Point3<f64>)>,
+    done: bool,
+    switches: usize,
+}
+
+impl Hand {
+    /// Position on the planned path at `t_s` (held before the first and after the last
+    /// waypoint; `pos` without a path).
+    fn at(&self, t_s: f64) -> Point3<f64> {
+        let Some(first) = self.path.first() else {
+            return self.pos;
+        };
+        if t_s <= first.0 {
+            return first.1;
+        }
+        for w in self.path.windows(2) {
+            if t_s <= w[1].0 {
+                let s = (t_s - w[0].0) / (w[1].0 - w[0].0);
+                return w[0].1 + (w[1].1 - w[0].1) * s;
+            }
+        }
+        self.path.last().map_or(self.pos, |w| w.1)
+    }
+
+    /// Replace the plan from `now` on: start where the fingertip is, then `waypoints`.
+    fn plan(&mut self, now: f64, waypoints: Vec<(f64, Point3<f64>)>) {
+        self.path = vec![(now, self.pos)];
+        self.path.extend(waypoints);
+    }
+}
+
+/// One pose as taught.
+#[derive(Debug, Clone, Serialize)]
+pub struct TaughtPose {
+    pub name: String,
+    /// Joint positions the robot stored at the pat (its encoders), rad.
+    pub taught_rad: Vec<f64>,
+    /// The teacher's intention, rad.
+    pub target_rad: Vec<f64>,
+    pub error_max_rad: f64,
+    pub error_rms_rad: f64,
+    /// From the previous pat (or the start of the guidance) to this pat, simulated s.
+    pub time_s: f64,
+    /// Simulated time of the pat in the teaching run.
+    pub stored_at_s: f64,
+    /// The teacher patted because it ran out of patience, not because it was satisfied.
+    pub teacher_gave_up: bool,
+    /// How many times a fingertip moved to another cell.
+    pub cell_switches: usize,
+}
+
+/// What a teaching run did.
+#[derive(Debug, Clone, Serialize)]
+pub struct TeachReport {
+    pub poses: Vec<TaughtPose>,
+    /// Largest ground-truth contact force on any link but the pat's, during the whole teaching
+    /// run (N): kinesthetic teaching by proximity touches nothing.
+    pub max_arm_force_n: f64,
+    /// Largest ground-truth contact force of the pats (N).
+    pub max_pat_force_n: f64,
+    /// Closest any fingertip came to the robot's surface (m, ground truth).
+    pub min_fingertip_clearance_m: f64,
+    /// Largest commanded joint speed (rad/s).
+    pub max_omega_rad_s: f64,
+    pub explore_time_s: f64,
+    pub teach_time_s: f64,
+    pub explore_poses: Vec<String>,
+    pub cells: usize,
+    pub pat_cells: usize,
+}
+
+/// Put the fingertips and pats into a fresh world at the current state of `cosim.world`.
+fn rebuild_world(
+    cosim: &mut CoSim,
+    base: &WorldConfig,
+    hands: &[Hand],
+    pats: &[TouchConfig],
+    radius_m: f64,
+    seed: u64,
+) -> Result<(), CliError> {
+    let t = cosim.world.time_s();
+    let mut cfg = base.clone();
+    for h in hands {
+        let mut path = vec![PathPoint {
+            t_s: 0.0,
+            xyz_m: h.park.coords.into(),
+            rpy_rad: None,
+        }];
+        path.push(PathPoint {
+            t_s: t,
+            xyz_m: h.at(t).coords.into(),
+            rpy_rad: None,
+        });
+        for &(tk, pk) in &h.path {
+            if tk > path.last().map_or(0.0, |p| p.t_s) + 1e-9 {
+                path.push(PathPoint {
+                    t_s: tk,
+                    xyz_m: pk.coords.into(),
+                    rpy_rad: None,
+                });
+            }
+        }
+        cfg.objects.push(ObjectConfig {
+            name: format!("teacher {}", h.name),
+            shape: ShapeConfig::Sphere { radius_m },
+            pose: Default::default(),
+            mass_kg: 0.5,
+            stiffness_n_per_m: 2000.0,
+            friction: 0.6,
+            fixed: false,
+            path,
+            temperature_c: Some(33.0),
+        });
+    }
+    cfg.touches.extend(pats.iter().cloned());
+    let robot = cosim.world.robot().clone();
+    let skin = cosim.world.skin().clone();
+    let q = cosim.world.q().to_vec();
+    let bad = |e: body::BodyError| CliError::runtime(format!("teacher: world: {e}"));
+    let mut w = World::new(robot, skin, cfg, seed).map_err(bad)?;
+    w.set_joint_positions(&q).map_err(bad)?;
+    let zero = vec![0.0; q.len()];
+    w.step(t, &zero).map_err(bad)?;
+    cosim.world = w;
+    Ok(())
+}
+
+/// Run a teaching scenario: explore the map in a bare world, then teach every pose.
+pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
+    l.check()?;
+    let t = &l.file.teach;
+    let tc = &t.teacher;
+    let lc = &l.control;
+    let mut cosim = CoSim::from_scenario(&lc.scenario(false), seed)?;
+    let dof = cosim.world.robot().dof();
+    let targets = l.targets(dof)?;
+    let robot = cosim.world.robot().clone();
+    // the robot's own exploration postures (not the key poses: it does not know them yet)
+    let explore = KeyPoses::new(
+        dof,
+        crate::cmd::explore::key_poses(&robot)
+            .into_iter()
+            .map(|p| (format!("explore_{}", p.name), p.joints_rad))
+            .collect(),
+    )
+    .map_err(|e| CliError::runtime(format!("exploration poses: {e}")))?;
+
+    let mut sink = NullSink;
+    let mut view = HostView::default();
+    wait_for_network(&mut cosim, &mut sink, &mut view)?;
+    let ids = cell_ids(&cosim);
+    let areas = resolve_areas(
+        lc,
+        "teach",
+        std::slice::from_ref(&t.pat_area),
+        &cosim,
+        &explore,
+        &ids,
+    )
+    .map_err(|e| CliError::input(e.msg.replace("teach[0]", "teach.pat_area")))?;
+    let pat_cells: Vec<u16> = areas
+        .areas()
+        .iter()
+        .filter(|a| a.kind == AreaKind::Pat)
+        .flat_map(|a| a.cells.iter().copied())
+        .collect();
+    if pat_cells.is_empty() {
+        return Err(l.field_error(
+            "teach.pat_area.kind",
+            "the pat area must be of kind \"pat\"",
+        ));
+    }
+
+    // The teacher's view of the world: hands, cells, geometry (ground truth).
+    let cell_links: Vec<usize> = cosim.world.skin().cells().map(|c| c.link).collect();
+    let mut hands = Vec::new();
+    for (i, h) in tc.hands.iter().enumerate() {
+        let mut links = Vec::new();
+        for name in &h.links {
+            links.push(robot.link_index(name).ok_or_else(|| {
+                l.field_error(
+                    &format!("teach.teacher.hands[{i}].links"),
+                    &format!("link \"{name}\" does not exist on robot `{}`", robot.name),
+                )
+            })?);
+        }
+        let cells: Vec<usize> = (0..cell_links.len())
+            .filter(|&c| links.contains(&cell_links[c]))
+            .collect();
+        if cells.is_empty() {
+            return Err(l.field_error(
+                &format!("teach.teacher.hands[{i}].links"),
+                "carry no skin cells",
+            ));
+        }
+        let dofs: Vec<usize> = (0..dof)
+            .filter(|&d| links.iter().any(|&li| robot.dof_moves_link(d, li)))
+            .collect();
+        let park = Point3::from(h.park_m);
+        hands.push(Hand {
+            name: h.name.clone(),
+            cells,
+            dofs,
+            park,
+            state: HandState::Parked,
+            pos: park,
+            path: Vec::new(),
+            done: false,
+            switches: 0,
+        });
+    }
+    let pat_link = robot.link_index(&tc.pat.link).ok_or_else(|| {
+        l.field_error(
+            "teach.teacher.pat.link",
+            &format!(
+                "link \"{}\" does not exist on robot `{}`",
+                tc.pat.link, robot.name
+            ),
+        )
+    })?;
+    let prims = link_primitives(&robot);
+
+    // 1. Self-exploration of the map in a world without objects and touches.
+    let mut bare = CoSim::from_scenario(&lc.scenario(true), seed)?;
+    let (map, learnt, explore_time_s) = explore_map(&mut bare, &explore, &mut NullSink)?;
+    if cell_ids(&bare) != ids {
+        return Err(CliError::runtime(
+            "the exploration run gave the cells other IDs than the teaching run",
+        ));
+    }
+    drop(bare);
+    view.baseline = learnt.baseline;
+    view.tile_baseline = learnt.tile_baseline;
+
+    // 2. Proximity guidance, no trajectory.
+    let mut reaction =
+        ReactionController::new(CellGains::new(ModalityGain::INHIBITED, t.proximity));
+    // the pat area only signals
+    reaction.set_cells(pat_cells.iter().copied(), CellGains::INHIBITED);
+    let base_world = l.file.world.clone().unwrap_or_default();
+    let step_s = cosim.world.config().step_s;
+    let every = ((1.0 / t.control_rate_hz) / step_s).round().max(1.0) as u64;
+    let teach_every = ((tc.period_s / step_s).round() as u64).max(1);
+    let run = l.file.run.unwrap_or_default();
+    let total_steps = (run.duration_s / step_s).round() as u64;
+    let start_s = cosim.world.time_s();
+
+    let mut cmd = vec![0.0; dof];
+    let mut report = TeachReport {
+        poses: Vec::new(),
+        max_arm_force_n: 0.0,
+        max_pat_force_n: 0.0,
+        min_fingertip_clearance_m: f64::INFINITY,
+        max_omega_rad_s: 0.0,
+        explore_time_s,
+        teach_time_s: 0.0,
+        explore_poses: explore.poses.keys().cloned().collect(),
+        cells: ids.len(),
+        pat_cells: pat_cells.len(),
+    };
+    // teacher state
+    let mut pose_index = 0usize; // the pose the teacher works on
+    let mut pose_start_s = start_s;
+    let mut still_since: Option<f64> = None;
+    let mut pats: Vec<TouchConfig> = Vec::new();
+    let mut pat_until: Option<f64> = None;
+    let mut gave_up = false;
+    let mut best_err = f64::INFINITY;
+    let mut best_at = start_s;
+    // robot state
+    let mut pressed = false;
+    let mut stored: Vec<(f64, Vec<f64>)> = Vec::new();
+    let mut gave_up_per_pose: Vec<bool> = Vec::new();
+    let mut switches_at_store: Vec<usize> = Vec::new();
+
+    for k in 0..total_steps {
+        let now = cosim.world.time_s();
+        // --- the teacher (ground truth) ---
+        if k % teach_every == 0 && pose_index < t.poses.len() && pat_until.is_none_or(|u| now > u) {
+            if pat_until.is_some() {
+                // the pat is over: the next pose
+                pat_until = None;
+                pose_index += 1;
+                pose_start_s = now;
+                gave_up = false;
+                best_err = f64::INFINITY;
+                best_at = now;
+                for h in hands.iter_mut() {
+                    h.done = false;
+                }
+            }
+            if pose_index < t.poses.len() {
+                let target = targets.get(&t.poses[pose_index]).expect("checked");
+                let q = cosim.world.q().to_vec();
+                let poses = cosim.world.link_poses().to_vec();
+                let total_err = q
+                    .iter()
+                    .zip(target)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                if total_err < best_err - 0.002 {
+                    best_err = total_err;
+                    best_at = now;
+                }
+                if !gave_up && (now - pose_start_s > tc.pose_timeout_s || now - best_at > 8.0) {
+                    gave_up = true;
+                }
+                for h in hands.iter_mut() {
+                    plan_hand(
+                        h,
+                        &cosim.world,
+                        &q,
+                        target,
+                        &poses,
+                        &prims,
+                        tc,
+                        t,
+                        now,
+                        gave_up,
+                    );
+                }
+                let all_away = hands.iter().all(|h| h.done && h.state == HandState::Parked);
+                let still = cosim.world.qd().iter().all(|v| v.abs() < 1e-3);
+                if all_away && still {
+                    let since = *still_since.get_or_insert(now);
+                    if now - since >= tc.still_s {
+                        // pat the robot
+                        let p = tc.pat.point_m;
+                        let f = tc.pat.force_n;
+                        let key = |dt: f64, force_n: f64, gap_m: f64, point: bool| TouchKey {
+                            t_s: now + dt,
+                            force_n,
+                            point_m: point.then_some(p),
+                            gap_m,
+                        };
+                        pats.retain(|c| c.keys.last().is_some_and(|k| k.t_s > now));
+                        pats.push(TouchConfig {
+                            name: Some(format!("pat {}", t.poses[pose_index])),
+                            link: tc.pat.link.clone(),
+                            keys: vec![
+                                key(0.0, 0.0, 0.03, true),
+                                key(0.1, 0.0, 0.0, false),
+                                key(0.15, f, 0.0, false),
+                                key(0.3, f, 0.0, false),
+                                key(0.35, 0.0, 0.0, false),
+                                key(0.5, 0.0, 0.1, false),
+                            ],
+                            radius_m: 0.006,
+                            finger_radius_m: 0.008,
+                            direction: None,
+                        });
+                        pat_until = Some(now + 0.6);
+                        gave_up_per_pose.push(gave_up);
+                        switches_at_store.push(hands.iter().map(|h| h.switches).sum());
+                        still_since = None;
+                    }
+                } else {
+                    still_since = None;
+                }
+                rebuild_world(
+                    &mut cosim,
+                    &base_world,
+                    &hands,
+                    &pats,
+                    tc.fingertip_radius_m,
+                    seed,
+                )?;
+            }
+        }
+        // --- the robot (what its host decodes, its encoders, its map) ---
+        if k % every == 0 {
+            let q = cosim.world.q().to_vec();
+            for ev in view.events.drain(..) {
+                if ev.modality == Modality::Force
+                    && pat_cells.contains(&ev.cell_id)
+                    && ev.level >= 1
+                    && !pressed
+                {
+                    pressed = true;
+                    stored.push((now, q.clone()));
+                }
+            }
+            if pressed
+                && pat_cells
+                    .iter()
+                    .all(|c| view.force_level.get(c).copied().unwrap_or(0) == 0)
+            {
+                pressed = false;
+            }
+            view.tile = map.nearest_tile(&q).ok().map(|tile| tile.name.clone());
+            let readings: Vec<CellReading> = view.readings.values().copied().collect();
+            let omega = reaction
+                .omega_tactile(&map, &q, &readings)
+                .map_err(|e| CliError::runtime(format!("reaction: {e}")))?;
+            for (c, w) in cmd.iter_mut().zip(omega.iter()) {
+                *c = w.clamp(-t.omega_limit_rad_s, t.omega_limit_rad_s);
+            }
+            report.max_omega_rad_s = report.max_omega_rad_s.max(omega.amax());
+            if std::env::var_os("HEXSKIN_TEACH_TRACE").is_some() && k % 500 == 0 {
+                let active: Vec<(usize, f64)> = readings
+                    .iter()
+                    .filter(|r| r.proximity_rho > t.proximity.threshold)
+                    .map(|r| {
+                        let ci = ids
+                            .iter()
+                            .position(|&i| i == r.cell_id)
+                            .unwrap_or(usize::MAX);
+                        (ci, (r.proximity_rho * 1000.0).round() / 1000.0)
+                    })
+                    .collect();
+                eprintln!(
+                    "robot t {now:.2} |w| {:.3} tile {:?} active {active:?}",
+                    omega.norm(),
+                    view.tile
+                );
+            }
+            // ground truth, to report only
+            for ct in cosim.world.contacts() {
+                let f = ct.force_n.norm();
+                if ct.link == pat_link
+                    && matches!(ct.source, body::physics::ContactSource::Touch(_))
+                {
+                    report.max_pat_force_n = report.max_pat_force_n.max(f);
+                } else {
+                    report.max_arm_force_n = report.max_arm_force_n.max(f);
+                    if std::env::var_os("HEXSKIN_TEACH_TRACE").is_some() {
+                        eprintln!(
+                            "contact t {now:.3} {} {:?} {f:.2} N",
+                            robot.links[ct.link].name, ct.source
+                        );
+                    }
+                }
+            }
+            let poses = cosim.world.link_poses();
+            for h in &hands {
+                if h.state != HandState::Parked {
+                    let c = clearance(&prims, poses, &h.at(now)) - tc.fingertip_radius_m;
+                    report.min_fingertip_clearance_m = report.min_fingertip_clearance_m.min(c);
+                }
+            }
+            if stored.len() == t.poses.len() && pat_until.is_none_or(|u| now > u) {
+                break;
+            }
+        }
+        cosim.step(
+            &cmd,
+            &mut Tap {
+                next: &mut sink,
+                view: &mut view,
+            },
+        )?;
+    }
+    if stored.len() < t.poses.len() {
+        return Err(CliError::runtime(format!(
+            "teaching did not finish within run.duration_s = {} s: {} of {} poses stored",
+            run.duration_s,
+            stored.len(),
+            t.poses.len()
+        )));
+    }
+    for (i, (at, q)) in stored.iter().enumerate() {
+        let name = &t.poses[i];
+        let target = targets.get(name).expect("checked").to_vec();
+        let errs: Vec<f64> = q.iter().zip(&target).map(|(a, b)| a - b).collect();
+        let prev = if i == 0 { start_s } else { stored[i - 1].0 };
+        let prev_sw = if i == 0 { 0 } else { switches_at_store[i - 1] };
+        report.poses.push(TaughtPose {
+            name: name.clone(),
+            taught_rad: q.clone(),
+            target_rad: target,
+            error_max_rad: errs.iter().map(|e| e.abs()).fold(0.0, f64::max),
+            error_rms_rad: (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt(),
+            time_s: at - prev,
+            stored_at_s: *at,
+            teacher_gave_up: gave_up_per_pose.get(i).copied().unwrap_or(false),
+            cell_switches: switches_at_store.get(i).copied().unwrap_or(0) - prev_sw,
+        });
+    }
+    report.teach_time_s = cosim.world.time_s() - start_s;
+    if !report.min_fingertip_clearance_m.is_finite() {
+        report.min_fingertip_clearance_m = 0.0;
+    }
+    Ok(report)
+}
+
+/// One teacher tick for one fingertip: pick the cell to hover over (or leave), plan the path.
+#[allow(clippy::too_many_arguments)]
+fn plan_hand(
+    h: &mut Hand,
+    world: &World,
+    q: &[f64],
+    target: &[f64],
+    poses: &[Isometry3<f64>],
+    prims: &[Vec<(Isometry3<f64>, Primitive)>],
+    tc: &TeacherConfig,
+    t: &TeachSection,
+    now: f64,
+    gave_up: bool,
+) {
+    h.pos = h.at(now);
+    let r = tc.fingertip_radius_m;
+    let mut e = DVector::zeros(q.len());
+    for &d in &h.dofs {
+        e[d] = target[d] - q[d];
+    }
+    let err = e.amax();
+    if let HandState::Leaving { until_s } = h.state {
+        if now >= until_s {
+            h.state = HandState::Parked;
+            h.pos = h.park;
+            h.path.clear();
+        }
+        return;
+    }
+    if err < tc.tolerance_rad || gave_up || h.done {
+        h.done = true;
+        if h.state != HandState::Parked {
+            // withdraw: straight away from the robot, then to the park position
+            let cp = world.cell_poses();
+            let n_cell = match h.state {
+                HandState::Guiding { cell } => cp[cell].rotation * Vector3::z(),
+                _ => Vector3::x(),
+            };
+            let centroid = h
+                .cells
+                .iter()
+                .map(|&c| cp[c].translation.vector)
+                .sum::<Vector3<f64>>()
+                / h.cells.len() as f64;
+            let from_arm = (h.pos.coords - centroid).normalize();
+            let out = [n_cell, from_arm, Vector3::z(), Vector3::x()]
+                .into_iter()
+                .find(|d| segment_clear(prims, poses, &h.pos, &(h.pos + d * 0.25), r + 0.002))
+                .unwrap_or(from_arm);
+            let a = h.pos + out * 0.25;
+            // to the park position, over the robot if the straight way is not clear
+            let mut way = vec![a];
+            if !segment_clear(prims, poses, &a, &h.park, r + 0.02) {
+                way.push(Point3::new(a.x, a.y, 1.9));
+                way.push(Point3::new(h.park.x, h.park.y, 1.9));
+            }
+            way.push(h.park);
+            let mut tk = now;
+            let mut from = h.pos;
+            let mut waypoints = Vec::new();
+            for wp in way {
+                tk += ((wp - from).norm() / tc.hand_speed_mps).max(0.02);
+                waypoints.push((tk, wp));
+                from = wp;
+            }
+            let t2 = tk;
+            h.plan(now, waypoints);
+            h.state = HandState::Leaving { until_s: t2 };
+        }
+        return;
+    }
+    h.done = false;
+    let cp = world.cell_poses();
+    if let HandState::Guiding { cell } = h.state {
+        // the arm came near the fingertip from elsewhere: back off along the cell's normal
+        let link = world
+            .skin()
+            .cells()
+            .nth(cell)
+            .map_or(usize::MAX, |m| m.link);
+        if clearance_but(prims, poses, &h.pos, link) < r + 0.005 {
+            let n = cp[cell].rotation * Vector3::z();
+            let away = h.pos + n * 0.05;
+            h.plan(now, vec![(now + tc.period_s, away)]);
+            return;
+        }
+    }
+    let current = match h.state {
+        HandState::Guiding { cell } => Some(cell),
+        _ => None,
+    };
+    let e_norm = e.norm();
+    // Candidates: the cells whose evasion (as the teacher expects it, from the arm's geometry)
+    // moves the joints towards the target, at a hover point clear of the rest of the robot and
+    // with a way there; the best by the cosine with the remaining error.
+    let mut rejected = [0usize; 3];
+    type Cand = (f64, usize, Point3<f64>, Vec<Point3<f64>>);
+    let mut best: Option<Cand> = None;
+    let mut cur: Option<Cand> = None;
+    for &c in &h.cells {
+        let g = evasion_direction(world, c, q);
+        let mut gd = DVector::zeros(q.len());
+        for &d in &h.dofs {
+            gd[d] = g[d];
+        }
+        if gd.norm() < 0.5 {
+            rejected[0] += 1;
+            continue;
+        }
+        let gd = gd.normalize();
+        let along = gd.dot(&e);
+        let score = along / e_norm;
+        if score <= 0.0 || (current != Some(c) && best.as_ref().is_some_and(|b| b.0 >= score)) {
+            rejected[0] += 1;
+            continue;
+        }
+        let speed = (tc.gain_per_s * along).clamp(tc.min_speed_rad_s, tc.max_speed_rad_s);
+        let d = distance_for_speed(speed, &t.proximity).clamp(0.004, 0.17);
+        let n = cp[c].rotation * Vector3::z();
+        let centre = Point3::from(cp[c].translation.vector);
+        let p = centre + n * (d + r);
+        let link = world.skin().cells().nth(c).map_or(usize::MAX, |m| m.link);
+        if clearance_but(prims, poses, &p, link) < r + 0.01 {
+            rejected[1] += 1;
+            continue;
+        }
+        let Some(route) = route_to(h, current == Some(c), &p, centre, n, world, prims, poses, r)
+        else {
+            rejected[2] += 1;
+            continue;
+        };
+        let cand = (score, c, p, route);
+        if current == Some(c) {
+            cur = Some(cand.clone());
+        }
+        if best.as_ref().is_none_or(|b| cand.0 > b.0) {
+            best = Some(cand);
+        }
+    }
+    // keep the present cell unless another one is clearly better (a switch costs a detour)
+    let choice = match (cur, best) {
+        (Some(c), Some(b)) if c.0 >= b.0 - 0.25 && c.0 > 0.3 => Some(c),
+        (_, b) => b,
+    };
+    let Some((_, cell, p, route)) = choice else {
+        // nothing helps from here: wait
+        if std::env::var_os("HEXSKIN_TEACH_TRACE").is_some() {
+            eprintln!(
+                "t {now:.2} {} waits: rejected {rejected:?} e {:.2?}",
+                h.name,
+                h.dofs.iter().map(|&d| e[d]).collect::<Vec<_>>()
+            );
+        }
+        h.plan(now, Vec::new());
+        return;
+    };
+    if current != Some(cell) && h.state != HandState::Parked {
+        h.switches += 1;
+    }
+    let mut tk = now;
+    let mut from = h.pos;
+    let mut waypoints = Vec::new();
+    for (i, wp) in route.iter().enumerate() {
+        let dist = (wp - from).norm();
+        let last = i + 1 == route.len();
+        let dt = if last {
+            (dist / tc.hand_speed_mps).max(tc.period_s)
+        } else {
+            (dist / tc.hand_speed_mps).max(0.02)
+        };
+        tk += dt;
+        waypoints.push((tk, *wp));
+        from = *wp;
+    }
+    h.plan(now, waypoints);
+    h.state = HandState::Guiding { cell };
+    if std::env::var_os("HEXSKIN_TEACH_TRACE").is_some() {
+        let qd = DVector::from_iterator(h.dofs.len(), h.dofs.iter().map(|&d| world.qd()[d]));
+        let g = evasion_direction(world, cell, q);
+        let gd = DVector::from_iterator(h.dofs.len(), h.dofs.iter().map(|&d| g[d]));
+        let cos = if qd.norm() > 1e-6 {
+            qd.dot(&gd) / qd.norm()
+        } else {
+            0.0
+        };
+        eprintln!(
+            "t {now:.2} {} err {err:.3} |e| {e_norm:.3} cell {cell} at {:.3?} route {} qd {:.3} cos {cos:.2} e {:.2?}",
+            h.name,
+            p.coords.as_slice(),
+            h.path.len(),
+            qd.norm(),
+            h.dofs.iter().map(|&d| e[d]).collect::<Vec<_>>()
+        );
+    }
+}
+
+/// The way of a fingertip to hover point `p` in front of a cell (at `centre`, normal `n`): on
+/// while it guides that cell, else out of the cells' reach (along its present cell's normal),
+/// round and in along the new normal, so that it does not sweep over other cells on the way.
+/// None when every way comes too near the robot.
+#[allow(clippy::too_many_arguments)]
+fn route_to(
+    h: &Hand,
+    same_cell: bool,
+    p: &Point3<f64>,
+    centre: Point3<f64>,
+    n: Vector3<f64>,
+    world: &World,
+    prims: &[Vec<(Isometry3<f64>, Primitive)>],
+    poses: &[Isometry3<f64>],
+    r: f64,
+) -> Option<Vec<Point3<f64>>> {
+    if same_cell {
+        return segment_clear(prims, poses, &h.pos, p, r).then(|| vec![*p]);
+    }
+    let n_old = match h.state {
+        HandState::Guiding { cell } => world.cell_poses()[cell].rotation * Vector3::z(),
+        _ => n,
+    };
+    for far in [0.1, 0.15, 0.2, 0.3] {
+        let a = if h.state == HandState::Parked {
+            h.pos
+        } else {
+            h.pos + n_old * far
+        };
+        let mut mid = n_old + n;
+        if mid.norm() < 0.3 {
+            mid = n.cross(&Vector3::z());
+            if mid.norm() < 0.3 {
+                mid = Vector3::x();
+            }
+        }
+        let b = centre + mid.normalize() * far;
+        let c = centre + n * far;
+        let keep = 0.35 * far;
+        let ok = (h.state == HandState::Parked || segment_clear(prims, poses, &h.pos, &a, r))
+            && segment_clear(prims, poses, &a, &b, keep)
+            && segment_clear(prims, poses, &b, &c, keep)
+            && segment_clear(prims, poses, &c, p, r);
+        if ok {
+            return Some(vec![a, b, c, *p]);
+        }
+    }
+    None
+}
+
+/// The taught poses in the `[key_poses]` format of `machine.toml`, byte-stable (4 decimals).
+pub fn poses_toml(report: &TeachReport, robot: &Robot, origin: &str, seed: u64) -> String {
+    let mut s = String::new();
+    s.push_str(&format!(
+        "# Key poses taught kinesthetically by proximity guidance: hexskin teach-poses {origin} --seed {seed}\n"
+    ));
+    s.push_str(&format!(
+        "# Joint positions (rad) in DoF order: {}\n",
+        robot.dof_names().join(", ")
+    ));
+    s.push_str(
+        "# Use in a grasp scenario as [grasp.overrides.key_poses] (rename the table header).\n",
+    );
+    s.push_str("[key_poses]\n");
+    let sorted: BTreeMap<&str, &TaughtPose> =
+        report.poses.iter().map(|p| (p.name.as_str(), p)).collect();
+    for (name, p) in sorted {
+        let vals: Vec<String> = p
+            .taught_rad
+            .iter()
+            .map(|v| {
+                let r = (v * 1e4).round() / 1e4;
+                format!("{:.4}", if r == 0.0 { 0.0 } else { r })
+            })
+            .collect();
+        s.push_str(&format!("{name} = [{}]\n", vals.join(", ")));
+    }
+    s
+}

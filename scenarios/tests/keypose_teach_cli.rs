@@ -1,0 +1,170 @@
+//! `hexskin teach-poses` end to end (issue 5): key poses taught kinesthetically by proximity
+//! guidance in the shipped teaching scenario, and bad input. One teaching run explores the map
+//! (about 129 s simulated) and teaches four poses (about 110 s simulated), ~10 s wall in release.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn hexskin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_hexskin"))
+}
+
+fn configs() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("configs/grasp")
+}
+
+fn shipped() -> PathBuf {
+    configs().join("teach/teach_poses.toml")
+}
+
+fn tmp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hexskin-keypose-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The shipped teaching file with its machine path made absolute and `edit` applied.
+fn variant(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
+    let text = std::fs::read_to_string(shipped()).unwrap();
+    let machine = configs().join("machine.toml");
+    let text = text.replace(
+        "machine = \"../machine.toml\"",
+        &format!("machine = \"{}\"", machine.display()),
+    );
+    let p = dir.join("teach.toml");
+    std::fs::write(&p, edit(text)).unwrap();
+    p
+}
+
+fn teach(out: &Path) -> serde_json::Value {
+    let o = hexskin()
+        .arg("teach-poses")
+        .arg(shipped())
+        .arg("--out")
+        .arg(out)
+        .args(["--json", "--seed", "1"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+fn rms(a: &[f64], b: &[f64]) -> f64 {
+    (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt()
+}
+
+fn vec_of(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+/// Two runs with the same seed: the same bytes of the poses file; the teacher never touched
+/// the arms (ground truth); every pose was stored at a pat, nearer to the teacher's target than
+/// the arm was when the teacher started on it.
+#[test]
+fn teach_poses_by_proximity_without_touching_and_byte_stable() {
+    let dir = tmp_dir("run");
+    let (a, b) = (dir.join("a.toml"), dir.join("b.toml"));
+    let r = teach(&a);
+    teach(&b);
+    let (ta, tb) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    assert_eq!(ta, tb, "same seed, different poses files");
+    let text = String::from_utf8(ta).unwrap();
+    assert!(text.contains("[key_poses]"), "{text}");
+
+    // the poses file is in machine.toml's format: it parses as the key poses of a machine file
+    let parsed: toml::Table = toml::from_str(&text).unwrap();
+    let kp = parsed["key_poses"].as_table().unwrap();
+    let names: Vec<&str> = kp.keys().map(String::as_str).collect();
+    assert_eq!(names, ["closed", "home", "open", "pulled"]);
+
+    // kinesthetic teaching by proximity: no contact force on any link but the pat's
+    let arm = r["max_arm_force_n"].as_f64().unwrap();
+    assert!(arm < 0.05, "the teacher pushed the arm with {arm} N");
+    assert!(r["max_pat_force_n"].as_f64().unwrap() > 1.0, "{r}");
+    assert!(
+        r["min_fingertip_clearance_m"].as_f64().unwrap() > 0.0,
+        "{r}"
+    );
+
+    // proximity guidance moved the arm towards every target
+    let poses = r["poses"].as_array().unwrap();
+    assert_eq!(poses.len(), 4);
+    let mut start = vec![0.0; 14]; // the robot starts at q = 0
+    for p in poses {
+        let taught = vec_of(&p["taught_rad"]);
+        let target = vec_of(&p["target_rad"]);
+        assert_eq!(taught.len(), 14);
+        let before = rms(&start, &target);
+        let after = p["error_rms_rad"].as_f64().unwrap();
+        assert!((after - rms(&taught, &target)).abs() < 1e-9, "{p}");
+        assert!(
+            after < before,
+            "{}: rms error {after:.3} rad after teaching, {before:.3} rad before",
+            p["name"]
+        );
+        // the file holds what the JSON reports (4 decimals)
+        let in_file = vec_of(&serde_json::to_value(&kp[p["name"].as_str().unwrap()]).unwrap());
+        assert!(rms(&in_file, &taught) < 1e-4, "{p}");
+        start = taught;
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+fn bad(dir: &Path, edit: impl Fn(String) -> String) -> String {
+    let p = variant(dir, edit);
+    let o = hexskin()
+        .arg("teach-poses")
+        .arg(&p)
+        .args(["--json"])
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(o.stdout.is_empty());
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    err
+}
+
+#[test]
+fn teach_poses_rejects_a_pose_the_grasp_does_not_know() {
+    let dir = tmp_dir("pose");
+    let err = bad(&dir, |t| {
+        t.replace(
+            "poses = [\"open\", \"closed\", \"pulled\", \"home\"]",
+            "poses = [\"open\", \"grab\"]",
+        )
+    });
+    assert!(err.contains("teach.toml:"), "{err}");
+    assert!(err.contains("teach.poses"), "{err}");
+    assert!(err.contains("\"grab\""), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn teach_poses_rejects_a_missing_field() {
+    let dir = tmp_dir("field");
+    let err = bad(&dir, |t| {
+        t.lines()
+            .filter(|l| !l.starts_with("pat = "))
+            .collect::<Vec<_>>()
+            .join("\n")
+    });
+    assert!(err.contains("teach.toml:"), "{err}");
+    assert!(err.contains("missing field `pat`"), "{err}");
+    let err = bad(&dir, |t| {
+        t.replace("links = [\"torso\"]", "links = [\"tail\"]")
+    });
+    assert!(err.contains("teach.pat_area"), "{err}");
+    assert!(err.contains("\"tail\""), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
