@@ -123,6 +123,9 @@ fn still() -> f64 {
 fn pose_timeout() -> f64 {
     60.0
 }
+fn patience() -> f64 {
+    15.0
+}
 fn hand_speed() -> f64 {
     0.4
 }
@@ -160,6 +163,9 @@ pub struct TeacherConfig {
     /// The teacher gives up on a pose after this long and pats anyway (the report says so).
     #[serde(default = "pose_timeout")]
     pub pose_timeout_s: f64,
+    /// ... or when the joint-space distance to the target has not shrunk for this long.
+    #[serde(default = "patience")]
+    pub patience_s: f64,
     /// Fingertip speed (m/s) when it moves to another cell or away.
     #[serde(default = "hand_speed")]
     pub hand_speed_mps: f64,
@@ -279,6 +285,7 @@ impl LoadedTeach {
             ("teach.teacher.gain_per_s", c.gain_per_s),
             ("teach.teacher.still_s", c.still_s),
             ("teach.teacher.pose_timeout_s", c.pose_timeout_s),
+            ("teach.teacher.patience_s", c.patience_s),
             ("teach.teacher.hand_speed_mps", c.hand_speed_mps),
             ("teach.teacher.pat.force_n", c.pat.force_n),
         ] {
@@ -747,16 +754,20 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
                 let target = targets.get(&t.poses[pose_index]).expect("checked");
                 let q = cosim.world.q().to_vec();
                 let poses = cosim.world.link_poses().to_vec();
+                // progress: the joint-space distance to the target
                 let total_err = q
                     .iter()
                     .zip(target)
-                    .map(|(a, b)| (a - b).abs())
-                    .fold(0.0, f64::max);
-                if total_err < best_err - 0.002 {
+                    .map(|(a, b)| (a - b).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                if total_err < best_err - 0.005 {
                     best_err = total_err;
                     best_at = now;
                 }
-                if !gave_up && (now - pose_start_s > tc.pose_timeout_s || now - best_at > 8.0) {
+                if !gave_up
+                    && (now - pose_start_s > tc.pose_timeout_s || now - best_at > tc.patience_s)
+                {
                     gave_up = true;
                 }
                 for h in hands.iter_mut() {
@@ -1156,7 +1167,7 @@ fn route_to(
         HandState::Guiding { cell } => world.cell_poses()[cell].rotation * Vector3::z(),
         _ => n,
     };
-    for far in [0.1, 0.15, 0.2, 0.3] {
+    for far in [0.1, 0.15, 0.2, 0.3, 0.07, 0.05] {
         let a = if h.state == HandState::Parked {
             h.pos
         } else {
