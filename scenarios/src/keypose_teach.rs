@@ -15,7 +15,7 @@
 //! evasion would move the arm most towards the target (the cosine of the expected joint motion
 //! with the remaining error), at the distance that gives the speed the teacher wants (VCNL4010
 //! response, [`body::physics::vcnl4010_signal`]); when the arm is there — or when the teacher
-//! runs out of patience (no progress for 8 s, or `pose_timeout_s`) — it withdraws; when both
+//! runs out of patience (`patience_s` without progress, or `pose_timeout_s`) — it withdraws; when both
 //! arms are still it pats the robot's chest. The fingertip never touches the
 //! arm: the teacher keeps it clear of the robot's geometry, and the report gives the largest
 //! ground-truth contact force on the arms during the whole teaching run.
