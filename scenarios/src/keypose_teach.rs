@@ -30,7 +30,6 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use body::physics::{World, vcnl4010_signal};
-use body::robot::Shape;
 use body::world::config::{ObjectConfig, PathPoint, ShapeConfig, TouchConfig, TouchKey};
 use body::world::primitive::Primitive;
 use body::{Robot, WorldConfig};
@@ -334,26 +333,7 @@ fn link_primitives(robot: &Robot) -> Vec<Vec<(Isometry3<f64>, Primitive)>> {
         .map(|l| {
             l.collision
                 .iter()
-                .filter_map(|g| {
-                    let p = match g.shape {
-                        Shape::Box { half_extents_m } => Primitive::Box {
-                            half_extents_m: half_extents_m.add_scalar(SKIN_M),
-                        },
-                        Shape::Cylinder { radius_m, length_m } => Primitive::Cylinder {
-                            radius_m: radius_m + SKIN_M,
-                            half_length_m: length_m / 2.0 + SKIN_M,
-                        },
-                        Shape::Capsule { radius_m, length_m } => Primitive::Capsule {
-                            radius_m: radius_m + SKIN_M,
-                            half_length_m: length_m / 2.0,
-                        },
-                        Shape::Sphere { radius_m } => Primitive::Sphere {
-                            radius_m: radius_m + SKIN_M,
-                        },
-                        Shape::Mesh { .. } => return None,
-                    };
-                    Some((g.origin, p))
-                })
+                .filter_map(|g| Some((g.origin, body::physics::inflated(&g.shape, SKIN_M)?)))
                 .collect()
         })
         .collect()

@@ -1247,7 +1247,7 @@ fn cluster_points(points: &[Point3<f64>]) -> Vec<Vec<usize>> {
 
 /// A collision shape grown by `h` (None for meshes): what the proximity sensors of other body
 /// parts see of a link covered by skin.
-fn inflated(shape: &Shape, h: f64) -> Option<Primitive> {
+pub fn inflated(shape: &Shape, h: f64) -> Option<Primitive> {
     Some(match *shape {
         Shape::Box { half_extents_m } => Primitive::Box {
             half_extents_m: half_extents_m.add_scalar(h),
