@@ -768,3 +768,109 @@ fn cached_stimuli_follow_a_robot_that_moves_after_standing_still() {
         "the closed arms see each other or the chest"
     );
 }
+
+/// A scripted body can be given a new path while the world runs (a person who re-plans), and a
+/// touch can be added: the re-planned ball reaches the cell it was sent to and the cell sees it;
+/// the added touch presses the cells under it; bad calls are errors that name the body or link.
+#[test]
+fn paths_and_touches_can_change_while_the_world_runs() {
+    let park = PathPoint {
+        t_s: 0.0,
+        xyz_m: [2.0, 2.0, 2.0],
+        rpy_rad: None,
+    };
+    let ball = ObjectConfig {
+        name: "hand".into(),
+        shape: ShapeConfig::Sphere { radius_m: 0.012 },
+        pose: PoseConfig::default(),
+        mass_kg: 0.2,
+        stiffness_n_per_m: 2000.0,
+        friction: 0.5,
+        fixed: false,
+        path: vec![park],
+        temperature_c: None,
+    };
+    let config = WorldConfig {
+        objects: vec![ball],
+        ..WorldConfig::default()
+    };
+    let mut world = hrp2_world(config, 4);
+    let mut out = Vec::new();
+    world.step(0.001, &[0.0; 14]).unwrap();
+    world.cell_stimuli(&mut out);
+    let before = out[0].proximity_m;
+    assert!(before.is_none_or(|d| d > 0.06), "cell 0 before: {before:?}");
+
+    // send the ball to 3 cm in front of cell 0 over 0.1 s
+    let c = world.cell_poses()[0];
+    let target = c.translation.vector + c.rotation * Vector3::z() * (0.03 + 0.012);
+    let now = world.time_s();
+    world
+        .set_body_path(
+            "hand",
+            vec![
+                PathPoint {
+                    t_s: now,
+                    xyz_m: [2.0, 2.0, 2.0],
+                    rpy_rad: None,
+                },
+                PathPoint {
+                    t_s: now + 0.1,
+                    xyz_m: [target.x, target.y, target.z],
+                    rpy_rad: None,
+                },
+            ],
+        )
+        .unwrap();
+    for _ in 0..120 {
+        world.step(0.001, &[0.0; 14]).unwrap();
+    }
+    world.cell_stimuli(&mut out);
+    let d = out[0].proximity_m.expect("cell 0 sees the ball");
+    assert!((d - 0.03).abs() < 0.005, "distance {d}");
+    assert!(out[0].force_n.iter().all(|&f| f == 0.0), "no touch");
+
+    // a touch added now presses the torso
+    let now = world.time_s();
+    let key = |t: f64, f: f64, point: bool| TouchKey {
+        t_s: now + t,
+        force_n: f,
+        point_m: point.then_some([0.13, 0.0, 0.08]),
+        gap_m: 0.0,
+    };
+    world
+        .add_touch(&TouchConfig {
+            name: Some("late press".into()),
+            link: "torso".into(),
+            keys: vec![key(0.0, 5.0, true), key(0.05, 5.0, false)],
+            ..touch("torso", Point3::origin(), 0.0)
+        })
+        .unwrap();
+    world.step(0.001, &[0.0; 14]).unwrap();
+    world.cell_stimuli(&mut out);
+    let total: f64 = out.iter().flat_map(|s| s.force_n).sum();
+    assert!((total - 5.0).abs() < 0.5, "pressed with {total} N");
+    for _ in 0..100 {
+        world.step(0.001, &[0.0; 14]).unwrap();
+    }
+    world.cell_stimuli(&mut out);
+    assert!(
+        out.iter().all(|s| s.force_n.iter().all(|&f| f == 0.0)),
+        "over"
+    );
+
+    let err = world.set_body_path("nobody", vec![park]).unwrap_err();
+    assert!(err.to_string().contains("nobody"), "{err}");
+    let back = PathPoint {
+        t_s: now - 1.0,
+        ..park
+    };
+    let err = world
+        .set_body_path("hand", vec![PathPoint { t_s: now, ..park }, back])
+        .unwrap_err();
+    assert!(err.to_string().contains("increase"), "{err}");
+    let err = world
+        .add_touch(&touch("no_such_link", Point3::origin(), 1.0))
+        .unwrap_err();
+    assert!(err.to_string().contains("no_such_link"), "{err}");
+}

@@ -20,11 +20,11 @@
 //! arm: the teacher keeps it clear of the robot's geometry, and the report gives the largest
 //! ground-truth contact force on the arms during the whole teaching run.
 //!
-//! The world has no API to move a body while it runs, so the teacher re-plans by rebuilding the
-//! world at every teacher tick with its fingertips on new scripted paths (`[[world.objects]]` with
-//! `path`, parked far away at t = 0 so the start-overlap check passes), the joints set to the
-//! current positions and the clock advanced to now ([`rebuild_world`]). The network, the host and
-//! the controller keep running untouched.
+//! The fingertips are scripted world bodies (`[[world.objects]]` with a `path`, parked far away
+//! at t = 0 so the start-overlap check passes), put into the world once when teaching starts
+//! ([`rebuild_world`]); at every teacher tick they get their new paths with
+//! `World::set_body_path`, and a pat is added with `World::add_touch`. The network, the host and
+//! the controller run on untouched.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -510,7 +510,40 @@ pub struct TeachReport {
     pub pat_cells: usize,
 }
 
-/// Put the fingertips and pats into a fresh world at the current state of `cosim.world`.
+/// The world body of a fingertip.
+fn hand_body_name(h: &Hand) -> String {
+    format!("teacher {}", h.name)
+}
+
+/// A fingertip's scripted path as the world takes it: parked at t = 0, where it is now at `t`,
+/// then its planned waypoints.
+fn hand_path(h: &Hand, t: f64) -> Vec<PathPoint> {
+    let mut path = vec![PathPoint {
+        t_s: 0.0,
+        xyz_m: h.park.coords.into(),
+        rpy_rad: None,
+    }];
+    if t > 0.0 {
+        path.push(PathPoint {
+            t_s: t,
+            xyz_m: h.at(t).coords.into(),
+            rpy_rad: None,
+        });
+    }
+    for &(tk, pk) in &h.path {
+        if tk > path.last().map_or(0.0, |p| p.t_s) + 1e-9 {
+            path.push(PathPoint {
+                t_s: tk,
+                xyz_m: pk.coords.into(),
+                rpy_rad: None,
+            });
+        }
+    }
+    path
+}
+
+/// Put the fingertips and pats into a fresh world at the current state of `cosim.world` (once,
+/// when teaching starts; later the teacher re-plans with `World::set_body_path`).
 fn rebuild_world(
     cosim: &mut CoSim,
     base: &WorldConfig,
@@ -522,27 +555,9 @@ fn rebuild_world(
     let t = cosim.world.time_s();
     let mut cfg = base.clone();
     for h in hands {
-        let mut path = vec![PathPoint {
-            t_s: 0.0,
-            xyz_m: h.park.coords.into(),
-            rpy_rad: None,
-        }];
-        path.push(PathPoint {
-            t_s: t,
-            xyz_m: h.at(t).coords.into(),
-            rpy_rad: None,
-        });
-        for &(tk, pk) in &h.path {
-            if tk > path.last().map_or(0.0, |p| p.t_s) + 1e-9 {
-                path.push(PathPoint {
-                    t_s: tk,
-                    xyz_m: pk.coords.into(),
-                    rpy_rad: None,
-                });
-            }
-        }
+        let path = hand_path(h, t);
         cfg.objects.push(ObjectConfig {
-            name: format!("teacher {}", h.name),
+            name: hand_body_name(h),
             shape: ShapeConfig::Sphere { radius_m },
             pose: Default::default(),
             mass_kg: 0.5,
@@ -704,6 +719,9 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
     let mut pose_start_s = start_s;
     let mut still_since: Option<f64> = None;
     let mut pats: Vec<TouchConfig> = Vec::new();
+    // the fingertips enter the world once; then only their paths change (and pats are added)
+    let mut world_built = false;
+    let mut pats_added = 0usize;
     let mut pat_until: Option<f64> = None;
     let mut gave_up = false;
     let mut best_err = f64::INFINITY;
@@ -778,7 +796,6 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
                             point_m: point.then_some(p),
                             gap_m,
                         };
-                        pats.retain(|c| c.keys.last().is_some_and(|k| k.t_s > now));
                         pats.push(TouchConfig {
                             name: Some(format!("pat {}", t.poses[pose_index])),
                             link: tc.pat.link.clone(),
@@ -802,14 +819,31 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
                 } else {
                     still_since = None;
                 }
-                rebuild_world(
-                    &mut cosim,
-                    &base_world,
-                    &hands,
-                    &pats,
-                    tc.fingertip_radius_m,
-                    seed,
-                )?;
+                if !world_built {
+                    rebuild_world(
+                        &mut cosim,
+                        &base_world,
+                        &hands,
+                        &pats,
+                        tc.fingertip_radius_m,
+                        seed,
+                    )?;
+                    world_built = true;
+                    pats_added = pats.len();
+                } else {
+                    let bad =
+                        |e: body::BodyError| CliError::runtime(format!("teacher: world: {e}"));
+                    for h in &hands {
+                        cosim
+                            .world
+                            .set_body_path(&hand_body_name(h), hand_path(h, now))
+                            .map_err(bad)?;
+                    }
+                    for p in &pats[pats_added..] {
+                        cosim.world.add_touch(p).map_err(bad)?;
+                    }
+                    pats_added = pats.len();
+                }
             }
         }
         // --- the robot (what its host decodes, its encoders, its map) ---

@@ -1143,6 +1143,50 @@ impl World {
     pub fn bodies(&self) -> &[Body] {
         &self.bodies
     }
+
+    /// Give the scripted body `name` a new path (world frame, absolute times, increasing): a
+    /// person or a hand in the world that re-plans while the world runs. It follows the new path
+    /// from the next step on. Only bodies that were built with a path move this way.
+    pub fn set_body_path(
+        &mut self,
+        name: &str,
+        path: Vec<crate::world::PathPoint>,
+    ) -> Result<(), BodyError> {
+        let b = self
+            .bodies
+            .iter_mut()
+            .find(|b| b.name == name)
+            .ok_or_else(|| BodyError::Invalid(format!("world: no body named `{name}`")))?;
+        if !matches!(b.motion, Motion::Path(_)) {
+            return Err(BodyError::Invalid(format!(
+                "world: body `{name}` does not follow a path"
+            )));
+        }
+        if path.is_empty() {
+            return Err(BodyError::Invalid(format!(
+                "world: body `{name}`: empty path"
+            )));
+        }
+        crate::world::bodies::check_path(&format!("body `{name}`"), &path)?;
+        b.motion = Motion::Path(path);
+        Ok(())
+    }
+
+    /// Add a scripted touch while the world runs, as `WorldConfig::touches` does at the start
+    /// (its key times are absolute).
+    pub fn add_touch(&mut self, t: &crate::world::TouchConfig) -> Result<(), BodyError> {
+        let i = self.touches.len();
+        let link = self.robot.link_index(&t.link).ok_or_else(|| {
+            BodyError::Invalid(format!(
+                "touch `{}`: link `{}` does not exist on robot `{}`",
+                t.name.clone().unwrap_or_else(|| format!("touch {i}")),
+                t.link,
+                self.robot.name
+            ))
+        })?;
+        self.touches.push(Touch::new(i, t, link)?);
+        Ok(())
+    }
     /// Name and world pose of every body.
     pub fn object_poses(&self) -> Vec<(&str, Isometry3<f64>)> {
         self.bodies

@@ -113,7 +113,7 @@ fn primitive(what: &str, p: &PrimitiveConfig) -> Result<Primitive, BodyError> {
     })
 }
 
-fn check_path(what: &str, path: &[PathPoint]) -> Result<(), BodyError> {
+pub(crate) fn check_path(what: &str, path: &[PathPoint]) -> Result<(), BodyError> {
     for w in path.windows(2) {
         if w[1].t_s.partial_cmp(&w[0].t_s) != Some(std::cmp::Ordering::Greater) {
             return Err(BodyError::Invalid(format!(
