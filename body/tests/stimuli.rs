@@ -874,3 +874,37 @@ fn paths_and_touches_can_change_while_the_world_runs() {
         .unwrap_err();
     assert!(err.to_string().contains("no_such_link"), "{err}");
 }
+
+/// One cache, two worlds built the same way but with the arms elsewhere (as a driver that replaces
+/// its world does): the second world's cells get its own stimuli, not the first one's culling.
+#[test]
+fn a_stimulus_cache_taken_to_another_world_recomputes() {
+    use body::physics::StimulusCache;
+    let mut a = hrp2_world(WorldConfig::default(), 2);
+    let mut b = hrp2_world(WorldConfig::default(), 2);
+    let mut q = [0.0; 14];
+    // arms a little forward in the first world, closed in front of the chest in the second: both
+    // worlds recompute their kinematics the same number of times
+    q[0] = -0.3;
+    q[7] = -0.3;
+    a.set_joint_positions(&q).unwrap();
+    q[0] = -0.6;
+    q[1] = 0.2;
+    q[2] = 1.2;
+    q[3] = -1.2;
+    q[7] = -0.6;
+    q[8] = -0.2;
+    q[9] = -1.2;
+    q[10] = -1.2;
+    b.set_joint_positions(&q).unwrap();
+    let mut cache = StimulusCache::new();
+    for c in 0..a.cell_poses().len() {
+        a.cached_stimulus(&mut cache, c);
+    }
+    cache.invalidate();
+    let mut out = Vec::new();
+    b.cell_stimuli(&mut out);
+    for (c, want) in out.iter().enumerate() {
+        assert_eq!(b.cached_stimulus(&mut cache, c), *want, "cell {c}");
+    }
+}

@@ -17,6 +17,8 @@
 pub mod sensors;
 pub mod touch;
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use nalgebra::{Isometry3, Point3, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -170,7 +172,8 @@ pub struct World {
     candidates: Vec<usize>,
     /// The (q, q̇, q̈, base pose) the link poses, motions and cell frames were computed for.
     kinematics_of: Option<KinematicsKey>,
-    /// Bumped whenever the link poses are recomputed (the robot moved).
+    /// A number no other recomputation of link poses in this process has had (the robot moved),
+    /// so a [`StimulusCache`] can never take one world's or one moment's culling for another's.
     kinematics_generation: u64,
     /// Scratch: world centres of the contact clusters this step.
     set_centres: Vec<Point3<f64>>,
@@ -223,6 +226,9 @@ impl StimulusCache {
         self.generation += 1;
     }
 }
+
+/// Source of [`World`]'s kinematics generations (compared for equality only; never in an output).
+static KINEMATICS_GENERATIONS: AtomicU64 = AtomicU64::new(1);
 
 fn series(a: f64, b: f64) -> f64 {
     a * b / (a + b)
@@ -564,7 +570,7 @@ impl World {
                 ))
             }
         }
-        self.kinematics_generation += 1;
+        self.kinematics_generation = KINEMATICS_GENERATIONS.fetch_add(1, Ordering::Relaxed);
         self.robot.link_poses_into(&self.q, &mut self.poses);
         self.self_parts.clear();
         for (li, origin, prim) in &self.self_part_defs {
