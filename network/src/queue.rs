@@ -1,32 +1,40 @@
 //! The discrete-event queue of [`crate::sim::Sim`]: events ordered by time, ties served in the
 //! order they were scheduled, so a run is deterministic.
 //!
-//! A radix heap (Ahuja, Mehlhorn, Orlin & Tarjan, 1990) over integer nanoseconds: simulated time
-//! never goes back, so every pending event is at or after the last one served (`last`). An event
-//! at `t` lives in bucket `b(t)` = the position of the highest bit in which `t` differs from `last`
-//! (bucket 0: `t == last`). Serving from bucket 0 is a pop from its front; when it runs dry, the
-//! lowest non-empty bucket is emptied into lower buckets around its smallest time, the new `last`.
-//! An event moves down at most 64 times in its life and each move is a bit scan and a push — far
-//! cheaper than sifting a binary heap. Ties stay first-in first-out: events with equal times are
-//! always in the same bucket, buckets are appended to and emptied in order.
+//! A timing wheel over integer nanoseconds with an overflow heap. Simulated time never goes back:
+//! every pending event is at or after the last one served (`last`). The wheel has 4096 slots of
+//! 1.024 µs and covers the 4.19 ms from `last`'s slot on — a skin's traffic (hops of 25–75 µs, the
+//! next sampling instant at most one 4 ms period ahead) lands there; later events (faults, slow
+//! timers) wait in a binary heap and move into the wheel when it reaches them. A slot holds the
+//! few events of one microsecond, unsorted; an occupancy bitmap finds the next non-empty slot
+//! with a bit scan. Keys are `(time, sequence)`, so equal times pop first in, first out.
 //!
 //! Payloads (packets with their traces, tens of bytes) stay in a slab whose slots are reused; the
-//! buckets move 16-byte `(time, slot)` pairs.
+//! wheel and the heap move 24-byte keys. (It replaced a radix heap, which redistributed a bucket
+//! on almost every pop once a hop was one event: hrp2_touch 260 instructions per pop.)
 
-use std::collections::VecDeque;
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+const SLOT_BITS: u32 = 10;
+const WHEEL: usize = 4096;
+const WORDS: usize = WHEEL / 64;
+
+type Key = (u64, u64, u32);
 
 /// A time-ordered event queue with FIFO ties, for monotone time.
 #[derive(Debug, Clone)]
 pub struct EventQueue<E> {
+    /// Time of the last event served: nothing may be scheduled before it.
     last: u64,
-    /// Events at exactly `last`, in scheduling order.
-    now: VecDeque<(u64, u32)>,
-    /// `buckets[b - 1]` holds events whose highest bit differing from `last` is bit `b - 1`.
-    buckets: Vec<Vec<(u64, u32)>>,
-    /// Bit `i` set: `buckets[i]` is not empty.
-    occupied: u64,
-    scratch: Vec<(u64, u32)>,
-    len: usize,
+    /// Slot number (`t >> SLOT_BITS`) of `last`: the wheel holds slots `base .. base + WHEEL`.
+    base: u64,
+    wheel: Vec<Vec<Key>>,
+    /// Bit `k` of word `k / 64`: `wheel[k]` is not empty.
+    occupied: [u64; WORDS],
+    in_wheel: usize,
+    far: BinaryHeap<Reverse<Key>>,
+    seq: u64,
     slots: Vec<Option<E>>,
     free: Vec<u32>,
 }
@@ -41,24 +49,26 @@ impl<E> EventQueue<E> {
     pub fn new() -> Self {
         Self {
             last: 0,
-            now: VecDeque::new(),
-            buckets: (0..64).map(|_| Vec::new()).collect(),
-            occupied: 0,
-            scratch: Vec::new(),
-            len: 0,
+            base: 0,
+            wheel: (0..WHEEL).map(|_| Vec::new()).collect(),
+            occupied: [0; WORDS],
+            in_wheel: 0,
+            far: BinaryHeap::new(),
+            seq: 0,
             slots: Vec::new(),
             free: Vec::new(),
         }
     }
 
-    fn place(&mut self, t: u64, slot: u32) {
-        let x = t ^ self.last;
-        if x == 0 {
-            self.now.push_back((t, slot));
+    fn place(&mut self, key: Key) {
+        let s = key.0 >> SLOT_BITS;
+        if s < self.base + WHEEL as u64 {
+            let k = (s % WHEEL as u64) as usize;
+            self.wheel[k].push(key);
+            self.occupied[k / 64] |= 1 << (k % 64);
+            self.in_wheel += 1;
         } else {
-            let b = 63 - x.leading_zeros() as usize;
-            self.buckets[b].push((t, slot));
-            self.occupied |= 1 << b;
+            self.far.push(Reverse(key));
         }
     }
 
@@ -83,50 +93,51 @@ impl<E> EventQueue<E> {
                 s
             }
         };
-        self.place(t, slot);
-        self.len += 1;
+        self.place((t, self.seq, slot));
+        self.seq += 1;
     }
 
-    /// The lowest non-empty bucket and its earliest time (when `now` is empty).
-    fn lowest(&self) -> Option<(usize, u64)> {
-        if self.occupied == 0 {
+    /// The first non-empty wheel slot from `base` on (wheel order is time order).
+    fn first_slot(&self) -> Option<usize> {
+        if self.in_wheel == 0 {
             return None;
         }
-        let i = self.occupied.trailing_zeros() as usize;
-        let min = self.buckets[i].iter().map(|e| e.0).min()?;
-        Some((i, min))
+        let start = (self.base % WHEEL as u64) as usize;
+        let (w0, b0) = (start / 64, start % 64);
+        let head = self.occupied[w0] & (!0u64 << b0);
+        if head != 0 {
+            return Some(w0 * 64 + head.trailing_zeros() as usize);
+        }
+        for i in 1..=WORDS {
+            let w = (w0 + i) % WORDS;
+            let mut bits = self.occupied[w];
+            if w == w0 {
+                bits &= !(!0u64 << b0);
+            }
+            if bits != 0 {
+                return Some(w * 64 + bits.trailing_zeros() as usize);
+            }
+        }
+        None
     }
 
-    /// Make `now` non-empty if anything is pending at or before `limit`; never moves `last`
-    /// past `limit`.
-    fn refill(&mut self, limit: u64) {
-        if !self.now.is_empty() {
-            return;
+    /// Where the earliest event is: a wheel slot and its index there, or the far heap.
+    fn earliest(&self) -> Option<(Key, Option<(usize, usize)>)> {
+        if let Some(k) = self.first_slot() {
+            let (i, key) = self.wheel[k]
+                .iter()
+                .enumerate()
+                .min_by_key(|(_, key)| (key.0, key.1))
+                .map(|(i, key)| (i, *key))?;
+            return Some((key, Some((k, i))));
         }
-        let Some((i, min)) = self.lowest() else {
-            return;
-        };
-        if min > limit {
-            return;
-        }
-        std::mem::swap(&mut self.scratch, &mut self.buckets[i]);
-        self.occupied &= !(1 << i);
-        self.last = min;
-        let mut moved = std::mem::take(&mut self.scratch);
-        for &(t, slot) in &moved {
-            self.place(t, slot);
-        }
-        moved.clear();
-        self.scratch = moved;
+        self.far.peek().map(|Reverse(key)| (*key, None))
     }
 
-    /// Time of the earliest event. Does not move `last`: a driver may peek past its horizon and
-    /// still schedule events before the peeked one.
+    /// Time of the earliest event. Does not commit anything: a driver may peek past its horizon
+    /// and still schedule events before the peeked one.
     pub fn peek_t(&self) -> Option<u64> {
-        if let Some(e) = self.now.front() {
-            return Some(e.0);
-        }
-        self.lowest().map(|(_, t)| t)
+        self.earliest().map(|(key, _)| key.0)
     }
 
     /// Take the earliest event.
@@ -136,25 +147,48 @@ impl<E> EventQueue<E> {
 
     /// Take the earliest event if it is at or before `limit_ns`.
     pub fn pop_at_most(&mut self, limit_ns: u64) -> Option<(u64, E)> {
-        self.refill(limit_ns);
-        if self.now.front().is_none_or(|e| e.0 > limit_ns) {
+        let (key, at) = self.earliest()?;
+        if key.0 > limit_ns {
             return None;
         }
-        let (t, slot) = self.now.pop_front()?;
-        self.len -= 1;
-        let ev = self.slots[slot as usize]
+        match at {
+            Some((k, i)) => {
+                self.wheel[k].swap_remove(i);
+                if self.wheel[k].is_empty() {
+                    self.occupied[k / 64] &= !(1 << (k % 64));
+                }
+                self.in_wheel -= 1;
+            }
+            None => {
+                self.far.pop();
+            }
+        }
+        self.last = key.0;
+        let base = key.0 >> SLOT_BITS;
+        if base != self.base {
+            self.base = base;
+            // the wheel now reaches further: bring in what it covers
+            while let Some(Reverse(next)) = self.far.peek().copied() {
+                if next.0 >> SLOT_BITS >= self.base + WHEEL as u64 {
+                    break;
+                }
+                self.far.pop();
+                self.place(next);
+            }
+        }
+        let ev = self.slots[key.2 as usize]
             .take()
             .expect("a queued slot holds its event");
-        self.free.push(slot);
-        Some((t, ev))
+        self.free.push(key.2);
+        Some((key.0, ev))
     }
 
     pub fn len(&self) -> usize {
-        self.len
+        self.in_wheel + self.far.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.len == 0
+        self.len() == 0
     }
 }
 
