@@ -77,12 +77,17 @@ impl RoundRobin {
         if self.nonempty == 0 {
             return None;
         }
-        for k in 0..SOURCES {
-            let s = (self.next + k) % SOURCES;
-            if self.nonempty & (1 << s) != 0
-                && self.queues[s]
-                    .front()
-                    .is_some_and(|q| q.eligible_ns <= now_ns)
+        // the non-empty sources in round-robin order from `next`: the mask turned by `next`
+        let n = self.next as u32;
+        let m = u32::from(self.nonempty);
+        let mut turned = ((m >> n) | (m << (SOURCES as u32 - n))) & ((1 << SOURCES) - 1);
+        while turned != 0 {
+            let k = turned.trailing_zeros();
+            turned &= turned - 1;
+            let s = ((k + n) as usize) % SOURCES;
+            if self.queues[s]
+                .front()
+                .is_some_and(|q| q.eligible_ns <= now_ns)
             {
                 self.next = (s + 1) % SOURCES;
                 let q = self.queues[s].pop_front();
