@@ -350,18 +350,16 @@ impl Cell {
             .sched
             .next_eligible_ns()
             .map(|t| t.max(self.busy_until_ns));
-        [
-            engine,
-            self.probe_due_ns,
-            self.id_request_due_ns,
-            self.report_due_ns,
-            self.report_deadline_ns,
-            self.refresh_due_ns,
-            self.lost_retry_due_ns,
-        ]
-        .into_iter()
-        .flatten()
-        .min()
+        let due = |t: Option<u64>| t.unwrap_or(u64::MAX);
+        let next = due(engine)
+            .min(due(self.probe_due_ns))
+            .min(due(self.id_request_due_ns))
+            .min(due(self.report_due_ns))
+            .min(due(self.report_deadline_ns))
+            .min(due(self.refresh_due_ns))
+            .min(due(self.lost_retry_due_ns));
+        // u64::MAX is never a wanted instant (it is 584 years of simulated time)
+        (next != u64::MAX).then_some(next)
     }
 
     /// The next packet to put on the wire now, if the engine is free and one is ready.
