@@ -326,7 +326,7 @@ impl LoadedTeach {
 
 /// The robot's collision geometry as primitives, per link (the skin height added, as the world's
 /// contacts use it).
-fn link_primitives(robot: &Robot) -> Vec<Vec<(Isometry3<f64>, Primitive)>> {
+pub(crate) fn link_primitives(robot: &Robot) -> Vec<Vec<(Isometry3<f64>, Primitive)>> {
     robot
         .links
         .iter()
