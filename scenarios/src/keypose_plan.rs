@@ -354,11 +354,21 @@ mod tests {
         prims: &'a [Vec<(Isometry3<f64>, Primitive)>],
         cartesian: Option<f64>,
     ) -> ArmModel<'a> {
-        let skin = body::skin::mount_skin(
+        right_arm_on(
             robot,
+            prims,
+            cartesian,
             &body::builtin::builtin_skin("hrp2-upper").expect("built-in skin"),
         )
-        .expect("mounts");
+    }
+
+    fn right_arm_on<'a>(
+        robot: &'a Robot,
+        prims: &'a [Vec<(Isometry3<f64>, Primitive)>],
+        cartesian: Option<f64>,
+        config: &body::skin::SkinConfig,
+    ) -> ArmModel<'a> {
+        let skin = body::skin::mount_skin(robot, config).expect("mounts");
         let links: Vec<usize> = ["r_upper_arm", "r_forearm"]
             .iter()
             .map(|n| robot.link_index(n).expect("link"))
@@ -459,6 +469,50 @@ mod tests {
         assert!(p.reaches_goal, "{p:?}");
         assert!(p.final_error_rad < 0.03);
         assert!(!p.cells.is_empty());
+    }
+
+    /// What-if: the upper arm's ten cells as one ring over 270° (gap towards the torso) instead of
+    /// 2 × 5 on the front.
+    #[test]
+    #[ignore = "analysis"]
+    fn teach_reachability_upper_arm_ring() {
+        let robot = body::builtin::builtin("hrp2-upper").expect("robot");
+        let prims = crate::keypose_teach::link_primitives(&robot);
+        let mut config = body::builtin::builtin_skin("hrp2-upper").expect("skin");
+        for p in config.patches.iter_mut() {
+            if p.name.ends_with("upper_arm") {
+                let toward_torso = if p.name.starts_with('r') { 1.0 } else { -1.0 };
+                p.region = body::skin::Region::Band {
+                    rows: 1,
+                    cols: Some(10),
+                    center_m: 0.0,
+                    angle_center_rad: -toward_torso * std::f64::consts::FRAC_PI_2,
+                };
+            }
+        }
+        let home = [0.0; 14];
+        for (label, cart, pp) in [
+            ("joints, hover clear", None, params(5.0, 30_000)),
+            ("wrist + elbow", Some(0.3), params(5.0, 30_000)),
+        ] {
+            let m = right_arm_on(&robot, &prims, cart, &config);
+            for (name, from, to) in [
+                ("open", &home, &OPEN),
+                ("closed", &OPEN, &CLOSED),
+                ("pulled", &CLOSED, &PULLED),
+                ("home", &PULLED, &home),
+            ] {
+                let p = m.plan(from, to, None, &pp);
+                let err: Vec<f64> = m.dofs.iter().map(|&d| to[d] - p.final_q[d]).collect();
+                eprintln!(
+                    "| ring {label} | {name} | {} | {:.2} | {} | {} | {err:.2?} |",
+                    p.reaches_goal,
+                    p.final_error_rad,
+                    p.cells.len(),
+                    p.expansions
+                );
+            }
+        }
     }
 
     /// The figures of docs/GRASP.md ("a search in the teacher's model"):
