@@ -127,47 +127,15 @@ impl ArmModel<'_> {
     ) -> Option<(Vec<f64>, Point3<f64>)> {
         let c = &self.cells[k];
         let pose = poses[c.link] * c.pose_in_link;
-        let p = Point3::from(pose.translation.vector);
-        let dof = self.robot.dof();
-        let mut w = vec![0.0; dof];
-        for (d, (axis, origin)) in axes.iter().enumerate() {
-            if !self.robot.dof_moves_link(d, c.link) {
-                continue;
-            }
-            let col = axis.cross(&(p - origin));
-            let v = pose.rotation.inverse() * col;
-            let sum = v.x.abs() + v.y.abs() + v.z.abs();
-            if sum > 1e-9 {
-                w[d] = -v.z / sum;
-            }
-        }
-        let n_all = w.iter().map(|x| x * x).sum::<f64>().sqrt();
-        if n_all < 1e-9 {
-            return None;
-        }
-        let mut g: Vec<f64> = self.dofs.iter().map(|&d| w[d] / n_all).collect();
+        let w = crate::keypose_teach::evasion_weights(self.robot, axes, c.link, &pose);
+        let mut g: Vec<f64> = self.dofs.iter().map(|&d| w[d]).collect();
         let n = g.iter().map(|x| x * x).sum::<f64>().sqrt();
         if n < 0.5 {
             return None;
         }
         g.iter_mut().for_each(|x| *x /= n);
         let normal = pose.rotation * Vector3::z();
-        Some((g, p + normal * hover_m))
-    }
-
-    fn clear(&self, poses: &[Isometry3<f64>], p: &Point3<f64>, skip: usize, need: f64) -> bool {
-        for (li, parts) in self.prims.iter().enumerate() {
-            if li == skip {
-                continue;
-            }
-            for (origin, prim) in parts {
-                let local = (poses[li] * origin).inverse_transform_point(p);
-                if prim.signed_distance(&local) < need {
-                    return false;
-                }
-            }
-        }
-        true
+        Some((g, Point3::from(pose.translation.vector) + normal * hover_m))
     }
 
     fn error(&self, q: &[f64], target: &[f64]) -> (f64, f64) {
@@ -205,12 +173,12 @@ impl ArmModel<'_> {
             let (g, hover) = self.evasion(&poses, &axes, k, pp.hover_m)?;
             if s == 0
                 && pp.clear_m.is_some_and(|clear_m| {
-                    !self.clear(
+                    crate::keypose_teach::clearance_but(
+                        self.prims,
                         &poses,
                         &hover,
                         self.cells[k].link,
-                        pp.fingertip_radius_m + clear_m,
-                    )
+                    ) < pp.fingertip_radius_m + clear_m
                 })
             {
                 return None;
@@ -337,15 +305,44 @@ impl ArmModel<'_> {
 mod tests {
     use super::*;
 
-    const OPEN: [f64; 14] = [
-        -0.6, -0.8, 1.0, -0.2, 0.0, 0.0, 0.0, -0.6, 0.8, -1.0, -0.2, 0.0, 0.0, 0.0,
-    ];
-    const CLOSED: [f64; 14] = [
-        -0.6, 0.2, 1.2, -0.2, 0.0, 0.0, 0.0, -0.6, -0.2, -1.2, -0.2, 0.0, 0.0, 0.0,
-    ];
-    const PULLED: [f64; 14] = [
-        -0.4, 0.2, 1.2, -0.6, 0.0, 0.0, 0.0, -0.4, -0.2, -1.2, -0.6, 0.0, 0.0, 0.0,
-    ];
+    /// The grasp's key poses as shipped (`configs/grasp/machine.toml`), the teacher's targets.
+    fn key_pose(name: &str) -> Vec<f64> {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/grasp/machine.toml");
+        let text = std::fs::read_to_string(path).expect("machine.toml");
+        let v: toml::Value = toml::from_str(&text).expect("parses");
+        v["key_poses"][name]
+            .as_array()
+            .expect("a pose")
+            .iter()
+            .map(|x| x.as_float().expect("a number"))
+            .collect()
+    }
+
+    /// The four legs of the teaching run, each from the exact previous key pose, searched with
+    /// `m`; one table row per leg on stderr (prefix `label`).
+    fn print_legs(robot: &Robot, m: &ArmModel, pp: &PlanParams, label: &str) {
+        let fa = robot.link_index("r_forearm").expect("link");
+        let poses = ["home", "open", "closed", "pulled", "home"].map(key_pose);
+        for (i, name) in ["open", "closed", "pulled", "home"].iter().enumerate() {
+            let (from, to) = (&poses[i], &poses[i + 1]);
+            let p = m.plan(from, to, None, pp);
+            let at = |q: &[f64], pt: &Point3<f64>| robot.link_poses(q)[fa] * pt;
+            let cart_m: Vec<f64> = [Point3::origin(), Point3::new(0.0, 0.0, -0.25)]
+                .iter()
+                .map(|pt| (at(&p.final_q, pt) - at(to, pt)).norm())
+                .collect();
+            let err: Vec<f64> = m.dofs.iter().map(|&d| to[d] - p.final_q[d]).collect();
+            eprintln!(
+                "| {label} | {name} | {} | {:.2} | {:.3} / {:.3} | {} | {} | {err:.2?} |",
+                p.reaches_goal,
+                err.iter().fold(0.0_f64, |a, e| a.max(e.abs())),
+                cart_m[0],
+                cart_m[1],
+                p.cells.len(),
+                p.expansions,
+            );
+        }
+    }
 
     /// The right arm of `hrp2-upper` as the shipped teacher guides it (upper arm and forearm).
     /// `cartesian`: the goal is the elbow (weight `elbow_weight`) and wrist points, else joints.
@@ -465,7 +462,12 @@ mod tests {
         let robot = body::builtin::builtin("hrp2-upper").expect("robot");
         let prims = crate::keypose_teach::link_primitives(&robot);
         let m = right_arm(&robot, &prims, None);
-        let p = m.plan(&CLOSED, &PULLED, None, &params(5.0, 30_000));
+        let p = m.plan(
+            &key_pose("closed"),
+            &key_pose("pulled"),
+            None,
+            &params(5.0, 30_000),
+        );
         assert!(p.reaches_goal, "{p:?}");
         assert!(p.final_error_rad < 0.03);
         assert!(!p.cells.is_empty());
@@ -490,28 +492,12 @@ mod tests {
                 };
             }
         }
-        let home = [0.0; 14];
-        for (label, cart, pp) in [
-            ("joints, hover clear", None, params(5.0, 30_000)),
-            ("wrist + elbow", Some(0.3), params(5.0, 30_000)),
+        for (label, cart) in [
+            ("ring, joints, hover clear", None),
+            ("ring, elbow 0.3 + wrist points", Some(0.3)),
         ] {
             let m = right_arm_on(&robot, &prims, cart, &config);
-            for (name, from, to) in [
-                ("open", &home, &OPEN),
-                ("closed", &OPEN, &CLOSED),
-                ("pulled", &CLOSED, &PULLED),
-                ("home", &PULLED, &home),
-            ] {
-                let p = m.plan(from, to, None, &pp);
-                let err: Vec<f64> = m.dofs.iter().map(|&d| to[d] - p.final_q[d]).collect();
-                eprintln!(
-                    "| ring {label} | {name} | {} | {:.2} | {} | {} | {err:.2?} |",
-                    p.reaches_goal,
-                    p.final_error_rad,
-                    p.cells.len(),
-                    p.expansions
-                );
-            }
+            print_legs(&robot, &m, &params(5.0, 30_000), label);
         }
     }
 
@@ -522,8 +508,6 @@ mod tests {
     fn teach_reachability() {
         let robot = body::builtin::builtin("hrp2-upper").expect("robot");
         let prims = crate::keypose_teach::link_primitives(&robot);
-        let home = [0.0; 14];
-        let fa = robot.link_index("r_forearm").expect("link");
         let runs: [(&str, Option<f64>, PlanParams); 3] = [
             ("joints, hover clear", None, params(5.0, 30_000)),
             (
@@ -538,30 +522,7 @@ mod tests {
             ("elbow 0.3 + wrist points", Some(0.3), params(5.0, 30_000)),
         ];
         for (label, cart, pp) in runs {
-            let m = right_arm(&robot, &prims, cart);
-            for (name, from, to) in [
-                ("open", &home, &OPEN),
-                ("closed", &OPEN, &CLOSED),
-                ("pulled", &CLOSED, &PULLED),
-                ("home", &PULLED, &home),
-            ] {
-                let p = m.plan(from, to, None, &pp);
-                let at = |q: &[f64], pt: &Point3<f64>| robot.link_poses(q)[fa] * pt;
-                let cart_m: Vec<f64> = [Point3::origin(), Point3::new(0.0, 0.0, -0.25)]
-                    .iter()
-                    .map(|pt| (at(&p.final_q, pt) - at(to, pt)).norm())
-                    .collect();
-                let err: Vec<f64> = m.dofs.iter().map(|&d| to[d] - p.final_q[d]).collect();
-                eprintln!(
-                    "| {label} | {name} | {} | {:.2} | {:.3} / {:.3} | {} | {} | {err:.2?} |",
-                    p.reaches_goal,
-                    err.iter().fold(0.0_f64, |a, e| a.max(e.abs())),
-                    cart_m[0],
-                    cart_m[1],
-                    p.cells.len(),
-                    p.expansions,
-                );
-            }
+            print_legs(&robot, &right_arm(&robot, &prims, cart), &pp, label);
         }
     }
 }

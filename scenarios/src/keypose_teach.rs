@@ -37,7 +37,7 @@ use cells::events::Modality;
 use control::areas::AreaKind;
 use control::reaction::{CellGains, CellReading, ModalityGain, ReactionController};
 use control::trajectory::KeyPoses;
-use nalgebra::{DVector, Isometry3, Point3, Vector3};
+use nalgebra::{DVector, Isometry3, Point3, Unit, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::control_loop::{
@@ -353,7 +353,7 @@ fn clearance(
 }
 
 /// [`clearance`] to every link but `skip`.
-fn clearance_but(
+pub(crate) fn clearance_but(
     prims: &[Vec<(Isometry3<f64>, Primitive)>],
     poses: &[Isometry3<f64>],
     p: &Point3<f64>,
@@ -393,12 +393,25 @@ fn segment_clear(
 fn evasion_direction(world: &World, ci: usize, q: &[f64]) -> DVector<f64> {
     let robot = world.robot();
     let link = world.skin().cells().nth(ci).map(|c| c.link).unwrap_or(0);
-    let pose = world.cell_poses()[ci];
-    let jac = robot.point_jacobian(q, link, &Point3::from(pose.translation.vector));
+    let axes = robot.dof_axes_world(&robot.link_poses(q));
+    evasion_weights(robot, &axes, link, &world.cell_poses()[ci])
+}
+
+/// [`evasion_direction`] for a cell on `link` at world pose `pose`, given the DoF axes
+/// (`Robot::dof_axes_world`): w_d = −n·J_d / Σ|R^T J_d|, normalized over all DoFs (001 eq. 12–13).
+pub(crate) fn evasion_weights(
+    robot: &Robot,
+    axes: &[(Unit<Vector3<f64>>, Point3<f64>)],
+    link: usize,
+    pose: &Isometry3<f64>,
+) -> DVector<f64> {
+    let p = Point3::from(pose.translation.vector);
     let mut w = DVector::zeros(robot.dof());
-    for d in 0..robot.dof() {
-        let v: Vector3<f64> =
-            pose.rotation.inverse() * Vector3::new(jac[(0, d)], jac[(1, d)], jac[(2, d)]);
+    for (d, (axis, origin)) in axes.iter().enumerate() {
+        if !robot.dof_moves_link(d, link) {
+            continue;
+        }
+        let v: Vector3<f64> = pose.rotation.inverse() * axis.cross(&(p - origin));
         let sum = v.x.abs() + v.y.abs() + v.z.abs();
         if sum > 1e-9 {
             w[d] = -v.z / sum;
