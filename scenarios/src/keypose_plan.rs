@@ -1,7 +1,8 @@
 //! Can a proximity-guiding teacher bring an arm to a key pose at all? A search in the teacher's
-//! own model (issue 5, kinesthetic key-pose teaching; 001 §5.3, §6.2). Test-only analysis: it
-//! backs the limitation stated in docs/GRASP.md "Teaching key poses"; `hexskin teach-poses` does
-//! not use it.
+//! own model (issue 5, kinesthetic key-pose teaching; 001 §5.3, §6.2). `hexskin teach-poses`
+//! uses one move of it ([`ArmModel::step`]) to look ahead when its teacher steers a goal point;
+//! the search itself (weighted A*, test-only) is the analysis behind docs/GRASP.md "Teaching key
+//! poses".
 //!
 //! A greedy teacher (always the cell whose expected evasion points most along the remaining joint
 //! error) gets stuck: one cell's evasion moves all DoFs of the arm together (the map's row, 001
@@ -16,7 +17,9 @@
 //! (exactly one cell reacts, no map error, no noise), so what it cannot reach, the teacher in
 //! `keypose_teach` cannot either.
 
+#[cfg(test)]
 use std::cmp::Ordering;
+#[cfg(test)]
 use std::collections::{BinaryHeap, HashMap};
 
 use body::Robot;
@@ -32,9 +35,9 @@ pub(crate) struct PlanCell {
     pub pose_in_link: Isometry3<f64>,
 }
 
-/// How the teacher searches.
+/// One move of the teacher: how fast it asks the arm to go, for how long, and what it checks.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct PlanParams {
+pub(crate) struct MoveParams {
     /// Largest joint speed the teacher asks for (rad/s, 2-norm over the arm's DoFs).
     pub max_speed_rad_s: f64,
     pub min_speed_rad_s: f64,
@@ -43,6 +46,20 @@ pub(crate) struct PlanParams {
     /// Duration of one move (s) and its integration substeps.
     pub segment_s: f64,
     pub substeps: usize,
+    /// Fingertip radius and the hover distance checked for clearance (m).
+    pub fingertip_radius_m: f64,
+    pub hover_m: f64,
+    /// Clearance of the hover point from every other link (m); `None`: not checked.
+    pub clear_m: Option<f64>,
+    /// Drop moves that go straight away from the goal (prunes detours: faster, less complete).
+    pub prune_away: bool,
+}
+
+/// How the teacher searches (the analysis only).
+#[cfg(test)]
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PlanParams {
+    pub moves: MoveParams,
     /// Cost of changing cell (s): the fingertip goes out, round and in again.
     pub switch_cost_s: f64,
     /// Goal: every DoF of the arm within this of the target (rad).
@@ -52,13 +69,6 @@ pub(crate) struct PlanParams {
     /// Heuristic weight (> 1: faster, less optimal).
     pub weight: f64,
     pub max_expansions: usize,
-    /// Fingertip radius and the hover distance checked for clearance (m).
-    pub fingertip_radius_m: f64,
-    pub hover_m: f64,
-    /// Clearance of the hover point from every other link (m); `None`: not checked.
-    pub clear_m: Option<f64>,
-    /// Drop moves that go straight away from the goal (prunes detours: faster, less complete).
-    pub prune_away: bool,
 }
 
 /// One arm as the teacher sees it.
@@ -75,6 +85,7 @@ pub(crate) struct ArmModel<'a> {
     pub lever_m: f64,
 }
 
+#[cfg(test)]
 /// The teacher's plan: the cells to hover over, one per segment, and where it expects the arm.
 #[derive(Debug, Clone)]
 pub(crate) struct Plan {
@@ -87,6 +98,7 @@ pub(crate) struct Plan {
     pub final_q: Vec<f64>,
 }
 
+#[cfg(test)]
 struct Node {
     q: Vec<f64>,
     g: f64,
@@ -95,18 +107,22 @@ struct Node {
     cell: usize,
 }
 
+#[cfg(test)]
 #[derive(PartialEq)]
 struct Open {
     f: f64,
     node: usize,
 }
+#[cfg(test)]
 impl Eq for Open {}
+#[cfg(test)]
 impl Ord for Open {
     fn cmp(&self, o: &Self) -> Ordering {
         // min-heap on f, ties by node index (deterministic)
         o.f.total_cmp(&self.f).then(o.node.cmp(&self.node))
     }
 }
+#[cfg(test)]
 impl PartialOrd for Open {
     fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
         Some(self.cmp(o))
@@ -163,7 +179,13 @@ impl ArmModel<'_> {
 
     /// One move: hover over `cells[k]` for a segment, from `q`. None when the hover point is not
     /// clear or the cell's evasion does not help at the start.
-    fn step(&self, q: &[f64], target: &[f64], k: usize, pp: &PlanParams) -> Option<Vec<f64>> {
+    pub(crate) fn step(
+        &self,
+        q: &[f64],
+        target: &[f64],
+        k: usize,
+        pp: &MoveParams,
+    ) -> Option<Vec<f64>> {
         let mut q = q.to_vec();
         let dt = pp.segment_s / pp.substeps as f64;
         let mut poses = Vec::new();
@@ -209,6 +231,7 @@ impl ArmModel<'_> {
         Some(q)
     }
 
+    #[cfg(test)]
     fn key(&self, q: &[f64], grid: f64) -> Vec<i32> {
         self.dofs
             .iter()
@@ -216,6 +239,7 @@ impl ArmModel<'_> {
             .collect()
     }
 
+    #[cfg(test)]
     /// Weighted A* from `q0` to `target` over the arm's DoFs (the other DoFs stay as they are).
     /// `current`: the cell the fingertip is at now (no switch cost to stay). When the goal is not
     /// found within the budget, the plan to the node nearest to it.
@@ -234,7 +258,7 @@ impl ArmModel<'_> {
                 .and_then(|c| self.cells.iter().position(|pc| pc.index == c))
                 .unwrap_or(usize::MAX),
         }];
-        let h = |q: &[f64]| self.error(q, target).0 / pp.max_speed_rad_s;
+        let h = |q: &[f64]| self.error(q, target).0 / pp.moves.max_speed_rad_s;
         let mut open = BinaryHeap::new();
         open.push(Open {
             f: pp.weight * h(q0),
@@ -257,10 +281,10 @@ impl ArmModel<'_> {
             }
             expansions += 1;
             for k in 0..self.cells.len() {
-                let Some(q2) = self.step(&q, target, k, pp) else {
+                let Some(q2) = self.step(&q, target, k, &pp.moves) else {
                     continue;
                 };
-                let g2 = g + pp.segment_s + if k == cell { 0.0 } else { pp.switch_cost_s };
+                let g2 = g + pp.moves.segment_s + if k == cell { 0.0 } else { pp.switch_cost_s };
                 let key = self.key(&q2, pp.grid_rad);
                 if best_g.get(&key).is_some_and(|&b| b <= g2) {
                     continue;
@@ -321,11 +345,19 @@ mod tests {
     /// The four legs of the teaching run, each from the exact previous key pose, searched with
     /// `m`; one table row per leg on stderr (prefix `label`).
     fn print_legs(robot: &Robot, m: &ArmModel, pp: &PlanParams, label: &str) {
+        print_legs_from(robot, m, pp, label, false);
+    }
+
+    /// As `print_legs`; `chained`: each leg starts where the previous plan ended (as a teaching
+    /// run does), not at the exact previous key pose.
+    fn print_legs_from(robot: &Robot, m: &ArmModel, pp: &PlanParams, label: &str, chained: bool) {
         let fa = robot.link_index("r_forearm").expect("link");
         let poses = ["home", "open", "closed", "pulled", "home"].map(key_pose);
+        let mut start = poses[0].clone();
         for (i, name) in ["open", "closed", "pulled", "home"].iter().enumerate() {
-            let (from, to) = (&poses[i], &poses[i + 1]);
+            let (from, to) = (if chained { &start } else { &poses[i] }, &poses[i + 1]);
             let p = m.plan(from, to, None, pp);
+            start = p.final_q.clone();
             let at = |q: &[f64], pt: &Point3<f64>| robot.link_poses(q)[fa] * pt;
             let cart_m: Vec<f64> = [Point3::origin(), Point3::new(0.0, 0.0, -0.25)]
                 .iter()
@@ -401,20 +433,22 @@ mod tests {
 
     fn params(weight: f64, max_expansions: usize) -> PlanParams {
         PlanParams {
-            max_speed_rad_s: 0.3,
-            min_speed_rad_s: 0.03,
-            gain_per_s: 1.5,
-            segment_s: 0.5,
-            substeps: 2,
+            moves: MoveParams {
+                max_speed_rad_s: 0.3,
+                min_speed_rad_s: 0.03,
+                gain_per_s: 1.5,
+                segment_s: 0.5,
+                substeps: 2,
+                fingertip_radius_m: 0.012,
+                hover_m: 0.05,
+                clear_m: Some(0.01),
+                prune_away: true,
+            },
             switch_cost_s: 0.3,
             tolerance_rad: 0.03,
             grid_rad: 0.03,
             weight,
             max_expansions,
-            fingertip_radius_m: 0.012,
-            hover_m: 0.05,
-            clear_m: Some(0.01),
-            prune_away: true,
         }
     }
 
@@ -501,6 +535,34 @@ mod tests {
         }
     }
 
+    /// What-if: goals on the wrist point only (a 3-D goal for four DoFs), on the shipped skin and
+    /// with the upper arm as a ring.
+    #[test]
+    #[ignore = "analysis"]
+    fn teach_reachability_wrist_goal() {
+        let robot = body::builtin::builtin("hrp2-upper").expect("robot");
+        let prims = crate::keypose_teach::link_primitives(&robot);
+        let shipped = body::builtin::builtin_skin("hrp2-upper").expect("skin");
+        let mut ring = shipped.clone();
+        for p in ring.patches.iter_mut() {
+            if p.name.ends_with("upper_arm") {
+                let toward_torso = if p.name.starts_with('r') { 1.0 } else { -1.0 };
+                p.region = body::skin::Region::Band {
+                    rows: 1,
+                    cols: Some(10),
+                    center_m: 0.0,
+                    angle_center_rad: -toward_torso * std::f64::consts::FRAC_PI_2,
+                };
+            }
+        }
+        for (label, config) in [("shipped, wrist", &shipped), ("ring, wrist", &ring)] {
+            let mut m = right_arm_on(&robot, &prims, Some(0.0), config);
+            m.goal_points.retain(|g| g.2 > 0.0);
+            // tolerance 0.03 × lever 0.5 m: the wrist within 1.5 cm
+            print_legs_from(&robot, &m, &params(5.0, 30_000), label, true);
+        }
+    }
+
     /// The figures of docs/GRASP.md ("a search in the teacher's model"):
     /// `cargo test --release -p scenarios --lib teach_reachability -- --ignored --nocapture`.
     #[test]
@@ -510,15 +572,17 @@ mod tests {
         let prims = crate::keypose_teach::link_primitives(&robot);
         let runs: [(&str, Option<f64>, PlanParams); 3] = [
             ("joints, hover clear", None, params(5.0, 30_000)),
-            (
-                "joints, no clearance, no pruning",
-                None,
+            ("joints, no clearance, no pruning", None, {
+                let p = params(2.0, 300_000);
                 PlanParams {
-                    clear_m: None,
-                    prune_away: false,
-                    ..params(2.0, 300_000)
-                },
-            ),
+                    moves: MoveParams {
+                        clear_m: None,
+                        prune_away: false,
+                        ..p.moves
+                    },
+                    ..p
+                }
+            }),
             ("elbow 0.3 + wrist points", Some(0.3), params(5.0, 30_000)),
         ];
         for (label, cart, pp) in runs {

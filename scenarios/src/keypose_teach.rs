@@ -4,19 +4,23 @@
 //! The robot first explores its sensory-motor map (structural exploration and eq. 5–13, as
 //! `hexskin grasp` does: [`explore_map`]) in the postures `hexskin explore` uses
 //! ([`crate::cmd::explore::key_poses`]) — it does not know the key poses yet. Then it runs
-//! proximity guidance only: every cell gets t_P = 0.01 and a positive P_P (Table 4-like, force
-//! inhibited), no trajectory, so ω = ω_tactile of 001 eq. 14 through the learnt map; a hand near
-//! a cell makes the arm evade it. The robot stores its joint positions (encoders) under the next
+//! proximity guidance only: every cell gets `[teach] proximity` (t_P, P_P; force inhibited; the
+//! cells of `quiet_areas` nothing), no trajectory, so ω = ω_tactile of 001 eq. 14 through the
+//! learnt map; a hand near a cell makes the arm evade it. The robot stores its joint positions (encoders) under the next
 //! pose name each time it is patted on its pat area (a force event rising to ≥ low, 001 Table 3).
 //!
 //! The teacher is a person in the world: it sees the arm (ground truth, never given to the robot)
 //! and knows where the arm should go (the key poses of a machine file, the teacher's intention).
 //! Per arm, one fingertip (a small sphere, a world body) hovers in front of the arm cell whose
-//! evasion would move the arm most towards the target (the cosine of the expected joint motion
-//! with the remaining error), at the distance that gives the speed the teacher wants (VCNL4010
-//! response, [`body::physics::vcnl4010_signal`]); when the arm is there — or when the teacher
-//! runs out of patience (`patience_s` without progress, or `pose_timeout_s`) — it withdraws; when both
-//! arms are still it pats the robot's chest. The fingertip never touches the
+//! evasion would move the arm most towards the target, at the distance that gives the speed the
+//! teacher wants (VCNL4010 response, [`body::physics::vcnl4010_signal`]). "Towards the target":
+//! without a goal point, the cosine of the expected joint motion with the remaining joint error;
+//! with a goal point (`[[teach.teacher.hands]] goal`, e.g. the wrist), the share of the point's
+//! distance to its place that one 0.5 s hover would take off, looked ahead in the teacher's model
+//! of the arm ([`crate::keypose_plan::ArmModel::step`], ground-truth geometry). When no cell helps
+//! it waits out of the cells' reach. When the arm is there — or when the teacher runs out of
+//! patience (`patience_s` without progress, or `pose_timeout_s`) — it withdraws; when both arms
+//! are still it pats the robot's chest. The fingertip never touches the
 //! arm: the teacher keeps it clear of the robot's geometry, and the report gives the largest
 //! ground-truth contact force on the arms during the whole teaching run.
 //!
@@ -45,6 +49,7 @@ use crate::control_loop::{
     explore_map, resolve_areas, wait_for_network,
 };
 use crate::cosim::CoSim;
+use crate::keypose_plan::{ArmModel, MoveParams, PlanCell};
 use crate::{CliError, config};
 
 // ---------------------------------------------------------------------------------------------
@@ -94,6 +99,11 @@ pub struct TeachSection {
     pub control_rate_hz: f64,
     /// The robot's pat area: a pat (force ≥ low) there stores the current pose.
     pub pat_area: AreaConfig,
+    /// Areas (kind `non_contact`) whose cells do not react while teaching: e.g. the palms, whose
+    /// reactions to the other hand or the torso would turn the wrists, and no cell could turn
+    /// them back (001 eq. 14 reacts to whatever is near). The teacher does not guide on them.
+    #[serde(default)]
+    pub quiet_areas: Vec<AreaConfig>,
     /// The person.
     pub teacher: TeacherConfig,
 }
@@ -179,6 +189,26 @@ pub struct HandConfig {
     pub links: Vec<String>,
     /// Where the fingertip waits when it is not guiding (world frame, m); out of the cells' range.
     pub park_m: [f64; 3],
+    /// What the teacher watches: a point of the arm (e.g. the wrist) to bring where it is in the
+    /// target pose, instead of every joint. Without it the teacher steers the joints.
+    #[serde(default)]
+    pub goal: Option<GoalConfig>,
+}
+
+/// A point of a link the teacher brings to where it is in the target pose.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GoalConfig {
+    pub link: String,
+    /// The point in the link frame (m).
+    pub point_m: [f64; 3],
+    /// The teacher is satisfied when the point is this near its place in the target pose (m).
+    #[serde(default = "goal_tolerance")]
+    pub tolerance_m: f64,
+}
+
+fn goal_tolerance() -> f64 {
+    0.015
 }
 
 /// The pat: a fingertip pressing `point_m` (link frame) of `link` with `force_n`.
@@ -455,6 +485,21 @@ struct Hand {
     path: Vec<(f64, Point3<f64>)>,
     done: bool,
     switches: usize,
+    /// The point the teacher watches: link, point in the link frame, tolerance (m).
+    goal: Option<(usize, Point3<f64>, f64)>,
+}
+
+impl Hand {
+    /// The goal point's offset from where it should be, target minus now (world, m).
+    fn goal_offset(
+        &self,
+        robot: &Robot,
+        poses: &[Isometry3<f64>],
+        target: &[f64],
+    ) -> Option<Vector3<f64>> {
+        let (link, p, _) = self.goal?;
+        Some(robot.link_poses(target)[link] * p - poses[link] * p)
+    }
 }
 
 impl Hand {
@@ -501,6 +546,11 @@ pub struct TaughtPose {
     pub teacher_gave_up: bool,
     /// How many times a fingertip moved to another cell.
     pub cell_switches: usize,
+    /// Per hand with a goal point (`[[teach.teacher.hands]] goal`): how far the point is from its
+    /// place in the target pose at the taught pose (m, ground truth); empty without goal points.
+    pub goal_error_m: Vec<f64>,
+    /// The same when the teacher began on the pose.
+    pub goal_error_start_m: Vec<f64>,
 }
 
 /// What a teaching run did.
@@ -618,15 +668,32 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
     let mut view = HostView::default();
     wait_for_network(&mut cosim, &mut sink, &mut view)?;
     let ids = cell_ids(&cosim);
-    let areas = resolve_areas(
-        lc,
-        "teach",
-        std::slice::from_ref(&t.pat_area),
-        &cosim,
-        &explore,
-        &ids,
-    )
-    .map_err(|e| CliError::input(e.msg.replace("teach[0]", "teach.pat_area")))?;
+    let mut area_configs = vec![t.pat_area.clone()];
+    area_configs.extend(t.quiet_areas.iter().cloned());
+    let areas = resolve_areas(lc, "teach", &area_configs, &cosim, &explore, &ids).map_err(|e| {
+        let mut msg = e.msg.replace("teach[0]", "teach.pat_area");
+        for k in 1..area_configs.len() {
+            msg = msg.replace(
+                &format!("teach[{k}]"),
+                &format!("teach.quiet_areas[{}]", k - 1),
+            );
+        }
+        CliError::input(msg)
+    })?;
+    for (k, a) in t.quiet_areas.iter().enumerate() {
+        if a.kind != AreaKind::NonContact {
+            return Err(l.field_error(
+                &format!("teach.quiet_areas[{k}].kind"),
+                "a quiet area must be of kind \"non_contact\"",
+            ));
+        }
+    }
+    let quiet_cells: Vec<u16> = areas
+        .areas()
+        .iter()
+        .filter(|a| t.quiet_areas.iter().any(|q| q.name == a.name))
+        .flat_map(|a| a.cells.iter().copied())
+        .collect();
     let pat_cells: Vec<u16> = areas
         .areas()
         .iter()
@@ -654,7 +721,7 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
             })?);
         }
         let cells: Vec<usize> = (0..cell_links.len())
-            .filter(|&c| links.contains(&cell_links[c]))
+            .filter(|&c| links.contains(&cell_links[c]) && !quiet_cells.contains(&ids[c]))
             .collect();
         if cells.is_empty() {
             return Err(l.field_error(
@@ -666,6 +733,33 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
             .filter(|&d| links.iter().any(|&li| robot.dof_moves_link(d, li)))
             .collect();
         let park = Point3::from(h.park_m);
+        let goal = match &h.goal {
+            None => None,
+            Some(g) => {
+                let li = robot.link_index(&g.link).ok_or_else(|| {
+                    l.field_error(
+                        &format!("teach.teacher.hands[{i}].goal.link"),
+                        &format!(
+                            "link \"{}\" does not exist on robot `{}`",
+                            g.link, robot.name
+                        ),
+                    )
+                })?;
+                if !dofs.iter().any(|&d| robot.dof_moves_link(d, li)) {
+                    return Err(l.field_error(
+                        &format!("teach.teacher.hands[{i}].goal.link"),
+                        "is not moved by the DoFs of the hand's links",
+                    ));
+                }
+                if !(g.tolerance_m > 0.0 && g.tolerance_m.is_finite()) {
+                    return Err(l.field_error(
+                        &format!("teach.teacher.hands[{i}].goal.tolerance_m"),
+                        "must be a positive number",
+                    ));
+                }
+                Some((li, Point3::from(g.point_m), g.tolerance_m))
+            }
+        };
         hands.push(Hand {
             name: h.name.clone(),
             cells,
@@ -676,6 +770,7 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
             path: Vec::new(),
             done: false,
             switches: 0,
+            goal,
         });
     }
     let pat_link = robot.link_index(&tc.pat.link).ok_or_else(|| {
@@ -706,6 +801,7 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
         ReactionController::new(CellGains::new(ModalityGain::INHIBITED, t.proximity));
     // the pat area only signals
     reaction.set_cells(pat_cells.iter().copied(), CellGains::INHIBITED);
+    reaction.set_cells(quiet_cells.iter().copied(), CellGains::INHIBITED);
     let base_world = l.file.world.clone().unwrap_or_default();
     let step_s = cosim.world.config().step_s;
     let every = ((1.0 / t.control_rate_hz) / step_s).round().max(1.0) as u64;
@@ -744,6 +840,8 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
     let mut stored: Vec<(f64, Vec<f64>)> = Vec::new();
     let mut gave_up_per_pose: Vec<bool> = Vec::new();
     let mut switches_at_store: Vec<usize> = Vec::new();
+    // the posture when the teacher began on each pose
+    let mut began: Vec<Vec<f64>> = vec![cosim.world.q().to_vec()];
 
     for k in 0..total_steps {
         let now = cosim.world.time_s();
@@ -754,6 +852,7 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
                 pat_until = None;
                 pose_index += 1;
                 pose_start_s = now;
+                began.push(cosim.world.q().to_vec());
                 gave_up = false;
                 best_err = f64::INFINITY;
                 best_at = now;
@@ -765,13 +864,24 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
                 let target = targets.get(&t.poses[pose_index]).expect("checked");
                 let q = cosim.world.q().to_vec();
                 let poses = cosim.world.link_poses().to_vec();
-                // progress: the joint-space distance to the target
-                let total_err = q
-                    .iter()
-                    .zip(target)
-                    .map(|(a, b)| (a - b).powi(2))
-                    .sum::<f64>()
-                    .sqrt();
+                // progress: the joint-space distance to the target, or with goal points their
+                // distances in rad-equivalent over a 0.5 m lever (5 mm of progress ~ 0.01 rad)
+                let total_err = if hands.iter().any(|h| h.goal.is_some()) {
+                    hands
+                        .iter()
+                        .map(|h| {
+                            h.goal_offset(&robot, &poses, target)
+                                .map_or(0.0, |o| (o.norm() / GOAL_LEVER_M).powi(2))
+                        })
+                        .sum::<f64>()
+                        .sqrt()
+                } else {
+                    q.iter()
+                        .zip(target)
+                        .map(|(a, b)| (a - b).powi(2))
+                        .sum::<f64>()
+                        .sqrt()
+                };
                 if total_err < best_err - 0.005 {
                     best_err = total_err;
                     best_at = now;
@@ -953,19 +1063,30 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
     for (i, (at, q)) in stored.iter().enumerate() {
         let name = &t.poses[i];
         let target = targets.get(name).expect("checked").to_vec();
+        let goal_errors = |q: &[f64]| -> Vec<f64> {
+            hands
+                .iter()
+                .filter_map(|h| {
+                    h.goal_offset(&robot, &robot.link_poses(q), &target)
+                        .map(|o| o.norm())
+                })
+                .collect()
+        };
         let errs: Vec<f64> = q.iter().zip(&target).map(|(a, b)| a - b).collect();
         let prev = if i == 0 { start_s } else { stored[i - 1].0 };
         let prev_sw = if i == 0 { 0 } else { switches_at_store[i - 1] };
         report.poses.push(TaughtPose {
             name: name.clone(),
             taught_rad: q.clone(),
-            target_rad: target,
+            target_rad: target.clone(),
             error_max_rad: errs.iter().map(|e| e.abs()).fold(0.0, f64::max),
             error_rms_rad: (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt(),
             time_s: at - prev,
             stored_at_s: *at,
             teacher_gave_up: gave_up_per_pose.get(i).copied().unwrap_or(false),
             cell_switches: switches_at_store.get(i).copied().unwrap_or(0) - prev_sw,
+            goal_error_m: goal_errors(q),
+            goal_error_start_m: goal_errors(&began[i]),
         });
     }
     report.teach_time_s = cosim.world.time_s() - start_s;
@@ -974,6 +1095,15 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
     }
     Ok(report)
 }
+
+/// Lever (m) that turns a goal point's distance into a rad-equivalent error (the teacher's
+/// patience, its plans).
+const GOAL_LEVER_M: f64 = 0.5;
+/// How far from its last cell a fingertip waits when no cell helps (m): beyond the reach of
+/// the proximity reaction (ρ_P(0.12 m) = 0.02 < t_P).
+const WAIT_OUT_M: f64 = 0.12;
+/// How far the teacher looks ahead with a goal point: one hover over one cell this long (s).
+const LOOKAHEAD_S: f64 = 0.5;
 
 /// One teacher tick for one fingertip: pick the cell to hover over (or leave), plan the path.
 #[allow(clippy::too_many_arguments)]
@@ -996,6 +1126,13 @@ fn plan_hand(
         e[d] = target[d] - q[d];
     }
     let err = e.amax();
+    let robot = world.robot();
+    // with a goal point: how far it is from its place in the target pose
+    let goal = h.goal_offset(robot, poses, target);
+    let satisfied = match (&goal, h.goal) {
+        (Some(offset), Some((_, _, tol))) => offset.norm() < tol,
+        _ => err < tc.tolerance_rad,
+    };
     if let HandState::Leaving { until_s } = h.state {
         if now >= until_s {
             h.state = HandState::Parked;
@@ -1004,7 +1141,7 @@ fn plan_hand(
         }
         return;
     }
-    if err < tc.tolerance_rad || gave_up || h.done {
+    if satisfied || gave_up || h.done {
         h.done = true;
         if h.state != HandState::Parked {
             // withdraw: straight away from the robot, then to the park position
@@ -1020,18 +1157,43 @@ fn plan_hand(
                 .sum::<Vector3<f64>>()
                 / h.cells.len() as f64;
             let from_arm = (h.pos.coords - centroid).normalize();
-            let out = [n_cell, from_arm, Vector3::z(), Vector3::x()]
-                .into_iter()
-                .find(|d| segment_clear(prims, poses, &h.pos, &(h.pos + d * 0.25), r + 0.002))
-                .unwrap_or(from_arm);
-            let a = h.pos + out * 0.25;
-            // to the park position, over the robot if the straight way is not clear
-            let mut way = vec![a];
-            if !segment_clear(prims, poses, &a, &h.park, r + 0.02) {
-                way.push(Point3::new(a.x, a.y, 1.9));
-                way.push(Point3::new(h.park.x, h.park.y, 1.9));
+            // out (0.25 m, else 0.1 m), then to the park position straight or over the robot:
+            // the first way whose every leg is clear
+            let clear =
+                |a: &Point3<f64>, b: &Point3<f64>, m: f64| segment_clear(prims, poses, a, b, r + m);
+            let mut way = None;
+            let dirs = [
+                n_cell,
+                from_arm,
+                Vector3::z(),
+                Vector3::x(),
+                -Vector3::z(),
+                Vector3::y(),
+                -Vector3::y(),
+            ];
+            'ways: for dist in [0.25, 0.1, 0.05] {
+                for d in dirs {
+                    let a = h.pos + d * dist;
+                    if !clear(&h.pos, &a, 0.002) {
+                        continue;
+                    }
+                    let up = Point3::new(a.x, a.y, 1.9);
+                    let over = Point3::new(h.park.x, h.park.y, 1.9);
+                    if clear(&a, &h.park, 0.02) {
+                        way = Some(vec![a, h.park]);
+                    } else if clear(&a, &up, 0.02) && clear(&up, &over, 0.02) {
+                        way = Some(vec![a, up, over, h.park]);
+                    } else {
+                        continue;
+                    }
+                    break 'ways;
+                }
             }
-            way.push(h.park);
+            let Some(way) = way else {
+                // no clear way out from here now: stay (the arm moves on), try again next tick
+                h.plan(now, Vec::new());
+                return;
+            };
             let mut tk = now;
             let mut from = h.pos;
             let mut waypoints = Vec::new();
@@ -1041,6 +1203,17 @@ fn plan_hand(
                 from = wp;
             }
             let t2 = tk;
+            if std::env::var_os("HEXSKIN_TEACH_TRACE").is_some() {
+                eprintln!(
+                    "t {now:.2} {} withdraws from {:.3?}: {:.3?}",
+                    h.name,
+                    h.pos.coords.as_slice(),
+                    waypoints
+                        .iter()
+                        .map(|(t, p)| (*t, p.coords.as_slice().to_vec()))
+                        .collect::<Vec<_>>()
+                );
+            }
             h.plan(now, waypoints);
             h.state = HandState::Leaving { until_s: t2 };
         }
@@ -1058,8 +1231,10 @@ fn plan_hand(
         if clearance_but(prims, poses, &h.pos, link) < r + 0.005 {
             let n = cp[cell].rotation * Vector3::z();
             let away = h.pos + n * 0.05;
-            h.plan(now, vec![(now + tc.period_s, away)]);
-            return;
+            if segment_clear(prims, poses, &h.pos, &away, r + 0.002) {
+                h.plan(now, vec![(now + tc.period_s, away)]);
+                return;
+            }
         }
     }
     let current = match h.state {
@@ -1067,6 +1242,38 @@ fn plan_hand(
         _ => None,
     };
     let e_norm = e.norm();
+    // With a goal point the teacher looks one move ahead in its model of the arm (ground-truth
+    // geometry, `keypose_plan`): where would the point be after hovering over this cell for
+    // LOOKAHEAD_S at the speed it asks for?
+    let model = h.goal.map(|(link, point, _)| ArmModel {
+        robot,
+        cells: h
+            .cells
+            .iter()
+            .filter_map(|&c| {
+                world.skin().cells().nth(c).map(|m| PlanCell {
+                    index: c,
+                    link: m.link,
+                    pose_in_link: m.pose_in_link,
+                })
+            })
+            .collect(),
+        dofs: h.dofs.clone(),
+        prims,
+        goal_points: vec![(link, point, 1.0)],
+        lever_m: GOAL_LEVER_M,
+    });
+    let pp = MoveParams {
+        max_speed_rad_s: tc.max_speed_rad_s,
+        min_speed_rad_s: tc.min_speed_rad_s,
+        gain_per_s: tc.gain_per_s,
+        segment_s: LOOKAHEAD_S,
+        substeps: 2,
+        fingertip_radius_m: tc.fingertip_radius_m,
+        hover_m: 0.05,
+        clear_m: None,
+        prune_away: false,
+    };
     // Candidates: the cells whose evasion (as the teacher expects it, from the arm's geometry)
     // moves the joints towards the target, at a hover point clear of the rest of the robot and
     // with a way there; the best by the cosine with the remaining error.
@@ -1085,8 +1292,27 @@ fn plan_hand(
             continue;
         }
         let gd = gd.normalize();
-        let along = gd.dot(&e);
-        let score = along / e_norm;
+        let (along, score) = match (&goal, &model) {
+            // the share of the goal point's distance one move takes off, at the speed the
+            // model asks for (gain × distance over the lever)
+            (Some(offset), Some(m)) => {
+                let d0 = offset.norm();
+                let k = m
+                    .cells
+                    .iter()
+                    .position(|pc| pc.index == c)
+                    .expect("the hand's cell");
+                let d1 = m
+                    .step(q, target, k, &pp)
+                    .and_then(|q1| h.goal_offset(robot, &robot.link_poses(&q1), target))
+                    .map_or(d0, |o| o.norm());
+                (d0 / GOAL_LEVER_M, (d0 - d1) / d0.max(1e-9))
+            }
+            _ => {
+                let along = gd.dot(&e);
+                (along, along / e_norm)
+            }
+        };
         if score <= 0.0 || (current != Some(c) && best.as_ref().is_some_and(|b| b.0 >= score)) {
             rejected[0] += 1;
             continue;
@@ -1116,7 +1342,9 @@ fn plan_hand(
     }
     // keep the present cell unless another one is clearly better (a switch costs a detour)
     let choice = match (cur, best) {
-        (Some(c), Some(b)) if c.0 >= b.0 - 0.25 && c.0 > 0.3 => Some(c),
+        (Some(c), Some(b)) if goal.is_none() && c.0 >= b.0 - 0.25 && c.0 > 0.3 => Some(c),
+        // with a goal point the score is the share of the distance one move takes off
+        (Some(c), Some(b)) if goal.is_some() && c.0 >= 0.6 * b.0 => Some(c),
         (_, b) => b,
     };
     let Some((_, cell, p, route)) = choice else {
@@ -1128,7 +1356,25 @@ fn plan_hand(
                 h.dofs.iter().map(|&d| e[d]).collect::<Vec<_>>()
             );
         }
-        h.plan(now, Vec::new());
+        // wait out of the cells' reach: a fingertip held where it was would go on pushing
+        // the arm (001 eq. 14 reacts to whatever is near)
+        match h.state {
+            HandState::Guiding { cell } => {
+                let n = cp[cell].rotation * Vector3::z();
+                let centre = Point3::from(cp[cell].translation.vector);
+                let out = centre + n * (WAIT_OUT_M + r);
+                if (h.pos - centre).norm() < WAIT_OUT_M
+                    && segment_clear(prims, poses, &h.pos, &out, r + 0.002)
+                    && clearance(prims, poses, &out) >= r + 0.03
+                {
+                    let dt = ((out - h.pos).norm() / tc.hand_speed_mps).max(tc.period_s);
+                    h.plan(now, vec![(now + dt, out)]);
+                } else {
+                    h.plan(now, Vec::new());
+                }
+            }
+            _ => h.plan(now, Vec::new()),
+        }
         return;
     };
     if current != Some(cell) && h.state != HandState::Parked {

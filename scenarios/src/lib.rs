@@ -12,7 +12,6 @@ pub mod config;
 pub mod control_loop;
 pub mod cosim;
 pub mod error;
-#[cfg(test)]
 mod keypose_plan;
 pub mod keypose_teach;
 pub mod locate;

@@ -1,6 +1,7 @@
 //! `hexskin teach-poses` end to end (issue 5): key poses taught kinesthetically by proximity
-//! guidance in the shipped teaching scenario, and bad input. One teaching run explores the map
-//! (about 129 s simulated) and teaches four poses (about 110 s simulated), ~10 s wall in release.
+//! guidance in the shipped teaching scenario, the grasp run with the taught poses, and bad input.
+//! One teaching run explores the map (about 129 s simulated) and teaches four poses (about 72 s
+//! simulated), 6–8 s wall in release.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -62,8 +63,9 @@ fn vec_of(v: &serde_json::Value) -> Vec<f64> {
 }
 
 /// Two runs with the same seed: the same bytes of the poses file; the teacher never touched
-/// the arms (ground truth); every pose was stored at a pat, nearer to the teacher's target than
-/// the arm was when the teacher started on it.
+/// the arms (ground truth); every pose was stored at a pat, its wrists nearer to where the
+/// teacher wanted them than when it began on the pose; the wrists of `open` within 1.5 cm; and the grasp, run with the four taught poses instead of machine.toml's, holds the
+/// sponge rock.
 #[test]
 fn teach_poses_by_proximity_without_touching_and_byte_stable() {
     let dir = tmp_dir("run");
@@ -93,7 +95,7 @@ fn teach_poses_by_proximity_without_touching_and_byte_stable() {
     // proximity guidance moved the arm towards every target
     let poses = r["poses"].as_array().unwrap();
     assert_eq!(poses.len(), 4);
-    let mut start = vec![0.0; 14]; // the robot starts at q = 0
+    let mut start = vec![0.0; 14]; // the robot starts at q = 0, at home
     for p in poses {
         let taught = vec_of(&p["taught_rad"]);
         let target = vec_of(&p["target_rad"]);
@@ -101,16 +103,53 @@ fn teach_poses_by_proximity_without_touching_and_byte_stable() {
         let before = rms(&start, &target);
         let after = p["error_rms_rad"].as_f64().unwrap();
         assert!((after - rms(&taught, &target)).abs() < 1e-9, "{p}");
-        assert!(
-            after < before,
-            "{}: rms error {after:.3} rad after teaching, {before:.3} rad before",
-            p["name"]
-        );
+        if before < 1e-3 {
+            // home: already there, patted at once
+            assert!(after < 1e-3, "{p}");
+        }
+        // the teacher watches the wrists (goal points), not the joints (open's wrists are where
+        // the teacher wants them with the elbows elsewhere): nearer than when it began
+        let (now_m, began_m) = (vec_of(&p["goal_error_m"]), vec_of(&p["goal_error_start_m"]));
+        assert_eq!((now_m.len(), began_m.len()), (2, 2), "{p}");
+        for (n, b) in now_m.iter().zip(&began_m) {
+            assert!(
+                *n <= b.max(1e-3),
+                "{}: wrist {n:.3} m, began at {b:.3} m",
+                p["name"]
+            );
+        }
+        if p["name"] == "open" {
+            assert_eq!(p["teacher_gave_up"], false, "{p}");
+            assert!(now_m.iter().all(|&e| e < 0.015), "{p}");
+        }
         // the file holds what the JSON reports (4 decimals)
         let in_file = vec_of(&serde_json::to_value(&kp[p["name"].as_str().unwrap()]).unwrap());
         assert!(rms(&in_file, &taught) < 1e-4, "{p}");
         start = taught;
     }
+
+    // the taught poses in the grasp: the sponge rock is held
+    let grasp = std::fs::read_to_string(configs().join("sponge-rock.toml")).unwrap();
+    let machine = configs().join("machine.toml");
+    let mut grasp = grasp.replace(
+        "machine = \"machine.toml\"",
+        &format!("machine = \"{}\"", machine.display()),
+    );
+    grasp.push_str("\n[grasp.overrides.key_poses]\n");
+    for line in text.lines().filter(|l| l.contains(" = [")) {
+        grasp.push_str(line);
+        grasp.push('\n');
+    }
+    let g = dir.join("sponge-rock-taught.toml");
+    std::fs::write(&g, grasp).unwrap();
+    let o = hexskin()
+        .args(["grasp", "--json", "--object"])
+        .arg(&g)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(r["outcome"], "held", "{r}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -140,7 +179,7 @@ fn teach_poses_rejects_a_pose_the_grasp_does_not_know() {
     let dir = tmp_dir("pose");
     let err = bad(&dir, |t| {
         t.replace(
-            "poses = [\"open\", \"closed\", \"pulled\", \"home\"]",
+            "poses = [\"home\", \"open\", \"closed\", \"pulled\"]",
             "poses = [\"open\", \"grab\"]",
         )
     });
@@ -166,5 +205,36 @@ fn teach_poses_rejects_a_missing_field() {
     });
     assert!(err.contains("teach.pat_area"), "{err}");
     assert!(err.contains("\"tail\""), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn teach_poses_rejects_a_bad_goal_or_quiet_area() {
+    let dir = tmp_dir("goal");
+    let err = bad(&dir, |t| {
+        t.replace(
+            "goal = { link = \"r_forearm\"",
+            "goal = { link = \"r_tentacle\"",
+        )
+    });
+    assert!(err.contains("teach.toml:"), "{err}");
+    assert!(err.contains("teach.teacher.hands[0].goal.link"), "{err}");
+    assert!(err.contains("\"r_tentacle\""), "{err}");
+    // a goal the hand's DoFs do not move (the torso)
+    let err = bad(&dir, |t| {
+        t.replace("goal = { link = \"r_forearm\"", "goal = { link = \"torso\"")
+    });
+    assert!(err.contains("teach.teacher.hands[0].goal.link"), "{err}");
+    let err = bad(&dir, |t| {
+        t.replace("tolerance_m = 0.015", "tolerance_m = -1.0")
+    });
+    assert!(err.contains("goal.tolerance_m"), "{err}");
+    let err = bad(&dir, |t| {
+        t.replace(
+            "name = \"palms\"\nkind = \"non_contact\"",
+            "name = \"palms\"\nkind = \"contact\"",
+        )
+    });
+    assert!(err.contains("teach.quiet_areas[0].kind"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
