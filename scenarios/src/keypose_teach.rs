@@ -1097,7 +1097,7 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
 }
 
 /// Lever (m) that turns a goal point's distance into a rad-equivalent error (the teacher's
-/// patience, its plans).
+/// patience, and the speed it asks for: gain × distance / lever).
 const GOAL_LEVER_M: f64 = 0.5;
 /// How far from its last cell a fingertip waits when no cell helps (m): beyond the reach of
 /// the proximity reaction (ρ_P(0.12 m) = 0.02 < t_P).
@@ -1157,8 +1157,8 @@ fn plan_hand(
                 .sum::<Vector3<f64>>()
                 / h.cells.len() as f64;
             let from_arm = (h.pos.coords - centroid).normalize();
-            // out (0.25 m, else 0.1 m), then to the park position straight or over the robot:
-            // the first way whose every leg is clear
+            // out (0.25, else 0.1 or 0.05 m), then to the park position straight or over the
+            // robot: the first way whose every leg is clear
             let clear =
                 |a: &Point3<f64>, b: &Point3<f64>, m: f64| segment_clear(prims, poses, a, b, r + m);
             let mut way = None;
