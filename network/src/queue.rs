@@ -6,15 +6,19 @@
 //! 1.024 µs and covers the 4.19 ms from `last`'s slot on — a skin's traffic (hops of 25–75 µs, the
 //! next sampling instant at most one 4 ms period ahead) lands there; later events (faults, slow
 //! timers) wait in a binary heap and move into the wheel when it reaches them. A slot holds the
-//! few events of one microsecond, unsorted; an occupancy bitmap finds the next non-empty slot
-//! with a bit scan. Keys are `(time, sequence)`, so equal times pop first in, first out.
+//! events of one microsecond in key order (a push goes to the back, or by binary search when it
+//! is earlier than the last one there), so its first event is the slot's earliest; an occupancy
+//! bitmap finds the next non-empty slot with a bit scan. Keys are `(time, sequence)`, so equal
+//! times pop first in, first out. (Unsorted slots scanned for their minimum at every pop cost
+//! O(n²) when many cells act at one instant: the 1,355 cells booting at t = 0 spent 1.0 G
+//! instructions there, 44 % of a 1 s run.)
 //!
 //! Payloads (packets with their traces, tens of bytes) stay in a slab whose slots are reused; the
 //! wheel and the heap move 24-byte keys. (It replaced a radix heap, which redistributed a bucket
 //! on almost every pop once a hop was one event: hrp2_touch 260 instructions per pop.)
 
 use std::cmp::Reverse;
-use std::collections::BinaryHeap;
+use std::collections::{BinaryHeap, VecDeque};
 
 const SLOT_BITS: u32 = 10;
 const WHEEL: usize = 4096;
@@ -29,7 +33,8 @@ pub struct EventQueue<E> {
     last: u64,
     /// Slot number (`t >> SLOT_BITS`) of `last`: the wheel holds slots `base .. base + WHEEL`.
     base: u64,
-    wheel: Vec<Vec<Key>>,
+    /// Each slot in key order.
+    wheel: Vec<VecDeque<Key>>,
     /// Bit `k` of word `k / 64`: `wheel[k]` is not empty.
     occupied: [u64; WORDS],
     in_wheel: usize,
@@ -50,7 +55,7 @@ impl<E> EventQueue<E> {
         Self {
             last: 0,
             base: 0,
-            wheel: (0..WHEEL).map(|_| Vec::new()).collect(),
+            wheel: (0..WHEEL).map(|_| VecDeque::new()).collect(),
             occupied: [0; WORDS],
             in_wheel: 0,
             far: BinaryHeap::new(),
@@ -64,7 +69,14 @@ impl<E> EventQueue<E> {
         let s = key.0 >> SLOT_BITS;
         if s < self.base + WHEEL as u64 {
             let k = (s % WHEEL as u64) as usize;
-            self.wheel[k].push(key);
+            let slot = &mut self.wheel[k];
+            let order = |k: &Key| (k.0, k.1);
+            if slot.back().is_none_or(|b| order(b) < order(&key)) {
+                slot.push_back(key);
+            } else {
+                let at = slot.partition_point(|k| order(k) < order(&key));
+                slot.insert(at, key);
+            }
             self.occupied[k / 64] |= 1 << (k % 64);
             self.in_wheel += 1;
         } else {
@@ -121,15 +133,10 @@ impl<E> EventQueue<E> {
         None
     }
 
-    /// Where the earliest event is: a wheel slot and its index there, or the far heap.
-    fn earliest(&self) -> Option<(Key, Option<(usize, usize)>)> {
+    /// Where the earliest event is: the front of a wheel slot, or the far heap.
+    fn earliest(&self) -> Option<(Key, Option<usize>)> {
         if let Some(k) = self.first_slot() {
-            let (i, key) = self.wheel[k]
-                .iter()
-                .enumerate()
-                .min_by_key(|(_, key)| (key.0, key.1))
-                .map(|(i, key)| (i, *key))?;
-            return Some((key, Some((k, i))));
+            return self.wheel[k].front().map(|key| (*key, Some(k)));
         }
         self.far.peek().map(|Reverse(key)| (*key, None))
     }
@@ -152,8 +159,8 @@ impl<E> EventQueue<E> {
             return None;
         }
         match at {
-            Some((k, i)) => {
-                self.wheel[k].swap_remove(i);
+            Some(k) => {
+                self.wheel[k].pop_front();
                 if self.wheel[k].is_empty() {
                     self.occupied[k / 64] &= !(1 << (k % 64));
                 }
