@@ -148,6 +148,12 @@ pub struct World {
     cell_points: Vec<[Point3<f64>; 3]>,
     cell_world: Vec<Isometry3<f64>>,
     cell_force: Vec<[f64; 3]>,
+    /// Cells whose force or contact temperature was set since the last reset (only they are
+    /// cleared at the next contact update: a large skin has few touched cells).
+    dirty_cells: Vec<usize>,
+    /// `nearest_cell` results of recent touch points (link, point bits): a press keeps its point,
+    /// so its seven sample points are looked up once, not in every step.
+    nearest_cache: Vec<((usize, [u64; 3]), Option<(usize, f64, f64)>)>,
     cell_warmth_c: Vec<f64>,
     cell_temp_c: Vec<f64>,
     cell_contact_temp_c: Vec<f64>,
@@ -437,6 +443,8 @@ impl World {
             cell_in_link,
             cell_points,
             cell_force: vec![[0.0; 3]; nc],
+            dirty_cells: Vec::new(),
+            nearest_cache: Vec::new(),
             cell_warmth_c,
             cell_temp_c,
             cell_contact_temp_c: vec![f64::NAN; nc],
@@ -674,11 +682,9 @@ impl World {
     /// Contact forces on every cell and probe, ground-truth contacts, touches, object motion.
     fn update_contacts(&mut self, dt_s: f64) {
         self.refresh_parts();
-        for f in &mut self.cell_force {
-            *f = [0.0; 3];
-        }
-        for t in &mut self.cell_contact_temp_c {
-            *t = f64::NAN;
+        for c in self.dirty_cells.drain(..) {
+            self.cell_force[c] = [0.0; 3];
+            self.cell_contact_temp_c[c] = f64::NAN;
         }
         self.contacts.clear();
         self.accum.clear();
@@ -736,6 +742,7 @@ impl World {
                         if let Some(depth) = self.penetration(&p) {
                             let f_n = k_cell * depth / 3.0;
                             self.cell_force[c][s] += f_n;
+                            self.dirty_cells.push(c);
                             k_sum += k_cell / 3.0;
                             add(p, n, f_n, &mut self.accum[li]);
                             any = true;
@@ -852,9 +859,11 @@ impl World {
             let touch = &self.touches[ti];
             let Some(s) = touch.sample(t) else { continue };
             let li = touch.link;
+            let (finger_radius_m, touch_radius_m, direction) =
+                (touch.finger_radius_m, touch.radius_m, touch.direction);
             let lp = self.poses[li];
             // The surface under the point: the nearest cell, else the link geometry.
-            let near = self.nearest_cell(li, &s.point_m);
+            let near = self.nearest_cell_cached(li, &s.point_m);
             let (surface_point, normal) = match near {
                 Some((c, x, y)) => {
                     let cp = self.cell_in_link[c];
@@ -865,25 +874,26 @@ impl World {
             let pressing = s.force_n > 0.0;
             let gap = if pressing { 0.0 } else { s.gap_m };
             self.fingers.push(Finger {
-                centre: lp * (surface_point + normal * (gap + touch.finger_radius_m)),
-                radius_m: touch.finger_radius_m,
+                centre: lp * (surface_point + normal * (gap + finger_radius_m)),
+                radius_m: finger_radius_m,
             });
             if !pressing {
                 continue;
             }
-            let dir = touch.direction.unwrap_or(-normal);
+            let dir = direction.unwrap_or(-normal);
             let force_link = dir * s.force_n;
             let f_normal = (-force_link.dot(&normal)).max(0.0);
             // Sample points on the tangent plane at the contact.
             let (tx, ty) = tangent_basis(&normal);
-            let r = 0.7 * touch.radius_m;
+            let r = 0.7 * touch_radius_m;
             let mut samples = [surface_point; 7];
             for (k, sp) in samples.iter_mut().enumerate().skip(1) {
                 let a = std::f64::consts::FRAC_PI_3 * (k - 1) as f64;
                 *sp = surface_point + (tx * a.cos() + ty * a.sin()) * r;
             }
             for sp in samples {
-                if let Some((c, x, y)) = self.nearest_cell(li, &sp) {
+                if let Some((c, x, y)) = self.nearest_cell_cached(li, &sp) {
+                    self.dirty_cells.push(c);
                     let parts = split_on_sensors(x, y, f_normal / 7.0);
                     for (f, part) in self.cell_force[c].iter_mut().zip(parts) {
                         *f += part;
@@ -902,6 +912,21 @@ impl World {
 
     /// The cell of link `li` whose lattice cell holds a link-frame point (within pitch/√3 in its
     /// plane and 3 cm of its surface), with the point's in-plane coordinates in the cell frame.
+    /// [`Self::nearest_cell`] through a small cache keyed by the exact point (cells do not move
+    /// on their links).
+    fn nearest_cell_cached(&mut self, li: usize, p: &Point3<f64>) -> Option<(usize, f64, f64)> {
+        let key = (li, [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]);
+        if let Some((_, hit)) = self.nearest_cache.iter().find(|(k, _)| *k == key) {
+            return *hit;
+        }
+        let hit = self.nearest_cell(li, p);
+        if self.nearest_cache.len() >= 64 {
+            self.nearest_cache.clear();
+        }
+        self.nearest_cache.push((key, hit));
+        hit
+    }
+
     fn nearest_cell(&self, li: usize, p: &Point3<f64>) -> Option<(usize, f64, f64)> {
         let mut best: Option<(usize, f64, f64, f64)> = None;
         let reach2 = (CELL_PITCH_M / 3f64.sqrt()).powi(2) + 0.03f64.powi(2);
