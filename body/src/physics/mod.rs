@@ -120,6 +120,11 @@ impl PartWorld {
     }
 }
 
+/// A link and the bits of a point in its frame (the key of `World::nearest_cache`).
+type NearestKey = (usize, [u64; 3]);
+/// The cell nearest to a point and the point in the cell's plane (x, y; m).
+type NearestCell = (usize, f64, f64);
+
 /// A finger seen by the proximity sensors.
 #[derive(Debug, Clone, Copy)]
 struct Finger {
@@ -153,7 +158,7 @@ pub struct World {
     dirty_cells: Vec<usize>,
     /// `nearest_cell` results of recent touch points (link, point bits): a press keeps its point,
     /// so its seven sample points are looked up once, not in every step.
-    nearest_cache: Vec<((usize, [u64; 3]), Option<(usize, f64, f64)>)>,
+    nearest_cache: Vec<(NearestKey, Option<NearestCell>)>,
     cell_warmth_c: Vec<f64>,
     cell_temp_c: Vec<f64>,
     cell_contact_temp_c: Vec<f64>,
