@@ -2,16 +2,19 @@
 //! order they were scheduled, so a run is deterministic.
 //!
 //! A timing wheel over integer nanoseconds with an overflow heap. Simulated time never goes back:
-//! every pending event is at or after the last one served (`last`). The wheel has 4096 slots of
-//! 1.024 µs and covers the 4.19 ms from `last`'s slot on — a skin's traffic (hops of 25–75 µs, the
+//! every pending event is at or after the last one served (`last`). The wheel has 256 slots of
+//! 16.384 µs and covers the 4.19 ms from `last`'s slot on — a skin's traffic (hops of 25–75 µs, the
 //! next sampling instant at most one 4 ms period ahead) lands there; later events (faults, slow
-//! timers) wait in a binary heap and move into the wheel when it reaches them. A slot holds the
-//! events of one microsecond in key order (a push goes to the back, or by binary search when it
-//! is earlier than the last one there), so its first event is the slot's earliest; an occupancy
-//! bitmap finds the next non-empty slot with a bit scan. Keys are `(time, sequence)`, so equal
-//! times pop first in, first out. (Unsorted slots scanned for their minimum at every pop cost
-//! O(n²) when many cells act at one instant: the 1,355 cells booting at t = 0 spent 1.0 G
-//! instructions there, 44 % of a 1 s run.)
+//! timers) wait in a binary heap and move into the wheel when it reaches them. A slot holds its
+//! events in key order (a push goes to the back, or by binary search when it is earlier than the
+//! last one there), so its front is its earliest; an occupancy bitmap finds the next non-empty
+//! slot with a bit scan. Keys are `(time, sequence)`, so equal times pop first in, first out.
+//!
+//! History, measured on `torso_1355_events` (1,355 cells): slots scanned for their minimum at
+//! every pop cost O(n²) when many cells act at one instant (booting at t = 0): 1.0 G of the 2.29 G
+//! instructions of a 1 s run. Sorted slots fixed that; then 256 slots of 16 µs instead of 4,096
+//! of 1 µs (each a separate heap buffer, most nearly empty) cut the cache misses: median
+//! 4.3 → 4.9–5.1× real time per CPU second, the same order of events, so the same bytes.
 //!
 //! Payloads (packets with their traces, tens of bytes) stay in a slab whose slots are reused; the
 //! wheel and the heap move 24-byte keys. (It replaced a radix heap, which redistributed a bucket
@@ -20,8 +23,9 @@
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, VecDeque};
 
-const SLOT_BITS: u32 = 10;
-const WHEEL: usize = 4096;
+/// 2^14 ns = 16.384 µs per slot.
+const SLOT_BITS: u32 = 14;
+const WHEEL: usize = 256;
 const WORDS: usize = WHEEL / 64;
 
 type Key = (u64, u64, u32);
