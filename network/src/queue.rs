@@ -2,8 +2,8 @@
 //! order they were scheduled, so a run is deterministic.
 //!
 //! A timing wheel over integer nanoseconds with an overflow heap. Simulated time never goes back:
-//! every pending event is at or after the last one served (`last`). The wheel has 256 slots of
-//! 16.384 µs and covers the 4.19 ms from `last`'s slot on — a skin's traffic (hops of 25–75 µs, the
+//! every pending event is at or after the last one served (`last`). The wheel has 64 slots of
+//! 65.536 µs and covers the 4.19 ms from `last`'s slot on — a skin's traffic (hops of 25–75 µs, the
 //! next sampling instant at most one 4 ms period ahead) lands there; later events (faults, slow
 //! timers) wait in a binary heap and move into the wheel when it reaches them. A slot holds its
 //! events in key order (a push goes to the back, or by binary search when it is earlier than the
@@ -12,9 +12,10 @@
 //!
 //! History, measured on `torso_1355_events` (1,355 cells): slots scanned for their minimum at
 //! every pop cost O(n²) when many cells act at one instant (booting at t = 0): 1.0 G of the 2.29 G
-//! instructions of a 1 s run. Sorted slots fixed that; then 256 slots of 16 µs instead of 4,096
-//! of 1 µs (each a separate heap buffer, most nearly empty) cut the cache misses: median
-//! 4.3 → 4.9–5.1× real time per CPU second, the same order of events, so the same bytes.
+//! instructions of a 1 s run. Sorted slots fixed that; then fewer, fuller slots instead of 4,096
+//! of 1 µs (each a separate heap buffer, most nearly empty) cut the cache misses — 256 of 16 µs:
+//! median 4.3 → 4.9–5.1× real time per CPU second; 64 of 66 µs: 4.9–5.5× (hrp2_touch 45 → 47×)
+//! — the same order of events, so the same bytes.
 //!
 //! Payloads (packets with their traces, tens of bytes) stay in a slab whose slots are reused; the
 //! wheel and the heap move 24-byte keys. (It replaced a radix heap, which redistributed a bucket
@@ -23,9 +24,9 @@
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, VecDeque};
 
-/// 2^14 ns = 16.384 µs per slot.
-const SLOT_BITS: u32 = 14;
-const WHEEL: usize = 256;
+/// 2^16 ns = 65.536 µs per slot (about one hop).
+const SLOT_BITS: u32 = 16;
+const WHEEL: usize = 64;
 const WORDS: usize = WHEEL / 64;
 
 type Key = (u64, u64, u32);
