@@ -27,7 +27,8 @@ use std::collections::{BinaryHeap, VecDeque};
 /// 2^16 ns = 65.536 µs per slot (about one hop).
 const SLOT_BITS: u32 = 16;
 const WHEEL: usize = 64;
-const WORDS: usize = WHEEL / 64;
+// one occupancy word: bit k is slot k
+const _: () = assert!(WHEEL == 64);
 
 type Key = (u64, u64, u32);
 
@@ -40,8 +41,8 @@ pub struct EventQueue<E> {
     base: u64,
     /// Each slot in key order.
     wheel: Vec<VecDeque<Key>>,
-    /// Bit `k` of word `k / 64`: `wheel[k]` is not empty.
-    occupied: [u64; WORDS],
+    /// Bit `k`: `wheel[k]` is not empty.
+    occupied: u64,
     in_wheel: usize,
     far: BinaryHeap<Reverse<Key>>,
     seq: u64,
@@ -61,7 +62,7 @@ impl<E> EventQueue<E> {
             last: 0,
             base: 0,
             wheel: (0..WHEEL).map(|_| VecDeque::new()).collect(),
-            occupied: [0; WORDS],
+            occupied: 0,
             in_wheel: 0,
             far: BinaryHeap::new(),
             seq: 0,
@@ -82,7 +83,7 @@ impl<E> EventQueue<E> {
                 let at = slot.partition_point(|k| order(k) < order(&key));
                 slot.insert(at, key);
             }
-            self.occupied[k / 64] |= 1 << (k % 64);
+            self.occupied |= 1 << k;
             self.in_wheel += 1;
         } else {
             self.far.push(Reverse(key));
@@ -119,23 +120,10 @@ impl<E> EventQueue<E> {
         if self.in_wheel == 0 {
             return None;
         }
-        let start = (self.base % WHEEL as u64) as usize;
-        let (w0, b0) = (start / 64, start % 64);
-        let head = self.occupied[w0] & (!0u64 << b0);
-        if head != 0 {
-            return Some(w0 * 64 + head.trailing_zeros() as usize);
-        }
-        for i in 1..=WORDS {
-            let w = (w0 + i) % WORDS;
-            let mut bits = self.occupied[w];
-            if w == w0 {
-                bits &= !(!0u64 << b0);
-            }
-            if bits != 0 {
-                return Some(w * 64 + bits.trailing_zeros() as usize);
-            }
-        }
-        None
+        // the slots from `base`'s on, in wheel order: rotate them to bit 0
+        let start = (self.base % WHEEL as u64) as u32;
+        let bits = self.occupied.rotate_right(start);
+        (bits != 0).then(|| ((bits.trailing_zeros() + start) % 64) as usize)
     }
 
     /// Where the earliest event is: the front of a wheel slot, or the far heap.
@@ -167,7 +155,7 @@ impl<E> EventQueue<E> {
             Some(k) => {
                 self.wheel[k].pop_front();
                 if self.wheel[k].is_empty() {
-                    self.occupied[k / 64] &= !(1 << (k % 64));
+                    self.occupied &= !(1 << k);
                 }
                 self.in_wheel -= 1;
             }
