@@ -344,19 +344,28 @@ mod tests {
 
     /// The four legs of the teaching run, each from the exact previous key pose, searched with
     /// `m`; one table row per leg on stderr (prefix `label`).
-    fn print_legs(robot: &Robot, m: &ArmModel, pp: &PlanParams, label: &str) {
-        print_legs_from(robot, m, pp, label, false);
+    fn print_legs(robot: &Robot, m: &ArmModel, pp: &PlanParams, label: &str) -> [bool; 4] {
+        print_legs_from(robot, m, pp, label, false)
     }
 
     /// As `print_legs`; `chained`: each leg starts where the previous plan ended (as a teaching
-    /// run does), not at the exact previous key pose.
-    fn print_legs_from(robot: &Robot, m: &ArmModel, pp: &PlanParams, label: &str, chained: bool) {
+    /// run does), not at the exact previous key pose. Returns whether each leg (open, closed,
+    /// pulled, home) reached its goal.
+    fn print_legs_from(
+        robot: &Robot,
+        m: &ArmModel,
+        pp: &PlanParams,
+        label: &str,
+        chained: bool,
+    ) -> [bool; 4] {
+        let mut reached = [false; 4];
         let fa = robot.link_index("r_forearm").expect("link");
         let poses = ["home", "open", "closed", "pulled", "home"].map(key_pose);
         let mut start = poses[0].clone();
         for (i, name) in ["open", "closed", "pulled", "home"].iter().enumerate() {
             let (from, to) = (if chained { &start } else { &poses[i] }, &poses[i + 1]);
             let p = m.plan(from, to, None, pp);
+            reached[i] = p.reaches_goal;
             start = p.final_q.clone();
             let at = |q: &[f64], pt: &Point3<f64>| robot.link_poses(q)[fa] * pt;
             let cart_m: Vec<f64> = [Point3::origin(), Point3::new(0.0, 0.0, -0.25)]
@@ -374,6 +383,25 @@ mod tests {
                 p.expansions,
             );
         }
+        reached
+    }
+
+    /// The what-if layout: the upper arm's ten cells as one ring over 270° with the gap towards
+    /// the torso, instead of 2 × 5 on the front.
+    fn upper_arm_ring() -> body::skin::SkinConfig {
+        let mut config = body::builtin::builtin_skin("hrp2-upper").expect("skin");
+        for p in config.patches.iter_mut() {
+            if p.name.ends_with("upper_arm") {
+                let toward_torso = if p.name.starts_with('r') { 1.0 } else { -1.0 };
+                p.region = body::skin::Region::Band {
+                    rows: 1,
+                    cols: Some(10),
+                    center_m: 0.0,
+                    angle_center_rad: -toward_torso * std::f64::consts::FRAC_PI_2,
+                };
+            }
+        }
+        config
     }
 
     /// The right arm of `hrp2-upper` as the shipped teacher guides it (upper arm and forearm).
@@ -514,53 +542,44 @@ mod tests {
     fn teach_reachability_upper_arm_ring() {
         let robot = body::builtin::builtin("hrp2-upper").expect("robot");
         let prims = crate::keypose_teach::link_primitives(&robot);
-        let mut config = body::builtin::builtin_skin("hrp2-upper").expect("skin");
-        for p in config.patches.iter_mut() {
-            if p.name.ends_with("upper_arm") {
-                let toward_torso = if p.name.starts_with('r') { 1.0 } else { -1.0 };
-                p.region = body::skin::Region::Band {
-                    rows: 1,
-                    cols: Some(10),
-                    center_m: 0.0,
-                    angle_center_rad: -toward_torso * std::f64::consts::FRAC_PI_2,
-                };
-            }
-        }
+        let config = upper_arm_ring();
+        let mut reached = Vec::new();
         for (label, cart) in [
             ("ring, joints, hover clear", None),
             ("ring, elbow 0.3 + wrist points", Some(0.3)),
         ] {
             let m = right_arm_on(&robot, &prims, cart, &config);
-            print_legs(&robot, &m, &params(5.0, 30_000), label);
+            reached.push(print_legs(&robot, &m, &params(5.0, 30_000), label));
         }
+        // docs/GRASP.md: closed and pulled reached, open and home not
+        assert_eq!(reached[0], [false, true, true, false]);
     }
 
-    /// What-if: goals on the wrist point only (a 3-D goal for four DoFs), on the shipped skin and
-    /// with the upper arm as a ring.
+    /// What-if: goals on the wrist point only (a 3-D goal for four DoFs), legs chained, on the
+    /// shipped skin and with the upper arm as a ring; asserts what docs/GRASP.md states (shipped:
+    /// open and pulled reached, closed and home not; ring: all but pulled).
     #[test]
-    #[ignore = "analysis"]
+    #[ignore = "analysis, ~7 s in release"]
     fn teach_reachability_wrist_goal() {
         let robot = body::builtin::builtin("hrp2-upper").expect("robot");
         let prims = crate::keypose_teach::link_primitives(&robot);
         let shipped = body::builtin::builtin_skin("hrp2-upper").expect("skin");
-        let mut ring = shipped.clone();
-        for p in ring.patches.iter_mut() {
-            if p.name.ends_with("upper_arm") {
-                let toward_torso = if p.name.starts_with('r') { 1.0 } else { -1.0 };
-                p.region = body::skin::Region::Band {
-                    rows: 1,
-                    cols: Some(10),
-                    center_m: 0.0,
-                    angle_center_rad: -toward_torso * std::f64::consts::FRAC_PI_2,
-                };
-            }
-        }
+        let ring = upper_arm_ring();
+        let mut reached = Vec::new();
         for (label, config) in [("shipped, wrist", &shipped), ("ring, wrist", &ring)] {
             let mut m = right_arm_on(&robot, &prims, Some(0.0), config);
             m.goal_points.retain(|g| g.2 > 0.0);
             // tolerance 0.03 × lever 0.5 m: the wrist within 1.5 cm
-            print_legs_from(&robot, &m, &params(5.0, 30_000), label, true);
+            reached.push(print_legs_from(
+                &robot,
+                &m,
+                &params(5.0, 30_000),
+                label,
+                true,
+            ));
         }
+        assert_eq!(reached[0], [true, false, true, false], "shipped skin");
+        assert_eq!(reached[1], [true, true, false, true], "upper arm as a ring");
     }
 
     /// The figures of docs/GRASP.md ("a search in the teacher's model"):
@@ -586,7 +605,9 @@ mod tests {
             ("elbow 0.3 + wrist points", Some(0.3), params(5.0, 30_000)),
         ];
         for (label, cart, pp) in runs {
-            print_legs(&robot, &right_arm(&robot, &prims, cart), &pp, label);
+            // docs/GRASP.md: only pulled (from closed) is reached, whatever the search
+            let reached = print_legs(&robot, &right_arm(&robot, &prims, cart), &pp, label);
+            assert_eq!(reached, [false, false, true, false], "{label}");
         }
     }
 }

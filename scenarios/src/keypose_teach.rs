@@ -497,8 +497,14 @@ impl Hand {
         poses: &[Isometry3<f64>],
         target: &[f64],
     ) -> Option<Vector3<f64>> {
+        let place = self.goal_point(&robot.link_poses(target))?;
+        Some(place - self.goal_point(poses)?)
+    }
+
+    /// Where the goal point is with the links at `poses` (world).
+    fn goal_point(&self, poses: &[Isometry3<f64>]) -> Option<Point3<f64>> {
         let (link, p, _) = self.goal?;
-        Some(robot.link_poses(target)[link] * p - poses[link] * p)
+        Some(poses[link] * p)
     }
 }
 
@@ -1128,7 +1134,8 @@ fn plan_hand(
     let err = e.amax();
     let robot = world.robot();
     // with a goal point: how far it is from its place in the target pose
-    let goal = h.goal_offset(robot, poses, target);
+    let place = h.goal_point(&robot.link_poses(target));
+    let goal = place.zip(h.goal_point(poses)).map(|(a, b)| a - b);
     let satisfied = match (&goal, h.goal) {
         (Some(offset), Some((_, _, tol))) => offset.norm() < tol,
         _ => err < tc.tolerance_rad,
@@ -1304,8 +1311,9 @@ fn plan_hand(
                     .expect("the hand's cell");
                 let d1 = m
                     .step(q, target, k, &pp)
-                    .and_then(|q1| h.goal_offset(robot, &robot.link_poses(&q1), target))
-                    .map_or(d0, |o| o.norm());
+                    .and_then(|q1| h.goal_point(&robot.link_poses(&q1)))
+                    .zip(place)
+                    .map_or(d0, |(now, place)| (place - now).norm());
                 (d0 / GOAL_LEVER_M, (d0 - d1) / d0.max(1e-9))
             }
             _ => {
