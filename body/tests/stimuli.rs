@@ -465,11 +465,9 @@ fn same_seed_gives_same_stimuli_and_another_seed_differs() {
     );
 }
 
-#[test]
-fn a_sweeping_rod_pushes_a_free_box_quasi_statically() {
-    // A 0.5 m rod 0.05 m above the floor turns about the vertical; a 0.1 m box sits on the
-    // floor in its way. The box must slide away (staying on the floor) instead of letting the
-    // rod pass through it, and the contact must show up in the ground truth.
+/// A 0.5 m rod 0.05 m above the floor turning about the vertical, and a free 0.1 m box on the
+/// floor in its way.
+fn rod_and_box_world() -> World {
     let mut robot = common::one_joint_robot(Vector3::z());
     robot.base_pose = nalgebra::Isometry3::translation(0.0, 0.0, 0.05);
     let skin = body::skin::default_skin(&robot).unwrap();
@@ -484,7 +482,15 @@ fn a_sweeping_rod_pushes_a_free_box_quasi_statically() {
         "#,
     )
     .unwrap();
-    let mut world = World::new(robot, skin, config, 1).unwrap();
+    World::new(robot, skin, config, 1).unwrap()
+}
+
+#[test]
+fn a_sweeping_rod_pushes_a_free_box_quasi_statically() {
+    // A 0.5 m rod 0.05 m above the floor turns about the vertical; a 0.1 m box sits on the
+    // floor in its way. The box must slide away (staying on the floor) instead of letting the
+    // rod pass through it, and the contact must show up in the ground truth.
+    let mut world = rod_and_box_world();
     let start = world.object_poses()[0].1.translation.vector;
     let mut max_force: f64 = 0.0;
     for _ in 0..1500 {
@@ -907,4 +913,91 @@ fn a_stimulus_cache_taken_to_another_world_recomputes() {
     for (c, want) in out.iter().enumerate() {
         assert_eq!(b.cached_stimulus(&mut cache, c), *want, "cell {c}");
     }
+}
+
+/// Steps two copies of a world, one with the memories (contacts replayed and stimuli kept while
+/// nothing moves) and one recomputing everything, and checks they agree bit for bit every step:
+/// contacts, object poses, every cell's stimulus (full sweep and through a cache).
+fn memo_and_recompute_agree(
+    mut with_memo: World,
+    mut recomputing: World,
+    steps: usize,
+    cmd: impl Fn(usize) -> Vec<f64>,
+) -> u64 {
+    use body::physics::StimulusCache;
+    recomputing.set_memoize(false);
+    let mut cache = StimulusCache::new();
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for k in 0..steps {
+        let v = cmd(k);
+        with_memo.step(0.001, &v).unwrap();
+        recomputing.step(0.001, &v).unwrap();
+        cache.invalidate();
+        assert_eq!(with_memo.contacts(), recomputing.contacts(), "step {k}");
+        assert_eq!(
+            with_memo.object_poses(),
+            recomputing.object_poses(),
+            "step {k}"
+        );
+        with_memo.cell_stimuli(&mut a);
+        recomputing.cell_stimuli(&mut b);
+        assert_eq!(a, b, "step {k}");
+        for (c, want) in b.iter().enumerate() {
+            assert_eq!(
+                with_memo.cached_stimulus(&mut cache, c),
+                *want,
+                "step {k}, cell {c}"
+            );
+        }
+    }
+    assert_eq!(recomputing.contacts_replayed(), 0);
+    with_memo.contacts_replayed()
+}
+
+/// A ball that comes to rest pressed into a forearm cell, a finger that presses and holds, a
+/// person nearby; the robot stands still, then swings its arms, then stands still again.
+#[test]
+fn replayed_contacts_and_kept_stimuli_equal_recomputing_them() {
+    let probe = hrp2_world(WorldConfig::default(), 1);
+    let cell_pose = probe.cell_poses()[3];
+    let config = WorldConfig {
+        objects: vec![approaching_sphere(&cell_pose)],
+        humans: vec![facing_human("ann", 0.45)],
+        touches: vec![touch("torso", Point3::new(0.13, 0.0, 0.08), 3.0)],
+        ..WorldConfig::default()
+    };
+    let replayed = memo_and_recompute_agree(
+        hrp2_world(config.clone(), 4),
+        hrp2_world(config, 4),
+        900,
+        |k| {
+            let mut v = vec![0.0; 14];
+            if (500..650).contains(&k) {
+                v[0] = -1.0;
+                v[3] = -1.0;
+                v[7] = 1.0;
+            }
+            v
+        },
+    );
+    assert!(
+        replayed > 100,
+        "the resting ball was replayed only {replayed} times"
+    );
+}
+
+/// A free box pushed along the floor by a turning rod, which then stops, backs off and stands.
+/// (Stopped against the box, the box's velocity flips between 0 and 1e-14 m/s every step —
+/// below one bit of its position — so the memo misses there; the bits still agree.)
+#[test]
+fn a_free_box_resting_against_a_stopped_rod_is_replayed_exactly() {
+    let replayed = memo_and_recompute_agree(rod_and_box_world(), rod_and_box_world(), 1500, |k| {
+        vec![match k {
+            0..700 => 0.5,
+            700..900 => 0.0,
+            900..1000 => -0.2,
+            _ => 0.0,
+        }]
+    });
+    assert!(replayed > 0, "the box never came to rest");
 }

@@ -13,6 +13,13 @@
 //! and are caught overlapping them. Friction is regularized Coulomb against the relative sliding
 //! velocity. Free objects translate quasi-statically each step by (net force)/(contact stiffness)
 //! after support (table or floor) and its friction; they do not rotate.
+//!
+//! Nothing moved, nothing recomputed: a body whose pose and velocity are those of the last step,
+//! against a robot whose kinematics are too, has its contact forces replayed from a memo (the
+//! same additions in the same order, so the same bits); a cell's proximity and acceleration are
+//! kept by [`World::cached_stimulus`] while no robot link, body part or finger moved. A resting
+//! object on a robot standing still (most of a touch scenario) costs a lookup. `set_memoize(false)`
+//! turns both off; tests check the two agree bit for bit.
 
 pub mod sensors;
 pub mod touch;
@@ -126,7 +133,7 @@ type NearestKey = (usize, [u64; 3]);
 type NearestCell = (usize, f64, f64);
 
 /// A finger seen by the proximity sensors.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct Finger {
     centre: Point3<f64>,
     radius_m: f64,
@@ -188,6 +195,35 @@ pub struct World {
     kinematics_generation: u64,
     /// Scratch: world centres of the contact clusters this step.
     set_centres: Vec<Point3<f64>>,
+    /// Per body: what its contacts gave in the last step, and for which robot and body state.
+    /// A body resting against a robot that stands still gives the same forces every step.
+    contact_memos: Vec<Option<ContactMemo>>,
+    /// A number that changes whenever anything a cell's proximity or acceleration depends on
+    /// moved (the robot, a body, a finger); like `kinematics_generation`, unique in the process.
+    geometry_generation: u64,
+    /// The kinematics generation, body part poses and fingers `geometry_generation` is for.
+    geometry_of: (u64, Vec<Isometry3<f64>>, Vec<Finger>),
+    /// Off: contacts and stimuli are recomputed every step (for checking the memories).
+    memoize: bool,
+    /// How many body contact updates were replayed from a memo.
+    contacts_replayed: u64,
+}
+
+/// What one body's contacts contributed in one contact update, keyed by everything they depend
+/// on (the robot's kinematics generation, the body's pose and velocity), so an unchanged pair is
+/// replayed instead of recomputed — the same additions in the same order, so the same bits.
+#[derive(Debug, Clone)]
+struct ContactMemo {
+    kinematics_generation: u64,
+    body_pose: Isometry3<f64>,
+    body_velocity_mps: Vector3<f64>,
+    /// (cell, sensor, normal force) in the order they were added.
+    forces: Vec<(usize, usize, f64)>,
+    /// Cells that took the body's temperature.
+    warmed: Vec<usize>,
+    contacts: Vec<Contact>,
+    on_body: Vector3<f64>,
+    k_sum: f64,
 }
 
 /// A sphere holding every part's bounding sphere (centre: the mean of the part centres), so
@@ -216,6 +252,17 @@ pub struct StimulusCache {
     cells: Vec<(u64, Option<CellStimulus>)>,
     sets: Vec<SetCache>,
     cell_set: Vec<usize>,
+    /// Per cell: proximity and acceleration, valid while the world's geometry generation holds.
+    geometry: Vec<Option<GeometryMemo>>,
+}
+
+/// What a cell's proximity and accelerometer saw, for one geometry generation.
+#[derive(Debug, Clone, Copy)]
+struct GeometryMemo {
+    generation: u64,
+    proximity_m: Option<f64>,
+    proximity_signal: f64,
+    accel_mps2: Vector3<f64>,
 }
 
 /// What a cluster's cells may see: world body parts (culled again every generation, bodies
@@ -240,6 +287,8 @@ impl StimulusCache {
 
 /// Source of [`World`]'s kinematics generations (compared for equality only; never in an output).
 static KINEMATICS_GENERATIONS: AtomicU64 = AtomicU64::new(1);
+/// Source of [`World`]'s geometry generations (compared for equality only; never in an output).
+static GEOMETRY_GENERATIONS: AtomicU64 = AtomicU64::new(1);
 
 fn series(a: f64, b: f64) -> f64 {
     a * b / (a + b)
@@ -470,6 +519,11 @@ impl World {
             kinematics_of: None,
             kinematics_generation: 0,
             set_centres: Vec::new(),
+            contact_memos: Vec::new(),
+            geometry_generation: 0,
+            geometry_of: (0, Vec::new(), Vec::new()),
+            memoize: true,
+            contacts_replayed: 0,
             config,
         };
         world.update_kinematics();
@@ -699,7 +753,52 @@ impl World {
         // Broad phase: every cluster's world centre (kept with the kinematics), and one bounding
         // sphere per body, so a (body, cluster) pair far apart costs one distance test.
         let set_centres = std::mem::take(&mut self.set_centres);
+        self.contact_memos.resize_with(self.bodies.len(), || None);
         for bi in 0..self.bodies.len() {
+            let body_pose = self.bodies[bi].world_pose();
+            let body_velocity_mps = self.bodies[bi].velocity_mps;
+            let mut memo = self.contact_memos[bi].take();
+            if let Some(m) = memo.as_ref().filter(|m| {
+                self.memoize
+                    && m.kinematics_generation == self.kinematics_generation
+                    && m.body_pose == body_pose
+                    && m.body_velocity_mps == body_velocity_mps
+            }) {
+                // Nothing this body's contacts depend on changed: replay them.
+                for &(c, s, f_n) in &m.forces {
+                    self.cell_force[c][s] += f_n;
+                    self.dirty_cells.push(c);
+                }
+                if let Some(tc) = self.bodies[bi].temperature_c {
+                    for &c in &m.warmed {
+                        self.cell_contact_temp_c[c] = tc;
+                    }
+                }
+                self.contacts.extend_from_slice(&m.contacts);
+                self.contacts_replayed += 1;
+                let (on_body, k_sum) = (m.on_body, m.k_sum);
+                self.contact_memos[bi] = memo;
+                if dt_s > 0.0 && self.bodies[bi].motion == Motion::Free {
+                    self.move_free_body(bi, on_body, k_sum, dt_s, &gravity);
+                }
+                continue;
+            }
+            let mut m = memo.take().unwrap_or_else(|| ContactMemo {
+                kinematics_generation: 0,
+                body_pose,
+                body_velocity_mps,
+                forces: Vec::new(),
+                warmed: Vec::new(),
+                contacts: Vec::new(),
+                on_body: Vector3::zeros(),
+                k_sum: 0.0,
+            });
+            m.kinematics_generation = self.kinematics_generation;
+            m.body_pose = body_pose;
+            m.body_velocity_mps = body_velocity_mps;
+            m.forces.clear();
+            m.warmed.clear();
+            m.contacts.clear();
             let b = &self.bodies[bi];
             let k_cell = series(b.stiffness_n_per_m, foam);
             let mut on_body = Vector3::zeros();
@@ -748,11 +847,13 @@ impl World {
                             let f_n = k_cell * depth / 3.0;
                             self.cell_force[c][s] += f_n;
                             self.dirty_cells.push(c);
+                            m.forces.push((c, s, f_n));
                             k_sum += k_cell / 3.0;
                             add(p, n, f_n, &mut self.accum[li]);
                             any = true;
                             if let Some(tc) = b.temperature_c {
                                 self.cell_contact_temp_c[c] = tc;
+                                m.warmed.push(c);
                             }
                         }
                     }
@@ -771,6 +872,7 @@ impl World {
                     self.touched_links.push(li);
                 }
             }
+            let first_contact = self.contacts.len();
             for &li in &self.touched_links {
                 let a = std::mem::take(&mut self.accum[li]);
                 if a.weight > 0.0 {
@@ -783,6 +885,11 @@ impl World {
                     });
                 }
             }
+            m.contacts
+                .extend_from_slice(&self.contacts[first_contact..]);
+            m.on_body = on_body;
+            m.k_sum = k_sum;
+            self.contact_memos[bi] = Some(m);
             if dt_s > 0.0 && self.bodies[bi].motion == Motion::Free {
                 self.move_free_body(bi, on_body, k_sum, dt_s, &gravity);
             }
@@ -790,6 +897,29 @@ impl World {
         self.set_centres = set_centres;
         self.refresh_parts();
         self.apply_touches();
+        self.update_geometry_generation();
+    }
+
+    /// A new geometry generation when the robot, a body part or a finger moved since the last
+    /// contact update; the same one otherwise (what proximity and acceleration are cached on).
+    fn update_geometry_generation(&mut self) {
+        let (kinematics, part_poses, fingers) = &mut self.geometry_of;
+        let same = *kinematics == self.kinematics_generation
+            && part_poses.len() == self.parts.len()
+            && part_poses
+                .iter()
+                .zip(&self.parts)
+                .all(|(a, p)| *a == p.pose)
+            && *fingers == self.fingers;
+        if same && self.memoize {
+            return;
+        }
+        *kinematics = self.kinematics_generation;
+        part_poses.clear();
+        part_poses.extend(self.parts.iter().map(|p| p.pose));
+        fingers.clear();
+        fingers.extend_from_slice(&self.fingers);
+        self.geometry_generation = GEOMETRY_GENERATIONS.fetch_add(1, Ordering::Relaxed);
     }
 
     /// Quasi-static step of a free body: net force (contacts, gravity, support with friction)
@@ -1015,6 +1145,7 @@ impl World {
             cache.cells = vec![(0, None); self.cell_link.len()];
             cache.sets = vec![SetCache::default(); self.links.len()];
             cache.cell_set = vec![usize::MAX; self.cell_link.len()];
+            cache.geometry = vec![None; self.cell_link.len()];
             for (si, set) in self.links.iter().enumerate() {
                 for &cc in &set.cells {
                     cache.cell_set[cc] = si;
@@ -1028,6 +1159,32 @@ impl World {
         {
             return *s;
         }
+        if let Some(m) = cache.geometry[c].filter(|m| m.generation == self.geometry_generation) {
+            // Nothing moved since this cell's proximity and acceleration were computed.
+            let s = CellStimulus {
+                force_n: self.cell_force[c],
+                proximity_m: m.proximity_m,
+                proximity_signal: m.proximity_signal,
+                accel_mps2: m.accel_mps2,
+                temperature_c: self.cell_temp_c[c],
+            };
+            cache.cells[c] = (g, Some(s));
+            return s;
+        }
+        let s = self.cached_stimulus_computed(cache, c);
+        cache.geometry[c] = Some(GeometryMemo {
+            generation: self.geometry_generation,
+            proximity_m: s.proximity_m,
+            proximity_signal: s.proximity_signal,
+            accel_mps2: s.accel_mps2,
+        });
+        s
+    }
+
+    /// [`Self::cached_stimulus`] past its memories: cull (or reuse the cluster's culling) and
+    /// compute.
+    fn cached_stimulus_computed(&self, cache: &mut StimulusCache, c: usize) -> CellStimulus {
+        let g = cache.generation;
         let si = cache.cell_set[c];
         if si == usize::MAX {
             let s = self.cell_stimulus(c);
@@ -1132,6 +1289,19 @@ impl World {
             consider(prim.ray_cast(&Point3::from(o - f.centre), &d, PROXIMITY_RANGE_M));
         }
         best
+    }
+
+    /// Keep (the default) or drop the memories that skip recomputation when nothing moved: a
+    /// body's contacts replayed while it and the robot keep their state, a cell's proximity and
+    /// acceleration kept by [`Self::cached_stimulus`] while nothing moved. Either way the world
+    /// gives the same bits; off is for checking that.
+    pub fn set_memoize(&mut self, on: bool) {
+        self.memoize = on;
+    }
+
+    /// How many times one body's contacts were replayed instead of recomputed (a statistic).
+    pub fn contacts_replayed(&self) -> u64 {
+        self.contacts_replayed
     }
 
     /// Simulated time.
