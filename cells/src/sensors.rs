@@ -7,7 +7,7 @@
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
+use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 /// Standard gravity, for accelerometer scaling.
@@ -234,13 +234,15 @@ impl Adc {
         }
     }
 
+    /// A Gaussian draw with standard deviation `sd` (0 when `sd` is not positive and finite):
+    /// `0 + sd·z` with z from `StandardNormal`, which is what `Normal::new(0, sd).sample` computes,
+    /// without building and checking a `Normal` per draw.
     fn noise(&mut self, sd: f64) -> f64 {
-        if sd <= 0.0 {
+        if !(sd > 0.0 && sd.is_finite()) {
             return 0.0;
         }
-        Normal::new(0.0, sd)
-            .map(|n| n.sample(&mut self.rng))
-            .unwrap_or(0.0)
+        let z: f64 = StandardNormal.sample(&mut self.rng);
+        0.0 + sd * z
     }
 
     /// Convert a stimulus to raw codes (offset, noise, quantization, saturation), then subtract the

@@ -173,6 +173,9 @@ pub struct CoSim {
     pub received: Received,
     /// Indexed by cell ID (grown on demand); `samples + events == 0` means "not heard from".
     per_cell: Vec<PerCell>,
+    /// The buffer raw packets are handed to the sink in, reused (one allocation, not one per
+    /// packet).
+    packet_bytes: Vec<u8>,
 }
 
 impl CoSim {
@@ -238,6 +241,7 @@ impl CoSim {
             topology_emitted_at: None,
             received: Received::default(),
             per_cell: Vec::new(),
+            packet_bytes: Vec::new(),
         })
     }
 
@@ -277,7 +281,11 @@ impl CoSim {
         let outputs = std::mem::take(&mut self.outputs);
         for o in &outputs {
             if let Some(obs) = self.observe_output(o) {
-                sink.observe(&obs)?;
+                let done = sink.observe(&obs);
+                if let Observation::Packet(p) = obs {
+                    self.packet_bytes = p.bytes;
+                }
+                done?;
             }
         }
         self.outputs = outputs;
@@ -302,10 +310,13 @@ impl CoSim {
         match *o {
             HostOutput::Raw { t_ns, iface, wire } => {
                 self.received.packets += 1;
+                let mut bytes = std::mem::take(&mut self.packet_bytes);
+                bytes.clear();
+                bytes.extend_from_slice(&wire);
                 Some(Observation::Packet(RawPacket {
                     t_ns,
                     interface: iface,
-                    bytes: wire.to_vec(),
+                    bytes,
                 }))
             }
             HostOutput::Sample { id, t_ns, sample } => {
