@@ -120,7 +120,8 @@ struct Held<'a> {
 
 impl StimulusSource for Held<'_> {
     fn stimulus(&mut self, cell: u32, _now_ns: u64) -> Stimulus {
-        if cell as usize >= self.world.skin().cell_count() {
+        // (`cell_poses` is one per cell; `skin().cell_count()` would sum over the patches.)
+        if cell as usize >= self.world.cell_poses().len() {
             return Stimulus::at_rest();
         }
         to_cell_stimulus(&self.world.cached_stimulus(self.cache, cell as usize))
