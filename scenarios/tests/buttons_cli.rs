@@ -4,7 +4,8 @@ use std::process::Command;
 
 #[test]
 fn buttons_file_without_buttons_section_is_an_error() {
-    let dir = std::env::temp_dir().join(format!("hexskin-buttons-{}", std::process::id()));
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("hexskin-buttons-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("b.toml");
     std::fs::write(&p, "[robot]\nbuiltin = \"hrp2-upper\"\n").unwrap();
@@ -20,7 +21,8 @@ fn buttons_file_without_buttons_section_is_an_error() {
 
 #[test]
 fn buttons_unknown_field_names_line_and_field() {
-    let dir = std::env::temp_dir().join(format!("hexskin-buttons2-{}", std::process::id()));
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("hexskin-buttons2-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("b.toml");
     std::fs::write(
@@ -124,7 +126,8 @@ fn buttons_demo_circle_slider_and_moved_button() {
 /// reported activation, with the simulated time as log time.
 #[test]
 fn buttons_demo_events_are_recorded_on_buttons_topic() {
-    let dir = std::env::temp_dir().join(format!("hexskin-buttons-rec-{}", std::process::id()));
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("hexskin-buttons-rec-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let rec = dir.join("b.mcap");
     let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/buttons/demo.toml");

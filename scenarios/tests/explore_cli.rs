@@ -50,7 +50,8 @@ fn fails(args: &[&str]) -> String {
 
 #[test]
 fn branching_urdf_tree_is_exact_and_its_map_agrees_with_the_jacobian() {
-    let save = std::env::temp_dir().join(format!("hexskin-explore-{}.json", std::process::id()));
+    let save = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("hexskin-explore-{}.json", std::process::id()));
     let r = explore(&[
         "--robot",
         &urdf("branching_torso.urdf"),
@@ -195,7 +196,8 @@ fn bad_input_is_one_line_and_exit_2() {
     assert!(e.contains("nosuchbot"), "{e}");
     let e = fails(&["--robot", "/nonexistent/robot.urdf"]);
     assert!(e.contains("/nonexistent/robot.urdf"), "{e}");
-    let bad = std::env::temp_dir().join(format!("hexskin-bad-{}.urdf", std::process::id()));
+    let bad = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("hexskin-bad-{}.urdf", std::process::id()));
     std::fs::write(
         &bad,
         "<robot name=\"x\"><link name=\"a\"/><joint name=\"j\"",

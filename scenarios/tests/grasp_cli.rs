@@ -174,7 +174,8 @@ fn edited_from(
     machine_edit: impl Fn(String) -> String,
 ) -> PathBuf {
     let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("configs/grasp");
-    let dir = std::env::temp_dir().join(format!("hexskin-grasp-{name}-{}", std::process::id()));
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("hexskin-grasp-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let text = std::fs::read_to_string(src.join(source)).unwrap();
     std::fs::write(dir.join("s.toml"), edit(text)).unwrap();

@@ -19,7 +19,8 @@ fn shipped() -> PathBuf {
 }
 
 fn tmp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hexskin-keypose-{name}-{}", std::process::id()));
+    let d = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("hexskin-keypose-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d
 }

@@ -25,7 +25,8 @@ const TOUCHES: &str = r#"[
 ]"#;
 
 fn touches_file() -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("hexskin-localize-bus-{}", std::process::id()));
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("hexskin-localize-bus-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("touches.json");
     std::fs::write(&p, TOUCHES).unwrap();

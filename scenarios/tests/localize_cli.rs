@@ -10,7 +10,8 @@ fn hexskin(args: &[&str]) -> std::process::Output {
 }
 
 fn temp(name: &str, text: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("hexskin-localize-{}", std::process::id()));
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("hexskin-localize-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join(name);
     std::fs::write(&p, text).unwrap();
@@ -53,7 +54,8 @@ fn touches_file_with_two_simultaneous_contacts() {
         r#"[{"link": "sara/link4", "p": [0.45, 0.2, 0.75], "f": [0.0, 0.0, -8.0], "t0": 0.4, "duration_s": 0.5},
             {"link": "sara/ee", "p": [0.6, 0.3, 0.6], "f": [0.0, 0.0, -3.0], "t0": 0.4, "duration_s": 0.5}]"#,
     );
-    let traj = std::env::temp_dir().join(format!("hexskin-localize-traj-{}", std::process::id()));
+    let traj = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("hexskin-localize-traj-{}", std::process::id()));
     let out = hexskin(&[
         "localize",
         "--touches-file",

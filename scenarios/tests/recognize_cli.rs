@@ -7,7 +7,8 @@ use estimator::recognize::synth::{Part, TouchNoise, Variation, design, touch_tra
 use rand::SeedableRng;
 
 fn dir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("hexskin-recognize-cli-{}", std::process::id()));
+    let d = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("hexskin-recognize-cli-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d
 }

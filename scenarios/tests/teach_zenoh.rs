@@ -147,7 +147,8 @@ fn finish(mut server: Server) -> (i32, Value, String) {
 #[test]
 fn touches_and_corrections_over_zenoh_come_back_as_guesses_and_motions() {
     let port = free_port();
-    let dir = std::env::temp_dir().join(format!("hexskin-teach-zenoh-{}", std::process::id()));
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("hexskin-teach-zenoh-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let examples = dir.join("examples.json");
     let _ = std::fs::remove_file(&examples);

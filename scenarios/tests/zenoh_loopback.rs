@@ -308,7 +308,8 @@ fn watch_times_out_cleanly_with_nothing_to_see() {
 
 #[test]
 fn watch_refuses_bad_input_with_one_line_and_exit_2() {
-    let dir = std::env::temp_dir().join(format!("hexskin-watch-bad-{}", std::process::id()));
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("hexskin-watch-bad-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let bad_cfg = dir.join("broken.json5");
     std::fs::write(&bad_cfg, "{ mode: ").unwrap();
