@@ -1001,3 +1001,53 @@ fn a_free_box_resting_against_a_stopped_rod_is_replayed_exactly() {
     });
     assert!(replayed > 0, "the box never came to rest");
 }
+
+/// A person who breathes but does not sway, standing against the chest: its torso's radius
+/// changes while its pose does not, so the memories must follow the parts' shapes, not only their
+/// poses — the chest cells it touches and the ones that see it follow its breath.
+#[test]
+fn a_breathing_person_at_a_still_robot_is_followed_exactly() {
+    let probe = hrp2_world(WorldConfig::default(), 1);
+    let torso = probe.robot().link_index("torso").unwrap();
+    // the frontmost chest cell between 0.9 and 1.4 m (the person's torso spans 0.85–1.45 m)
+    let front_x = probe
+        .skin()
+        .cells()
+        .zip(probe.cell_poses())
+        .filter(|(c, p)| c.link == torso && (0.9..1.4).contains(&p.translation.z))
+        .map(|(_, p)| p.translation.x)
+        .fold(f64::MIN, f64::max);
+    for (gap_m, breathing_m, seed) in [(0.03, 0.004, 3), (0.006, 0.01, 3)] {
+        let mut person = facing_human("ann", front_x + 0.16 + gap_m);
+        person.sway_m = 0.0;
+        person.breathing_m = breathing_m;
+        person.breathing_hz = 2.0;
+        let config = WorldConfig {
+            humans: vec![person],
+            ..WorldConfig::default()
+        };
+        let world = |s| {
+            World::new(
+                probe.robot().clone(),
+                probe.skin().clone(),
+                config.clone(),
+                s,
+            )
+        };
+        let (a, b) = (world(seed).unwrap(), world(seed).unwrap());
+        memo_and_recompute_agree(a, b, 600, |_| vec![0.0; 14]);
+        let mut w = world(seed).unwrap();
+        let mut out = Vec::new();
+        let (mut near, mut touched) = (false, false);
+        for _ in 0..600 {
+            w.step(0.001, &[0.0; 14]).unwrap();
+            w.cell_stimuli(&mut out);
+            near |= out.iter().any(|s| s.proximity_m.is_some_and(|d| d > 0.0));
+            touched |= !w.contacts().is_empty();
+        }
+        assert!(near, "gap {gap_m}: no chest cell sees the person");
+        if gap_m < breathing_m {
+            assert!(touched, "gap {gap_m}: the breath never reaches the chest");
+        }
+    }
+}

@@ -14,12 +14,13 @@
 //! velocity. Free objects translate quasi-statically each step by (net force)/(contact stiffness)
 //! after support (table or floor) and its friction; they do not rotate.
 //!
-//! Nothing moved, nothing recomputed: a body whose pose and velocity are those of the last step,
-//! against a robot whose kinematics are too, has its contact forces replayed from a memo (the
-//! same additions in the same order, so the same bits); a cell's proximity and acceleration are
-//! kept by [`World::cached_stimulus`] while no robot link, body part or finger moved. A resting
-//! object on a robot standing still (most of a touch scenario) costs a lookup. `set_memoize(false)`
-//! turns both off; tests check the two agree bit for bit.
+//! Nothing moved, nothing recomputed: a body whose parts (pose and shape — a breathing torso
+//! changes its radius) and velocity are those of the last step, against a robot whose kinematics
+//! are too, has its contact forces replayed from a memo (the same additions in the same order, so
+//! the same bits); a cell's proximity and acceleration are kept by [`World::cached_stimulus`]
+//! while no robot link, body part or finger moved or changed shape. A resting object on a robot
+//! standing still (most of a touch scenario) costs a lookup. `set_memoize(false)` turns both off;
+//! tests check the two agree bit for bit.
 
 pub mod sensors;
 pub mod touch;
@@ -201,8 +202,9 @@ pub struct World {
     /// A number that changes whenever anything a cell's proximity or acceleration depends on
     /// moved (the robot, a body, a finger); like `kinematics_generation`, unique in the process.
     geometry_generation: u64,
-    /// The kinematics generation, body part poses and fingers `geometry_generation` is for.
-    geometry_of: (u64, Vec<Isometry3<f64>>, Vec<Finger>),
+    /// The kinematics generation, body parts (pose and shape) and fingers `geometry_generation`
+    /// is for.
+    geometry_of: (u64, Vec<(Isometry3<f64>, Primitive)>, Vec<Finger>),
     /// Off: contacts and stimuli are recomputed every step (for checking the memories).
     memoize: bool,
     /// How many body contact updates were replayed from a memo.
@@ -210,12 +212,14 @@ pub struct World {
 }
 
 /// What one body's contacts contributed in one contact update, keyed by everything they depend
-/// on (the robot's kinematics generation, the body's pose and velocity), so an unchanged pair is
+/// on (the robot's kinematics generation, the body's parts in the world and its velocity), so an unchanged pair is
 /// replayed instead of recomputed — the same additions in the same order, so the same bits.
 #[derive(Debug, Clone)]
 struct ContactMemo {
     kinematics_generation: u64,
-    body_pose: Isometry3<f64>,
+    /// The body's parts in the world, pose and shape (a breathing torso changes its radius, not
+    /// its pose).
+    body_parts: Vec<(Isometry3<f64>, Primitive)>,
     body_velocity_mps: Vector3<f64>,
     /// (cell, sensor, normal force) in the order they were added.
     forces: Vec<(usize, usize, f64)>,
@@ -755,14 +759,18 @@ impl World {
         let set_centres = std::mem::take(&mut self.set_centres);
         self.contact_memos.resize_with(self.bodies.len(), || None);
         for bi in 0..self.bodies.len() {
-            let body_pose = self.bodies[bi].world_pose();
             let body_velocity_mps = self.bodies[bi].velocity_mps;
+            let parts_now = &self.parts[self.body_parts[bi].clone()];
             let mut memo = self.contact_memos[bi].take();
             if let Some(m) = memo.as_ref().filter(|m| {
                 self.memoize
                     && m.kinematics_generation == self.kinematics_generation
-                    && m.body_pose == body_pose
                     && m.body_velocity_mps == body_velocity_mps
+                    && m.body_parts.len() == parts_now.len()
+                    && m.body_parts
+                        .iter()
+                        .zip(parts_now)
+                        .all(|(a, p)| a.0 == p.pose && a.1 == p.prim)
             }) {
                 // Nothing this body's contacts depend on changed: replay them.
                 for &(c, s, f_n) in &m.forces {
@@ -785,7 +793,7 @@ impl World {
             }
             let mut m = memo.take().unwrap_or_else(|| ContactMemo {
                 kinematics_generation: 0,
-                body_pose,
+                body_parts: Vec::new(),
                 body_velocity_mps,
                 forces: Vec::new(),
                 warmed: Vec::new(),
@@ -794,7 +802,9 @@ impl World {
                 k_sum: 0.0,
             });
             m.kinematics_generation = self.kinematics_generation;
-            m.body_pose = body_pose;
+            m.body_parts.clear();
+            m.body_parts
+                .extend(parts_now.iter().map(|p| (p.pose, p.prim)));
             m.body_velocity_mps = body_velocity_mps;
             m.forces.clear();
             m.warmed.clear();
@@ -900,8 +910,8 @@ impl World {
         self.update_geometry_generation();
     }
 
-    /// A new geometry generation when the robot, a body part or a finger moved since the last
-    /// contact update; the same one otherwise (what proximity and acceleration are cached on).
+    /// A new geometry generation when the robot, a body part (pose or shape) or a finger moved
+    /// since the last contact update; the same one otherwise (what proximity and acceleration are cached on).
     fn update_geometry_generation(&mut self) {
         let (kinematics, part_poses, fingers) = &mut self.geometry_of;
         let same = *kinematics == self.kinematics_generation
@@ -909,14 +919,14 @@ impl World {
             && part_poses
                 .iter()
                 .zip(&self.parts)
-                .all(|(a, p)| *a == p.pose)
+                .all(|(a, p)| a.0 == p.pose && a.1 == p.prim)
             && *fingers == self.fingers;
         if same && self.memoize {
             return;
         }
         *kinematics = self.kinematics_generation;
         part_poses.clear();
-        part_poses.extend(self.parts.iter().map(|p| p.pose));
+        part_poses.extend(self.parts.iter().map(|p| (p.pose, p.prim)));
         fingers.clear();
         fingers.extend_from_slice(&self.fingers);
         self.geometry_generation = GEOMETRY_GENERATIONS.fetch_add(1, Ordering::Relaxed);
