@@ -204,12 +204,15 @@ pub struct World {
     geometry_generation: u64,
     /// The kinematics generation, body parts (pose and shape) and fingers `geometry_generation`
     /// is for.
-    geometry_of: (u64, Vec<(Isometry3<f64>, Primitive)>, Vec<Finger>),
+    geometry_of: (u64, Vec<PartState>, Vec<Finger>),
     /// Off: contacts and stimuli are recomputed every step (for checking the memories).
     memoize: bool,
     /// How many body contact updates were replayed from a memo.
     contacts_replayed: u64,
 }
+
+/// A body part as the world last saw it: its pose and its shape.
+type PartState = (Isometry3<f64>, Primitive);
 
 /// What one body's contacts contributed in one contact update, keyed by everything they depend
 /// on (the robot's kinematics generation, the body's parts in the world and its velocity), so an unchanged pair is
@@ -219,7 +222,7 @@ struct ContactMemo {
     kinematics_generation: u64,
     /// The body's parts in the world, pose and shape (a breathing torso changes its radius, not
     /// its pose).
-    body_parts: Vec<(Isometry3<f64>, Primitive)>,
+    body_parts: Vec<PartState>,
     body_velocity_mps: Vector3<f64>,
     /// (cell, sensor, normal force) in the order they were added.
     forces: Vec<(usize, usize, f64)>,
