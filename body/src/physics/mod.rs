@@ -215,8 +215,9 @@ pub struct World {
 type PartState = (Isometry3<f64>, Primitive);
 
 /// What one body's contacts contributed in one contact update, keyed by everything they depend
-/// on (the robot's kinematics generation, the body's parts in the world and its velocity), so an unchanged pair is
-/// replayed instead of recomputed — the same additions in the same order, so the same bits.
+/// on (the robot's kinematics generation, the body's parts in the world and its velocity), so an
+/// unchanged pair is replayed instead of recomputed — the same additions in the same order, so
+/// the same bits.
 #[derive(Debug, Clone)]
 struct ContactMemo {
     kinematics_generation: u64,
@@ -914,7 +915,8 @@ impl World {
     }
 
     /// A new geometry generation when the robot, a body part (pose or shape) or a finger moved
-    /// since the last contact update; the same one otherwise (what proximity and acceleration are cached on).
+    /// since the last contact update; the same one otherwise (what proximity and acceleration
+    /// are cached on).
     fn update_geometry_generation(&mut self) {
         let (kinematics, part_poses, fingers) = &mut self.geometry_of;
         let same = *kinematics == self.kinematics_generation
