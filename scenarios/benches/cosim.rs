@@ -1,7 +1,8 @@
 //! Speed of the whole co-simulation (world physics, cell stimuli, the emulated network, the host)
 //! on the shipped `hrp2_touch` scenario: hrp2-upper with its 74-cell skin at default rates. One
 //! iteration steps one simulated second (1,000 world steps, the first presses included) from a
-//! freshly built, organized co-simulation; building it is outside the measurement.
+//! freshly built co-simulation; building it is outside the measurement, the network's
+//! self-organization (the first ~7.5 ms of simulated time) inside it.
 //! Run: `cargo bench -p scenarios --bench cosim`. Real-time factor = 1 s / the time per iteration.
 
 use std::path::Path;
