@@ -427,4 +427,33 @@ mod tests {
         assert_eq!(c.accel[0], 511);
         assert_eq!(c.accel[1], -512);
     }
+
+    proptest! {
+        /// `Adc::noise` draws what `Normal::new(0, sd).sample` draws from the same generator, bit
+        /// for bit (recordings made before it changed stay reproducible), and 0 without a draw
+        /// for a standard deviation that is not positive and finite.
+        #[test]
+        fn noise_equals_a_normal_draw(seed in any::<u64>(), sd in prop_oneof![
+            Just(0.0), Just(-1.0), Just(f64::NAN), Just(f64::INFINITY), 1e-6f64..1e3,
+        ]) {
+            use rand::Rng;
+            use rand_distr::Normal;
+            let mut adc = Adc::new(NoiseConfig::none(), AccelRange::G2, seed);
+            let mut reference = adc.rng.clone();
+            for _ in 0..16 {
+                let got = adc.noise(sd);
+                // the function as it was
+                let want = if sd <= 0.0 {
+                    0.0
+                } else {
+                    Normal::new(0.0, sd)
+                        .map(|n| n.sample(&mut reference))
+                        .unwrap_or(0.0)
+                };
+                prop_assert_eq!(got.to_bits(), want.to_bits());
+            }
+            // both generators are at the same place afterwards
+            prop_assert_eq!(adc.rng.random::<u64>(), reference.random::<u64>());
+        }
+    }
 }

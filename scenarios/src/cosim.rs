@@ -519,3 +519,43 @@ fn empty_network() -> NetworkConfig {
 pub fn default_world() -> WorldConfig {
     WorldConfig::default()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The raw packets handed to the sink (one reused buffer) are each one whole 20-byte wire
+    /// packet that decodes, one per packet the host received — not a buffer that kept growing or
+    /// kept an older packet.
+    #[test]
+    fn raw_packets_reach_the_sink_whole_and_one_each() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/hrp2_touch.toml");
+        let loaded = crate::scenario::load(&path).unwrap();
+        let mut cosim = CoSim::from_scenario(&loaded, 1).unwrap();
+        let zero = vec![0.0; cosim.world.robot().dof()];
+        let mut obs: Vec<Observation> = Vec::new();
+        for _ in 0..100 {
+            cosim.step(&zero, &mut obs).unwrap();
+        }
+        let packets: Vec<&RawPacket> = obs
+            .iter()
+            .filter_map(|o| match o {
+                Observation::Packet(p) => Some(p),
+                _ => None,
+            })
+            .collect();
+        assert!(packets.len() > 100, "{} packets", packets.len());
+        assert_eq!(packets.len() as u64, cosim.received.packets);
+        let mut distinct = std::collections::HashSet::new();
+        for p in &packets {
+            let wire: [u8; 20] = p.bytes.as_slice().try_into().expect("20 bytes");
+            assert!(cells::Packet::decode(&wire).is_ok(), "{:02x?}", p.bytes);
+            distinct.insert(wire);
+        }
+        assert!(
+            distinct.len() > packets.len() / 2,
+            "{} distinct",
+            distinct.len()
+        );
+    }
+}
