@@ -6,8 +6,9 @@
 //! ([`crate::cmd::explore::key_poses`]) — it does not know the key poses yet. Then it runs
 //! proximity guidance only: every cell gets `[teach] proximity` (t_P, P_P; force inhibited; the
 //! cells of `quiet_areas` nothing), no trajectory, so ω = ω_tactile of 001 eq. 14 through the
-//! learnt map; a hand near a cell makes the arm evade it. The robot stores its joint positions (encoders) under the next
-//! pose name each time it is patted on its pat area (a force event rising to ≥ low, 001 Table 3).
+//! learnt map; a hand near a cell makes the arm evade it. The robot stores its joint positions
+//! (encoders) under the next pose name each time it is patted on its pat area (a force event
+//! rising to ≥ low, 001 Table 3).
 //!
 //! The teacher is a person in the world: it sees the arm (ground truth, never given to the robot)
 //! and knows where the arm should go (the key poses of a machine file, the teacher's intention).

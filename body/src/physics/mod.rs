@@ -218,7 +218,7 @@ type PartState = (Isometry3<f64>, Primitive);
 /// on (the robot's kinematics generation, the body's parts in the world and its velocity), so an
 /// unchanged pair is replayed instead of recomputed — the same additions in the same order, so
 /// the same bits.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 struct ContactMemo {
     kinematics_generation: u64,
     /// The body's parts in the world, pose and shape (a breathing torso changes its radius, not
@@ -795,16 +795,7 @@ impl World {
                 }
                 continue;
             }
-            let mut m = memo.take().unwrap_or_else(|| ContactMemo {
-                kinematics_generation: 0,
-                body_parts: Vec::new(),
-                body_velocity_mps,
-                forces: Vec::new(),
-                warmed: Vec::new(),
-                contacts: Vec::new(),
-                on_body: Vector3::zeros(),
-                k_sum: 0.0,
-            });
+            let mut m = memo.take().unwrap_or_default();
             m.kinematics_generation = self.kinematics_generation;
             m.body_parts.clear();
             m.body_parts
