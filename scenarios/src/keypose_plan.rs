@@ -33,6 +33,9 @@ pub(crate) struct PlanCell {
     pub index: usize,
     pub link: usize,
     pub pose_in_link: Isometry3<f64>,
+    /// The cell's proximity gain is negative (001 eq. 14: "negative inverts"): the arm moves
+    /// towards what the cell sees, against the evasion.
+    pub seeks: bool,
 }
 
 /// One move of the teacher: how fast it asks the arm to go, for how long, and what it checks.
@@ -144,7 +147,8 @@ impl ArmModel<'_> {
         let c = &self.cells[k];
         let pose = poses[c.link] * c.pose_in_link;
         let w = crate::keypose_teach::evasion_weights(self.robot, axes, c.link, &pose);
-        let mut g: Vec<f64> = self.dofs.iter().map(|&d| w[d]).collect();
+        let sign = if c.seeks { -1.0 } else { 1.0 };
+        let mut g: Vec<f64> = self.dofs.iter().map(|&d| sign * w[d]).collect();
         let n = g.iter().map(|x| x * x).sum::<f64>().sqrt();
         if n < 0.5 {
             return None;
@@ -438,6 +442,7 @@ mod tests {
                 index,
                 link: c.link,
                 pose_in_link: c.pose_in_link,
+                seeks: false,
             })
             .collect();
         let dofs = (0..robot.dof())
@@ -580,6 +585,40 @@ mod tests {
         }
         assert_eq!(reached[0], [true, false, true, false], "shipped skin");
         assert_eq!(reached[1], [true, true, false, true], "upper arm as a ring");
+    }
+
+    /// What-if behind the lead areas of the teaching file: the shipped skin with the upper arm's
+    /// cells seeking (a negative proximity gain, 001 eq. 14) while the forearm's evade, and the
+    /// other way round; the wrist as the goal, legs chained. Asserts what docs/GRASP.md states:
+    /// with the upper arm seeking every leg but `pulled` is reached (`closed` in 14 expansions,
+    /// where the evading skin misses it), with the forearm seeking all four.
+    #[test]
+    #[ignore = "analysis, ~6 s in release"]
+    fn teach_reachability_upper_arm_leads() {
+        let robot = body::builtin::builtin("hrp2-upper").expect("robot");
+        let prims = crate::keypose_teach::link_primitives(&robot);
+        let shipped = body::builtin::builtin_skin("hrp2-upper").expect("skin");
+        let mut reached = Vec::new();
+        for (label, lead) in [
+            ("upper arm seeks, wrist", "r_upper_arm"),
+            ("forearm seeks, wrist", "r_forearm"),
+        ] {
+            let lead = robot.link_index(lead).expect("link");
+            let mut m = right_arm_on(&robot, &prims, Some(0.0), &shipped);
+            m.goal_points.retain(|g| g.2 > 0.0);
+            for c in m.cells.iter_mut() {
+                c.seeks = c.link == lead;
+            }
+            reached.push(print_legs_from(
+                &robot,
+                &m,
+                &params(5.0, 30_000),
+                label,
+                true,
+            ));
+        }
+        assert_eq!(reached[0], [true, true, false, true], "upper arm seeks");
+        assert_eq!(reached[1], [true, true, true, true], "forearm seeks");
     }
 
     /// The figures of docs/GRASP.md ("a search in the teacher's model"):

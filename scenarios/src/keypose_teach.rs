@@ -6,7 +6,10 @@
 //! ([`crate::cmd::explore::key_poses`]) — it does not know the key poses yet. Then it runs
 //! proximity guidance only: every cell gets `[teach] proximity` (t_P, P_P; force inhibited; the
 //! cells of `quiet_areas` nothing), no trajectory, so ω = ω_tactile of 001 eq. 14 through the
-//! learnt map; a hand near a cell makes the arm evade it. The robot stores its joint positions
+//! learnt map; a hand near a cell makes the arm evade it — except the cells of `lead_areas` while
+//! a pose of `lead_poses` is taught: they get −P_P and seek (001 eq. 14, "negative inverts"), so
+//! a fingertip in front of them leads the arm (the shipped file: the upper arms' front columns
+//! for `closed`, whose evasion could only push the arm back). The robot stores its joint positions
 //! (encoders) under the next pose name each time it is patted on its pat area (a force event
 //! rising to ≥ low, 001 Table 3).
 //!
@@ -105,6 +108,16 @@ pub struct TeachSection {
     /// them back (001 eq. 14 reacts to whatever is near). The teacher does not guide on them.
     #[serde(default)]
     pub quiet_areas: Vec<AreaConfig>,
+    /// Areas (kind `contact`) whose cells seek what they see while teaching: proximity gain
+    /// −P_P (001 eq. 14, "negative inverts"). A fingertip in front of such a cell draws the arm
+    /// towards it and the teacher leads it on, where the cell's evasion could only push the arm
+    /// the other way (skin on one side of a link only).
+    #[serde(default)]
+    pub lead_areas: Vec<AreaConfig>,
+    /// The poses whose teaching the lead areas seek in (the robot knows which pose it will store
+    /// next); the other poses are taught with every cell evading. Empty: all poses.
+    #[serde(default)]
+    pub lead_poses: Vec<String>,
     /// The person.
     pub teacher: TeacherConfig,
 }
@@ -478,6 +491,11 @@ enum HandState {
 struct Hand {
     name: String,
     cells: Vec<usize>,
+    /// Per entry of `cells`: the cell is in a lead area.
+    lead: Vec<bool>,
+    /// Per entry of `cells`: the cell seeks now (a lead area, teaching a lead pose), else it
+    /// evades.
+    seeks: Vec<bool>,
     dofs: Vec<usize>,
     park: Point3<f64>,
     state: HandState,
@@ -491,6 +509,14 @@ struct Hand {
 }
 
 impl Hand {
+    /// Does cell `c` (global index) seek rather than evade?
+    fn seeks(&self, c: usize) -> bool {
+        self.cells
+            .iter()
+            .position(|&x| x == c)
+            .is_some_and(|k| self.seeks[k])
+    }
+
     /// The goal point's offset from where it should be, target minus now (world, m).
     fn goal_offset(
         &self,
@@ -578,6 +604,8 @@ pub struct TeachReport {
     pub explore_poses: Vec<String>,
     pub cells: usize,
     pub pat_cells: usize,
+    /// Cells in the lead areas (they seek while a lead pose is taught).
+    pub lead_cells: usize,
 }
 
 /// The world body of a fingertip.
@@ -660,6 +688,14 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
     let mut cosim = CoSim::from_scenario(&lc.scenario(false), seed)?;
     let dof = cosim.world.robot().dof();
     let targets = l.targets(dof)?;
+    for (k, p) in t.lead_poses.iter().enumerate() {
+        if !t.poses.contains(p) {
+            return Err(l.field_error(
+                &format!("teach.lead_poses[{k}]"),
+                &format!("\"{p}\" is not one of teach.poses"),
+            ));
+        }
+    }
     let robot = cosim.world.robot().clone();
     // the robot's own exploration postures (not the key poses: it does not know them yet)
     let explore = KeyPoses::new(
@@ -677,13 +713,17 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
     let ids = cell_ids(&cosim);
     let mut area_configs = vec![t.pat_area.clone()];
     area_configs.extend(t.quiet_areas.iter().cloned());
+    area_configs.extend(t.lead_areas.iter().cloned());
     let areas = resolve_areas(lc, "teach", &area_configs, &cosim, &explore, &ids).map_err(|e| {
         let mut msg = e.msg.replace("teach[0]", "teach.pat_area");
-        for k in 1..area_configs.len() {
-            msg = msg.replace(
-                &format!("teach[{k}]"),
-                &format!("teach.quiet_areas[{}]", k - 1),
-            );
+        // the highest index first: "teach[1]" must not match inside "teach[12]"
+        for k in (1..area_configs.len()).rev() {
+            let field = if k <= t.quiet_areas.len() {
+                format!("teach.quiet_areas[{}]", k - 1)
+            } else {
+                format!("teach.lead_areas[{}]", k - 1 - t.quiet_areas.len())
+            };
+            msg = msg.replace(&format!("teach[{k}]"), &field);
         }
         CliError::input(msg)
     })?;
@@ -695,12 +735,24 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
             ));
         }
     }
-    let quiet_cells: Vec<u16> = areas
-        .areas()
-        .iter()
-        .filter(|a| t.quiet_areas.iter().any(|q| q.name == a.name))
-        .flat_map(|a| a.cells.iter().copied())
-        .collect();
+    for (k, a) in t.lead_areas.iter().enumerate() {
+        if a.kind != AreaKind::Contact {
+            return Err(l.field_error(
+                &format!("teach.lead_areas[{k}].kind"),
+                "a lead area must be of kind \"contact\"",
+            ));
+        }
+    }
+    let cells_of = |names: &[AreaConfig]| -> Vec<u16> {
+        areas
+            .areas()
+            .iter()
+            .filter(|a| names.iter().any(|q| q.name == a.name))
+            .flat_map(|a| a.cells.iter().copied())
+            .collect()
+    };
+    let quiet_cells = cells_of(&t.quiet_areas);
+    let lead_cells = cells_of(&t.lead_areas);
     let pat_cells: Vec<u16> = areas
         .areas()
         .iter()
@@ -767,9 +819,15 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
                 Some((li, Point3::from(g.point_m), g.tolerance_m))
             }
         };
+        let lead: Vec<bool> = cells
+            .iter()
+            .map(|&c| lead_cells.contains(&ids[c]))
+            .collect();
         hands.push(Hand {
             name: h.name.clone(),
             cells,
+            seeks: vec![false; lead.len()],
+            lead,
             dofs,
             park,
             state: HandState::Parked,
@@ -780,6 +838,16 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
             goal,
         });
     }
+    // every cell that seeks (global indices): no fingertip may come within their reach
+    let lead_all: Vec<usize> = (0..ids.len())
+        .filter(|&c| lead_cells.contains(&ids[c]))
+        .collect();
+    let leads_in = |pose: usize| {
+        t.poses
+            .get(pose)
+            .is_some_and(|p| t.lead_poses.is_empty() || t.lead_poses.contains(p))
+    };
+    let mut seekers: Vec<usize>;
     let pat_link = robot.link_index(&tc.pat.link).ok_or_else(|| {
         l.field_error(
             "teach.teacher.pat.link",
@@ -809,6 +877,13 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
     // the pat area only signals
     reaction.set_cells(pat_cells.iter().copied(), CellGains::INHIBITED);
     reaction.set_cells(quiet_cells.iter().copied(), CellGains::INHIBITED);
+    let lead_gains = CellGains::new(
+        ModalityGain::INHIBITED,
+        ModalityGain::new(t.proximity.threshold, -t.proximity.gain),
+    );
+    let evade_gains = CellGains::new(ModalityGain::INHIBITED, t.proximity);
+    // the robot: which pose it stores next, and whether its lead areas seek for it
+    let mut leading = None;
     let base_world = l.file.world.clone().unwrap_or_default();
     let step_s = cosim.world.config().step_s;
     let every = ((1.0 / t.control_rate_hz) / step_s).round().max(1.0) as u64;
@@ -829,6 +904,7 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
         explore_poses: explore.poses.keys().cloned().collect(),
         cells: ids.len(),
         pat_cells: pat_cells.len(),
+        lead_cells: lead_cells.len(),
     };
     // teacher state
     let mut pose_index = 0usize; // the pose the teacher works on
@@ -869,6 +945,12 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
             }
             if pose_index < t.poses.len() {
                 let target = targets.get(&t.poses[pose_index]).expect("checked");
+                // the teacher knows which pose it teaches, and so whether the lead areas seek
+                let on = leads_in(pose_index);
+                for h in hands.iter_mut() {
+                    h.seeks = h.lead.iter().map(|&l| l && on).collect();
+                }
+                seekers = if on { lead_all.clone() } else { Vec::new() };
                 let q = cosim.world.q().to_vec();
                 let poses = cosim.world.link_poses().to_vec();
                 // progress: the joint-space distance to the target, or with goal points their
@@ -910,6 +992,7 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
                         t,
                         now,
                         gave_up,
+                        &seekers,
                     );
                 }
                 let all_away = hands.iter().all(|h| h.done && h.state == HandState::Parked);
@@ -979,6 +1062,12 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
         // --- the robot (what its host decodes, its encoders, its map) ---
         if k % every == 0 {
             let q = cosim.world.q().to_vec();
+            let lead_now = leads_in(stored.len());
+            if leading != Some(lead_now) {
+                let g = if lead_now { lead_gains } else { evade_gains };
+                reaction.set_cells(lead_cells.iter().copied(), g);
+                leading = Some(lead_now);
+            }
             for ev in view.events.drain(..) {
                 if ev.modality == Modality::Force
                     && pat_cells.contains(&ev.cell_id)
@@ -1109,6 +1198,9 @@ const GOAL_LEVER_M: f64 = 0.5;
 /// How far from its last cell a fingertip waits when no cell helps (m): beyond the reach of
 /// the proximity reaction (ρ_P(0.12 m) = 0.02 < t_P).
 const WAIT_OUT_M: f64 = 0.12;
+/// How far a fingertip keeps from the cells that seek but are not the one it guides (m): beyond
+/// their reaction (ρ_P(0.03 m) = 0.16 < t_P 0.25 of the shipped teaching file).
+const SEEK_CLEAR_M: f64 = 0.03;
 /// How far the teacher looks ahead with a goal point: one hover over one cell this long (s).
 const LOOKAHEAD_S: f64 = 0.5;
 
@@ -1125,6 +1217,7 @@ fn plan_hand(
     t: &TeachSection,
     now: f64,
     gave_up: bool,
+    seekers: &[usize],
 ) {
     h.pos = h.at(now);
     let r = tc.fingertip_radius_m;
@@ -1236,9 +1329,16 @@ fn plan_hand(
             .cells()
             .nth(cell)
             .map_or(usize::MAX, |m| m.link);
-        if clearance_but(prims, poses, &h.pos, link) < r + 0.005 {
+        // a cell that seeks comes towards the fingertip by design: too near only when it is
+        // within 6 mm of the fingertip (the hover distances are 15–19 mm)
+        let near = if h.seeks(cell) {
+            clearance(prims, poses, &h.pos) < r + 0.006
+        } else {
+            clearance_but(prims, poses, &h.pos, link) < r + 0.005
+        };
+        if near {
             let n = cp[cell].rotation * Vector3::z();
-            let away = h.pos + n * 0.05;
+            let away = h.pos + n * if h.seeks(cell) { 0.03 } else { 0.05 };
             if segment_clear(prims, poses, &h.pos, &away, r + 0.002) {
                 h.plan(now, vec![(now + tc.period_s, away)]);
                 return;
@@ -1249,6 +1349,20 @@ fn plan_hand(
         HandState::Guiding { cell } => Some(cell),
         _ => None,
     };
+    // the arm brought another cell that seeks near the fingertip: away from it at once
+    if h.state != HandState::Parked {
+        let seen = seekers.iter().find(|&&o| {
+            Some(o) != current
+                && (h.pos - Point3::from(cp[o].translation.vector)).norm() < r + SEEK_CLEAR_M
+        });
+        if let Some(&o) = seen {
+            let away = h.pos + cp[o].rotation * Vector3::z() * 0.05;
+            if segment_clear(prims, poses, &h.pos, &away, r + 0.002) {
+                h.plan(now, vec![(now + tc.period_s, away)]);
+                return;
+            }
+        }
+    }
     let e_norm = e.norm();
     // With a goal point the teacher looks one move ahead in its model of the arm (ground-truth
     // geometry, `keypose_plan`): where would the point be after hovering over this cell for
@@ -1263,6 +1377,7 @@ fn plan_hand(
                     index: c,
                     link: m.link,
                     pose_in_link: m.pose_in_link,
+                    seeks: h.seeks(c),
                 })
             })
             .collect(),
@@ -1286,14 +1401,25 @@ fn plan_hand(
     // moves the joints towards the target, at a hover point clear of the rest of the robot and
     // with a way there; the best by the cosine with the remaining error.
     let mut rejected = [0usize; 3];
+    // A cell that seeks comes towards the fingertip: the teacher leads it, hovering in front of
+    // where the cell will be one period on at the arm's present speed (ground truth).
+    let ahead = h.seeks.iter().any(|&s| s).then(|| {
+        let qa: Vec<f64> = q
+            .iter()
+            .zip(world.qd())
+            .map(|(q, v)| q + v * tc.period_s)
+            .collect();
+        robot.link_poses(&qa)
+    });
     type Cand = (f64, usize, Point3<f64>, Vec<Point3<f64>>);
     let mut best: Option<Cand> = None;
     let mut cur: Option<Cand> = None;
     for &c in &h.cells {
         let g = evasion_direction(world, c, q);
+        let sign = if h.seeks(c) { -1.0 } else { 1.0 };
         let mut gd = DVector::zeros(q.len());
         for &d in &h.dofs {
-            gd[d] = g[d];
+            gd[d] = sign * g[d];
         }
         if gd.norm() < 0.5 {
             rejected[0] += 1;
@@ -1330,9 +1456,27 @@ fn plan_hand(
         let d = distance_for_speed(speed, &t.proximity).clamp(0.004, 0.17);
         let n = cp[c].rotation * Vector3::z();
         let centre = Point3::from(cp[c].translation.vector);
-        let p = centre + n * (d + r);
         let link = world.skin().cells().nth(c).map_or(usize::MAX, |m| m.link);
+        let p = match (&ahead, h.seeks(c)) {
+            (Some(la), true) => {
+                let pose = world
+                    .skin()
+                    .cells()
+                    .nth(c)
+                    .map_or(cp[c], |m| la[m.link] * m.pose_in_link);
+                Point3::from(pose.translation.vector) + pose.rotation * Vector3::z() * (d + r)
+            }
+            _ => centre + n * (d + r),
+        };
         if clearance_but(prims, poses, &p, link) < r + 0.01 {
+            rejected[1] += 1;
+            continue;
+        }
+        // no other cell that seeks may see the fingertip there: it would run towards it
+        let seen_by_other = seekers.iter().any(|&o| {
+            o != c && (p - Point3::from(cp[o].translation.vector)).norm() < r + SEEK_CLEAR_M
+        });
+        if seen_by_other {
             rejected[1] += 1;
             continue;
         }
@@ -1408,7 +1552,7 @@ fn plan_hand(
     h.state = HandState::Guiding { cell };
     if std::env::var_os("HEXSKIN_TEACH_TRACE").is_some() {
         let qd = DVector::from_iterator(h.dofs.len(), h.dofs.iter().map(|&d| world.qd()[d]));
-        let g = evasion_direction(world, cell, q);
+        let g = evasion_direction(world, cell, q) * if h.seeks(cell) { -1.0 } else { 1.0 };
         let gd = DVector::from_iterator(h.dofs.len(), h.dofs.iter().map(|&d| g[d]));
         let cos = if qd.norm() > 1e-6 {
             qd.dot(&gd) / qd.norm()

@@ -39,16 +39,7 @@ fn variant(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
 }
 
 fn teach(out: &Path) -> serde_json::Value {
-    let o = hexskin()
-        .arg("teach-poses")
-        .arg(shipped())
-        .arg("--out")
-        .arg(out)
-        .args(["--json", "--seed", "1"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    serde_json::from_slice(&o.stdout).unwrap()
+    teach_file(&shipped(), out)
 }
 
 fn rms(a: &[f64], b: &[f64]) -> f64 {
@@ -88,6 +79,9 @@ fn teach_poses_by_proximity_without_touching_and_byte_stable() {
     let arm = r["max_arm_force_n"].as_f64().unwrap();
     assert!(arm < 0.05, "the teacher pushed the arm with {arm} N");
     assert!(r["max_pat_force_n"].as_f64().unwrap() > 1.0, "{r}");
+    // the lead areas: the front column of each upper arm (of 10 cells each)
+    let lead = r["lead_cells"].as_u64().unwrap();
+    assert!((2..=10).contains(&lead), "{r}");
     assert!(
         r["min_fingertip_clearance_m"].as_f64().unwrap() > 0.0,
         "{r}"
@@ -237,5 +231,101 @@ fn teach_poses_rejects_a_bad_goal_or_quiet_area() {
         )
     });
     assert!(err.contains("teach.quiet_areas[0].kind"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The shipped file without its lead areas (every cell evades for every pose).
+fn without_lead_areas(t: String) -> String {
+    let start = t
+        .find("[[teach.lead_areas]]")
+        .expect("the shipped file has lead areas");
+    let end = t.find("[teach.teacher]").unwrap();
+    format!("{}{}", &t[..start], &t[end..])
+}
+
+fn teach_file(file: &Path, out: &Path) -> serde_json::Value {
+    let o = hexskin()
+        .arg("teach-poses")
+        .arg(file)
+        .arg("--out")
+        .arg(out)
+        .args(["--json", "--seed", "1"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+/// The upper arms' front columns seek while `closed` is taught (`lead_poses`): `closed` ends
+/// with both wrists at least 1 cm nearer their places than when every cell evades, and the
+/// poses before it (home, open) are taught exactly as without lead areas: the cells seek for
+/// the lead poses only.
+#[test]
+fn leading_the_upper_arms_brings_closed_nearer_and_leaves_the_other_poses_alone() {
+    let dir = tmp_dir("lead");
+    let with = teach_file(&variant(&dir, |t| t), &dir.join("with.toml"));
+    let plain = dir.join("plain");
+    std::fs::create_dir_all(&plain).unwrap();
+    let without = teach_file(
+        &variant(&plain, without_lead_areas),
+        &dir.join("without.toml"),
+    );
+    assert_eq!(without["lead_cells"], 0, "{without}");
+    let pose = |r: &serde_json::Value, name: &str| -> serde_json::Value {
+        r["poses"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["name"] == name)
+            .unwrap()
+            .clone()
+    };
+    for name in ["home", "open"] {
+        assert_eq!(
+            pose(&with, name)["taught_rad"],
+            pose(&without, name)["taught_rad"],
+            "{name}"
+        );
+    }
+    let (w, wo) = (
+        vec_of(&pose(&with, "closed")["goal_error_m"]),
+        vec_of(&pose(&without, "closed")["goal_error_m"]),
+    );
+    for (a, b) in w.iter().zip(&wo) {
+        assert!(
+            a + 0.01 < *b,
+            "closed: wrists {w:?} m with lead areas, {wo:?} m without"
+        );
+    }
+    assert!(with["max_arm_force_n"].as_f64().unwrap() < 0.05, "{with}");
+    assert!(
+        with["min_fingertip_clearance_m"].as_f64().unwrap() > 0.0,
+        "{with}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn teach_poses_rejects_a_bad_lead_area_or_lead_pose() {
+    let dir = tmp_dir("leadbad");
+    let err = bad(&dir, |t| {
+        t.replace(
+            "name = \"r_upper_arm_front\"\nkind = \"contact\"",
+            "name = \"r_upper_arm_front\"\nkind = \"pat\"",
+        )
+    });
+    assert!(err.contains("teach.toml:"), "{err}");
+    assert!(err.contains("teach.lead_areas[0].kind"), "{err}");
+    let err = bad(&dir, |t| {
+        t.replace("lead_poses = [\"closed\"]", "lead_poses = [\"grab\"]")
+    });
+    assert!(err.contains("teach.lead_poses[0]"), "{err}");
+    assert!(err.contains("\"grab\""), "{err}");
+    // a lead area naming a link that does not exist
+    let err = bad(&dir, |t| {
+        t.replace("links = [\"l_upper_arm\"]", "links = [\"l_wing\"]")
+    });
+    assert!(err.contains("teach.lead_areas[1]"), "{err}");
+    assert!(err.contains("\"l_wing\""), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

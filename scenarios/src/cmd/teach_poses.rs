@@ -61,6 +61,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         "teach_time_s": r.teach_time_s,
         "cells": r.cells,
         "pat_cells": r.pat_cells,
+        "lead_cells": r.lead_cells,
         "out": args.out.as_ref().map(|p| p.display().to_string()),
         "wall_time_s": wall.elapsed().as_secs_f64(),
         "seed": common.seed,
