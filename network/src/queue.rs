@@ -6,9 +6,9 @@
 //! 65.536 µs and covers the 4.19 ms from `last`'s slot on — a skin's traffic (hops of 25–75 µs, the
 //! next sampling instant at most one 4 ms period ahead) lands there; later events (faults, slow
 //! timers) wait in a binary heap and move into the wheel when it reaches them. A slot holds its
-//! events in key order (a push goes to the back, or by binary search when it is earlier than the
-//! last one there), so its front is its earliest; an occupancy bitmap finds the next non-empty
-//! slot with a bit scan. Keys are `(time, sequence)`, so equal times pop first in, first out.
+//! events in (time, push order) order (a push goes to the back, or by binary search when it is
+//! earlier than the last one there), so its front is its earliest; an occupancy bitmap finds the
+//! next non-empty slot with a bit scan. Equal times pop first in, first out.
 //!
 //! History, measured on `torso_1355_events` (1,355 cells): slots scanned for their minimum at
 //! every pop cost O(n²) when many cells act at one instant (booting at t = 0): 1.0 G of the 2.29 G
@@ -17,12 +17,19 @@
 //! median 4.3 → 4.9–5.1× real time per CPU second; 64 of 66 µs: 4.9–5.5× (hrp2_touch 45 → 47×)
 //! — the same order of events, so the same bytes.
 //!
-//! Payloads (packets with their traces, tens of bytes) stay in a slab whose slots are reused; the
-//! wheel and the heap move 24-byte keys. (It replaced a radix heap, which redistributed a bucket
-//! on almost every pop once a hop was one event: hrp2_touch 260 instructions per pop.)
+//! Payloads (packets with their traces, tens of bytes) travel inside the entries: a slot is a
+//! `Vec` read from a head cursor (popping the front is one increment; the vector is cleared when
+//! the cursor reaches its end), so an event is written once when pushed and read once when served
+//! — no payload slab, free list or ring-buffer index arithmetic. Wheel entries need no sequence
+//! number: a push is placed after every entry of its slot at the same or an earlier time, which is
+//! push order for equal times, and events come over from the far heap (which does order by
+//! sequence) in key order into slots that nothing was pushed to directly yet. (The slab with
+//! 24-byte keys in `VecDeque` slots it replaced cost 113 instructions per pop and 130 per push on
+//! hrp2_touch; it had replaced a radix heap, which redistributed a bucket on almost every pop once
+//! a hop was one event: 260 instructions per pop.)
 
-use std::cmp::Reverse;
-use std::collections::{BinaryHeap, VecDeque};
+use std::cmp::{Ordering, Reverse};
+use std::collections::BinaryHeap;
 
 /// 2^16 ns = 65.536 µs per slot (about one hop).
 const SLOT_BITS: u32 = 16;
@@ -30,9 +37,46 @@ const WHEEL: usize = 64;
 // one occupancy word: bit k is slot k
 const _: () = assert!(WHEEL == 64);
 
-type Key = (u64, u64, u32);
+/// An event in a wheel slot.
+#[derive(Debug, Clone, Copy)]
+struct Entry<E> {
+    t: u64,
+    ev: E,
+}
 
-/// A time-ordered event queue with FIFO ties, for monotone time.
+/// One wheel slot: its entries in key order from `head` on (those before it were served).
+#[derive(Debug, Clone)]
+struct Slot<E> {
+    entries: Vec<Entry<E>>,
+    head: usize,
+}
+
+/// An event beyond the wheel, ordered by `(t, seq)` in the far heap.
+#[derive(Debug, Clone, Copy)]
+struct Far<E> {
+    t: u64,
+    seq: u64,
+    ev: E,
+}
+
+impl<E> PartialEq for Far<E> {
+    fn eq(&self, other: &Self) -> bool {
+        (self.t, self.seq) == (other.t, other.seq)
+    }
+}
+impl<E> Eq for Far<E> {}
+impl<E> PartialOrd for Far<E> {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl<E> Ord for Far<E> {
+    fn cmp(&self, other: &Self) -> Ordering {
+        (self.t, self.seq).cmp(&(other.t, other.seq))
+    }
+}
+
+/// A time-ordered event queue with FIFO ties, for monotone time. Events are small `Copy` values.
 #[derive(Debug, Clone)]
 pub struct EventQueue<E> {
     /// Time of the last event served: nothing may be scheduled before it.
@@ -40,59 +84,59 @@ pub struct EventQueue<E> {
     /// Slot number (`t >> SLOT_BITS`) of `last`: the wheel holds slots `base .. base + WHEEL`.
     base: u64,
     /// Each slot in key order.
-    wheel: Vec<VecDeque<Key>>,
+    wheel: Vec<Slot<E>>,
     /// Bit `k`: `wheel[k]` is not empty.
     occupied: u64,
     in_wheel: usize,
-    far: BinaryHeap<Reverse<Key>>,
+    far: BinaryHeap<Reverse<Far<E>>>,
+    /// Pushes so far: the tie-break among equal times in the far heap.
     seq: u64,
-    slots: Vec<Option<E>>,
-    free: Vec<u32>,
 }
 
-impl<E> Default for EventQueue<E> {
+impl<E: Copy> Default for EventQueue<E> {
     fn default() -> Self {
         Self::new()
     }
 }
 
-impl<E> EventQueue<E> {
+impl<E: Copy> EventQueue<E> {
     pub fn new() -> Self {
         Self {
             last: 0,
             base: 0,
-            wheel: (0..WHEEL).map(|_| VecDeque::new()).collect(),
+            wheel: (0..WHEEL)
+                .map(|_| Slot {
+                    entries: Vec::new(),
+                    head: 0,
+                })
+                .collect(),
             occupied: 0,
             in_wheel: 0,
             far: BinaryHeap::new(),
             seq: 0,
-            slots: Vec::new(),
-            free: Vec::new(),
         }
     }
 
-    fn place(&mut self, key: Key) {
-        let s = key.0 >> SLOT_BITS;
-        if s < self.base + WHEEL as u64 {
-            let k = (s % WHEEL as u64) as usize;
-            let slot = &mut self.wheel[k];
-            let order = |k: &Key| (k.0, k.1);
-            if slot.back().is_none_or(|b| order(b) < order(&key)) {
-                slot.push_back(key);
-            } else {
-                let at = slot.partition_point(|k| order(k) < order(&key));
-                slot.insert(at, key);
-            }
-            self.occupied |= 1 << k;
-            self.in_wheel += 1;
+    /// Put an event whose slot is within the wheel after every entry of the slot at the same or an
+    /// earlier time.
+    #[inline]
+    fn place_in_wheel(&mut self, e: Entry<E>) {
+        let k = ((e.t >> SLOT_BITS) % WHEEL as u64) as usize;
+        let slot = &mut self.wheel[k];
+        if slot.entries.last().is_none_or(|b| b.t <= e.t) {
+            slot.entries.push(e);
         } else {
-            self.far.push(Reverse(key));
+            let at = slot.head + slot.entries[slot.head..].partition_point(|x| x.t <= e.t);
+            slot.entries.insert(at, e);
         }
+        self.occupied |= 1 << k;
+        self.in_wheel += 1;
     }
 
     /// Schedule `ev` at `t_ns`; among events at the same time, earlier pushes pop first. Time
     /// never goes back: an event before the last one served is served at that time (debug builds
     /// assert that this does not happen).
+    #[inline]
     pub fn push(&mut self, t_ns: u64, ev: E) {
         debug_assert!(
             t_ns >= self.last,
@@ -100,22 +144,20 @@ impl<E> EventQueue<E> {
             self.last
         );
         let t = t_ns.max(self.last);
-        let slot = match self.free.pop() {
-            Some(s) => {
-                self.slots[s as usize] = Some(ev);
-                s
-            }
-            None => {
-                let s = u32::try_from(self.slots.len()).expect("fewer than 2^32 pending events");
-                self.slots.push(Some(ev));
-                s
-            }
-        };
-        self.place((t, self.seq, slot));
+        if (t >> SLOT_BITS) < self.base + WHEEL as u64 {
+            self.place_in_wheel(Entry { t, ev });
+        } else {
+            self.far.push(Reverse(Far {
+                t,
+                seq: self.seq,
+                ev,
+            }));
+        }
         self.seq += 1;
     }
 
     /// The first non-empty wheel slot from `base` on (wheel order is time order).
+    #[inline]
     fn first_slot(&self) -> Option<usize> {
         if self.in_wheel == 0 {
             return None;
@@ -126,18 +168,16 @@ impl<E> EventQueue<E> {
         (bits != 0).then(|| ((bits.trailing_zeros() + start) % 64) as usize)
     }
 
-    /// Where the earliest event is: the front of a wheel slot, or the far heap.
-    fn earliest(&self) -> Option<(Key, Option<usize>)> {
-        if let Some(k) = self.first_slot() {
-            return self.wheel[k].front().map(|key| (*key, Some(k)));
-        }
-        self.far.peek().map(|Reverse(key)| (*key, None))
-    }
-
     /// Time of the earliest event. Does not commit anything: a driver may peek past its horizon
     /// and still schedule events before the peeked one.
     pub fn peek_t(&self) -> Option<u64> {
-        self.earliest().map(|(key, _)| key.0)
+        match self.first_slot() {
+            Some(k) => {
+                let slot = &self.wheel[k];
+                slot.entries.get(slot.head).map(|e| e.t)
+            }
+            None => self.far.peek().map(|Reverse(f)| f.t),
+        }
     }
 
     /// Take the earliest event.
@@ -146,41 +186,53 @@ impl<E> EventQueue<E> {
     }
 
     /// Take the earliest event if it is at or before `limit_ns`.
+    #[inline]
     pub fn pop_at_most(&mut self, limit_ns: u64) -> Option<(u64, E)> {
-        let (key, at) = self.earliest()?;
-        if key.0 > limit_ns {
-            return None;
-        }
-        match at {
+        let (t, ev) = match self.first_slot() {
             Some(k) => {
-                self.wheel[k].pop_front();
-                if self.wheel[k].is_empty() {
+                let slot = &mut self.wheel[k];
+                let e = *slot.entries.get(slot.head)?;
+                if e.t > limit_ns {
+                    return None;
+                }
+                slot.head += 1;
+                if slot.head == slot.entries.len() {
+                    slot.entries.clear();
+                    slot.head = 0;
                     self.occupied &= !(1 << k);
                 }
                 self.in_wheel -= 1;
+                (e.t, e.ev)
             }
             None => {
-                self.far.pop();
-            }
-        }
-        self.last = key.0;
-        let base = key.0 >> SLOT_BITS;
-        if base != self.base {
-            self.base = base;
-            // the wheel now reaches further: bring in what it covers
-            while let Some(Reverse(next)) = self.far.peek().copied() {
-                if next.0 >> SLOT_BITS >= self.base + WHEEL as u64 {
-                    break;
+                if self.far.peek()?.0.t > limit_ns {
+                    return None;
                 }
-                self.far.pop();
-                self.place(next);
+                let Reverse(f) = self.far.pop()?;
+                (f.t, f.ev)
             }
+        };
+        self.last = t;
+        let base = t >> SLOT_BITS;
+        if base != self.base {
+            self.advance(base);
         }
-        let ev = self.slots[key.2 as usize]
-            .take()
-            .expect("a queued slot holds its event");
-        self.free.push(key.2);
-        Some((key.0, ev))
+        Some((t, ev))
+    }
+
+    /// The wheel now starts at slot `base` and reaches further: bring in what it covers (in key
+    /// order, into slots that nothing was pushed to yet).
+    fn advance(&mut self, base: u64) {
+        self.base = base;
+        while let Some(Reverse(next)) = self.far.peek() {
+            if next.t >> SLOT_BITS >= self.base + WHEEL as u64 {
+                break;
+            }
+            let Some(Reverse(f)) = self.far.pop() else {
+                break;
+            };
+            self.place_in_wheel(Entry { t: f.t, ev: f.ev });
+        }
     }
 
     pub fn len(&self) -> usize {
