@@ -45,6 +45,9 @@ pub struct RoundRobin {
     queues: [VecDeque<Queued>; SOURCES],
     /// Bit `s` set: `queues[s]` is not empty (the engine looks only at those).
     nonempty: u8,
+    /// The earliest `eligible_ns` of the queues' fronts (`u64::MAX` when all are empty): the
+    /// driver asks for it after every packet, and a pop before it finds nothing.
+    earliest_ns: u64,
     capacity: usize,
     next: usize,
     dropped: [u64; SOURCES],
@@ -55,6 +58,7 @@ impl RoundRobin {
         Self {
             queues: Default::default(),
             nonempty: 0,
+            earliest_ns: u64::MAX,
             capacity: capacity.max(1),
             next: 0,
             dropped: [0; SOURCES],
@@ -62,19 +66,39 @@ impl RoundRobin {
     }
 
     /// Queue a packet from `source`; a full queue drops it (counted) and returns false.
+    #[inline]
     pub fn push(&mut self, source: usize, q: Queued) -> bool {
-        if self.queues[source].len() >= self.capacity {
+        let queue = &mut self.queues[source];
+        if queue.len() >= self.capacity {
             self.dropped[source] += 1;
             return false;
         }
-        self.queues[source].push_back(q);
+        if queue.is_empty() {
+            // a new front
+            self.earliest_ns = self.earliest_ns.min(q.eligible_ns);
+        }
+        queue.push_back(q);
         self.nonempty |= 1 << source;
         true
     }
 
+    /// The earliest `eligible_ns` of the queues' fronts, recomputed (after the fronts changed).
+    fn front_minimum(&self) -> u64 {
+        let mut mask = self.nonempty;
+        let mut best = u64::MAX;
+        while mask != 0 {
+            let s = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            if let Some(h) = self.queues[s].front() {
+                best = best.min(h.eligible_ns);
+            }
+        }
+        best
+    }
+
     /// The next packet in round-robin order whose processing is done by `now_ns`.
     pub fn pop_eligible(&mut self, now_ns: u64) -> Option<(usize, Queued)> {
-        if self.nonempty == 0 {
+        if self.nonempty == 0 || self.earliest_ns > now_ns {
             return None;
         }
         // the non-empty sources in round-robin order from `next`: the mask turned by `next`
@@ -94,6 +118,7 @@ impl RoundRobin {
                 if self.queues[s].is_empty() {
                     self.nonempty &= !(1 << s);
                 }
+                self.earliest_ns = self.front_minimum();
                 return q.map(|q| (s, q));
             }
         }
@@ -101,17 +126,9 @@ impl RoundRobin {
     }
 
     /// Earliest time a queued packet becomes eligible.
+    #[inline]
     pub fn next_eligible_ns(&self) -> Option<u64> {
-        let mut mask = self.nonempty;
-        let mut best: Option<u64> = None;
-        while mask != 0 {
-            let s = mask.trailing_zeros() as usize;
-            mask &= mask - 1;
-            if let Some(h) = self.queues[s].front() {
-                best = Some(best.map_or(h.eligible_ns, |b| b.min(h.eligible_ns)));
-            }
-        }
-        best
+        (self.nonempty != 0).then_some(self.earliest_ns)
     }
 
     pub fn is_empty(&self) -> bool {
@@ -134,6 +151,7 @@ impl RoundRobin {
             q.clear();
         }
         self.nonempty = 0;
+        self.earliest_ns = u64::MAX;
         n
     }
 
@@ -154,6 +172,7 @@ impl RoundRobin {
                 self.nonempty |= 1 << s;
             }
         }
+        self.earliest_ns = self.front_minimum();
         n
     }
 }

@@ -357,12 +357,16 @@ impl Sim {
             self.m.cell_busy_ns[ci] += self.airtime_ns;
         }
         let t = start_ns + self.airtime_ns;
-        for p in 0..4u8 {
-            if tx.ports & (1 << p) == 0 || !self.link_up[ci][p as usize] {
+        // the ports of the mask in ascending order
+        let mut ports = tx.ports & 0x0F;
+        while ports != 0 {
+            let p = ports.trailing_zeros() as usize;
+            ports &= ports - 1;
+            if !self.link_up[ci][p] {
                 continue;
             }
-            let link_gen = self.link_gen[ci][p as usize];
-            match self.topo.peers[ci][p as usize] {
+            let link_gen = self.link_gen[ci][p];
+            match self.topo.peers[ci][p] {
                 Peer::Cell { cell, port } => self.push(
                     t,
                     Ev::ArriveCell {
