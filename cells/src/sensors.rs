@@ -237,33 +237,53 @@ impl Adc {
     /// A Gaussian draw with standard deviation `sd` (0 when `sd` is not positive and finite):
     /// `0 + sd·z` with z from `StandardNormal`, which is what `Normal::new(0, sd).sample` computes,
     /// without building and checking a `Normal` per draw.
+    #[inline]
     fn noise(&mut self, sd: f64) -> f64 {
-        if !(sd > 0.0 && sd.is_finite()) {
+        // positive and finite (NaN fails both comparisons); two compares where `is_finite`
+        // compiled to a classification of the float
+        if !(sd > 0.0 && sd < f64::INFINITY) {
             return 0.0;
         }
         let z: f64 = StandardNormal.sample(&mut self.rng);
         0.0 + sd * z
     }
 
+    /// The noise of one conversion, drawn in channel order: three forces, proximity, three
+    /// accelerations, temperature (one loop around one inlined sampler instead of eight calls).
+    fn conversion_noise(&mut self) -> [f64; 8] {
+        let n = self.noise;
+        let sd = [
+            n.force_codes,
+            n.force_codes,
+            n.force_codes,
+            n.proximity_codes,
+            n.accel_codes,
+            n.accel_codes,
+            n.accel_codes,
+            n.temperature_codes,
+        ];
+        let mut z = [0.0; 8];
+        for (z, sd) in z.iter_mut().zip(sd) {
+            *z = self.noise(sd);
+        }
+        z
+    }
+
     /// Convert a stimulus to raw codes (offset, noise, quantization, saturation), then subtract the
     /// stored calibration.
     pub fn convert(&mut self, s: &Stimulus, cal: &Calibration) -> Codes {
+        // the draws come in the order the channels use them (nothing else draws in between)
+        let z = self.conversion_noise();
         let fmax = (1 << FORCE_BITS) - 1;
         let mut force = [0u16; 3];
         for (i, f) in force.iter_mut().enumerate() {
             let ideal = s.force_n[i] / FORCE_RANGE_N * fmax as f64;
-            let raw = quantize(
-                ideal + self.analog_offset.force[i] as f64 + self.noise(self.noise.force_codes),
-                0,
-                fmax,
-            );
+            let raw = quantize(ideal + self.analog_offset.force[i] as f64 + z[i], 0, fmax);
             *f = (raw - cal.force_offset[i] as i32).clamp(0, fmax) as u16;
         }
         let prox_ideal = s.proximity_signal.clamp(0.0, 1.0) * 65535.0;
         let prox_raw = quantize(
-            prox_ideal
-                + self.analog_offset.proximity as f64
-                + self.noise(self.noise.proximity_codes),
+            prox_ideal + self.analog_offset.proximity as f64 + z[3],
             0,
             65535,
         );
@@ -273,17 +293,14 @@ impl Adc {
         let mut accel = [0i16; 3];
         for (i, a) in accel.iter_mut().enumerate() {
             let raw = quantize(
-                s.accel_mps2[i] / lsb
-                    + self.analog_offset.accel[i] as f64
-                    + self.noise(self.noise.accel_codes),
+                s.accel_mps2[i] / lsb + self.analog_offset.accel[i] as f64 + z[4 + i],
                 -amax - 1,
                 amax,
             );
             *a = (raw - cal.accel_offset[i] as i32).clamp(-amax - 1, amax) as i16;
         }
         let temperature = quantize(
-            s.temperature_c.clamp(-40.0, 150.0) / TEMP_LSB_C
-                + self.noise(self.noise.temperature_codes),
+            s.temperature_c.clamp(-40.0, 150.0) / TEMP_LSB_C + z[7],
             -8192,
             8191,
         ) as i16;
@@ -454,6 +471,88 @@ mod tests {
             }
             // both generators are at the same place afterwards
             prop_assert_eq!(adc.rng.random::<u64>(), reference.random::<u64>());
+        }
+
+        /// `Adc::convert` (the noise drawn first, in channel order) gives the codes of the
+        /// conversion as it was written before, with each draw where its channel used it.
+        #[test]
+        fn convert_equals_drawing_per_channel(
+            seed in any::<u64>(),
+            sd in prop_oneof![Just(0.0), Just(f64::NAN), 1e-3f64..50.0],
+            force in proptest::array::uniform3(-1.0f64..12.0),
+            proximity in -0.1f64..1.1,
+            accel in proptest::array::uniform3(-30.0f64..30.0),
+            temperature in -50.0f64..160.0,
+        ) {
+            let noise = NoiseConfig {
+                force_codes: sd,
+                proximity_codes: 20.0,
+                accel_codes: 1.0,
+                temperature_codes: sd,
+            };
+            let mut adc = Adc::new(noise, AccelRange::G2, seed);
+            let mut reference = adc.clone();
+            let cal = Calibration {
+                force_offset: [1, -2, 3],
+                proximity_offset: 40,
+                accel_offset: [-1, 2, 0],
+            };
+            let s = Stimulus {
+                force_n: force,
+                proximity_signal: proximity,
+                accel_mps2: accel,
+                temperature_c: temperature,
+            };
+            for _ in 0..4 {
+                prop_assert_eq!(adc.convert(&s, &cal), convert_per_channel(&mut reference, &s, &cal));
+            }
+        }
+    }
+
+    /// `Adc::convert` as it was: each channel draws its noise as it is computed.
+    fn convert_per_channel(adc: &mut Adc, s: &Stimulus, cal: &Calibration) -> Codes {
+        let fmax = (1 << FORCE_BITS) - 1;
+        let mut force = [0u16; 3];
+        for (i, f) in force.iter_mut().enumerate() {
+            let ideal = s.force_n[i] / FORCE_RANGE_N * fmax as f64;
+            let raw = quantize(
+                ideal + adc.analog_offset.force[i] as f64 + adc.noise(adc.noise.force_codes),
+                0,
+                fmax,
+            );
+            *f = (raw - cal.force_offset[i] as i32).clamp(0, fmax) as u16;
+        }
+        let prox_ideal = s.proximity_signal.clamp(0.0, 1.0) * 65535.0;
+        let prox_raw = quantize(
+            prox_ideal + adc.analog_offset.proximity as f64 + adc.noise(adc.noise.proximity_codes),
+            0,
+            65535,
+        );
+        let proximity = (prox_raw - cal.proximity_offset as i32).clamp(0, 65535) as u16;
+        let lsb = adc.accel_range.lsb_mps2();
+        let amax = (1 << (ACCEL_BITS - 1)) - 1;
+        let mut accel = [0i16; 3];
+        for (i, a) in accel.iter_mut().enumerate() {
+            let raw = quantize(
+                s.accel_mps2[i] / lsb
+                    + adc.analog_offset.accel[i] as f64
+                    + adc.noise(adc.noise.accel_codes),
+                -amax - 1,
+                amax,
+            );
+            *a = (raw - cal.accel_offset[i] as i32).clamp(-amax - 1, amax) as i16;
+        }
+        let temperature = quantize(
+            s.temperature_c.clamp(-40.0, 150.0) / TEMP_LSB_C
+                + adc.noise(adc.noise.temperature_codes),
+            -8192,
+            8191,
+        ) as i16;
+        Codes {
+            force,
+            proximity,
+            accel,
+            temperature,
         }
     }
 }
