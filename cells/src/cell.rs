@@ -285,6 +285,7 @@ impl Cell {
         self.next_sample_ns = None;
     }
 
+    #[inline]
     pub fn is_powered(&self) -> bool {
         self.powered
     }
@@ -318,6 +319,7 @@ impl Cell {
     pub fn last_codes(&self) -> Codes {
         self.last_codes
     }
+    #[inline]
     pub fn stats(&self) -> CellStats {
         let mut s = self.stats;
         s.queue_drops = self.sched.dropped();
@@ -333,6 +335,7 @@ impl Cell {
     }
 
     /// When the next sensor sample is due (the driver then passes [`Input::Sense`]).
+    #[inline]
     pub fn next_sample_ns(&self) -> Option<u64> {
         if self.powered {
             self.next_sample_ns
@@ -342,6 +345,7 @@ impl Cell {
     }
 
     /// When the cell wants to be called again (timers, or a packet becoming ready to send).
+    #[inline]
     pub fn poll_timeout(&self) -> Option<u64> {
         if !self.powered {
             return None;
@@ -363,6 +367,7 @@ impl Cell {
     }
 
     /// The next packet to put on the wire now, if the engine is free and one is ready.
+    #[inline]
     pub fn poll_transmit(&mut self, now_ns: u64) -> Option<Transmit> {
         if !self.powered || now_ns < self.busy_until_ns {
             return None;

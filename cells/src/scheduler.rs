@@ -97,10 +97,18 @@ impl RoundRobin {
     }
 
     /// The next packet in round-robin order whose processing is done by `now_ns`.
+    #[inline]
     pub fn pop_eligible(&mut self, now_ns: u64) -> Option<(usize, Queued)> {
+        // the engine polls mostly while the packets it has are still in processing: answer that
+        // without a call
         if self.nonempty == 0 || self.earliest_ns > now_ns {
             return None;
         }
+        self.pop_first_eligible(now_ns)
+    }
+
+    /// [`Self::pop_eligible`] once some front is eligible by `now_ns`.
+    fn pop_first_eligible(&mut self, now_ns: u64) -> Option<(usize, Queued)> {
         // the non-empty sources in round-robin order from `next`: the mask turned by `next`
         let n = self.next as u32;
         let m = u32::from(self.nonempty);

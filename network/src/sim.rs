@@ -231,6 +231,7 @@ impl Sim {
         &self.fault_times
     }
 
+    #[inline]
     fn push(&mut self, t: u64, ev: Ev) {
         self.queue.push(t, ev);
     }
