@@ -107,8 +107,27 @@ impl RoundRobin {
         self.pop_first_eligible(now_ns)
     }
 
-    /// [`Self::pop_eligible`] once some front is eligible by `now_ns`.
+    /// [`Self::pop_eligible`] once some front is eligible by `now_ns` (`earliest_ns <= now_ns`).
     fn pop_first_eligible(&mut self, now_ns: u64) -> Option<(usize, Queued)> {
+        debug_assert!(self.nonempty != 0 && self.earliest_ns <= now_ns);
+        let s = if self.nonempty.is_power_of_two() {
+            // one source (a relaying cell, mostly): its front is the earliest, so it is eligible
+            self.nonempty.trailing_zeros() as usize
+        } else {
+            self.first_eligible_source(now_ns)?
+        };
+        let queue = &mut self.queues[s];
+        let q = queue.pop_front()?;
+        if queue.is_empty() {
+            self.nonempty &= !(1 << s);
+        }
+        self.next = if s + 1 == SOURCES { 0 } else { s + 1 };
+        self.earliest_ns = self.front_minimum();
+        Some((s, q))
+    }
+
+    /// The first source in round-robin order from `next` whose front is eligible by `now_ns`.
+    fn first_eligible_source(&self, now_ns: u64) -> Option<usize> {
         // the non-empty sources in round-robin order from `next`: the mask turned by `next`
         let n = self.next as u32;
         let m = u32::from(self.nonempty);
@@ -121,13 +140,7 @@ impl RoundRobin {
                 .front()
                 .is_some_and(|q| q.eligible_ns <= now_ns)
             {
-                self.next = (s + 1) % SOURCES;
-                let q = self.queues[s].pop_front();
-                if self.queues[s].is_empty() {
-                    self.nonempty &= !(1 << s);
-                }
-                self.earliest_ns = self.front_minimum();
-                return q.map(|q| (s, q));
+                return Some(s);
             }
         }
         None
