@@ -183,6 +183,12 @@ pub fn force_from_normalized(rho: f64) -> f64 {
     FORCE_RANGE_N
 }
 
+/// A noise deviation as the ADC uses it: `sd` if it is positive and finite, else 0 (no noise, no
+/// draw).
+fn usable_sd(sd: f64) -> f64 {
+    if sd > 0.0 && sd.is_finite() { sd } else { 0.0 }
+}
+
 /// Calibration offsets kept in non-volatile memory (codes subtracted after conversion).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct Calibration {
@@ -236,35 +242,40 @@ impl Adc {
 
     /// A Gaussian draw with standard deviation `sd` (0 when `sd` is not positive and finite):
     /// `0 + sd·z` with z from `StandardNormal`, which is what `Normal::new(0, sd).sample` computes,
-    /// without building and checking a `Normal` per draw.
-    #[inline]
+    /// without building and checking a `Normal` per draw. (A conversion draws through
+    /// [`Adc::conversion_noise`]; this is the one-draw form its tests compare with.)
+    #[cfg(test)]
     fn noise(&mut self, sd: f64) -> f64 {
-        // positive and finite (NaN fails both comparisons); two compares where `is_finite`
-        // compiled to a classification of the float
-        if !(sd > 0.0 && sd < f64::INFINITY) {
+        let sd = usable_sd(sd);
+        if sd == 0.0 {
             return 0.0;
         }
+        self.draw(sd)
+    }
+
+    /// `0 + sd·z`, z drawn from `StandardNormal` (`sd` usable: see [`usable_sd`]).
+    #[inline]
+    fn draw(&mut self, sd: f64) -> f64 {
         let z: f64 = StandardNormal.sample(&mut self.rng);
         0.0 + sd * z
     }
 
     /// The noise of one conversion, drawn in channel order: three forces, proximity, three
-    /// accelerations, temperature (one loop around one inlined sampler instead of eight calls).
+    /// accelerations, temperature — 0 or `0 + sd·z` per channel as above, with one loop
+    /// around one inlined sampler instead of eight calls, and each deviation checked once (the
+    /// positive-and-finite test compiles to a classification of the float).
     fn conversion_noise(&mut self) -> [f64; 8] {
         let n = self.noise;
-        let sd = [
-            n.force_codes,
-            n.force_codes,
-            n.force_codes,
-            n.proximity_codes,
-            n.accel_codes,
-            n.accel_codes,
-            n.accel_codes,
-            n.temperature_codes,
-        ];
+        let (f, p, a, t) = (
+            usable_sd(n.force_codes),
+            usable_sd(n.proximity_codes),
+            usable_sd(n.accel_codes),
+            usable_sd(n.temperature_codes),
+        );
+        let sd = [f, f, f, p, a, a, a, t];
         let mut z = [0.0; 8];
         for (z, sd) in z.iter_mut().zip(sd) {
-            *z = self.noise(sd);
+            *z = if sd == 0.0 { 0.0 } else { self.draw(sd) };
         }
         z
     }
