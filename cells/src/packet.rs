@@ -253,7 +253,8 @@ pub enum DecodeError {
 /// Eight bytes at a time ("slicing by 8"): the register is linear over GF(2), so after eight
 /// bytes it is `T₇[r ⊕ b₀] ⊕ T₆[b₁] ⊕ … ⊕ T₀[b₇]` with `Tₖ` the byte table followed by `k` zero
 /// bytes — eight independent lookups instead of a chain of eight dependent ones (every relaying
-/// cell checks every packet). The tail goes byte by byte. Equal to the bytewise form (tested).
+/// cell checks every packet). A tail of `r < 8` bytes is sliced the same way with `Tᵣ₋₁ … T₀`
+/// (three bytes of a 19-byte packet). Equal to the bytewise form (tested).
 pub fn crc8(bytes: &[u8]) -> u8 {
     let mut crc = 0u8;
     let mut chunks = bytes.chunks_exact(8);
@@ -267,8 +268,14 @@ pub fn crc8(bytes: &[u8]) -> u8 {
             ^ CRC8_SLICES[1][c[6] as usize]
             ^ CRC8_SLICES[0][c[7] as usize];
     }
-    for &b in chunks.remainder() {
-        crc = CRC8_TABLE[(crc ^ b) as usize];
+    if let [first, rest @ ..] = chunks.remainder() {
+        let mut k = rest.len();
+        let mut acc = CRC8_SLICES[k][(crc ^ first) as usize];
+        for &b in rest {
+            k -= 1;
+            acc ^= CRC8_SLICES[k][b as usize];
+        }
+        crc = acc;
     }
     crc
 }
