@@ -390,6 +390,7 @@ impl Cell {
     /// waits for the committed one (the cell serves in order of reception). A driver may put the
     /// result on the wire at `t` and skip waking the cell for it; it must not when links or cells
     /// can fail before `t` (a failure purges queues, and the packet would already be out).
+    #[inline]
     pub fn commit_transmit(&mut self, now_ns: u64) -> Option<(u64, Transmit)> {
         if !self.powered {
             return None;
