@@ -510,7 +510,7 @@ struct Hand {
 
 impl Hand {
     /// Does cell `c` (global index) seek rather than evade?
-    fn seeks(&self, c: usize) -> bool {
+    fn is_seeking(&self, c: usize) -> bool {
         self.cells
             .iter()
             .position(|&x| x == c)
@@ -1331,14 +1331,14 @@ fn plan_hand(
             .map_or(usize::MAX, |m| m.link);
         // a cell that seeks comes towards the fingertip by design: too near only when it is
         // within 6 mm of the fingertip (the hover distances are 15–19 mm)
-        let near = if h.seeks(cell) {
+        let near = if h.is_seeking(cell) {
             clearance(prims, poses, &h.pos) < r + 0.006
         } else {
             clearance_but(prims, poses, &h.pos, link) < r + 0.005
         };
         if near {
             let n = cp[cell].rotation * Vector3::z();
-            let away = h.pos + n * if h.seeks(cell) { 0.03 } else { 0.05 };
+            let away = h.pos + n * if h.is_seeking(cell) { 0.03 } else { 0.05 };
             if segment_clear(prims, poses, &h.pos, &away, r + 0.002) {
                 h.plan(now, vec![(now + tc.period_s, away)]);
                 return;
@@ -1377,7 +1377,7 @@ fn plan_hand(
                     index: c,
                     link: m.link,
                     pose_in_link: m.pose_in_link,
-                    seeks: h.seeks(c),
+                    seeks: h.is_seeking(c),
                 })
             })
             .collect(),
@@ -1416,7 +1416,7 @@ fn plan_hand(
     let mut cur: Option<Cand> = None;
     for &c in &h.cells {
         let g = evasion_direction(world, c, q);
-        let sign = if h.seeks(c) { -1.0 } else { 1.0 };
+        let sign = if h.is_seeking(c) { -1.0 } else { 1.0 };
         let mut gd = DVector::zeros(q.len());
         for &d in &h.dofs {
             gd[d] = sign * g[d];
@@ -1457,7 +1457,7 @@ fn plan_hand(
         let n = cp[c].rotation * Vector3::z();
         let centre = Point3::from(cp[c].translation.vector);
         let link = world.skin().cells().nth(c).map_or(usize::MAX, |m| m.link);
-        let p = match (&ahead, h.seeks(c)) {
+        let p = match (&ahead, h.is_seeking(c)) {
             (Some(la), true) => {
                 let pose = world
                     .skin()
@@ -1552,7 +1552,7 @@ fn plan_hand(
     h.state = HandState::Guiding { cell };
     if std::env::var_os("HEXSKIN_TEACH_TRACE").is_some() {
         let qd = DVector::from_iterator(h.dofs.len(), h.dofs.iter().map(|&d| world.qd()[d]));
-        let g = evasion_direction(world, cell, q) * if h.seeks(cell) { -1.0 } else { 1.0 };
+        let g = evasion_direction(world, cell, q) * if h.is_seeking(cell) { -1.0 } else { 1.0 };
         let gd = DVector::from_iterator(h.dofs.len(), h.dofs.iter().map(|&d| g[d]));
         let cos = if qd.norm() > 1e-6 {
             qd.dot(&gd) / qd.norm()
