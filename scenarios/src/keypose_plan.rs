@@ -560,6 +560,14 @@ mod tests {
         assert_eq!(reached[0], [false, true, true, false]);
     }
 
+    /// The four legs with the wrist point as the only goal (the elbow point of `right_arm_on`'s
+    /// cartesian goal dropped), each from where the previous plan ended; tolerance 0.03 × lever
+    /// 0.5 m: the wrist within 1.5 cm.
+    fn wrist_legs_chained(robot: &Robot, mut m: ArmModel, label: &str) -> [bool; 4] {
+        m.goal_points.retain(|g| g.2 > 0.0);
+        print_legs_from(robot, &m, &params(5.0, 30_000), label, true)
+    }
+
     /// What-if: goals on the wrist point only (a 3-D goal for four DoFs), legs chained, on the
     /// shipped skin and with the upper arm as a ring; asserts what docs/GRASP.md states (shipped:
     /// open and pulled reached, closed and home not; ring: all but pulled).
@@ -572,16 +580,8 @@ mod tests {
         let ring = upper_arm_ring();
         let mut reached = Vec::new();
         for (label, config) in [("shipped, wrist", &shipped), ("ring, wrist", &ring)] {
-            let mut m = right_arm_on(&robot, &prims, Some(0.0), config);
-            m.goal_points.retain(|g| g.2 > 0.0);
-            // tolerance 0.03 × lever 0.5 m: the wrist within 1.5 cm
-            reached.push(print_legs_from(
-                &robot,
-                &m,
-                &params(5.0, 30_000),
-                label,
-                true,
-            ));
+            let m = right_arm_on(&robot, &prims, Some(0.0), config);
+            reached.push(wrist_legs_chained(&robot, m, label));
         }
         assert_eq!(reached[0], [true, false, true, false], "shipped skin");
         assert_eq!(reached[1], [true, true, false, true], "upper arm as a ring");
@@ -605,17 +605,10 @@ mod tests {
         ] {
             let lead = robot.link_index(lead).expect("link");
             let mut m = right_arm_on(&robot, &prims, Some(0.0), &shipped);
-            m.goal_points.retain(|g| g.2 > 0.0);
             for c in m.cells.iter_mut() {
                 c.seeks = c.link == lead;
             }
-            reached.push(print_legs_from(
-                &robot,
-                &m,
-                &params(5.0, 30_000),
-                label,
-                true,
-            ));
+            reached.push(wrist_legs_chained(&robot, m, label));
         }
         assert_eq!(reached[0], [true, true, false, true], "upper arm seeks");
         assert_eq!(reached[1], [true, true, true, true], "forearm seeks");
