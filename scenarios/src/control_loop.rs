@@ -1073,12 +1073,15 @@ pub fn run_grasp(
                 );
                 if std::env::var_os("HEXSKIN_GRASP_TRACE_CONTACTS").is_some() {
                     let links = &cosim.world.robot().links;
+                    let poses = cosim.world.link_poses();
                     for ct in cosim.world.contacts() {
+                        let local = poses[ct.link].inverse_transform_point(&ct.point_m);
                         eprintln!(
-                            "  contact {} {:?} at {:.3?} {:.2} N",
+                            "  contact {} {:?} at {:.3?} (link frame {:.3?}) {:.2} N",
                             links[ct.link].name,
                             ct.source,
                             ct.point_m.coords.as_slice(),
+                            local.coords.as_slice(),
                             ct.force_n.norm()
                         );
                     }

@@ -9,8 +9,8 @@
 //!
 //! Skin (74 cells, see [`hrp2_skin_config`]): chest 14 (2 × 7 on the torso front), each upper
 //! arm 10 (2 rows × 5 columns on the front of the capsule), each forearm 10 (one ring wrapped all
-//! round the capsule, wired across the seam), each hand 10 (2 × 5 on the palm). The shoulder and
-//! wrist links between DoFs carry none.
+//! round the capsule 3 cm wristwards of its middle, wired across the seam), each hand 10 (2 × 5
+//! on the palm). The shoulder and wrist links between DoFs carry none.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
@@ -28,6 +28,9 @@ pub const TORSO_HEIGHT_M: f64 = 1.05;
 
 const TORSO_HALF_M: [f64; 3] = [0.12, 0.17, 0.25];
 const UPPER_ARM_RADIUS_M: f64 = 0.055;
+/// Centre of the forearm's ring of cells along the forearm's axis, from the middle of its straight
+/// part (negative: towards the wrist).
+pub const FOREARM_RING_CENTER_M: f64 = -0.03;
 const FOREARM_RADIUS_M: f64 = 0.045;
 const HAND_HALF_M: [f64; 3] = [0.04, 0.02, 0.075];
 
@@ -267,13 +270,16 @@ pub fn hrp2_skin_config() -> SkinConfig {
                 angle_center_rad: 0.0,
             },
         ));
+        // The ring sits 3 cm from the forearm's middle towards the wrist: where an object held
+        // between the arms meets the forearm in the hug's closed pose (the computer box's front
+        // edge crosses it 0.15 m from the elbow; docs/GRASP.md, "The forearm ring").
         patches.push(p(
             "forearm",
             "forearm",
             Region::Band {
                 rows: 1,
                 cols: None,
-                center_m: 0.0,
+                center_m: FOREARM_RING_CENTER_M,
                 angle_center_rad: 0.0,
             },
         ));
