@@ -6,8 +6,9 @@ use std::collections::BTreeSet;
 use cells::events::Modality;
 use control::areas::{AreaKind, AreaSpec, TouchAreas};
 use control::grasp::{
-    COLLISION_TORQUE_NM, CONTACT_CA_PROXIMITY_GAIN, CONTACT_TIMEOUT_S, GraspConfig, GraspError,
-    GraspMachine, LevelEvent, Outcome, PULL_TIMEOUT_S, UNFELT_CONTACT_TORQUE_NM, states::*,
+    APPROACH_TIMEOUT_S, COLLISION_TORQUE_NM, CONTACT_CA_PROXIMITY_GAIN, CONTACT_TIMEOUT_S,
+    GraspConfig, GraspError, GraspMachine, LevelEvent, Outcome, PULL_TIMEOUT_S,
+    UNFELT_CONTACT_TORQUE_NM, states::*,
 };
 
 const PAT: u16 = 1;
@@ -242,6 +243,13 @@ fn every_transition() -> BTreeSet<(String, String, String)> {
         r.m.log().last().unwrap().reason,
         "no object between the arms"
     );
+    all.append(&mut r.taken);
+    // Approach: held off (neither near contact nor the pose) → cancelled after the timeout.
+    let mut r = Rig::new();
+    r.to(APPROACH);
+    assert_eq!(r.prox(CA, 2).poll_after(APPROACH_TIMEOUT_S - 1.0), APPROACH);
+    assert_eq!(r.poll_after(1.0), CANCELLED);
+    assert_eq!(r.m.log().last().unwrap().reason, "arms kept from closing");
     all.append(&mut r.taken);
 
     // Contact and load: closed reached before the tactile interaction → failed.

@@ -225,6 +225,12 @@ pub const CONTACT_CA_PROXIMITY_GAIN: f64 = 0.04;
 /// without contact and without reaching the pose fails the grasp instead of waiting forever.
 pub const CONTACT_TIMEOUT_S: f64 = 30.0;
 
+/// Time Approach may take (ours; 001 gives no figure). The move from `open` to `closed` takes 2–4
+/// s at ω_max 0.4 rad/s; when what a non-contact area sees holds an arm off (its proximity
+/// evasion balancing the move, no touch, no contact-area proximity) the grasp is cancelled
+/// instead of hovering until the run ends.
+pub const APPROACH_TIMEOUT_S: f64 = 20.0;
+
 /// External joint torque that counts as a collision (ours, → safe from every state): above the
 /// admittance's equilibrium against an Approach move (1.5 + 0.2/0.05 = 5.5 N·m), so a contact the
 /// arm yields to is not a collision; 25 N (the shipped damage bound) at a 0.32 m lever.
@@ -423,6 +429,13 @@ impl Default for GraspConfig {
                         Trigger::PoseReached,
                         CANCELLED,
                         "no object between the arms",
+                    ),
+                    tr(
+                        Trigger::Timeout {
+                            after_s: APPROACH_TIMEOUT_S,
+                        },
+                        CANCELLED,
+                        "arms kept from closing",
                     ),
                 ],
                 outcome: None,
