@@ -56,8 +56,9 @@ fn vec_of(v: &serde_json::Value) -> Vec<f64> {
 
 /// Two runs with the same seed: the same bytes of the poses file; the teacher never touched
 /// the arms (ground truth); every pose was stored at a pat, its wrists nearer to where the
-/// teacher wanted them than when it began on the pose; the wrists of `open` within 1.5 cm; and the grasp, run with the four taught poses instead of machine.toml's, holds the
-/// sponge rock.
+/// teacher wanted them than when it began on the pose; the wrists of `open` within 1.5 cm; and the
+/// grasp, run with the four taught poses instead of machine.toml's, holds the computer box and
+/// the sponge rock.
 #[test]
 fn teach_poses_by_proximity_without_touching_and_byte_stable() {
     let dir = tmp_dir("run");
@@ -123,28 +124,30 @@ fn teach_poses_by_proximity_without_touching_and_byte_stable() {
         start = taught;
     }
 
-    // the taught poses in the grasp: the sponge rock is held
-    let grasp = std::fs::read_to_string(configs().join("sponge-rock.toml")).unwrap();
+    // the taught poses in the grasp: the computer box and the sponge rock are held
     let machine = configs().join("machine.toml");
-    let mut grasp = grasp.replace(
-        "machine = \"machine.toml\"",
-        &format!("machine = \"{}\"", machine.display()),
-    );
-    grasp.push_str("\n[grasp.overrides.key_poses]\n");
-    for line in text.lines().filter(|l| l.contains(" = [")) {
-        grasp.push_str(line);
-        grasp.push('\n');
+    for object in ["computer-box", "sponge-rock"] {
+        let grasp = std::fs::read_to_string(configs().join(format!("{object}.toml"))).unwrap();
+        let mut grasp = grasp.replace(
+            "machine = \"machine.toml\"",
+            &format!("machine = \"{}\"", machine.display()),
+        );
+        grasp.push_str("\n[grasp.overrides.key_poses]\n");
+        for line in text.lines().filter(|l| l.contains(" = [")) {
+            grasp.push_str(line);
+            grasp.push('\n');
+        }
+        let g = dir.join(format!("{object}-taught.toml"));
+        std::fs::write(&g, grasp).unwrap();
+        let o = hexskin()
+            .args(["grasp", "--json", "--object"])
+            .arg(&g)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(r["outcome"], "held", "{object}: {r}");
     }
-    let g = dir.join("sponge-rock-taught.toml");
-    std::fs::write(&g, grasp).unwrap();
-    let o = hexskin()
-        .args(["grasp", "--json", "--object"])
-        .arg(&g)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(r["outcome"], "held", "{r}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
