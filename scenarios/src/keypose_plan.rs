@@ -570,7 +570,7 @@ mod tests {
 
     /// What-if: goals on the wrist point only (a 3-D goal for four DoFs), legs chained, on the
     /// shipped skin and with the upper arm as a ring; asserts what docs/GRASP.md states (shipped:
-    /// open and pulled reached, closed and home not; ring: all but pulled).
+    /// open and pulled reached, closed and home not; ring: all four).
     #[test]
     #[ignore = "analysis, ~7 s in release"]
     fn teach_reachability_wrist_goal() {
@@ -584,13 +584,13 @@ mod tests {
             reached.push(wrist_legs_chained(&robot, m, label));
         }
         assert_eq!(reached[0], [true, false, true, false], "shipped skin");
-        assert_eq!(reached[1], [true, true, false, true], "upper arm as a ring");
+        assert_eq!(reached[1], [true, true, true, true], "upper arm as a ring");
     }
 
     /// What-if behind the lead areas of the teaching file: the shipped skin with the upper arm's
     /// cells seeking (a negative proximity gain, 001 eq. 14) while the forearm's evade, and the
     /// other way round; the wrist as the goal, legs chained. Asserts what docs/GRASP.md states:
-    /// with the upper arm seeking every leg but `pulled` is reached (`closed` in 14 expansions,
+    /// with the upper arm seeking every leg but `pulled` is reached (`closed` in 10 expansions,
     /// where the evading skin misses it), with the forearm seeking all four.
     #[test]
     #[ignore = "analysis, ~6 s in release"]
