@@ -58,7 +58,7 @@ fn vec_of(v: &serde_json::Value) -> Vec<f64> {
 /// the arms (ground truth); every pose was stored at a pat, its wrists nearer to where the
 /// teacher wanted them than when it began on the pose; the wrists of `open` within 1.5 cm; and the
 /// grasp, run with the four taught poses instead of machine.toml's, holds the computer box and
-/// the sponge rock.
+/// the sponge rock and cancels the wrist touch.
 #[test]
 fn teach_poses_by_proximity_without_touching_and_byte_stable() {
     let dir = tmp_dir("run");
@@ -124,9 +124,14 @@ fn teach_poses_by_proximity_without_touching_and_byte_stable() {
         start = taught;
     }
 
-    // the taught poses in the grasp: the computer box and the sponge rock are held
+    // the taught poses in the grasp: the computer box and the sponge rock are held; the wrist
+    // touch is cancelled (the taught `closed` keeps the hand short of the post: Approach's timeout)
     let machine = configs().join("machine.toml");
-    for object in ["computer-box", "sponge-rock"] {
+    for (object, outcome) in [
+        ("computer-box", "held"),
+        ("sponge-rock", "held"),
+        ("wrist-touch", "cancelled"),
+    ] {
         let grasp = std::fs::read_to_string(configs().join(format!("{object}.toml"))).unwrap();
         let mut grasp = grasp.replace(
             "machine = \"machine.toml\"",
@@ -146,7 +151,7 @@ fn teach_poses_by_proximity_without_touching_and_byte_stable() {
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-        assert_eq!(r["outcome"], "held", "{object}: {r}");
+        assert_eq!(r["outcome"], outcome, "{object}: {r}");
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
