@@ -57,6 +57,39 @@ pub struct LoadedControl {
     pub file: ControlFile,
     pub text: String,
     pub origin: String,
+    /// Key poses from a file of their own (`hexskin grasp --poses`): they replace the machine
+    /// file's poses of the same names, after `[grasp.overrides]`.
+    pub poses_file: Option<PosesFile>,
+}
+
+/// A key poses file: a `[key_poses]` table of joint positions (rad) in DoF order, as
+/// `hexskin teach-poses --out` writes it (the same table as in the machine file).
+#[derive(Debug, Clone)]
+pub struct PosesFile {
+    pub poses: BTreeMap<String, Vec<f64>>,
+    pub text: String,
+    pub origin: String,
+}
+
+/// Read a key poses file ([`PosesFile`]); anything but a `[key_poses]` table of number lists is
+/// a one-line error naming the file (and line).
+pub fn load_poses_file(path: &Path) -> Result<PosesFile, CliError> {
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct File {
+        key_poses: BTreeMap<String, Vec<f64>>,
+    }
+    let text = config::read_text(path)?;
+    let origin = path.display().to_string();
+    let f = config::parse_toml::<File>(&text, &origin)?;
+    if f.key_poses.is_empty() {
+        return Err(field_error(&text, &origin, "key_poses", "no poses"));
+    }
+    Ok(PosesFile {
+        poses: f.key_poses,
+        text,
+        origin,
+    })
 }
 
 impl LoadedControl {
@@ -114,7 +147,12 @@ pub fn load_control(path: &Path) -> Result<LoadedControl, CliError> {
     let text = config::read_text(path)?;
     let origin = path.display().to_string();
     let file = config::parse_toml::<ControlFile>(&text, &origin)?;
-    Ok(LoadedControl { file, text, origin })
+    Ok(LoadedControl {
+        file,
+        text,
+        origin,
+        poses_file: None,
+    })
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -424,7 +462,28 @@ pub fn load_machine(
             .map_err(|e: toml::de::Error| {
                 CliError::input(format!("{origin}: {}", e.message().trim()))
             })?;
-    let poses = KeyPoses::new(dof, file.key_poses.clone())
+    let mut key_poses = file.key_poses.clone();
+    if let Some(pf) = &l.poses_file {
+        for (name, q) in &pf.poses {
+            let bad = if q.len() != dof {
+                Some(format!("{} values, the robot has {dof} DoFs", q.len()))
+            } else if q.iter().any(|v| !v.is_finite()) {
+                Some("a value is not a finite number".to_string())
+            } else {
+                None
+            };
+            if let Some(msg) = bad {
+                return Err(field_error(
+                    &pf.text,
+                    &pf.origin,
+                    &format!("key_poses.{name}"),
+                    &msg,
+                ));
+            }
+            key_poses.insert(name.clone(), q.clone());
+        }
+    }
+    let poses = KeyPoses::new(dof, key_poses)
         .map_err(|e| field_error(&text, &origin, "key_poses", &e.to_string()))?;
     file.machine.validate().map_err(|e| {
         // point at the line that names the culprit state, when there is one

@@ -263,6 +263,7 @@ pub fn load_teach(path: &Path) -> Result<LoadedTeach, CliError> {
         },
         text: text.clone(),
         origin: origin.clone(),
+        poses_file: None,
     };
     Ok(LoadedTeach {
         file,

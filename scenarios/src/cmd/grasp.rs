@@ -6,13 +6,14 @@
 //!
 //! `NAME` is one of the shipped scenarios in `scenarios/configs/grasp/` (`trash-bin`,
 //! `sponge-rock`, `moving-box`, `paper-lid`, `computer-box`, `human`, `none`, `wrist-touch`,
-//! `pain-push`); anything ending in `.toml` is a file.
+//! `pain-push`); anything ending in `.toml` is a file. `--poses POSES.toml` grasps with the key
+//! poses of that file (as `hexskin teach-poses --out` writes them) instead of the machine file's.
 
 use std::path::PathBuf;
 
 use serde_json::json;
 
-use crate::control_loop::{load_control, outcome_str, run_grasp};
+use crate::control_loop::{load_control, load_poses_file, outcome_str, run_grasp};
 use crate::observe::{ObservationSink, Outputs};
 
 use crate::{CliError, Common, Output};
@@ -36,6 +37,10 @@ pub struct Args {
     /// human, none, wrist-touch, pain-push) or a scenario file (`*.toml`).
     #[arg(long, value_name = "NAME|FILE.toml")]
     pub object: String,
+    /// Key poses to grasp with instead of the machine file's (a `[key_poses]` table, e.g. from
+    /// `hexskin teach-poses --out`); poses the file does not name keep the machine file's.
+    #[arg(long, value_name = "POSES.toml")]
+    pub poses: Option<PathBuf>,
     /// Record every raw packet, event, state change and the world's ground truth to MCAP.
     #[arg(long, value_name = "OUT.mcap")]
     pub record: Option<PathBuf>,
@@ -64,7 +69,10 @@ pub fn scenario_path(object: &str) -> Result<PathBuf, CliError> {
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let path = scenario_path(&args.object)?;
-    let loaded = load_control(&path)?;
+    let mut loaded = load_control(&path)?;
+    if let Some(p) = &args.poses {
+        loaded.poses_file = Some(load_poses_file(p)?);
+    }
     let robot = match loaded.file.robot.as_ref().and_then(|r| r.builtin.clone()) {
         Some(r) => r,
         None => "robot".into(),
@@ -103,6 +111,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         "expect": loaded.file.grasp.as_ref().and_then(|g| g.expect.clone()),
         "wall_time_s": wall.elapsed().as_secs_f64(),
         "recorded": args.record.as_ref().map(|p| p.display().to_string()),
+        "poses_file": args.poses.as_ref().map(|p| p.display().to_string()),
         "seed": common.seed,
     });
     let mut human = format!(
