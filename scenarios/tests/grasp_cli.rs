@@ -227,6 +227,44 @@ fn grasp_machine_with_unknown_state_is_an_error() {
     bad(&p, &["machine.toml:", "unknown state \"aproach\""]);
 }
 
+/// `--poses`: each pose of a key poses file (`hexskin teach-poses --out`'s format) needs one
+/// number per DoF; anything else is one line naming the file (and line and pose), exit 2, before
+/// any simulation.
+#[test]
+fn grasp_bad_poses_file_is_an_error() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("hexskin-grasp-poses-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = |text: &str| {
+        let f = dir.join("poses.toml");
+        std::fs::write(&f, text).unwrap();
+        let out = hexskin()
+            .args(["grasp", "--object", "none", "--poses"])
+            .arg(&f)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{text}");
+        let err = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        err
+    };
+    let home = vec!["0.0"; 14].join(", ");
+    let err = run(&format!(
+        "# taught\n[key_poses]\nhome = [{home}]\nclosed = [0.1, 0.2]\n"
+    ));
+    for w in ["poses.toml:4:", "key_poses.closed", "2 values", "14 DoFs"] {
+        assert!(err.contains(w), "missing {w:?} in {err}");
+    }
+    let err = run("[poses]\nclosed = [0.1]\n");
+    assert!(
+        err.contains("poses.toml:1:") && err.contains("key_poses"),
+        "{err}"
+    );
+    let err = run("[key_poses]\nclosed = \"x\"\n");
+    assert!(err.contains("poses.toml:2:"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn grasp_unknown_object_is_an_error() {
     let out = hexskin()

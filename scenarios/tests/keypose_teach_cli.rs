@@ -124,34 +124,26 @@ fn teach_poses_by_proximity_without_touching_and_byte_stable() {
         start = taught;
     }
 
-    // the taught poses in the grasp: the computer box and the sponge rock are held; the wrist
-    // touch is cancelled (the taught `closed` keeps the hand short of the post: Approach's timeout)
-    let machine = configs().join("machine.toml");
-    for (object, outcome) in [
-        ("computer-box", "held"),
-        ("sponge-rock", "held"),
-        ("wrist-touch", "cancelled"),
+    // the taught poses in the grasp (`--poses`): the computer box and the sponge rock are held;
+    // the wrist touch is cancelled because the taught `closed` keeps the hand short of the post
+    // (Approach's timeout, a reason only these poses give: the shipped ones touch the post)
+    for (object, outcome, reason) in [
+        ("computer-box", "held", None),
+        ("sponge-rock", "held", None),
+        ("wrist-touch", "cancelled", Some("arms kept from closing")),
     ] {
-        let grasp = std::fs::read_to_string(configs().join(format!("{object}.toml"))).unwrap();
-        let mut grasp = grasp.replace(
-            "machine = \"machine.toml\"",
-            &format!("machine = \"{}\"", machine.display()),
-        );
-        grasp.push_str("\n[grasp.overrides.key_poses]\n");
-        for line in text.lines().filter(|l| l.contains(" = [")) {
-            grasp.push_str(line);
-            grasp.push('\n');
-        }
-        let g = dir.join(format!("{object}-taught.toml"));
-        std::fs::write(&g, grasp).unwrap();
         let o = hexskin()
-            .args(["grasp", "--json", "--object"])
-            .arg(&g)
+            .args(["grasp", "--json", "--object", object, "--poses"])
+            .arg(&a)
             .output()
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         assert_eq!(r["outcome"], outcome, "{object}: {r}");
+        assert_eq!(r["poses_file"], a.display().to_string(), "{r}");
+        if let Some(why) = reason {
+            assert_eq!(r["reason"], why, "{object}: {r}");
+        }
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
