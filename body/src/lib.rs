@@ -1,21 +1,19 @@
-//! `body` — the robot and the world the skin sits in.
+//! `body` — the robot's own model: what a robot may know about itself.
 //!
-//! Kinematic trees of revolute joints (built-ins and URDF), link geometry, skin mounting on link
-//! surfaces, objects and scripted touches, and the physics that turns them into per-cell stimuli
-//! (contact forces, proximity, acceleration, temperature). Knows nothing of networks, files or buses.
+//! Kinematic trees of revolute joints (built-ins and URDF), link geometry, rigid-body dynamics,
+//! and the skin's design (patches mounted on link surfaces). The world around the robot — objects,
+//! humans, touches and the physics that turns them into stimuli — is the `world` crate, which
+//! robot-side code cannot reach. Knows nothing of networks, files or buses.
 
 pub mod builtin;
 pub mod dynamics;
 pub mod error;
 pub mod humanoid;
-pub mod physics;
 pub mod robot;
 pub mod skin;
 pub mod urdf;
-pub mod world;
 
 pub use error::BodyError;
-pub use physics::{CellStimulus, Contact, ContactSource, World};
 pub use robot::{
     Geometry, Inertial, Joint, JointKind, JointLimits, Link, LinkMotion, Robot, Shape,
 };
@@ -24,7 +22,3 @@ pub use skin::{
     default_skin, mount_patches, mount_skin,
 };
 pub use urdf::{robot_from_urdf, robot_from_urdf_with_meshes};
-pub use world::{
-    HumanConfig, ObjectConfig, PoseConfig, ShapeConfig, TableConfig, TouchConfig, TouchKey,
-    WorldConfig,
-};

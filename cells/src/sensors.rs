@@ -1,7 +1,7 @@
 //! The cell's sensors and ADCs (001 Table 1): what the physical world looks like to the firmware.
 //!
 //! `Stimulus` is physical truth at the cell (newtons, metres, m/s², °C), supplied by the runtime
-//! (scripted, or the world physics of the `body` crate). The ADC models turn it into raw codes of the
+//! (scripted, or the physics of the `world` crate). The ADC models turn it into raw codes of the
 //! documented widths, with offsets, noise and saturation; the normalized readings ρ ∈ [0, 1] used by
 //! tactile events and reactions come from the codes, as on the real cell.
 
@@ -19,7 +19,7 @@ pub struct Stimulus {
     /// Normal force on each of the three force sensors.
     pub force_n: [f64; 3],
     /// Reflected-light intensity at the proximity sensor, normalized: 0 (nothing within reach) to
-    /// 1 (contact). The world's optics produce it (the `body` crate's VCNL4010 model in a
+    /// 1 (contact). The world's optics produce it (the `world` crate's VCNL4010 model in a
     /// co-simulation; [`proximity_normalized`] for scripted stimuli).
     pub proximity_signal: f64,
     /// Specific force in the cell frame (what an accelerometer measures; at rest, z up: +9.81 on z).

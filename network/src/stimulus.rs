@@ -1,5 +1,5 @@
 //! Sensor input for a network run without a world: a trait the runtimes sample, and scripted
-//! presses (a finger approaching, pressing and leaving) for event-mode experiments. The `body`
+//! presses (a finger approaching, pressing and leaving) for event-mode experiments. The `world`
 //! crate's physics provides the real thing in a co-simulation.
 
 use cells::Stimulus;

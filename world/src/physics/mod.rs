@@ -35,10 +35,10 @@ use serde::{Deserialize, Serialize};
 pub use sensors::{CellStimulus, PROXIMITY_RANGE_M, accelerometer, vcnl4010_signal};
 pub use touch::{Touch, TouchSample};
 
-use crate::BodyError;
-use crate::robot::{LinkMotion, Robot, Shape};
-use crate::skin::{CELL_PITCH_M, MOUNT_HEIGHT_M, SkinLayout, default_skin, split_on_sensors};
-use crate::world::{Body, BodyKind, Motion, Primitive, WorldConfig};
+use crate::scene::{Body, BodyKind, Motion, Primitive, WorldConfig};
+use body::BodyError;
+use body::robot::{LinkMotion, Robot, Shape};
+use body::skin::{CELL_PITCH_M, MOUNT_HEIGHT_M, SkinLayout, default_skin, split_on_sensors};
 
 /// Penetration tolerated at the start before an object counts as overlapping the robot.
 pub const START_OVERLAP_TOLERANCE_M: f64 = 0.001;
@@ -1362,7 +1362,7 @@ impl World {
     pub fn set_body_path(
         &mut self,
         name: &str,
-        path: Vec<crate::world::PathPoint>,
+        path: Vec<crate::scene::PathPoint>,
     ) -> Result<(), BodyError> {
         let b = self
             .bodies
@@ -1379,14 +1379,14 @@ impl World {
                 "world: body `{name}`: empty path"
             )));
         }
-        crate::world::bodies::check_path(&format!("body `{name}`"), &path)?;
+        crate::scene::bodies::check_path(&format!("body `{name}`"), &path)?;
         b.motion = Motion::Path(path);
         Ok(())
     }
 
     /// Add a scripted touch while the world runs, as `WorldConfig::touches` does at the start
     /// (its key times are absolute).
-    pub fn add_touch(&mut self, t: &crate::world::TouchConfig) -> Result<(), BodyError> {
+    pub fn add_touch(&mut self, t: &crate::scene::TouchConfig) -> Result<(), BodyError> {
         let i = self.touches.len();
         let link = self.robot.link_index(&t.link).ok_or_else(|| {
             BodyError::Invalid(format!(

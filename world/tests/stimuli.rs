@@ -5,13 +5,13 @@ mod common;
 
 use body::builtin::builtin;
 use body::builtin::hrp2::hrp2_skin_config;
-use body::physics::{CellStimulus, ContactSource, World};
 use body::skin::mount_skin;
-use body::world::{
+use nalgebra::{Point3, Vector3};
+use world::physics::{CellStimulus, ContactSource, World};
+use world::{
     HumanConfig, ObjectConfig, PathPoint, PoseConfig, ShapeConfig, TouchConfig, TouchKey,
     WorldConfig,
 };
-use nalgebra::{Point3, Vector3};
 
 const G: f64 = 9.81;
 
@@ -694,7 +694,7 @@ fn a_lying_robot_at_rest_reads_gravity_along_its_new_frame() {
 
 #[test]
 fn cached_stimuli_equal_the_full_sweep_step_by_step() {
-    use body::physics::StimulusCache;
+    use world::physics::StimulusCache;
     let human = facing_human("bob", 0.42);
     let config = WorldConfig {
         humans: vec![human],
@@ -739,7 +739,7 @@ fn cached_stimuli_equal_the_full_sweep_step_by_step() {
 /// full sweep gives, so the culling of the robot's own parts follows the robot.
 #[test]
 fn cached_stimuli_follow_a_robot_that_moves_after_standing_still() {
-    use body::physics::StimulusCache;
+    use world::physics::StimulusCache;
     let mut world = hrp2_world(WorldConfig::default(), 9);
     let mut cache = StimulusCache::new();
     let mut out = Vec::new();
@@ -885,7 +885,7 @@ fn paths_and_touches_can_change_while_the_world_runs() {
 /// its world does): the second world's cells get its own stimuli, not the first one's culling.
 #[test]
 fn a_stimulus_cache_taken_to_another_world_recomputes() {
-    use body::physics::StimulusCache;
+    use world::physics::StimulusCache;
     let mut a = hrp2_world(WorldConfig::default(), 2);
     let mut b = hrp2_world(WorldConfig::default(), 2);
     let mut q = [0.0; 14];
@@ -924,7 +924,7 @@ fn memo_and_recompute_agree(
     steps: usize,
     cmd: impl Fn(usize) -> Vec<f64>,
 ) -> u64 {
-    use body::physics::StimulusCache;
+    use world::physics::StimulusCache;
     recomputing.set_memoize(false);
     let mut cache = StimulusCache::new();
     let (mut a, mut b) = (Vec::new(), Vec::new());

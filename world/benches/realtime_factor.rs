@@ -1,13 +1,13 @@
 //! Real-time factor of the body physics measured in thread CPU time (Linux
 //! `/proc/thread-self/schedstat`), so that other processes on a busy machine do not count, and in
 //! wall time for comparison. Each world: 5 s of simulated time at 1 kHz, stepping and reading all
-//! cell stimuli every step. Run: `cargo bench -p body --bench realtime_factor`.
+//! cell stimuli every step. Run: `cargo bench -p world --bench realtime_factor`.
 
 mod common;
 
 use body::builtin::hrp2::hrp2_skin_config;
-use body::physics::CellStimulus;
 use body::skin::SkinConfig;
+use world::physics::CellStimulus;
 
 fn cpu_ns() -> Option<u64> {
     let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;

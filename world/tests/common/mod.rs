@@ -1,4 +1,4 @@
-//! Shared helpers for the body tests.
+//! Shared helpers for the world tests.
 #![allow(dead_code)]
 
 use body::robot::{Geometry, Inertial, Joint, JointKind, JointLimits, Link, Robot, Shape};

@@ -9,7 +9,7 @@ use super::config::{
     HumanConfig, ObjectConfig, PathPoint, PoseConfig, PrimitiveConfig, ShapeConfig, TableConfig,
 };
 use super::primitive::Primitive;
-use crate::BodyError;
+use body::BodyError;
 
 /// What a body is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]

@@ -2,8 +2,8 @@
 
 use nalgebra::{Point3, Vector3};
 
-use crate::BodyError;
-use crate::world::{TouchConfig, TouchKey};
+use crate::scene::{TouchConfig, TouchKey};
+use body::BodyError;
 
 fn positive(v: f64) -> bool {
     v.is_finite() && v > 0.0

@@ -4,7 +4,7 @@
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::robot::LinkMotion;
+use body::robot::LinkMotion;
 
 /// Range of the proximity sensor (001 Table 1: VCNL4010, 1–200 mm).
 pub const PROXIMITY_RANGE_M: f64 = 0.2;

@@ -4,12 +4,12 @@
 use body::BodyError;
 use body::builtin::builtin;
 use body::builtin::hrp2::hrp2_skin_config;
-use body::physics::World;
 use body::robot::{JointKind, Shape};
 use body::skin::{default_skin, mount_skin};
 use body::urdf::robot_from_urdf;
-use body::world::WorldConfig;
 use nalgebra::{Point3, Vector3};
+use world::WorldConfig;
+use world::physics::World;
 
 const ARM: &str = r#"
 <robot name="two_link">

@@ -1,15 +1,15 @@
 //! Speed of one physics step plus reading every cell's stimuli, at the default 1 kHz.
 //!
 //! Real-time factor = 1 ms / (time per iteration). Targets (issue 3): `hrp2-upper` with 74 cells
-//! ≥ 50×, a 1,000-cell skin ≥ 5×. Run: `cargo bench -p body --bench world_step`; the CPU-time
-//! version (robust on a loaded machine) is `cargo bench -p body --bench realtime_factor`.
+//! ≥ 50×, a 1,000-cell skin ≥ 5×. Run: `cargo bench -p world --bench world_step`; the CPU-time
+//! version (robust on a loaded machine) is `cargo bench -p world --bench realtime_factor`.
 
 mod common;
 
 use body::builtin::hrp2::hrp2_skin_config;
-use body::physics::CellStimulus;
 use body::skin::SkinConfig;
 use criterion::{Criterion, criterion_group, criterion_main};
+use world::physics::CellStimulus;
 
 fn run(c: &mut Criterion, name: &str, skin: SkinConfig) {
     let mut world = common::hrp2_world(&skin);

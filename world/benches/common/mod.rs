@@ -2,9 +2,9 @@
 #![allow(dead_code)]
 
 use body::builtin::builtin;
-use body::physics::World;
 use body::skin::{Face, PatchConfig, Region, SkinConfig, mount_skin};
-use body::world::{
+use world::physics::World;
+use world::{
     HumanConfig, ObjectConfig, PoseConfig, ShapeConfig, TableConfig, TouchConfig, TouchKey,
     WorldConfig,
 };
