@@ -8,8 +8,8 @@
 use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use scenarios::control_loop::NullSink;
 use scenarios::cosim::CoSim;
+use scenarios::observe::NullSink;
 
 fn hrp2_touch(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/hrp2_touch.toml");

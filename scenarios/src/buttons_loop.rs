@@ -18,9 +18,13 @@ use nalgebra::{DVector, Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::CliError;
-use crate::control_loop::{HostView, LoadedControl, Tap, cell_ids, wait_for_network};
+use crate::control_loop::{
+    HostView, LoadedControl, Ticker, calibration_for, robot_model, wait_for_network,
+};
 use crate::cosim::CoSim;
-use crate::observe::{ButtonEvent, Observation, ObservationSink};
+use crate::link::EngineLink;
+use crate::observe::{ButtonEvent, ObservationSink};
+use robot::{RobotOutput, SkinCalibration};
 
 fn contact_threshold() -> f64 {
     0.5
@@ -115,26 +119,21 @@ impl ContactSource for SkinContacts {
 }
 
 impl SkinContacts {
-    /// Build from the host's latest samples; `index` maps cell ID → skin cell index.
-    pub fn from_view(
-        view: &HostView,
-        cosim: &CoSim,
-        index: &BTreeMap<u16, usize>,
-        threshold_n: f64,
-    ) -> Self {
-        let robot = cosim.world.robot();
-        let cells: Vec<_> = cosim.world.skin().cells().collect();
-        let mut per_link: BTreeMap<usize, (Vector3<f64>, Vector3<f64>, f64)> = BTreeMap::new();
+    /// Build from the host's latest samples, each cell placed by the skin calibration (cells it
+    /// does not list are left out).
+    pub fn from_view(view: &HostView, cal: &SkinCalibration, threshold_n: f64) -> Self {
+        let mut per_link: BTreeMap<&str, (Vector3<f64>, Vector3<f64>, f64)> = BTreeMap::new();
         for (id, f) in &view.force_n {
             let total: f64 = f.iter().sum();
             if total < threshold_n {
                 continue;
             }
-            let Some(&i) = index.get(id) else { continue };
-            let c = cells[i];
-            let e = per_link
-                .entry(c.link)
-                .or_insert((Vector3::zeros(), Vector3::zeros(), 0.0));
+            let Some(c) = cal.get(*id) else { continue };
+            let e = per_link.entry(c.link.as_str()).or_insert((
+                Vector3::zeros(),
+                Vector3::zeros(),
+                0.0,
+            ));
             e.0 += c.pose_in_link.translation.vector * total;
             e.1 += (c.pose_in_link.rotation * Vector3::z()) * total;
             e.2 += total;
@@ -142,11 +141,11 @@ impl SkinContacts {
         Self {
             contacts: per_link
                 .into_iter()
-                .map(|(li, (p, n, w))| SurfaceContact {
+                .map(|(link, (p, n, w))| SurfaceContact {
                     point_m: Point3::from(p / w),
                     normal: n.normalize(),
                     force_n: w,
-                    link: robot.links[li].name.clone(),
+                    link: link.to_string(),
                 })
                 .collect(),
         }
@@ -249,6 +248,7 @@ pub fn run_buttons(
     l: &LoadedControl,
     seed: u64,
     sink: &mut dyn ObservationSink,
+    calibration: Option<&SkinCalibration>,
 ) -> Result<ButtonsReport, CliError> {
     let b = l
         .file
@@ -256,8 +256,10 @@ pub fn run_buttons(
         .as_ref()
         .ok_or_else(|| CliError::input(format!("{}: no [buttons] section", l.origin)))?;
     validate(l, b)?;
-    let mut cosim = CoSim::from_scenario(&l.scenario(false), seed)?;
-    let robot = cosim.world.robot().clone();
+    let robot = robot_model(l)?;
+    let cal = calibration_for(l, seed, calibration)?;
+    cal.check_links(robot.links.iter().map(|k| k.name.as_str()))
+        .map_err(|e| CliError::input(e.0))?;
     // templates first
     let mut specs = Vec::new();
     for (i, c) in b.buttons.iter().enumerate() {
@@ -336,17 +338,13 @@ pub fn run_buttons(
         None => None,
     };
 
+    let mut cosim = CoSim::from_scenario(&l.scenario(false), seed)?;
+    let mut link = EngineLink::new(&mut cosim, sink, 1.0 / b.rate_hz);
+    let mut tk = Ticker::new(&mut link);
     let mut view = HostView::default();
-    wait_for_network(&mut cosim, sink, &mut view)?;
-    let index: BTreeMap<u16, usize> = cell_ids(&cosim)
-        .into_iter()
-        .enumerate()
-        .map(|(i, id)| (id, i))
-        .collect();
+    let mut input = wait_for_network(&mut tk, &mut view, &cal)?;
     let run = l.file.run.unwrap_or_default();
-    let step_s = cosim.world.config().step_s;
-    let every = ((1.0 / b.rate_hz) / step_s).round().max(1.0) as u64;
-    let total = (run.duration_s / step_s).round() as u64;
+    let total = (run.duration_s / tk.period_s()).round() as u64;
     let dof = robot.dof();
     let mut cmd = vec![0.0; dof];
     let mut activations = Vec::new();
@@ -360,12 +358,14 @@ pub fn run_buttons(
         .iter()
         .map(|c| (c.name.clone(), kind_name(&c.kind)))
         .collect();
-    let ee_pos = |c: &CoSim| ee.map(|li| c.world.link_poses()[li].translation.vector);
-    for k in 0..total {
-        if k % every == 0 {
-            let t = cosim.world.time_s();
-            let t_ns = cosim.now_ns();
-            let source = SkinContacts::from_view(&view, &cosim, &index, b.contact_threshold_n);
+    // the end effector where the robot's own model puts it, from its encoders
+    let ee_pos = |q: &[f64]| ee.map(|li| robot.link_poses(q)[li].translation.vector);
+    for _ in 0..total {
+        {
+            let t = input.time_s();
+            let t_ns = input.t_ns;
+            let q = input.encoders.q_rad.clone();
+            let source = SkinContacts::from_view(&view, &cal, b.contact_threshold_n);
             // teaching
             let mut new_specs = Vec::new();
             for (i, teacher) in teachers.iter_mut() {
@@ -437,7 +437,7 @@ pub fn run_buttons(
                 if matches!(event, "direction") {
                     // reported once per press, not every update
                     if arrow_start.as_ref().is_none_or(|a| a.0 != name) {
-                        if let Some(p) = ee_pos(&cosim) {
+                        if let Some(p) = ee_pos(&q) {
                             arrow_start = Some((name.clone(), t, p));
                         }
                     }
@@ -456,7 +456,7 @@ pub fn run_buttons(
                     value,
                     point_m: if event == "pressed" { point } else { None },
                 });
-                sink.observe(&Observation::Button(ButtonEvent {
+                tk.publish(RobotOutput::Button(ButtonEvent {
                     t_ns,
                     name: name.clone(),
                     kind: kinds.get(&name).copied().unwrap_or("function").into(),
@@ -469,8 +469,7 @@ pub fn run_buttons(
             cmd.iter_mut().for_each(|c| *c = 0.0);
             match (arrow, ee) {
                 (Some(dir), Some(li)) => {
-                    let q = cosim.world.q().to_vec();
-                    let p = Point3::from(cosim.world.link_poses()[li].translation.vector);
+                    let p = Point3::from(robot.link_poses(&q)[li].translation.vector);
                     let j = robot.point_jacobian(&q, li, &p);
                     let v = DVector::from_column_slice((dir * b.arrow_speed_mps).as_slice());
                     let jjt = &j * j.transpose() + nalgebra::DMatrix::identity(3, 3) * 1e-4;
@@ -480,7 +479,7 @@ pub fn run_buttons(
                     }
                 }
                 _ => {
-                    if let (Some((name, t0, p0)), Some(p)) = (arrow_start.take(), ee_pos(&cosim)) {
+                    if let (Some((name, t0, p0)), Some(p)) = (arrow_start.take(), ee_pos(&q)) {
                         let d = p - p0;
                         arrow_runs.push(serde_json::json!({
                             "button": name, "from_s": t0, "to_s": t,
@@ -490,14 +489,11 @@ pub fn run_buttons(
                 }
             }
         }
-        cosim.step(
-            &cmd,
-            &mut Tap {
-                next: sink,
-                view: &mut view,
-            },
-        )?;
+        input = tk.velocity(&cmd)?;
+        view.take(&input);
     }
+    let end_s = input.time_s();
+    drop(link);
     let mut buttons = BTreeMap::new();
     for c in &b.buttons {
         let p = presses.get(&c.name).cloned().unwrap_or_default();
@@ -531,6 +527,6 @@ pub fn run_buttons(
         probes,
         probes_ok,
         arrow_displacement_m: arrow_runs,
-        sim_time_s: cosim.world.time_s(),
+        sim_time_s: end_s,
     })
 }

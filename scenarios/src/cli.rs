@@ -63,10 +63,26 @@ enum Command {
     Buttons(cmd::buttons::Args),
     /// Key poses of the grasp taught kinesthetically by proximity guidance (001 §5.3, §6.2).
     TeachPoses(cmd::teach_poses::Args),
+    /// Write a skin calibration file (cell ID -> link and pose in the link) for a scenario's
+    /// skin, with a reconstruction's error.
+    Calibrate(cmd::calibrate::Args),
+}
+
+/// Log lines (`tracing`) go to stderr, filtered by `RUST_LOG` (default: warnings only), e.g.
+/// `RUST_LOG=hexskin::grasp=debug` for the grasp's per-step trace.
+fn init_logging() {
+    use tracing_subscriber::EnvFilter;
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("warn"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(true)
+        .try_init();
 }
 
 /// Parse the process arguments, run, print; returns the exit code.
 pub fn main() -> i32 {
+    init_logging();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
@@ -122,6 +138,7 @@ fn dispatch(cli: &Cli) -> Result<Output, CliError> {
         Command::Grasp(a) => cmd::grasp::run(a, &cli.common),
         Command::Buttons(a) => cmd::buttons::run(a, &cli.common),
         Command::TeachPoses(a) => cmd::teach_poses::run(a, &cli.common),
+        Command::Calibrate(a) => cmd::calibrate::run(a, &cli.common),
     }
 }
 

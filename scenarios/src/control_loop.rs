@@ -29,10 +29,13 @@ use selforg::{
 pub const SUPPRESSION_THRESHOLD: f64 = 0.2;
 use serde::{Deserialize, Serialize};
 
+use crate::calibrate;
 use crate::cosim::CoSim;
-use crate::observe::{Observation, ObservationSink, StateChange};
+use crate::link::EngineLink;
+use crate::observe::{NullSink, Observation, ObservationSink, StateChange};
 use crate::scenario::{Loaded, ScenarioFile};
 use crate::{CliError, config, locate};
+use robot::{OperatorRequest, RobotCommand, RobotInput, RobotLink, RobotOutput, SkinCalibration};
 
 /// A scenario file with a control section: the sections of [`ScenarioFile`] plus `[grasp]`
 /// (`hexskin grasp`) or `[buttons]` (`hexskin buttons`). The shared sections are repeated rather
@@ -46,7 +49,7 @@ pub struct ControlFile {
     pub network: Option<network::NetworkConfig>,
     pub robot: Option<crate::cosim::RobotSection>,
     pub skin: Option<body::skin::SkinConfig>,
-    pub world: Option<body::WorldConfig>,
+    pub world: Option<world::WorldConfig>,
     pub run: Option<crate::cosim::RunSection>,
     pub grasp: Option<GraspSection>,
     pub buttons: Option<crate::buttons_loop::ButtonsSection>,
@@ -183,19 +186,17 @@ pub struct AreaConfig {
     pub except: Vec<String>,
 }
 
-/// Resolve the areas to cell IDs (`ids[i]` = network ID of skin cell `i`). Errors name the file
-/// line and the field: an unknown link, an unknown pose, an area with no cells, two areas sharing
-/// a cell.
+/// Resolve the areas to cell IDs by the skin calibration (each cell's link and pose in the link
+/// as the robot knows them) and the robot's own kinematic model. Errors name the file line and
+/// the field: an unknown link, an unknown pose, an area with no cells, two areas sharing a cell.
 pub fn resolve_areas(
     l: &LoadedControl,
     prefix: &str,
     areas: &[AreaConfig],
-    cosim: &CoSim,
+    robot: &body::Robot,
+    cal: &SkinCalibration,
     poses: &KeyPoses,
-    ids: &[u16],
 ) -> Result<TouchAreas, CliError> {
-    let robot = cosim.world.robot();
-    let cells: Vec<_> = cosim.world.skin().cells().collect();
     let mut specs = Vec::new();
     for (i, a) in areas.iter().enumerate() {
         let at = format!("{prefix}[{i}]");
@@ -225,12 +226,12 @@ pub fn resolve_areas(
             None => None,
         };
         let mut chosen = Vec::new();
-        for (ci, c) in cells.iter().enumerate() {
-            if !links.contains(&c.link) {
+        for c in cal.cells() {
+            let Some(link) = robot.link_index(&c.link).filter(|li| links.contains(li)) else {
                 continue;
-            }
+            };
             if let Some((lp, f)) = &facing {
-                let w = lp[c.link] * c.pose_in_link;
+                let w = lp[link] * c.pose_in_link;
                 let n = w.rotation * Vector3::z();
                 let to = Point3::from(f.point_m) - Point3::from(w.translation.vector);
                 let cos = n.dot(&to) / to.norm().max(1e-9);
@@ -240,11 +241,11 @@ pub fn resolve_areas(
             }
             if specs
                 .iter()
-                .any(|s: &AreaSpec| a.except.contains(&s.name) && s.cells.contains(&ids[ci]))
+                .any(|s: &AreaSpec| a.except.contains(&s.name) && s.cells.contains(&c.id))
             {
                 continue;
             }
-            chosen.push(ids[ci]);
+            chosen.push(c.id);
         }
         for (j, e) in a.except.iter().enumerate() {
             if !specs.iter().any(|s: &AreaSpec| &s.name == e) {
@@ -263,7 +264,7 @@ pub fn resolve_areas(
             cells: chosen,
         });
     }
-    TouchAreas::new(specs, ids.iter().copied()).map_err(|e| {
+    TouchAreas::new(specs, cal.cells().iter().map(|c| c.id)).map_err(|e| {
         let culprit = match &e {
             control::areas::AreaError::Overlap { second, .. }
             | control::areas::AreaError::DuplicateName { name: second } => {
@@ -378,7 +379,7 @@ impl JointTorqueSensor {
     }
 
     /// The true external joint torque now (N·m per DoF): physics, not what the robot reads.
-    pub fn true_torque_nm(world: &body::physics::World) -> Vec<f64> {
+    pub fn true_torque_nm(world: &world::physics::World) -> Vec<f64> {
         let robot = world.robot();
         let axes = robot.dof_axes_world(world.link_poses());
         let mut tau = vec![0.0; robot.dof()];
@@ -393,7 +394,7 @@ impl JointTorqueSensor {
     }
 
     /// One reading (N·m per DoF): the true torque plus noise, quantized.
-    pub fn read(&mut self, world: &body::physics::World) -> Vec<f64> {
+    pub fn read(&mut self, world: &world::physics::World) -> Vec<f64> {
         use rand::Rng;
         let step = self.config.resolution_nm;
         Self::true_torque_nm(world)
@@ -517,15 +518,6 @@ pub fn load_machine(
 // ---------------------------------------------------------------------------------------------
 // Host-side taps
 
-/// Drops every observation.
-pub struct NullSink;
-
-impl ObservationSink for NullSink {
-    fn observe(&mut self, _: &Observation) -> Result<(), CliError> {
-        Ok(())
-    }
-}
-
 /// What the host has decoded so far: the latest normalized readings and the new tactile events,
 /// by cell ID. Readings are corrected by a per-cell baseline (what the cell reads of the robot
 /// itself with nothing around, learnt during the self-exploration), and the events are made
@@ -608,7 +600,63 @@ impl HostView {
     }
 }
 
-/// Forwards every observation and keeps what the controller needs.
+/// The robot side's handle on a [`RobotLink`]: numbers the ticks, turns link errors into CLI
+/// errors.
+pub struct Ticker<'l> {
+    pub link: &'l mut dyn RobotLink,
+    tick: u64,
+}
+
+impl<'l> Ticker<'l> {
+    pub fn new(link: &'l mut dyn RobotLink) -> Self {
+        Self { link, tick: 0 }
+    }
+
+    pub fn dof(&self) -> usize {
+        self.link.info().dof
+    }
+
+    /// The control period (s).
+    pub fn period_s(&self) -> f64 {
+        self.link.info().tick_ns as f64 * 1e-9
+    }
+
+    /// One tick with joint velocities `v`.
+    pub fn velocity(&mut self, v: &[f64]) -> Result<RobotInput, CliError> {
+        self.send(RobotCommand::velocity(self.tick, v.to_vec()))
+    }
+
+    /// One tick with joint velocities `v`, after asking the operator for `request`.
+    pub fn command(
+        &mut self,
+        v: &[f64],
+        request: Option<OperatorRequest>,
+    ) -> Result<RobotInput, CliError> {
+        let mut cmd = RobotCommand::velocity(self.tick, v.to_vec());
+        cmd.operator = request;
+        self.send(cmd)
+    }
+
+    fn send(&mut self, cmd: RobotCommand) -> Result<RobotInput, CliError> {
+        let input = self
+            .link
+            .exchange(&cmd)
+            .map_err(|e| CliError::runtime(format!("robot link: {e}")))?;
+        self.tick += 1;
+        Ok(input)
+    }
+
+    /// Tell the recording about the robot side.
+    pub fn publish(&mut self, o: impl Into<RobotOutput>) -> Result<(), CliError> {
+        self.link
+            .publish(&o.into())
+            .map_err(|e| CliError::runtime(format!("robot link: {e}")))
+    }
+}
+
+/// Forwards every observation and keeps the decoded samples in a [`HostView`] (for loops that
+/// still step a co-simulation themselves: the key-pose teaching, whose teacher is part of the
+/// world).
 pub struct Tap<'a> {
     pub next: &'a mut dyn ObservationSink,
     pub view: &'a mut HostView,
@@ -625,63 +673,68 @@ impl ObservationSink for Tap<'_> {
     }
 }
 
-/// Step at rest until the network is organized and every cell has sent a sample.
-pub fn wait_for_network(
-    cosim: &mut CoSim,
-    sink: &mut dyn ObservationSink,
-    view: &mut HostView,
-) -> Result<(), CliError> {
-    let zero = vec![0.0; cosim.world.robot().dof()];
-    let cells = cosim.world.skin().cell_count();
-    loop {
-        cosim.step(&zero, &mut Tap { next: sink, view })?;
-        if cosim.sim.host.view_complete() && view.readings.len() >= cells {
-            return Ok(());
+impl HostView {
+    /// Take in a tick's decoded samples (force and proximity).
+    pub fn take(&mut self, input: &RobotInput) {
+        for s in &input.skin.samples {
+            if s.fresh & 0b11 != 0 {
+                self.sample(s.cell_id, s.force_n, s.proximity);
+            }
         }
-        if cosim.world.time_s() > 5.0 {
+    }
+}
+
+/// Tick at rest until the host's view is complete and every cell the calibration lists has sent
+/// a sample (at most 5 s of the robot's clock).
+pub fn wait_for_network(
+    t: &mut Ticker,
+    view: &mut HostView,
+    cal: &SkinCalibration,
+) -> Result<RobotInput, CliError> {
+    let zero = vec![0.0; t.dof()];
+    loop {
+        let input = t.velocity(&zero)?;
+        view.take(&input);
+        let heard = cal
+            .cells()
+            .iter()
+            .filter(|c| view.readings.contains_key(&c.id))
+            .count();
+        if input.skin.host.organized && heard >= cal.len() {
+            let ids: Vec<u16> = view.readings.keys().copied().collect();
+            cal.check_ids(&ids).map_err(|e| CliError::input(e.0))?;
+            return Ok(input);
+        }
+        if input.time_s() > 5.0 {
             return Err(CliError::runtime(format!(
-                "the skin network did not organize within 5 s: {} of {cells} cells streamed",
-                view.readings.len()
+                "the skin network did not organize within 5 s: {heard} of {} cells streamed",
+                cal.len()
             )));
         }
     }
 }
 
-/// Network ID of every skin cell, in skin order.
-pub fn cell_ids(cosim: &CoSim) -> Vec<u16> {
-    cosim.sim.cells.iter().map(|c| c.id()).collect()
-}
-
-struct Accel<'a> {
-    next: &'a mut dyn ObservationSink,
-    samples: Vec<(u64, u16, [f64; 3])>,
-    view: HostView,
-}
-
-impl ObservationSink for Accel<'_> {
-    fn observe(&mut self, o: &Observation) -> Result<(), CliError> {
-        if let Observation::Sample(s) = o {
-            if s.fresh & 0b11 != 0 {
-                self.view.sample(s.cell_id, s.force_n, s.proximity);
-            }
-            if s.fresh & 0b100 != 0 {
-                self.samples.push((s.t_ns, s.cell_id, s.accel_mps2));
-            }
-        }
-        self.next.observe(o)
-    }
+/// The accelerometer samples of a tick, for the explorers.
+fn accel_samples(input: &RobotInput) -> impl Iterator<Item = (f64, u16, Vector3<f64>)> + '_ {
+    input
+        .skin
+        .samples
+        .iter()
+        .filter(|s| s.fresh & 0b100 != 0)
+        .map(|s| (s.t_ns as f64 * 1e-9, s.cell_id, Vector3::from(s.accel_mps2)))
 }
 
 /// The robot explores its sensory-motor map itself (001 §4.3, eq. 5–12: `selforg::SmmExplorer`
-/// over the key poses, accelerometer samples by cell ID through the emulated network) in
-/// `cosim`, a world without objects. Returns the raw map (eq. 12), the smallest readings every
-/// cell gave on the way (its baseline: what it sees of the robot itself) and the simulated time.
+/// over the key poses, accelerometer samples by cell ID through the emulated network) over a
+/// link to a world without objects. The explorers are polled once per tick (the link's period,
+/// 5 ms in the shipped scenarios). Returns the raw map (eq. 12), the smallest readings every cell
+/// gave on the way (its baseline: what it sees of the robot itself) and the robot's time spent.
 pub fn explore_map(
-    cosim: &mut CoSim,
+    t: &mut Ticker,
     poses: &KeyPoses,
-    sink: &mut dyn ObservationSink,
+    cal: &SkinCalibration,
 ) -> Result<(SensoryMotorMap, HostView, f64), CliError> {
-    let dof = cosim.world.robot().dof();
+    let dof = t.dof();
     let named: Vec<NamedPose> = poses
         .poses
         .iter()
@@ -693,42 +746,30 @@ pub fn explore_map(
     let bad = |e: selforg::ExploreError| CliError::runtime(format!("sensory-motor map: {e}"));
     let mut x = SmmExplorer::new(PatternConfig::default(), dof, named).map_err(bad)?;
     let mut view = HostView::default();
-    wait_for_network(cosim, sink, &mut view)?;
-    let start = cosim.world.time_s();
-    let mut acc = Accel {
-        next: sink,
-        samples: Vec::new(),
-        view: HostView::default(),
-    };
+    let mut input = wait_for_network(t, &mut view, cal)?;
+    let start = input.time_s();
+    let mut view = HostView::default();
     let mut cmd = vec![0.0; dof];
     // 1. Structural exploration (001 §4.2, eq. 4): which DoF moves which cell. Standing; lying
     //    as well when a DoF column stays empty (§4.2.1), the two matrices OR-ed.
-    let standing = cosim.world.robot().base_pose;
     let mut activity: Option<ActivityMatrix> = None;
     for lying in [false, true] {
-        if lying {
-            cosim
-                .world
-                .set_base_pose(crate::cmd::explore::lying_pose(&standing));
-        }
         let mut s = StructuralExplorer::new(ExplorerConfig::default(), dof).map_err(bad)?;
-        let mut k = 0u64;
+        let mut lay_down = lying;
         loop {
-            if k % 5 == 0 {
-                match s
-                    .poll_command(cosim.world.time_s(), cosim.world.q())
-                    .map_err(bad)?
-                {
-                    Some(v) => cmd = v.velocities_rad_s,
-                    None => break,
-                }
+            match s
+                .poll_command(input.time_s(), &input.encoders.q_rad)
+                .map_err(bad)?
+            {
+                Some(v) => cmd = v.velocities_rad_s,
+                None => break,
             }
-            cosim.step(&cmd, &mut acc)?;
-            for (t, id, a) in acc.samples.drain(..) {
-                s.handle_sample(t as f64 * 1e-9, id, Vector3::from(a))
-                    .map_err(bad)?;
+            let request = std::mem::take(&mut lay_down).then_some(OperatorRequest::LayDown);
+            input = t.command(&cmd, request)?;
+            view.take(&input);
+            for (ts, id, a) in accel_samples(&input) {
+                s.handle_sample(ts, id, a).map_err(bad)?;
             }
-            k += 1;
         }
         let r = s.finish().map_err(bad)?;
         let again = !lying && r.needs_second_orientation();
@@ -742,45 +783,39 @@ pub fn explore_map(
             break;
         }
     }
-    cosim.world.set_base_pose(standing);
     let activity = activity.expect("one orientation explored");
     cmd.iter_mut().for_each(|v| *v = 0.0);
-    cosim.step(&cmd, &mut acc)?;
-    acc.samples.clear();
+    input = t.command(&cmd, Some(OperatorRequest::StandUp))?;
+    view.take(&input);
     // 2. The sensory-motor map over the key poses (eq. 5–12).
-    let mut k = 0u64;
     let mut current: Option<String> = None;
     loop {
-        if k % 5 == 0 {
-            match x
-                .poll_command(cosim.world.time_s(), cosim.world.q())
-                .map_err(bad)?
-            {
-                Some(v) => cmd = v.velocities_rad_s,
-                None => break,
-            }
+        match x
+            .poll_command(input.time_s(), &input.encoders.q_rad)
+            .map_err(bad)?
+        {
+            Some(v) => cmd = v.velocities_rad_s,
+            None => break,
         }
         let progress = x.progress();
         // the baseline of a pose: what the cells read while the robot stands still in it
         // (the settle before the patterns; the patterns turn cells towards or away from the
         // robot's own parts, their minimum would under-correct the pose itself)
-        acc.view.learning = progress.phase == selforg::Phase::PoseSettle;
+        view.learning = progress.phase == selforg::Phase::PoseSettle;
         let pose = progress.pose;
         if pose != current {
             if let Some(name) = current.take() {
-                acc.view
-                    .tile_baseline
-                    .insert(name, std::mem::take(&mut acc.view.minimum));
+                view.tile_baseline
+                    .insert(name, std::mem::take(&mut view.minimum));
             }
-            acc.view.minimum.clear();
+            view.minimum.clear();
             current = pose;
         }
-        cosim.step(&cmd, &mut acc)?;
-        for (t, id, a) in acc.samples.drain(..) {
-            x.handle_sample(t as f64 * 1e-9, id, Vector3::from(a))
-                .map_err(bad)?;
+        input = t.velocity(&cmd)?;
+        view.take(&input);
+        for (ts, id, a) in accel_samples(&input) {
+            x.handle_sample(ts, id, a).map_err(bad)?;
         }
-        k += 1;
     }
     let r = x.finish().map_err(bad)?;
     // 3. Decoupling (eq. 13): W_p ∘ AM, reaction vectors shorter than the suppression threshold
@@ -792,20 +827,20 @@ pub fn explore_map(
         .decoupled(&activity, SUPPRESSION_THRESHOLD)
         .map_err(|e| CliError::runtime(format!("sensory-motor map: {e}")))?;
     if let Some(name) = current.take() {
-        let m = std::mem::take(&mut acc.view.minimum);
-        acc.view.tile_baseline.insert(name, m);
+        let m = std::mem::take(&mut view.minimum);
+        view.tile_baseline.insert(name, m);
     }
     // the overall baseline: the smallest over every pose
     let mut all: BTreeMap<u16, (f64, f64)> = BTreeMap::new();
-    for b in acc.view.tile_baseline.values() {
+    for b in view.tile_baseline.values() {
         for (&id, &(f, p)) in b {
             let e = all.entry(id).or_insert((f, p));
             e.0 = e.0.min(f);
             e.1 = e.1.min(p);
         }
     }
-    acc.view.baseline = all;
-    Ok((map, acc.view, cosim.world.time_s() - start))
+    view.baseline = all;
+    Ok((map, view, input.time_s() - start))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -877,18 +912,88 @@ pub fn outcome_str(o: Outcome) -> &'static str {
     outcome_name(o)
 }
 
-/// Run a grasp scenario: explore the map in a bare world, then the grasp in the scenario's world.
-/// Every observation (with the `grasp` and `reaction` state changes) goes to `sink`.
-pub fn run_grasp(
+/// What the grasp run's report takes from the world's truth, read by the link's probe after
+/// every control tick (engine side: the controller never sees it).
+#[derive(Debug, Default)]
+struct GraspTruth {
+    object: Option<String>,
+    start_pos: Option<Vector3<f64>>,
+    end_pos: Option<Vector3<f64>>,
+    max_cell_force_n: f64,
+    max_link_force_n: f64,
+    stimuli: Vec<world::CellStimulus>,
+}
+
+impl GraspTruth {
+    fn object_pos(&self, c: &CoSim) -> Option<Vector3<f64>> {
+        let n = self.object.as_ref()?;
+        c.world
+            .bodies()
+            .iter()
+            .find(|b| &b.name == n)
+            .map(|b| b.world_pose().translation.vector)
+    }
+
+    fn probe(&mut self, c: &CoSim) {
+        c.world.cell_stimuli(&mut self.stimuli);
+        for s in &self.stimuli {
+            self.max_cell_force_n = self.max_cell_force_n.max(s.total_force_n());
+        }
+        let trace = tracing::enabled!(target: "hexskin::grasp::contacts", tracing::Level::DEBUG);
+        let (links, poses) = (&c.world.robot().links, c.world.link_poses());
+        for ct in c.world.contacts() {
+            self.max_link_force_n = self.max_link_force_n.max(ct.force_n.norm());
+            if trace {
+                let local = poses[ct.link].inverse_transform_point(&ct.point_m);
+                tracing::debug!(
+                    target: "hexskin::grasp::contacts",
+                    "t {:.3} contact {} {:?} at {:.3?} (link frame {:.3?}) {:.2} N",
+                    c.world.time_s(),
+                    links[ct.link].name,
+                    ct.source,
+                    ct.point_m.coords.as_slice(),
+                    local.coords.as_slice(),
+                    ct.force_n.norm()
+                );
+            }
+        }
+        self.end_pos = self.object_pos(c);
+    }
+}
+
+/// The skin calibration a run uses: the given file, or one exported from the scenario's skin
+/// with the default reconstruction error ([`calibrate::CalibrationNoise::default`]) for `seed`
+/// — as if the robot's skin had been reconstructed before the run.
+pub fn calibration_for(
     l: &LoadedControl,
     seed: u64,
-    sink: &mut dyn ObservationSink,
-) -> Result<GraspReport, CliError> {
-    let g = l
+    given: Option<&SkinCalibration>,
+) -> Result<SkinCalibration, CliError> {
+    if let Some(c) = given {
+        return Ok(c.clone());
+    }
+    let mut c = CoSim::from_scenario(&l.scenario(true), seed)?;
+    let ids = calibrate::organize(&mut c)?;
+    let noise = calibrate::CalibrationNoise::default();
+    let source = format!(
+        "exported from {} (seed {seed}), {}",
+        l.origin,
+        noise.describe()
+    );
+    calibrate::export(&c, &ids, noise, seed, source)
+}
+
+/// The robot's own model, from the scenario's `[robot]` (a file a user writes).
+pub fn robot_model(l: &LoadedControl) -> Result<body::Robot, CliError> {
+    let section = l
         .file
-        .grasp
+        .robot
         .as_ref()
-        .ok_or_else(|| CliError::input(format!("{}: no [grasp] section", l.origin)))?;
+        .ok_or_else(|| CliError::input(format!("{}: no [robot] section", l.origin)))?;
+    crate::cosim::load_robot(section, &l.base_dir(), &l.origin)
+}
+
+fn check_grasp_section(l: &LoadedControl, g: &GraspSection) -> Result<(), CliError> {
     if !(g.control_rate_hz.is_finite() && g.control_rate_hz > 0.0 && g.control_rate_hz <= 1000.0) {
         return Err(l.field_error(
             "grasp.control_rate_hz",
@@ -918,95 +1023,154 @@ pub fn run_grasp(
             &format!("must be >= 0, got {}", g.after_outcome_s),
         ));
     }
-    let mut cosim = CoSim::from_scenario(&l.scenario(false), seed)?;
-    let dof = cosim.world.robot().dof();
-    let (poses, machine) = load_machine(l, g, dof)?;
-    // The network gives out the cell IDs while it organizes (a few ms of simulated time).
-    let mut view = HostView::default();
-    wait_for_network(&mut cosim, sink, &mut view)?;
-    let ids = cell_ids(&cosim);
-    let areas = resolve_areas(l, "grasp.areas", &g.areas, &cosim, &poses, &ids)?;
-    if std::env::var_os("HEXSKIN_GRASP_TRACE").is_some() {
-        let robot = cosim.world.robot();
-        for (i, c) in cosim.world.skin().cells().enumerate() {
-            eprintln!(
-                "cell {} on {} in {:?}",
-                ids[i],
-                robot.links[c.link].name,
-                areas.kind_of(ids[i])
-            );
-        }
-    }
+    Ok(())
+}
+
+/// Run a grasp scenario: explore the map in a bare world, then the grasp in the scenario's world,
+/// each over a [`RobotLink`] to its co-simulation. The robot side knows its model (`[robot]`),
+/// the key poses, the areas (by calibrated cell) and `calibration` (default:
+/// [`calibration_for`]); the world's truth reaches only the report. Every observation (with the
+/// `grasp` and `reaction` state changes) goes to `sink`.
+pub fn run_grasp(
+    l: &LoadedControl,
+    seed: u64,
+    sink: &mut dyn ObservationSink,
+    calibration: Option<&SkinCalibration>,
+) -> Result<GraspReport, CliError> {
+    let g = l
+        .file
+        .grasp
+        .as_ref()
+        .ok_or_else(|| CliError::input(format!("{}: no [grasp] section", l.origin)))?;
+    check_grasp_section(l, g)?;
+    let robot = robot_model(l)?;
+    let (poses, machine) = load_machine(l, g, robot.dof())?;
+    let cal = calibration_for(l, seed, calibration)?;
+    cal.check_links(robot.links.iter().map(|k| k.name.as_str()))
+        .map_err(|e| CliError::input(e.0))?;
+    let areas = resolve_areas(l, "grasp.areas", &g.areas, &robot, &cal, &poses)?;
     let area_cells = areas
         .areas()
         .iter()
         .map(|a| (a.name.clone(), a.cells.len()))
         .collect();
+    let tick_s = 1.0 / g.control_rate_hz;
 
     // 1. Self-exploration of the map, in the same robot without the objects.
     let mut bare = CoSim::from_scenario(&l.scenario(true), seed)?;
     // (its observations stay private: its clock is not the grasp run's)
-    let (map, learnt, explore_time_s) = explore_map(&mut bare, &poses, &mut NullSink)?;
-    view.baseline = learnt.baseline;
-    view.tile_baseline = learnt.tile_baseline;
-    if cell_ids(&bare) != ids {
-        return Err(CliError::runtime(
-            "the exploration run gave the cells other IDs than the grasp run",
-        ));
-    }
+    let mut null = NullSink;
+    let mut bare_link = EngineLink::new(&mut bare, &mut null, tick_s);
+    let (map, learnt, explore_time_s) =
+        explore_map(&mut Ticker::new(&mut bare_link), &poses, &cal)?;
+    drop(bare_link);
     drop(bare);
 
     // 2. The grasp.
-    let mut controller = GraspController::new(machine, areas, poses, map)
+    let controller = GraspController::new(machine, areas, poses, map)
         .map_err(|e| CliError::input(format!("{}: grasp: {e}", l.origin)))?;
-    let run = l.file.run.unwrap_or_default();
-    let step_s = cosim.world.config().step_s;
-    let every = ((1.0 / g.control_rate_hz) / step_s).round().max(1.0) as u64;
-    let total_steps = (run.duration_s / step_s).round() as u64;
-    let object_name = g.object.clone().or_else(|| {
-        cosim
-            .world
-            .bodies()
-            .iter()
-            .find(|b| b.kind != body::world::bodies::BodyKind::Table)
-            .map(|b| b.name.clone())
-    });
-    let object_pos = |c: &CoSim| {
-        object_name.as_ref().and_then(|n| {
-            c.world
+    let mut cosim = CoSim::from_scenario(&l.scenario(false), seed)?;
+    let mut truth = GraspTruth {
+        object: g.object.clone().or_else(|| {
+            cosim
+                .world
                 .bodies()
                 .iter()
-                .find(|b| &b.name == n)
-                .map(|b| b.world_pose().translation.vector)
+                .find(|b| b.kind != world::scene::bodies::BodyKind::Table)
+                .map(|b| b.name.clone())
+        }),
+        ..Default::default()
+    };
+    truth.start_pos = truth.object_pos(&cosim);
+    if let (Some(n), None) = (&g.object, truth.start_pos) {
+        return Err(l.field_error("grasp.object", &format!("no body named \"{n}\" in [world]")));
+    }
+    let run = l.file.run.unwrap_or_default();
+    let mut probe = |c: &CoSim| truth.probe(c);
+    let mut link = EngineLink::new(&mut cosim, sink, tick_s)
+        .with_joint_torque(JointTorqueSensor::new(g.joint_torque_sensor, seed))
+        .with_probe(&mut probe);
+    let mut view = HostView {
+        baseline: learnt.baseline,
+        tile_baseline: learnt.tile_baseline,
+        ..Default::default()
+    };
+    let mut t = Ticker::new(&mut link);
+    let first = wait_for_network(&mut t, &mut view, &cal)?;
+    let side = grasp_loop(
+        &mut t,
+        controller,
+        view,
+        first,
+        run.duration_s,
+        g.after_outcome_s,
+    )?;
+    drop(link);
+    Ok(GraspReport {
+        outcome: side.outcome,
+        reason: side.reason,
+        states: side.states,
+        max_cell_force_n: truth.max_cell_force_n,
+        max_link_force_n: truth.max_link_force_n,
+        time_to_hold_s: side.time_to_hold_s,
+        object_displacement_m: match (truth.start_pos, truth.end_pos) {
+            (Some(a), Some(b)) => Some((b - a).norm()),
+            _ => None,
+        },
+        object: truth.object,
+        damage_bound_n: g.damage_bound_n,
+        max_external_torque_nm: side.max_external_torque_nm,
+        cell_damage_ok: truth.max_cell_force_n <= g.damage_bound_n,
+        link_damage_ok: truth.max_link_force_n <= g.damage_bound_n,
+        damage_ok: truth.max_cell_force_n <= g.damage_bound_n
+            && truth.max_link_force_n <= g.damage_bound_n,
+        safe_path_rad: side.safe_path_rad,
+        safe_min_speed_rad_s: side.safe_min_speed_rad_s,
+        sim_time_s: side.end_s,
+        explore_time_s,
+        cells: cal.len(),
+        area_cells,
+    })
+}
+
+/// What the robot side of a grasp run knows at its end.
+struct GraspSide {
+    outcome: Outcome,
+    reason: String,
+    states: Vec<StateAt>,
+    time_to_hold_s: Option<f64>,
+    max_external_torque_nm: f64,
+    safe_path_rad: Option<f64>,
+    safe_min_speed_rad_s: Option<f64>,
+    end_s: f64,
+}
+
+/// The grasp controller over a link, one control step per tick, until `duration_s` of the
+/// robot's clock or `after_outcome_s` after an outcome state.
+fn grasp_loop(
+    t: &mut Ticker,
+    mut controller: GraspController,
+    mut view: HostView,
+    first: RobotInput,
+    duration_s: f64,
+    after_outcome_s: f64,
+) -> Result<GraspSide, CliError> {
+    let publish = |t: &mut Ticker, t_ns: u64, source: &str, state: &str, detail: String| {
+        t.publish(StateChange {
+            t_ns,
+            source: source.into(),
+            state: state.into(),
+            detail,
         })
     };
-    if let Some(n) = &g.object {
-        if object_pos(&cosim).is_none() {
-            return Err(l.field_error("grasp.object", &format!("no body named \"{n}\" in [world]")));
-        }
-    }
-    let start_pos = object_pos(&cosim);
-
-    let publish =
-        |sink: &mut dyn ObservationSink, t_ns: u64, source: &str, state: &str, detail: String| {
-            sink.observe(&Observation::State(StateChange {
-                t_ns,
-                source: source.into(),
-                state: state.into(),
-                detail,
-            }))
-        };
     let mut states = vec![StateAt {
         state: controller.state().to_string(),
         t: 0.0,
     }];
-    publish(sink, 0, "grasp", controller.state(), "initial".into())?;
+    publish(t, 0, "grasp", controller.state(), "initial".into())?;
+    let dof = t.dof();
     let mut cmd = vec![0.0; dof];
-    let mut stimuli = Vec::new();
-    let mut max_force: f64 = 0.0;
-    let mut max_link_force: f64 = 0.0;
     let mut max_torque: f64 = 0.0;
-    let mut torque_sensor = JointTorqueSensor::new(g.joint_torque_sensor, seed);
     let mut reaction_active = false;
     let mut outcome_at: Option<f64> = None;
     let mut last_reason = String::new();
@@ -1014,208 +1178,126 @@ pub fn run_grasp(
     let mut hold_s: Option<f64> = None;
     let mut safe_path: Option<f64> = None;
     let mut safe_min: Option<f64> = None;
-    let mut last_q = cosim.world.q().to_vec();
-    // HEXSKIN_GRASP_TRACE=1 (every 0.5 s) or =SECONDS: a trace line per period on stderr
-    let trace_every = std::env::var("HEXSKIN_GRASP_TRACE").ok().map(|v| {
-        let period_s = v
-            .parse::<f64>()
-            .ok()
-            .filter(|p| *p > 0.0 && *p != 1.0)
-            .unwrap_or(0.5);
-        ((period_s * g.control_rate_hz).round() as u64).max(1)
-    });
-    for k in 0..total_steps {
-        if k % every == 0 {
-            let t = cosim.world.time_s();
-            let t_ns = cosim.now_ns();
-            for ev in view.events.drain(..) {
-                if trace_every.is_some() && ev.modality == Modality::Force {
-                    eprintln!(
-                        "t {t:.3} force event cell {} ({:?}) level {} rho {:.3}",
-                        ev.cell_id,
-                        controller.areas().kind_of(ev.cell_id),
-                        ev.level,
-                        view.readings.get(&ev.cell_id).map_or(0.0, |r| r.force_rho)
-                    );
-                }
-                controller.handle_event(ev);
+    let total_ticks = (duration_s / t.period_s()).round() as u64;
+    let mut input = first;
+    let mut last_q = input.encoders.q_rad.clone();
+    for _ in 0..total_ticks {
+        let now = input.time_s();
+        let t_ns = input.t_ns;
+        for ev in view.events.drain(..) {
+            controller.handle_event(ev);
+        }
+        if let Some(tau) = input.joint_torques.last() {
+            max_torque = max_torque.max(control::joint_torque::max_abs_nm(&tau.tau_nm));
+            controller.handle_external_torque(&tau.tau_nm);
+        }
+        let readings: Vec<CellReading> = view.readings.values().copied().collect();
+        let q = input.encoders.q_rad.clone();
+        view.tile = Some(map_tile(&controller, &q));
+        let step = controller
+            .step(now, &q, &readings)
+            .map_err(|e| CliError::runtime(format!("grasp controller: {e}")))?;
+        if let Some(tr) = &step.transition {
+            states.push(StateAt {
+                state: tr.to.clone(),
+                t: now,
+            });
+            let detail = serde_json::json!({
+                "from": tr.from, "trigger": tr.trigger, "reason": tr.reason,
+            })
+            .to_string();
+            publish(t, t_ns, "grasp", &tr.to, detail)?;
+            let directives =
+                serde_json::to_string(&controller.machine().spec().directives).unwrap_or_default();
+            publish(t, t_ns, "reaction", &tr.to, directives)?;
+            if tr.to == control::grasp::states::OPEN && launch_s.is_none() {
+                launch_s = Some(now);
             }
-            let tau = torque_sensor.read(&cosim.world);
-            max_torque = max_torque.max(control::joint_torque::max_abs_nm(&tau));
-            controller.handle_external_torque(&tau);
-            let readings: Vec<CellReading> = view.readings.values().copied().collect();
-            let q = cosim.world.q().to_vec();
-            view.tile = Some(map_tile(&controller, &q));
-            let step = controller
-                .step(t, &q, &readings)
-                .map_err(|e| CliError::runtime(format!("grasp controller: {e}")))?;
-            if let Some(tr) = &step.transition {
-                states.push(StateAt {
-                    state: tr.to.clone(),
-                    t,
-                });
-                let detail = serde_json::json!({
-                    "from": tr.from, "trigger": tr.trigger, "reason": tr.reason,
-                })
-                .to_string();
-                publish(sink, t_ns, "grasp", &tr.to, detail)?;
-                let directives = serde_json::to_string(&controller.machine().spec().directives)
-                    .unwrap_or_default();
-                publish(sink, t_ns, "reaction", &tr.to, directives)?;
-                if tr.to == control::grasp::states::OPEN && launch_s.is_none() {
-                    launch_s = Some(t);
-                }
-                if tr.to == control::grasp::states::HOLD && hold_s.is_none() {
-                    hold_s = Some(t);
-                }
-                if tr.to == control::grasp::states::SAFE && safe_path.is_none() {
-                    safe_path = Some(0.0);
-                }
-                match controller.outcome() {
-                    Some(_) => {
-                        last_reason = if tr.reason.is_empty() {
-                            tr.trigger.clone()
-                        } else {
-                            tr.reason.clone()
-                        };
-                        outcome_at.get_or_insert(t);
-                    }
-                    None => outcome_at = None,
-                }
+            if tr.to == control::grasp::states::HOLD && hold_s.is_none() {
+                hold_s = Some(now);
             }
-            let tactile = step.tactile_rad_s.amax();
-            if (tactile > 0.005) != reaction_active {
-                reaction_active = !reaction_active;
-                let active_cells: Vec<u16> = readings
-                    .iter()
-                    .filter(|r| controller.reaction().gains(r.cell_id).drive(r) != 0.0)
-                    .map(|r| r.cell_id)
-                    .collect();
-                let detail = serde_json::json!({
-                    "max_rad_s": tactile, "cells": active_cells,
-                })
-                .to_string();
-                let state = if reaction_active { "active" } else { "idle" };
-                publish(sink, t_ns, "reaction", state, detail)?;
+            if tr.to == control::grasp::states::SAFE && safe_path.is_none() {
+                safe_path = Some(0.0);
             }
-            cmd = step.omega_rad_s.iter().copied().collect();
-            if trace_every.is_some_and(|n| k % (every * n) == 0) {
-                let top: Vec<(u16, f64, f64)> = readings
-                    .iter()
-                    .filter(|r| {
-                        controller.reaction().gains(r.cell_id).drive(r) != 0.0 || r.force_rho > 0.04
-                    })
-                    .map(|r| (r.cell_id, r.force_rho, r.proximity_rho))
-                    .collect();
-                eprintln!(
-                    "t {t:.2} {} q {:?} tau {:?} adm {:?} tact {:?} traj {:?} active {:?}",
-                    controller.state(),
-                    q.iter()
-                        .map(|v| (v * 100.0).round() / 100.0)
-                        .collect::<Vec<_>>(),
-                    tau.iter()
-                        .map(|v| (v * 100.0).round() / 100.0)
-                        .collect::<Vec<_>>(),
-                    step.admittance_rad_s
-                        .iter()
-                        .map(|v| (v * 1000.0).round() / 1000.0)
-                        .collect::<Vec<_>>(),
-                    step.tactile_rad_s
-                        .iter()
-                        .map(|v| (v * 1000.0).round() / 1000.0)
-                        .collect::<Vec<_>>(),
-                    step.trajectory_rad_s
-                        .iter()
-                        .map(|v| (v * 1000.0).round() / 1000.0)
-                        .collect::<Vec<_>>(),
-                    top
-                );
-                if std::env::var_os("HEXSKIN_GRASP_TRACE_CONTACTS").is_some() {
-                    let links = &cosim.world.robot().links;
-                    let poses = cosim.world.link_poses();
-                    for ct in cosim.world.contacts() {
-                        let local = poses[ct.link].inverse_transform_point(&ct.point_m);
-                        eprintln!(
-                            "  contact {} {:?} at {:.3?} (link frame {:.3?}) {:.2} N",
-                            links[ct.link].name,
-                            ct.source,
-                            ct.point_m.coords.as_slice(),
-                            local.coords.as_slice(),
-                            ct.force_n.norm()
-                        );
-                    }
+            match controller.outcome() {
+                Some(_) => {
+                    last_reason = if tr.reason.is_empty() {
+                        tr.trigger.clone()
+                    } else {
+                        tr.reason.clone()
+                    };
+                    outcome_at.get_or_insert(now);
                 }
-            }
-            if let Some(p) = safe_path.as_mut() {
-                let d = q
-                    .iter()
-                    .zip(&last_q)
-                    .map(|(a, b)| (a - b).abs())
-                    .fold(0.0, f64::max);
-                *p += d;
-                if view.force_level.values().any(|&lv| lv >= 1) {
-                    let speed = step.omega_rad_s.amax();
-                    safe_min = Some(safe_min.map_or(speed, |m: f64| m.min(speed)));
-                }
-            }
-            last_q = q;
-            cosim.world.cell_stimuli(&mut stimuli);
-            for s in &stimuli {
-                max_force = max_force.max(s.total_force_n());
-            }
-            for ct in cosim.world.contacts() {
-                max_link_force = max_link_force.max(ct.force_n.norm());
-            }
-            if outcome_at.is_some_and(|t0| t - t0 >= g.after_outcome_s) {
-                break;
+                None => outcome_at = None,
             }
         }
-        cosim.step(
-            &cmd,
-            &mut Tap {
-                next: sink,
-                view: &mut view,
-            },
-        )?;
+        let tactile = step.tactile_rad_s.amax();
+        if (tactile > 0.005) != reaction_active {
+            reaction_active = !reaction_active;
+            let active_cells: Vec<u16> = readings
+                .iter()
+                .filter(|r| controller.reaction().gains(r.cell_id).drive(r) != 0.0)
+                .map(|r| r.cell_id)
+                .collect();
+            let detail = serde_json::json!({
+                "max_rad_s": tactile, "cells": active_cells,
+            })
+            .to_string();
+            let state = if reaction_active { "active" } else { "idle" };
+            publish(t, t_ns, "reaction", state, detail)?;
+        }
+        cmd = step.omega_rad_s.iter().copied().collect();
+        tracing::debug!(
+            target: "hexskin::grasp",
+            "t {now:.2} {} q {:.2?} admittance {:.3?} tactile {:.3?} trajectory {:.3?}",
+            controller.state(),
+            q,
+            step.admittance_rad_s.as_slice(),
+            step.tactile_rad_s.as_slice(),
+            step.trajectory_rad_s.as_slice(),
+        );
+        if let Some(p) = safe_path.as_mut() {
+            let d = q
+                .iter()
+                .zip(&last_q)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            *p += d;
+            if view.force_level.values().any(|&lv| lv >= 1) {
+                let speed = step.omega_rad_s.amax();
+                safe_min = Some(safe_min.map_or(speed, |m: f64| m.min(speed)));
+            }
+        }
+        last_q = q;
+        if outcome_at.is_some_and(|t0| now - t0 >= after_outcome_s) {
+            break;
+        }
+        input = t.velocity(&cmd)?;
+        view.take(&input);
     }
+    let end_s = input.time_s();
     let (outcome, reason) = match controller.outcome() {
         Some(o) => (o, last_reason),
         None => (
             Outcome::Failed,
             format!(
-                "run ended after {:.1} s in state {}",
-                cosim.world.time_s(),
+                "run ended after {end_s:.1} s in state {}",
                 controller.state()
             ),
         ),
     };
-    let end_pos = object_pos(&cosim);
-    Ok(GraspReport {
+    Ok(GraspSide {
         outcome,
         reason,
         states,
-        max_cell_force_n: max_force,
-        max_link_force_n: max_link_force,
         time_to_hold_s: match (launch_s, hold_s) {
             (Some(a), Some(b)) => Some(b - a),
             _ => None,
         },
-        object_displacement_m: match (start_pos, end_pos) {
-            (Some(a), Some(b)) => Some((b - a).norm()),
-            _ => None,
-        },
-        object: object_name,
-        damage_bound_n: g.damage_bound_n,
         max_external_torque_nm: max_torque,
-        cell_damage_ok: max_force <= g.damage_bound_n,
-        link_damage_ok: max_link_force <= g.damage_bound_n,
-        damage_ok: max_force <= g.damage_bound_n && max_link_force <= g.damage_bound_n,
         safe_path_rad: safe_path,
         safe_min_speed_rad_s: safe_min,
-        sim_time_s: cosim.world.time_s(),
-        explore_time_s,
-        cells: ids.len(),
-        area_cells,
+        end_s,
     })
 }
 
@@ -1280,96 +1362,5 @@ mod tests {
         let a = JointTorqueSensor::new(cfg, 7).read(&c.world);
         let b = JointTorqueSensor::new(cfg, 7).read(&c.world);
         assert_eq!(a, b);
-    }
-}
-
-/// A diagnostic, not a test (it asserts nothing; run it by name with `--ignored --nocapture`):
-/// docs/GRASP.md cites its output. `OBJ`, `POSE`, and `CELLS`, `SWEEP`, `MAP` choose what it prints.
-#[cfg(test)]
-mod diag {
-    use super::*;
-
-    /// Ground-truth proximity of every cell in a key pose, scenario world vs the exploration world.
-    #[test]
-    #[ignore]
-    fn diag_proximity() {
-        let obj = std::env::var("OBJ").unwrap_or("computer-box".into());
-        let pose = std::env::var("POSE").unwrap_or("open".into());
-        let p = crate::cmd::grasp::scenario_path(&obj).unwrap();
-        let l = load_control(&p).unwrap();
-        let g = l.file.grasp.as_ref().unwrap();
-        let mut a = CoSim::from_scenario(&l.scenario(false), 1).unwrap();
-        let mut b = CoSim::from_scenario(&l.scenario(true), 1).unwrap();
-        let (poses, _) = load_machine(&l, g, a.world.robot().dof()).unwrap();
-        let q = match poses.get(&pose) {
-            Ok(q) => q.to_vec(),
-            Err(_) => pose.split(',').map(|x| x.trim().parse().unwrap()).collect(),
-        };
-        a.world.set_joint_positions(&q).unwrap();
-        b.world.set_joint_positions(&q).unwrap();
-        let (mut sa, mut sb) = (Vec::new(), Vec::new());
-        a.world.cell_stimuli(&mut sa);
-        b.world.cell_stimuli(&mut sb);
-        let cells: Vec<_> = a.world.skin().cells().cloned().collect();
-        let links = a.world.robot().links.clone();
-        for (i, (x, y)) in sa.iter().zip(&sb).enumerate() {
-            if x.proximity_m.is_some() || y.proximity_m.is_some() {
-                println!(
-                    "cell {i:2} {:12} world {:?} ({:.3}) bare {:?} ({:.3})",
-                    links[cells[i].link].name,
-                    x.proximity_m.map(|v| (v * 1000.0).round() / 1000.0),
-                    x.proximity_signal,
-                    y.proximity_m.map(|v| (v * 1000.0).round() / 1000.0),
-                    y.proximity_signal
-                );
-            }
-        }
-        if std::env::var_os("CELLS").is_some() {
-            for (i, c) in cells.iter().enumerate() {
-                let t = c.pose_in_link.translation.vector;
-                let n = c.pose_in_link.rotation * Vector3::z();
-                println!(
-                    "cellpos {i} {} [{:.3}, {:.3}, {:.3}] n [{:.2}, {:.2}, {:.2}]",
-                    links[c.link].name, t.x, t.y, t.z, n.x, n.y, n.z
-                );
-            }
-        }
-        if std::env::var_os("SWEEP").is_some() {
-            let (o, c) = (poses.get("open").unwrap(), poses.get("closed").unwrap());
-            for i in 0..=40 {
-                let f = i as f64 / 40.0;
-                let q: Vec<f64> = o.iter().zip(c).map(|(a, b)| a + f * (b - a)).collect();
-                a.world.set_joint_positions(&q).unwrap();
-                for ct in a.world.contacts() {
-                    println!(
-                        "f {f:.3} {} {:?} at {:.3?} {:.2} N",
-                        links[ct.link].name,
-                        ct.source,
-                        ct.point_m.coords.as_slice(),
-                        ct.force_n.norm()
-                    );
-                }
-            }
-        }
-        if std::env::var_os("MAP").is_some() {
-            let mut bare = CoSim::from_scenario(&l.scenario(true), 1).unwrap();
-            let (map, _, _) = explore_map(&mut bare, &poses, &mut NullSink).unwrap();
-            let ids = cell_ids(&bare);
-            for t in &map.tiles {
-                for (ci, c) in cells.iter().enumerate() {
-                    let row = map.row_of(ids[ci]).unwrap();
-                    let w = &t.weights[row];
-                    let n = w.iter().map(|x| x * x).sum::<f64>().sqrt();
-                    println!(
-                        "{} cell {ci:2} {:12} |w| {n:.3} {:?}",
-                        t.name,
-                        links[c.link].name,
-                        w.iter()
-                            .map(|v| (v * 100.0).round() / 100.0)
-                            .collect::<Vec<_>>()
-                    );
-                }
-            }
-        }
     }
 }

@@ -7,9 +7,8 @@
 
 use std::path::{Path, PathBuf};
 
-use body::physics::{StimulusCache, World};
 use body::skin::{SkinConfig, SkinLayout};
-use body::{BodyError, Robot, WorldConfig};
+use body::{BodyError, Robot};
 use cells::Stimulus;
 use cells::events::{FORCE_LEVELS, PROXIMITY_LEVELS};
 use cells::sensors::{
@@ -20,6 +19,8 @@ use network::stimulus::StimulusSource;
 use network::topology::{PortAt, Site, Topology};
 use network::{NetworkConfig, Sim};
 use serde::{Deserialize, Serialize};
+use world::WorldConfig;
+use world::physics::{StimulusCache, World};
 
 use crate::observe::*;
 use crate::scenario::Loaded;
@@ -128,7 +129,7 @@ impl StimulusSource for Held<'_> {
     }
 }
 
-fn to_cell_stimulus(b: &body::physics::CellStimulus) -> Stimulus {
+fn to_cell_stimulus(b: &world::physics::CellStimulus) -> Stimulus {
     Stimulus {
         force_n: b.force_n,
         proximity_signal: b.proximity_signal,
@@ -447,8 +448,8 @@ impl CoSim {
 }
 
 fn object_states(w: &World) -> Vec<ObjectState> {
-    use body::world::bodies::BodyKind;
-    use body::world::primitive::Primitive;
+    use world::scene::bodies::BodyKind;
+    use world::scene::primitive::Primitive;
     w.bodies()
         .iter()
         .map(|b| {

@@ -23,8 +23,8 @@ use std::cmp::Ordering;
 use std::collections::{BinaryHeap, HashMap};
 
 use body::Robot;
-use body::world::primitive::Primitive;
 use nalgebra::{Isometry3, Point3, Unit, Vector3};
+use world::scene::primitive::Primitive;
 
 /// A cell the teacher may hover over.
 #[derive(Debug, Clone)]

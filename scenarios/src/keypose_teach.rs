@@ -17,7 +17,7 @@
 //! and knows where the arm should go (the key poses of a machine file, the teacher's intention).
 //! Per arm, one fingertip (a small sphere, a world body) hovers in front of the arm cell whose
 //! evasion would move the arm most towards the target, at the distance that gives the speed the
-//! teacher wants (VCNL4010 response, [`body::physics::vcnl4010_signal`]). "Towards the target":
+//! teacher wants (VCNL4010 response, [`world::physics::vcnl4010_signal`]). "Towards the target":
 //! without a goal point, the cosine of the expected joint motion with the remaining joint error;
 //! with a goal point (`[[teach.teacher.hands]] goal`, e.g. the wrist), the share of the point's
 //! distance to its place that one 0.5 s hover would take off, looked ahead in the teacher's model
@@ -37,23 +37,26 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use body::physics::{World, vcnl4010_signal};
-use body::world::config::{ObjectConfig, PathPoint, ShapeConfig, TouchConfig, TouchKey};
-use body::world::primitive::Primitive;
-use body::{Robot, WorldConfig};
+use body::Robot;
 use cells::events::Modality;
 use control::areas::AreaKind;
 use control::reaction::{CellGains, CellReading, ModalityGain, ReactionController};
 use control::trajectory::KeyPoses;
 use nalgebra::{DVector, Isometry3, Point3, Unit, Vector3};
 use serde::{Deserialize, Serialize};
+use world::WorldConfig;
+use world::physics::{World, vcnl4010_signal};
+use world::scene::config::{ObjectConfig, PathPoint, ShapeConfig, TouchConfig, TouchKey};
+use world::scene::primitive::Primitive;
 
 use crate::control_loop::{
-    AreaConfig, ControlFile, HostView, LoadedControl, MachineFile, NullSink, Tap, cell_ids,
+    AreaConfig, ControlFile, HostView, LoadedControl, MachineFile, Tap, Ticker, calibration_for,
     explore_map, resolve_areas, wait_for_network,
 };
 use crate::cosim::CoSim;
 use crate::keypose_plan::{ArmModel, MoveParams, PlanCell};
+use crate::link::EngineLink;
+use crate::observe::NullSink;
 use crate::{CliError, config};
 
 // ---------------------------------------------------------------------------------------------
@@ -378,7 +381,7 @@ pub(crate) fn link_primitives(robot: &Robot) -> Vec<Vec<(Isometry3<f64>, Primiti
         .map(|l| {
             l.collision
                 .iter()
-                .filter_map(|g| Some((g.origin, body::physics::inflated(&g.shape, SKIN_M)?)))
+                .filter_map(|g| Some((g.origin, world::physics::inflated(&g.shape, SKIN_M)?)))
                 .collect()
         })
         .collect()
@@ -470,7 +473,7 @@ pub(crate) fn evasion_weights(
 /// gain, gives `omega_rad_s` (inverse of [`vcnl4010_signal`]).
 fn distance_for_speed(omega_rad_s: f64, g: &ModalityGain) -> f64 {
     let rho = (g.threshold + omega_rad_s / g.gain).clamp(1e-4, 1.0);
-    let d0 = body::physics::sensors::PROXIMITY_HALF_DISTANCE_M;
+    let d0 = world::physics::sensors::PROXIMITY_HALF_DISTANCE_M;
     let d = d0 * (1.0 / rho.sqrt() - 1.0);
     debug_assert!((vcnl4010_signal(Some(d)) - rho).abs() < 1e-9 || d <= 0.0);
     d
@@ -710,12 +713,19 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
 
     let mut sink = NullSink;
     let mut view = HostView::default();
-    wait_for_network(&mut cosim, &mut sink, &mut view)?;
-    let ids = cell_ids(&cosim);
+    let cal = calibration_for(lc, seed, None)?;
+    cal.check_links(robot.links.iter().map(|k| k.name.as_str()))
+        .map_err(|e| CliError::input(e.0))?;
+    {
+        let mut link = EngineLink::new(&mut cosim, &mut sink, 1.0 / t.control_rate_hz);
+        wait_for_network(&mut Ticker::new(&mut link), &mut view, &cal)?;
+    }
+    // the teacher's view (world side): the network ID of every skin cell, in skin order
+    let ids: Vec<u16> = cosim.sim.cells.iter().map(|c| c.id()).collect();
     let mut area_configs = vec![t.pat_area.clone()];
     area_configs.extend(t.quiet_areas.iter().cloned());
     area_configs.extend(t.lead_areas.iter().cloned());
-    let areas = resolve_areas(lc, "teach", &area_configs, &cosim, &explore, &ids).map_err(|e| {
+    let areas = resolve_areas(lc, "teach", &area_configs, &robot, &cal, &explore).map_err(|e| {
         let mut msg = e.msg.replace("teach[0]", "teach.pat_area");
         // the highest index first: "teach[1]" must not match inside "teach[12]"
         for k in (1..area_configs.len()).rev() {
@@ -862,12 +872,11 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
 
     // 1. Self-exploration of the map in a world without objects and touches.
     let mut bare = CoSim::from_scenario(&lc.scenario(true), seed)?;
-    let (map, learnt, explore_time_s) = explore_map(&mut bare, &explore, &mut NullSink)?;
-    if cell_ids(&bare) != ids {
-        return Err(CliError::runtime(
-            "the exploration run gave the cells other IDs than the teaching run",
-        ));
-    }
+    let mut null = NullSink;
+    let mut bare_link = EngineLink::new(&mut bare, &mut null, 1.0 / t.control_rate_hz);
+    let (map, learnt, explore_time_s) =
+        explore_map(&mut Ticker::new(&mut bare_link), &explore, &cal)?;
+    drop(bare_link);
     drop(bare);
     view.baseline = learnt.baseline;
     view.tile_baseline = learnt.tile_baseline;
@@ -1117,7 +1126,7 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
             for ct in cosim.world.contacts() {
                 let f = ct.force_n.norm();
                 if ct.link == pat_link
-                    && matches!(ct.source, body::physics::ContactSource::Touch(_))
+                    && matches!(ct.source, world::physics::ContactSource::Touch(_))
                 {
                     report.max_pat_force_n = report.max_pat_force_n.max(f);
                 } else {

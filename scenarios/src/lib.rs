@@ -6,6 +6,7 @@
 
 pub mod bus;
 pub mod buttons_loop;
+pub mod calibrate;
 pub mod cli;
 pub mod cmd;
 pub mod config;
@@ -14,6 +15,7 @@ pub mod cosim;
 pub mod error;
 mod keypose_plan;
 pub mod keypose_teach;
+pub mod link;
 pub mod locate;
 pub mod observe;
 pub mod progress;

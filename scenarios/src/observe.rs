@@ -15,51 +15,12 @@ pub struct RawPacket {
     pub bytes: Vec<u8>,
 }
 
-/// A decoded cell sample (host side), in physical units.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct CellSample {
-    pub t_ns: u64,
-    pub cell_id: u16,
-    /// Which values are fresh: bit 0 force, 1 proximity, 2 acceleration, 3 temperature.
-    pub fresh: u8,
-    pub force_n: [f64; 3],
-    /// Normalized proximity reading in [0, 1] (1 = contact).
-    pub proximity: f64,
-    pub accel_mps2: [f64; 3],
-    pub temperature_c: f64,
-}
-
-/// A tactile event (001 §5.2): a level change of force or proximity at one cell.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TactileEvent {
-    pub t_ns: u64,
-    pub cell_id: u16,
-    /// `force` or `proximity`.
-    pub modality: String,
-    /// Level index (0 = none … 4 = pain / close contact) and its name.
-    pub level: u8,
-    pub level_name: String,
-    /// Normalized reading that caused it.
-    pub value: f64,
-}
-
-/// The network topology as the host knows it: per cell ID, the neighbour ID on each port
-/// (0 = none, 65534 = an interface).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TopologySnapshot {
-    pub t_ns: u64,
-    pub epoch: u16,
-    pub organized: bool,
-    pub cells: Vec<CellNeighbors>,
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct CellNeighbors {
-    pub cell_id: u16,
-    pub neighbors: [u16; 4],
-    pub hops: u16,
-    pub interface: u16,
-}
+// The robot-visible observations are the boundary's own types (`robot::input`): what a
+// controller receives and what the bus and the recorder carry are the same structs.
+pub use robot::output::{
+    ButtonEvent, ContactEstimate, ContactEstimates, LabelScore, RecognizedSymbol,
+};
+pub use robot::{CellNeighbors, CellSample, StateChange, TactileEvent, TopologySnapshot};
 
 /// A pose: translation in metres, rotation as a unit quaternion (x, y, z, w).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -132,65 +93,6 @@ pub struct ContactState {
     pub force_n: [f64; 3],
 }
 
-/// A state change of a controller or a self-organization stage (free-form name and detail).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct StateChange {
-    pub t_ns: u64,
-    pub source: String,
-    pub state: String,
-    pub detail: String,
-}
-
-/// One estimated contact: on which link, where (world frame, m), the force on the robot (N).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ContactEstimate {
-    pub link: String,
-    pub point_m: [f64; 3],
-    pub force_n: [f64; 3],
-}
-
-/// The contacts one localization method sees at one instant (issue 6, SPEC §5): `intrinsic`
-/// (joint torque and force-torque sensing, 000 eq. 10–11) or `skin` (cell readings). An empty
-/// list means "no contact".
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ContactEstimates {
-    pub t_ns: u64,
-    pub method: String,
-    pub contacts: Vec<ContactEstimate>,
-}
-
-/// A class label with its confidence (softmax probability).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct LabelScore {
-    pub label: String,
-    pub confidence: f64,
-}
-
-/// A symbol read from a touch trajectory written on the robot (issue 7).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RecognizedSymbol {
-    pub t_ns: u64,
-    pub label: String,
-    pub confidence: f64,
-    /// The three best labels, best first.
-    pub top3: Vec<LabelScore>,
-    /// The set the answer was restricted to: `digits`, `letters` or `all`.
-    pub charset: String,
-}
-
-/// A virtual button or slider on the skin changed (issue 5, 000 "virtual buttons").
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ButtonEvent {
-    pub t_ns: u64,
-    pub name: String,
-    /// `function` (Boolean), `continuous` (force magnitude), `slider` (position) or `arrow`.
-    pub kind: String,
-    pub active: bool,
-    /// Function: 1/0; continuous: force (N); slider: normalized position in [0, 1] (or the
-    /// parameter it maps to); arrow: 1/0.
-    pub value: f64,
-}
-
 /// One observation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Observation {
@@ -203,6 +105,17 @@ pub enum Observation {
     Contacts(ContactEstimates),
     Symbol(RecognizedSymbol),
     Button(ButtonEvent),
+}
+
+impl From<robot::RobotOutput> for Observation {
+    fn from(o: robot::RobotOutput) -> Self {
+        match o {
+            robot::RobotOutput::State(x) => Observation::State(x),
+            robot::RobotOutput::Contacts(x) => Observation::Contacts(x),
+            robot::RobotOutput::Symbol(x) => Observation::Symbol(x),
+            robot::RobotOutput::Button(x) => Observation::Button(x),
+        }
+    }
 }
 
 impl Observation {
@@ -226,6 +139,15 @@ pub trait ObservationSink {
     fn observe(&mut self, o: &Observation) -> Result<(), crate::CliError>;
     /// Called once at the end of a run (flush, close).
     fn finish(&mut self) -> Result<(), crate::CliError> {
+        Ok(())
+    }
+}
+
+/// Drops every observation.
+pub struct NullSink;
+
+impl ObservationSink for NullSink {
+    fn observe(&mut self, _: &Observation) -> Result<(), crate::CliError> {
         Ok(())
     }
 }

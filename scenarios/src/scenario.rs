@@ -22,7 +22,7 @@ pub struct ScenarioFile {
     /// Skin patches on the robot's links (none: the robot's built-in or default skin).
     pub skin: Option<body::skin::SkinConfig>,
     /// Objects, humans, touches, table.
-    pub world: Option<body::WorldConfig>,
+    pub world: Option<world::WorldConfig>,
     /// Duration and observation settings of `hexskin run`.
     pub run: Option<crate::cosim::RunSection>,
 }

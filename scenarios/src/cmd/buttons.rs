@@ -22,6 +22,10 @@ pub struct Args {
     /// Record every raw packet, event, state change and button event to MCAP.
     #[arg(long, value_name = "OUT.mcap")]
     pub record: Option<PathBuf>,
+    /// The skin calibration the robot uses (cell ID -> link and pose, `hexskin calibrate
+    /// --out`); default: one exported from the scenario's skin with 2 mm / 2 deg RMS error.
+    #[arg(long, value_name = "CAL.toml")]
+    pub calibration: Option<PathBuf>,
     #[command(flatten)]
     pub bus: crate::bus::BusArgs,
 }
@@ -35,7 +39,8 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         .and_then(|r| r.builtin.clone())
         .unwrap_or_else(|| "robot".into());
     let mut fan = Outputs::open(args.record.as_deref(), &args.bus, &robot)?;
-    let r = run_buttons(&loaded, common.seed, &mut fan)?;
+    let cal = crate::cmd::calibrate::load_opt(args.calibration.as_deref())?;
+    let r = run_buttons(&loaded, common.seed, &mut fan, cal.as_ref())?;
     fan.finish()?;
     drop(fan);
     let name = loaded

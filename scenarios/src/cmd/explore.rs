@@ -19,15 +19,16 @@
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
-use body::physics::World;
-use body::{Robot, WorldConfig};
-use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
+use body::Robot;
+use nalgebra::{Isometry3, Point3, Vector3};
 use network::NetworkConfig;
 use selforg::{
     ActivityMatrix, ExplorationResult, ExplorerConfig, KinematicTree, NamedPose, PatternConfig,
     Progress, RelativeThreshold, SensoryMotorMap, SmmExplorer, StructuralExplorer, extract_tree,
 };
 use serde_json::json;
+use world::WorldConfig;
+use world::physics::World;
 
 use crate::bus::BusArgs;
 use crate::cmd::run::Fanout;
@@ -136,11 +137,7 @@ fn robot_from_arg(arg: &str) -> Result<Robot, CliError> {
     load_robot(&section, Path::new("."), "--robot")
 }
 
-/// The base pose lying: the standing pose turned 90° about the world y axis at the base origin.
-pub fn lying_pose(standing: &Isometry3<f64>) -> Isometry3<f64> {
-    let turn = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), std::f64::consts::FRAC_PI_2);
-    Isometry3::from_parts(standing.translation, turn * standing.rotation)
-}
+pub use crate::link::lying_pose;
 
 /// The network of a robot's skin: periodic streaming, default rates, noise and link timing.
 fn network_config(rate_hz: f64) -> NetworkConfig {

@@ -44,6 +44,10 @@ pub struct Args {
     /// Record every raw packet, event, state change and the world's ground truth to MCAP.
     #[arg(long, value_name = "OUT.mcap")]
     pub record: Option<PathBuf>,
+    /// The skin calibration the robot uses (cell ID -> link and pose, `hexskin calibrate
+    /// --out`); default: one exported from the scenario's skin with 2 mm / 2 deg RMS error.
+    #[arg(long, value_name = "CAL.toml")]
+    pub calibration: Option<PathBuf>,
     #[command(flatten)]
     pub bus: crate::bus::BusArgs,
 }
@@ -79,7 +83,8 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     };
     let mut fan = Outputs::open(args.record.as_deref(), &args.bus, &robot)?;
     let wall = std::time::Instant::now();
-    let r = run_grasp(&loaded, common.seed, &mut fan)?;
+    let cal = crate::cmd::calibrate::load_opt(args.calibration.as_deref())?;
+    let r = run_grasp(&loaded, common.seed, &mut fan, cal.as_ref())?;
     fan.finish()?;
     drop(fan);
     let name = loaded

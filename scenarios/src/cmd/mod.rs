@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod buttons;
+pub mod calibrate;
 pub mod explore;
 pub mod grasp;
 pub mod localize;
