@@ -44,7 +44,7 @@ pub struct Traffic {
     pub presses: usize,
 }
 
-/// The report of `hexskin topology` (SPEC §7.1, issue fields first).
+/// The report of `hexskin topology` (its `--json` object; the fields the issue asks for first).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct NetworkReport {
     pub cells: usize,

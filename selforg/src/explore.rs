@@ -66,7 +66,7 @@ impl Default for RelativeThreshold {
     }
 }
 
-/// Parameters of the structural exploration (defaults from 001 §4.2.5 and SPEC §3).
+/// Parameters of the structural exploration (defaults from 001 §4.2.5 where 001 gives a value).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ExplorerConfig {

@@ -1,13 +1,14 @@
 //! Skin-based contact localization on the same arm, for comparison with the intrinsic method.
 //!
 //! The arm is covered with the body's skin mounting (`body::skin`): hexagonal cells on the link
-//! surfaces, each with three normal force sensors (SPEC §1: 12 bit, 0–10 N, saturating). A touch
-//! is a finger pad (centre plus six points 5 mm around it, each carrying a seventh of the normal
-//! force); a pad point that lands on a cell's hexagon loads that cell's three sensors by the lever
-//! rule (`body::skin::split_on_sensors`); a pad point in a gap between cells or on bare surface is
-//! not felt. The skin knows its cell poses (a calibrated skin) and estimates a contact as the
-//! force-weighted centroid of the loaded sensor points, projected onto the link surface, with the
-//! summed normal force along the mean inward cell normal (the skin senses normal force only).
+//! surfaces, each with three normal force sensors (001 Table 1: 12 bit, 0–10 N, saturating). A
+//! touch is a finger pad (centre plus six points 5 mm around it, each carrying a seventh of the
+//! normal force); a pad point that lands on a cell's hexagon loads that cell's three sensors by the
+//! lever rule (`body::skin::split_on_sensors`); a pad point in a gap between cells or on bare
+//! surface is not felt. The skin knows its cell poses (a calibrated skin) and estimates a contact
+//! as the force-weighted centroid of the loaded sensor points, projected onto the link surface,
+//! with the summed normal force along the mean inward cell normal (the skin senses normal force
+//! only).
 
 use body::Robot;
 use body::dynamics::PointForce;
@@ -23,9 +24,9 @@ use super::geometry::closest_surface_point;
 /// Electrical properties of the skin's force sensors and the estimator's thresholds.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SkinSensing {
-    /// Full scale of one force sensor (SPEC §1: 10 N); readings saturate there.
+    /// Full scale of one force sensor (001 Table 1: 10 N); readings saturate there.
     pub range_n: f64,
-    /// ADC resolution over 0..range (SPEC §1: 12 bit).
+    /// ADC resolution over 0..range (001 Table 1: 12 bit).
     pub bits: u32,
     /// White noise per reading (σ).
     pub noise_n: f64,

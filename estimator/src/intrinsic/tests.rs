@@ -1,4 +1,4 @@
-//! Seeded experiments: the figures of SPEC §5 / issue 6 ("must show"). The numbers they measure
+//! Seeded experiments: the figures issue 6 asks for ("must show"). The numbers they measure
 //! are written up in docs/LOCALIZATION.md; rerun with
 //! `cargo test -p estimator intrinsic::tests -- --nocapture`.
 

@@ -1,4 +1,4 @@
-//! Contact estimates as touch trajectories (000 "Touch trajectory"; the file of SPEC §7.4, type
+//! Contact estimates as touch trajectories (000 "Touch trajectory"; the touch trajectory file, type
 //! [`crate::touch::TouchFile`]): one trajectory per contact region (structure, end effector), opened
 //! by the first estimate and closed after a gap without estimates.
 

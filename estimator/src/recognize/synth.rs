@@ -5,7 +5,7 @@
 //! rasterizes it upright for training. [`touch_trajectory`] writes it on a curved surface — a
 //! cylinder of an arm-like radius or a strongly convex sphere cap — at a random rotation, with a
 //! writing speed that varies, contact forces that ramp up and down, force noise and localization
-//! noise, and places the whole scene at a random pose in the base frame: the file of SPEC §7.4.
+//! noise, and places the whole scene at a random pose in the base frame: a touch trajectory file.
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector2, Vector3};
 use rand::Rng;

@@ -1,4 +1,5 @@
-//! The touch trajectory file of SPEC §7.4 and its validation.
+//! The touch trajectory file (the input of recognition; format in docs/ARCHITECTURE.md, "Files a
+//! user writes") and its validation.
 //!
 //! `t` in seconds, `p` in metres, `f` in newtons (the force applied to the robot), all in the frame
 //! named by `frame`. `surface` is a triangle mesh of the touched region; it may be left out when
@@ -89,7 +90,7 @@ fn default_frame() -> String {
     "base".to_string()
 }
 
-/// A touch trajectory file (SPEC §7.4).
+/// A touch trajectory file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TouchFile {

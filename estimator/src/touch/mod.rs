@@ -1,4 +1,4 @@
-//! Touch trajectories as ink (000 "Touch trajectory" and "Unfolding"): the input file of SPEC §7.4,
+//! Touch trajectories as ink (000 "Touch trajectory" and "Unfolding"): the touch trajectory file,
 //! stroke and symbol segmentation, equidistant resampling, jitter filtering, piecewise cubic Bézier
 //! fitting (000 eq. 12), unfolding of the curved surface to the plane (Isomap, with a plain plane
 //! projection for comparison) and EMNIST-like rasterizing to a 28 × 28 grey image.
