@@ -58,7 +58,11 @@ fn control_buttons_taught_circle_fires_only_inside() {
     };
     assert!(fires(0.10, 0.05, 5.0), "centre");
     assert!(fires(0.10, 0.078, 5.0), "inside near the rim");
-    assert!(!fires(0.10, 0.082, 5.0), "just outside the radius of 3 cm");
+    assert!(
+        fires(0.10, 0.083, 5.0),
+        "3 mm outside the rim: within the outline tolerance"
+    );
+    assert!(!fires(0.10, 0.087, 5.0), "7 mm outside the radius of 3 cm");
     assert!(!fires(0.14, 0.05, 5.0), "outside");
     assert!(!fires(0.10, 0.05, 2.0), "below the force threshold");
     // another link at the same coordinates does not press it

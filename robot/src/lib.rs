@@ -12,7 +12,7 @@
 //! # Calling contract
 //!
 //! ```text
-//! let info = link.info();                   // dof, joint names, control period, sensors
+//! let info = link.start(Stage::Scene)?;    // dof, joint names, control period, sensors
 //! let mut input = link.exchange(&RobotCommand::hold(0, info.dof))?;  // period 0
 //! loop {
 //!     let cmd = controller.step(&input);    // robot-side logic, no world state; tick + 1
@@ -20,6 +20,8 @@
 //! }
 //! ```
 //!
+//! - `start` begins a stage ([`Stage::Alone`]: the robot by itself, for self-exploration;
+//!   [`Stage::Scene`]: the scenario's world); each stage has its own clock and ticks from zero.
 //! - `exchange` applies `cmd` for exactly one control period ([`RobotInfo::tick_ns`]) and returns
 //!   everything sensed during that period, in time order, batched: a 1 kHz skin sample stream on a
 //!   200 Hz controller arrives as five samples per cell per tick.
@@ -47,5 +49,5 @@ pub use input::{
     CellNeighbors, CellSample, Encoders, HostStatus, RobotInput, SkinInput, StateChange,
     TactileEvent, TopologySnapshot, TorqueSample, WrenchSample,
 };
-pub use link::{LinkError, RobotInfo, RobotLink};
+pub use link::{LinkError, RobotInfo, RobotLink, Stage};
 pub use output::RobotOutput;

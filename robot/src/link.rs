@@ -31,13 +31,27 @@ pub enum LinkError {
     World(String),
 }
 
-/// The world, seen from the robot side. Implemented in-process by the engine's co-simulation
-/// and remotely over zenoh; a controller written against it runs on either.
-pub trait RobotLink {
-    /// The robot's description.
-    fn info(&self) -> &RobotInfo;
+/// Which world a stage runs in. A robot first learns its body alone, then meets the scene: the
+/// two are separate runs of the scenario, each with its own clock from zero and its own ticks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stage {
+    /// The robot alone: the scenario's robot and skin without objects, humans or touches (the
+    /// self-exploration of 001 §4).
+    Alone,
+    /// The scenario's world as its file describes it.
+    Scene,
+}
 
-    /// Apply `cmd` for one control period; return what the robot sensed during it.
+/// The world, seen from the robot side. Implemented in-process by the engine's co-simulation
+/// (`hexskin`'s `EngineWorld`) and over zenoh (`hexskin grasp --world EP`); a controller written
+/// against it runs on either.
+pub trait RobotLink {
+    /// Start `stage` (a fresh world, clock and tick count from zero) and describe the robot.
+    fn start(&mut self, stage: Stage) -> Result<RobotInfo, LinkError>;
+
+    /// Apply `cmd` for one control period of the current stage; return what the robot sensed
+    /// during it.
     fn exchange(&mut self, cmd: &RobotCommand) -> Result<RobotInput, LinkError>;
 
     /// Tell the run's recording and bus about the robot side (a grasp state, a reaction going

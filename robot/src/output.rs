@@ -14,7 +14,7 @@ pub struct ContactEstimate {
     pub force_n: [f64; 3],
 }
 
-/// The contacts one localization method sees at one instant (issue 6, SPEC §5): `intrinsic`
+/// The contacts one localization method sees at one instant (issue 6): `intrinsic`
 /// (joint torque and force-torque sensing, 000 eq. 10–11) or `skin` (cell readings). An empty
 /// list means "no contact".
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -1,8 +1,8 @@
-//! The bus (SPEC §7.2): where a run publishes what it observes, for other processes to see.
+//! The bus (docs/ARCHITECTURE.md, "Bus keys and defaults"): where a run publishes what it observes, for other processes to see.
 //!
 //! - [`Bus`] is the small trait: publish bytes under a key with a declared [`Encoding`].
 //!   [`InMemoryBus`] records everything (tests, determinism); [`ZenohBus`] publishes on zenoh.
-//! - [`Keys`] builds the key expressions of SPEC §7.2 and validates robot and segment names.
+//! - [`Keys`] builds the key expressions of docs/ARCHITECTURE.md ("Bus keys and defaults") and validates robot and segment names.
 //! - [`BusSink`] is an [`ObservationSink`] that maps each [`Observation`] to its key.
 //! - [`BusArgs`] are the CLI flags of the publishing side (`hexskin run --zenoh …`).
 //!
@@ -186,7 +186,7 @@ pub enum TeachStream {
     Stop,
 }
 
-/// The key expressions of SPEC §7.2 for one robot.
+/// The key expressions of docs/ARCHITECTURE.md ("Bus keys and defaults") for one robot.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Keys {
     prefix: String,
@@ -787,18 +787,19 @@ impl<B: Bus> ObservationSink for BusSink<B> {
 /// Bus flags for a command that publishes (`#[command(flatten)]` them).
 #[derive(Debug, Clone, PartialEq, clap::Args)]
 pub struct BusArgs {
-    /// Publish what the run observes on zenoh (SPEC §7.2; default: listen on tcp/127.0.0.1:7447).
+    /// Publish what the run observes on zenoh (default: listen on tcp/127.0.0.1:7447).
     #[arg(long)]
     pub zenoh: bool,
-    /// Zenoh endpoint to listen on (repeatable; loopback only unless --zenoh-config).
-    #[arg(long, value_name = "ENDPOINT", requires = "zenoh")]
+    /// Zenoh endpoint to listen on (repeatable; loopback only unless --zenoh-config); with
+    /// --zenoh or --serve-robot.
+    #[arg(long, value_name = "ENDPOINT")]
     pub listen: Vec<String>,
     /// Zenoh endpoint to connect to (repeatable; loopback only unless --zenoh-config); the first
-    /// publish waits up to --zenoh-wait seconds for the peer.
-    #[arg(long, value_name = "ENDPOINT", requires = "zenoh")]
+    /// publish waits up to --zenoh-wait seconds for the peer. With --zenoh.
+    #[arg(long, value_name = "ENDPOINT")]
     pub connect: Vec<String>,
     /// A standard zenoh JSON5 config file (to join a real network: your choice of endpoints).
-    #[arg(long, value_name = "FILE", requires = "zenoh")]
+    #[arg(long, value_name = "FILE")]
     pub zenoh_config: Option<PathBuf>,
     /// Payload encoding on the bus.
     #[arg(long, value_enum, value_name = "ENC", default_value_t = Encoding::Bincode)]
@@ -848,6 +849,22 @@ impl BusArgs {
         })
     }
 
+    /// Endpoint flags without `--zenoh` would be silently ignored: refuse them.
+    pub fn check_unused(&self) -> Result<(), CliError> {
+        let flag = if !self.listen.is_empty() {
+            "--listen"
+        } else if !self.connect.is_empty() {
+            "--connect"
+        } else if self.zenoh_config.is_some() {
+            "--zenoh-config"
+        } else {
+            return Ok(());
+        };
+        Err(CliError::input(format!(
+            "{flag} needs --zenoh (or, for `run`, --serve-robot)"
+        )))
+    }
+
     /// The robot name used in keys: `--bus-robot`, else `scenario_robot` (sanitized).
     pub fn robot_name(&self, scenario_robot: &str) -> Result<String, CliError> {
         match &self.bus_robot {
@@ -868,6 +885,7 @@ impl BusArgs {
     /// As [`BusArgs::open`], with the scenario's robot name as the default.
     pub fn open_for(&self, scenario_robot: &str) -> Result<Option<BusSink>, CliError> {
         if !self.zenoh {
+            self.check_unused()?;
             return Ok(None);
         }
         let keys = Keys::new(&self.robot_name(scenario_robot)?)?;

@@ -21,10 +21,9 @@ use crate::CliError;
 use crate::control_loop::{
     HostView, LoadedControl, Ticker, calibration_for, robot_model, wait_for_network,
 };
-use crate::cosim::CoSim;
-use crate::link::EngineLink;
+use crate::link::{EngineWorld, ServeConfig};
 use crate::observe::{ButtonEvent, ObservationSink};
-use robot::{RobotOutput, SkinCalibration};
+use robot::{RobotLink, RobotOutput, SkinCalibration, Stage};
 
 fn contact_threshold() -> f64 {
     0.5
@@ -260,6 +259,39 @@ pub fn run_buttons(
     let cal = calibration_for(l, seed, calibration)?;
     cal.check_links(robot.links.iter().map(|k| k.name.as_str()))
         .map_err(|e| CliError::input(e.0))?;
+    let mut world = EngineWorld::new(l, seed, ServeConfig::of(l), sink);
+    let r = buttons_robot(&mut world, l, b, &robot, &cal);
+    r.map_err(|e| world.take_error().unwrap_or(e))
+}
+
+/// The robot side of a buttons scenario against a world in another process (`--world`).
+pub fn run_buttons_remote(
+    l: &LoadedControl,
+    seed: u64,
+    link: &mut dyn RobotLink,
+    calibration: Option<&SkinCalibration>,
+) -> Result<ButtonsReport, CliError> {
+    let b = l
+        .file
+        .buttons
+        .as_ref()
+        .ok_or_else(|| CliError::input(format!("{}: no [buttons] section", l.origin)))?;
+    validate(l, b)?;
+    let robot = robot_model(l)?;
+    let cal = calibration_for(l, seed, calibration)?;
+    cal.check_links(robot.links.iter().map(|k| k.name.as_str()))
+        .map_err(|e| CliError::input(e.0))?;
+    buttons_robot(link, l, b, &robot, &cal)
+}
+
+/// The robot side of the buttons scenario over any [`RobotLink`].
+fn buttons_robot(
+    link: &mut dyn RobotLink,
+    l: &LoadedControl,
+    b: &ButtonsSection,
+    robot: &body::Robot,
+    cal: &SkinCalibration,
+) -> Result<ButtonsReport, CliError> {
     // templates first
     let mut specs = Vec::new();
     for (i, c) in b.buttons.iter().enumerate() {
@@ -338,9 +370,7 @@ pub fn run_buttons(
         None => None,
     };
 
-    let mut cosim = CoSim::from_scenario(&l.scenario(false), seed)?;
-    let mut link = EngineLink::new(&mut cosim, sink, 1.0 / b.rate_hz);
-    let mut tk = Ticker::new(&mut link);
+    let mut tk = Ticker::start(link, Stage::Scene)?;
     let mut view = HostView::default();
     let mut input = wait_for_network(&mut tk, &mut view, &cal)?;
     let run = l.file.run.unwrap_or_default();
@@ -493,7 +523,6 @@ pub fn run_buttons(
         view.take(&input);
     }
     let end_s = input.time_s();
-    drop(link);
     let mut buttons = BTreeMap::new();
     for c in &b.buttons {
         let p = presses.get(&c.name).cloned().unwrap_or_default();

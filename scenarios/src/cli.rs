@@ -1,4 +1,4 @@
-//! The `hexskin` command line (SPEC §7.1): parse, dispatch to `cmd::*`, print, exit.
+//! The `hexskin` command line (README.md): parse, dispatch to `cmd::*`, print, exit.
 //!
 //! Every subcommand takes `--seed N` and `--json` (one JSON object on stdout and nothing else);
 //! bad input is a one-line error on stderr and exit code 2.
@@ -72,7 +72,8 @@ enum Command {
 /// `RUST_LOG=hexskin::grasp=debug` for the grasp's per-step trace.
 fn init_logging() {
     use tracing_subscriber::EnvFilter;
-    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("warn"));
+    let filter =
+        EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("warn,zenoh=error"));
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)

@@ -1,11 +1,14 @@
-//! The closed tactile control loop over the co-simulation (issue 5, 001 §5–6, ARCHITECTURE
-//! "one clock, one loop"): what the host decodes from the skin (samples and tactile events, by
-//! cell ID) goes to the controller, whose joint velocity commands drive [`CoSim::step`].
+//! The closed tactile control loop (001 §5–6): what the host decodes from the skin (samples and
+//! tactile events, by cell ID) goes to the controller, whose joint velocity commands drive the
+//! world, one control period per [`RobotLink::exchange`] (docs/ARCHITECTURE.md, "The robot/world
+//! boundary").
 //!
-//! The controller sees only what a real host sees: joint encoders, decoded cell samples and events
-//! by cell ID, and the sensory-motor map that the robot explored itself first
-//! ([`explore_map`], `selforg::SmmExplorer`, 001 eq. 5–12) — never the ground-truth Jacobian. The
-//! world's ground truth is read only to report (largest cell force, object displacement).
+//! The controller sees only what a real robot sees: joint encoders, decoded cell samples by cell
+//! ID, the robot's own model (`[robot]`), the skin calibration (cell ID → link and pose, with a
+//! reconstruction's error) and the sensory-motor map that the robot explored itself first
+//! ([`explore_map`], `selforg::SmmExplorer`, 001 eq. 5–12) — never the ground-truth Jacobian or
+//! mounting. The world's ground truth is read only to report (largest cell force, object
+//! displacement), by the engine link's probe.
 //!
 //! Scenario files for `hexskin grasp` and `hexskin buttons` are ordinary scenario files with a
 //! `[grasp]` or `[buttons]` section ([`ControlFile`]).
@@ -31,11 +34,14 @@ use serde::{Deserialize, Serialize};
 
 use crate::calibrate;
 use crate::cosim::CoSim;
-use crate::link::EngineLink;
-use crate::observe::{NullSink, Observation, ObservationSink, StateChange};
+use crate::link::{EngineWorld, ServeConfig};
+use crate::observe::{Observation, ObservationSink, StateChange};
 use crate::scenario::{Loaded, ScenarioFile};
 use crate::{CliError, config, locate};
-use robot::{OperatorRequest, RobotCommand, RobotInput, RobotLink, RobotOutput, SkinCalibration};
+use robot::{
+    OperatorRequest, RobotCommand, RobotInfo, RobotInput, RobotLink, RobotOutput, SkinCalibration,
+    Stage,
+};
 
 /// A scenario file with a control section: the sections of [`ScenarioFile`] plus `[grasp]`
 /// (`hexskin grasp`) or `[buttons]` (`hexskin buttons`). The shared sections are repeated rather
@@ -600,30 +606,37 @@ impl HostView {
     }
 }
 
-/// The robot side's handle on a [`RobotLink`]: numbers the ticks, turns link errors into CLI
-/// errors.
+/// The robot side's handle on a [`RobotLink`] for one stage: numbers the ticks, turns link
+/// errors into CLI errors.
 pub struct Ticker<'l> {
     pub link: &'l mut dyn RobotLink,
+    pub info: RobotInfo,
     tick: u64,
 }
 
 impl<'l> Ticker<'l> {
-    pub fn new(link: &'l mut dyn RobotLink) -> Self {
-        Self { link, tick: 0 }
+    /// Start `stage` on `link`.
+    pub fn start(link: &'l mut dyn RobotLink, stage: Stage) -> Result<Self, CliError> {
+        let info = link.start(stage).map_err(link_error)?;
+        Ok(Self {
+            link,
+            info,
+            tick: 0,
+        })
     }
 
     pub fn dof(&self) -> usize {
-        self.link.info().dof
+        self.info.dof
     }
 
     /// The control period (s).
     pub fn period_s(&self) -> f64 {
-        self.link.info().tick_ns as f64 * 1e-9
+        self.info.tick_ns as f64 * 1e-9
     }
 
     /// One tick with joint velocities `v`.
     pub fn velocity(&mut self, v: &[f64]) -> Result<RobotInput, CliError> {
-        self.send(RobotCommand::velocity(self.tick, v.to_vec()))
+        self.command(v, None)
     }
 
     /// One tick with joint velocities `v`, after asking the operator for `request`.
@@ -634,24 +647,19 @@ impl<'l> Ticker<'l> {
     ) -> Result<RobotInput, CliError> {
         let mut cmd = RobotCommand::velocity(self.tick, v.to_vec());
         cmd.operator = request;
-        self.send(cmd)
-    }
-
-    fn send(&mut self, cmd: RobotCommand) -> Result<RobotInput, CliError> {
-        let input = self
-            .link
-            .exchange(&cmd)
-            .map_err(|e| CliError::runtime(format!("robot link: {e}")))?;
+        let input = self.link.exchange(&cmd).map_err(link_error)?;
         self.tick += 1;
         Ok(input)
     }
 
     /// Tell the recording about the robot side.
     pub fn publish(&mut self, o: impl Into<RobotOutput>) -> Result<(), CliError> {
-        self.link
-            .publish(&o.into())
-            .map_err(|e| CliError::runtime(format!("robot link: {e}")))
+        self.link.publish(&o.into()).map_err(link_error)
     }
+}
+
+fn link_error(e: robot::LinkError) -> CliError {
+    CliError::runtime(format!("robot link: {e}"))
 }
 
 /// Forwards every observation and keeps the decoded samples in a [`HostView`] (for loops that
@@ -913,9 +921,9 @@ pub fn outcome_str(o: Outcome) -> &'static str {
 }
 
 /// What the grasp run's report takes from the world's truth, read by the link's probe after
-/// every control tick (engine side: the controller never sees it).
+/// every control tick of the scene (engine side: the controller never sees it).
 #[derive(Debug, Default)]
-struct GraspTruth {
+pub struct GraspTruth {
     object: Option<String>,
     start_pos: Option<Vector3<f64>>,
     end_pos: Option<Vector3<f64>>,
@@ -934,7 +942,7 @@ impl GraspTruth {
             .map(|b| b.world_pose().translation.vector)
     }
 
-    fn probe(&mut self, c: &CoSim) {
+    pub fn probe(&mut self, c: &CoSim) {
         c.world.cell_stimuli(&mut self.stimuli);
         for s in &self.stimuli {
             self.max_cell_force_n = self.max_cell_force_n.max(s.total_force_n());
@@ -1026,123 +1034,194 @@ fn check_grasp_section(l: &LoadedControl, g: &GraspSection) -> Result<(), CliErr
     Ok(())
 }
 
-/// Run a grasp scenario: explore the map in a bare world, then the grasp in the scenario's world,
-/// each over a [`RobotLink`] to its co-simulation. The robot side knows its model (`[robot]`),
-/// the key poses, the areas (by calibrated cell) and `calibration` (default:
-/// [`calibration_for`]); the world's truth reaches only the report. Every observation (with the
-/// `grasp` and `reaction` state changes) goes to `sink`.
-pub fn run_grasp(
+/// What the robot side of a grasp needs before it starts: its own model, key poses, machine,
+/// touch areas (by calibrated cell) and the skin calibration.
+pub struct GraspSetup {
+    pub poses: KeyPoses,
+    pub machine: GraspConfig,
+    pub areas: TouchAreas,
+    pub cal: SkinCalibration,
+    pub duration_s: f64,
+    pub after_outcome_s: f64,
+}
+
+/// Everything the robot side of a grasp scenario knows, from its file (and `calibration`, else
+/// [`calibration_for`]).
+pub fn grasp_setup(
     l: &LoadedControl,
     seed: u64,
-    sink: &mut dyn ObservationSink,
     calibration: Option<&SkinCalibration>,
-) -> Result<GraspReport, CliError> {
-    let g = l
-        .file
-        .grasp
-        .as_ref()
-        .ok_or_else(|| CliError::input(format!("{}: no [grasp] section", l.origin)))?;
-    check_grasp_section(l, g)?;
+) -> Result<GraspSetup, CliError> {
+    let g = grasp_section(l)?;
     let robot = robot_model(l)?;
     let (poses, machine) = load_machine(l, g, robot.dof())?;
     let cal = calibration_for(l, seed, calibration)?;
     cal.check_links(robot.links.iter().map(|k| k.name.as_str()))
         .map_err(|e| CliError::input(e.0))?;
     let areas = resolve_areas(l, "grasp.areas", &g.areas, &robot, &cal, &poses)?;
-    let area_cells = areas
+    Ok(GraspSetup {
+        poses,
+        machine,
+        areas,
+        cal,
+        duration_s: l.file.run.unwrap_or_default().duration_s,
+        after_outcome_s: g.after_outcome_s,
+    })
+}
+
+/// The `[grasp]` section, checked.
+pub fn grasp_section(l: &LoadedControl) -> Result<&GraspSection, CliError> {
+    let g = l
+        .file
+        .grasp
+        .as_ref()
+        .ok_or_else(|| CliError::input(format!("{}: no [grasp] section", l.origin)))?;
+    check_grasp_section(l, g)?;
+    Ok(g)
+}
+
+/// The robot side of a grasp over any [`RobotLink`] (in-process, or another process's world over
+/// zenoh): explore the map alone ([`Stage::Alone`]), then the grasp in the scene.
+pub fn grasp_robot(link: &mut dyn RobotLink, setup: GraspSetup) -> Result<GraspSide, CliError> {
+    let area_cells = setup
+        .areas
         .areas()
         .iter()
         .map(|a| (a.name.clone(), a.cells.len()))
         .collect();
-    let tick_s = 1.0 / g.control_rate_hz;
-
-    // 1. Self-exploration of the map, in the same robot without the objects.
-    let mut bare = CoSim::from_scenario(&l.scenario(true), seed)?;
-    // (its observations stay private: its clock is not the grasp run's)
-    let mut null = NullSink;
-    let mut bare_link = EngineLink::new(&mut bare, &mut null, tick_s);
-    let (map, learnt, explore_time_s) =
-        explore_map(&mut Ticker::new(&mut bare_link), &poses, &cal)?;
-    drop(bare_link);
-    drop(bare);
-
-    // 2. The grasp.
-    let controller = GraspController::new(machine, areas, poses, map)
-        .map_err(|e| CliError::input(format!("{}: grasp: {e}", l.origin)))?;
-    let mut cosim = CoSim::from_scenario(&l.scenario(false), seed)?;
-    let mut truth = GraspTruth {
-        object: g.object.clone().or_else(|| {
-            cosim
-                .world
-                .bodies()
-                .iter()
-                .find(|b| b.kind != world::scene::bodies::BodyKind::Table)
-                .map(|b| b.name.clone())
-        }),
-        ..Default::default()
+    let cells = setup.cal.len();
+    // 1. Self-exploration of the map, the robot alone.
+    let (map, learnt, explore_time_s) = {
+        let mut t = Ticker::start(link, Stage::Alone)?;
+        explore_map(&mut t, &setup.poses, &setup.cal)?
     };
-    truth.start_pos = truth.object_pos(&cosim);
-    if let (Some(n), None) = (&g.object, truth.start_pos) {
-        return Err(l.field_error("grasp.object", &format!("no body named \"{n}\" in [world]")));
-    }
-    let run = l.file.run.unwrap_or_default();
-    let mut probe = |c: &CoSim| truth.probe(c);
-    let mut link = EngineLink::new(&mut cosim, sink, tick_s)
-        .with_joint_torque(JointTorqueSensor::new(g.joint_torque_sensor, seed))
-        .with_probe(&mut probe);
+    // 2. The grasp.
+    let controller = GraspController::new(setup.machine, setup.areas, setup.poses, map)
+        .map_err(|e| CliError::input(format!("grasp: {e}")))?;
     let mut view = HostView {
         baseline: learnt.baseline,
         tile_baseline: learnt.tile_baseline,
         ..Default::default()
     };
-    let mut t = Ticker::new(&mut link);
-    let first = wait_for_network(&mut t, &mut view, &cal)?;
-    let side = grasp_loop(
+    let mut t = Ticker::start(link, Stage::Scene)?;
+    let first = wait_for_network(&mut t, &mut view, &setup.cal)?;
+    let mut side = grasp_loop(
         &mut t,
         controller,
         view,
         first,
-        run.duration_s,
-        g.after_outcome_s,
+        setup.duration_s,
+        setup.after_outcome_s,
     )?;
-    drop(link);
-    Ok(GraspReport {
-        outcome: side.outcome,
-        reason: side.reason,
-        states: side.states,
-        max_cell_force_n: truth.max_cell_force_n,
-        max_link_force_n: truth.max_link_force_n,
-        time_to_hold_s: side.time_to_hold_s,
-        object_displacement_m: match (truth.start_pos, truth.end_pos) {
-            (Some(a), Some(b)) => Some((b - a).norm()),
-            _ => None,
-        },
-        object: truth.object,
-        damage_bound_n: g.damage_bound_n,
-        max_external_torque_nm: side.max_external_torque_nm,
-        cell_damage_ok: truth.max_cell_force_n <= g.damage_bound_n,
-        link_damage_ok: truth.max_link_force_n <= g.damage_bound_n,
-        damage_ok: truth.max_cell_force_n <= g.damage_bound_n
-            && truth.max_link_force_n <= g.damage_bound_n,
-        safe_path_rad: side.safe_path_rad,
-        safe_min_speed_rad_s: side.safe_min_speed_rad_s,
-        sim_time_s: side.end_s,
-        explore_time_s,
-        cells: cal.len(),
-        area_cells,
-    })
+    side.explore_time_s = explore_time_s;
+    side.cells = cells;
+    side.area_cells = area_cells;
+    Ok(side)
+}
+
+/// Run a grasp scenario in-process: the robot side ([`grasp_robot`]) over an [`EngineWorld`] of
+/// the scenario, its truth probed for the report. Every observation (with the `grasp` and
+/// `reaction` state changes) goes to `sink`.
+pub fn run_grasp(
+    l: &LoadedControl,
+    seed: u64,
+    sink: &mut dyn ObservationSink,
+    calibration: Option<&SkinCalibration>,
+) -> Result<GraspReport, CliError> {
+    let setup = grasp_setup(l, seed, calibration)?;
+    let g = grasp_section(l)?;
+    let mut truth = GraspTruth::for_scenario(l, g, seed)?;
+    let mut probe = |c: &CoSim| truth.probe(c);
+    let mut world = EngineWorld::new(l, seed, ServeConfig::of(l), sink).with_probe(&mut probe);
+    let side = grasp_robot(&mut world, setup).map_err(|e| world.take_error().unwrap_or(e))?;
+    drop(world);
+    Ok(truth.report(side, g.damage_bound_n))
+}
+
+impl GraspTruth {
+    /// The truth a grasp scenario is judged by: which body's displacement, from where.
+    pub fn for_scenario(l: &LoadedControl, g: &GraspSection, seed: u64) -> Result<Self, CliError> {
+        let cosim = CoSim::from_scenario(&l.scenario(false), seed)?;
+        let mut truth = GraspTruth {
+            object: g.object.clone().or_else(|| {
+                cosim
+                    .world
+                    .bodies()
+                    .iter()
+                    .find(|b| b.kind != world::scene::bodies::BodyKind::Table)
+                    .map(|b| b.name.clone())
+            }),
+            ..Default::default()
+        };
+        truth.start_pos = truth.object_pos(&cosim);
+        if let (Some(n), None) = (&g.object, truth.start_pos) {
+            return Err(l.field_error("grasp.object", &format!("no body named \"{n}\" in [world]")));
+        }
+        Ok(truth)
+    }
+
+    pub fn max_cell_force_n(&self) -> f64 {
+        self.max_cell_force_n
+    }
+
+    pub fn max_link_force_n(&self) -> f64 {
+        self.max_link_force_n
+    }
+
+    pub fn object(&self) -> Option<&str> {
+        self.object.as_deref()
+    }
+
+    /// How far the reported body moved from its start (m).
+    pub fn displacement_m(&self) -> Option<f64> {
+        Some((self.end_pos? - self.start_pos?).norm())
+    }
+
+    /// The whole report: the robot side's account and the truth's.
+    pub fn report(&self, side: GraspSide, damage_bound_n: f64) -> GraspReport {
+        let (cell, link) = (self.max_cell_force_n, self.max_link_force_n);
+        GraspReport {
+            outcome: side.outcome,
+            reason: side.reason,
+            states: side.states,
+            max_cell_force_n: cell,
+            max_link_force_n: link,
+            time_to_hold_s: side.time_to_hold_s,
+            object_displacement_m: match (self.start_pos, self.end_pos) {
+                (Some(a), Some(b)) => Some((b - a).norm()),
+                _ => None,
+            },
+            object: self.object.clone(),
+            damage_bound_n,
+            max_external_torque_nm: side.max_external_torque_nm,
+            cell_damage_ok: cell <= damage_bound_n,
+            link_damage_ok: link <= damage_bound_n,
+            damage_ok: cell <= damage_bound_n && link <= damage_bound_n,
+            safe_path_rad: side.safe_path_rad,
+            safe_min_speed_rad_s: side.safe_min_speed_rad_s,
+            sim_time_s: side.end_s,
+            explore_time_s: side.explore_time_s,
+            cells: side.cells,
+            area_cells: side.area_cells,
+        }
+    }
 }
 
 /// What the robot side of a grasp run knows at its end.
-struct GraspSide {
-    outcome: Outcome,
-    reason: String,
-    states: Vec<StateAt>,
-    time_to_hold_s: Option<f64>,
-    max_external_torque_nm: f64,
-    safe_path_rad: Option<f64>,
-    safe_min_speed_rad_s: Option<f64>,
-    end_s: f64,
+#[derive(Debug, Clone, Serialize)]
+pub struct GraspSide {
+    pub outcome: Outcome,
+    pub reason: String,
+    pub states: Vec<StateAt>,
+    pub time_to_hold_s: Option<f64>,
+    pub max_external_torque_nm: f64,
+    pub safe_path_rad: Option<f64>,
+    pub safe_min_speed_rad_s: Option<f64>,
+    /// The scene's clock at the end (s).
+    pub end_s: f64,
+    pub explore_time_s: f64,
+    pub cells: usize,
+    pub area_cells: BTreeMap<String, usize>,
 }
 
 /// The grasp controller over a link, one control step per tick, until `duration_s` of the
@@ -1298,6 +1377,9 @@ fn grasp_loop(
         safe_path_rad: safe_path,
         safe_min_speed_rad_s: safe_min,
         end_s,
+        explore_time_s: 0.0,
+        cells: 0,
+        area_cells: BTreeMap::new(),
     })
 }
 

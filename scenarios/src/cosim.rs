@@ -1,4 +1,4 @@
-//! The co-simulation (ARCHITECTURE "One clock, one loop"): the world steps at a fixed rate, the cells
+//! The co-simulation (docs/ARCHITECTURE.md, "One clock, one loop"): the world steps at a fixed rate, the cells
 //! sample it when their timers fire, the network carries packets event by event in between, and the
 //! host's decoded output becomes observations for the bus, the recorder and the report.
 //!

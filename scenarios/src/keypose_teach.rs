@@ -55,9 +55,10 @@ use crate::control_loop::{
 };
 use crate::cosim::CoSim;
 use crate::keypose_plan::{ArmModel, MoveParams, PlanCell};
-use crate::link::EngineLink;
+use crate::link::{EngineLink, OneStage};
 use crate::observe::NullSink;
 use crate::{CliError, config};
+use robot::Stage;
 
 // ---------------------------------------------------------------------------------------------
 // The teaching file
@@ -689,7 +690,7 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
     let t = &l.file.teach;
     let tc = &t.teacher;
     let lc = &l.control;
-    let mut cosim = CoSim::from_scenario(&lc.scenario(false), seed)?;
+    let cosim = CoSim::from_scenario(&lc.scenario(false), seed)?;
     let dof = cosim.world.robot().dof();
     let targets = l.targets(dof)?;
     for (k, p) in t.lead_poses.iter().enumerate() {
@@ -716,10 +717,12 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
     let cal = calibration_for(lc, seed, None)?;
     cal.check_links(robot.links.iter().map(|k| k.name.as_str()))
         .map_err(|e| CliError::input(e.0))?;
-    {
-        let mut link = EngineLink::new(&mut cosim, &mut sink, 1.0 / t.control_rate_hz);
-        wait_for_network(&mut Ticker::new(&mut link), &mut view, &cal)?;
-    }
+    let mut cosim = {
+        let link = EngineLink::new(cosim, 1.0 / t.control_rate_hz);
+        let mut one = OneStage::new(link, Stage::Scene, &mut sink);
+        wait_for_network(&mut Ticker::start(&mut one, Stage::Scene)?, &mut view, &cal)?;
+        one.into_cosim()
+    };
     // the teacher's view (world side): the network ID of every skin cell, in skin order
     let ids: Vec<u16> = cosim.sim.cells.iter().map(|c| c.id()).collect();
     let mut area_configs = vec![t.pat_area.clone()];
@@ -871,13 +874,16 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
     let prims = link_primitives(&robot);
 
     // 1. Self-exploration of the map in a world without objects and touches.
-    let mut bare = CoSim::from_scenario(&lc.scenario(true), seed)?;
+    let bare = CoSim::from_scenario(&lc.scenario(true), seed)?;
     let mut null = NullSink;
-    let mut bare_link = EngineLink::new(&mut bare, &mut null, 1.0 / t.control_rate_hz);
+    let mut one = OneStage::new(
+        EngineLink::new(bare, 1.0 / t.control_rate_hz),
+        Stage::Alone,
+        &mut null,
+    );
     let (map, learnt, explore_time_s) =
-        explore_map(&mut Ticker::new(&mut bare_link), &explore, &cal)?;
-    drop(bare_link);
-    drop(bare);
+        explore_map(&mut Ticker::start(&mut one, Stage::Alone)?, &explore, &cal)?;
+    drop(one);
     view.baseline = learnt.baseline;
     view.tile_baseline = learnt.tile_baseline;
 

@@ -20,6 +20,7 @@ pub mod locate;
 pub mod observe;
 pub mod progress;
 pub mod record;
+pub mod remote;
 pub mod scenario;
 
 pub use cli::{Common, Output};

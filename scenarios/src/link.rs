@@ -1,23 +1,24 @@
-//! The engine's side of the robot/world line: a running [`CoSim`] as a [`robot::RobotLink`].
+//! The engine's side of the robot/world line: the co-simulation as a [`robot::RobotLink`].
 //!
-//! [`EngineLink::exchange`] applies a [`RobotCommand`] for one control period (a whole number of
-//! world steps) and hands back what the host decoded during it — samples, tactile events, the
-//! host's topology — with the joint encoders and the force sensors the robot has. Every
-//! observation still goes to the run's sink (bus, recorder). Ground truth leaves only through
-//! the probe ([`EngineLink::with_probe`]), which reports and recordings use and the robot side
-//! never sees.
+//! [`EngineLink`] owns one running [`CoSim`] and applies a [`RobotCommand`] for one control period
+//! (a whole number of world steps), handing back what the host decoded during it — samples,
+//! tactile events, the host's topology — with the joint encoders and the force sensors the robot
+//! has. [`EngineWorld`] is the whole world of a scenario as the robot side reaches it: each
+//! [`Stage`] starts a fresh co-simulation of the scenario (alone: without objects, humans and
+//! touches; scene: as the file has it), the run's sink sees the scene, and ground truth leaves
+//! only through the probe, which reports and recordings use and the robot side never sees.
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use robot::link::check_command;
 use robot::{
     HostStatus, JointTarget, LinkError, OperatorRequest, RobotCommand, RobotInfo, RobotInput,
-    RobotLink, RobotOutput, TorqueSample,
+    RobotLink, RobotOutput, Stage, TorqueSample,
 };
 
 use crate::CliError;
-use crate::control_loop::JointTorqueSensor;
+use crate::control_loop::{JointTorqueSensor, JointTorqueSensorConfig, LoadedControl};
 use crate::cosim::CoSim;
-use crate::observe::{Observation, ObservationSink};
+use crate::observe::{NullSink, Observation, ObservationSink};
 
 /// The base pose lying: the standing pose turned 90° about the world y axis at the base origin.
 pub fn lying_pose(standing: &Isometry3<f64>) -> Isometry3<f64> {
@@ -25,27 +26,23 @@ pub fn lying_pose(standing: &Isometry3<f64>) -> Isometry3<f64> {
     Isometry3::from_parts(standing.translation, turn * standing.rotation)
 }
 
-/// A probe of the world's truth after every tick (reports only).
+/// A probe of the world's truth after every tick of the scene (reports only).
 pub type Probe<'a> = &'a mut dyn FnMut(&CoSim);
 
-/// A co-simulation seen from the robot side.
-pub struct EngineLink<'a> {
-    cosim: &'a mut CoSim,
-    sink: &'a mut dyn ObservationSink,
+/// One co-simulation seen from the robot side.
+pub struct EngineLink {
+    cosim: CoSim,
     info: RobotInfo,
     steps_per_tick: u64,
     next_tick: u64,
     standing: Isometry3<f64>,
     torque: Option<JointTorqueSensor>,
-    probe: Option<Probe<'a>>,
-    /// A sink or world error, kept with its exit code for [`EngineLink::take_error`].
-    error: Option<CliError>,
     velocity: Vec<f64>,
 }
 
-impl<'a> EngineLink<'a> {
+impl EngineLink {
     /// A link whose control period is `tick_s` (rounded to whole world steps, at least one).
-    pub fn new(cosim: &'a mut CoSim, sink: &'a mut dyn ObservationSink, tick_s: f64) -> Self {
+    pub fn new(cosim: CoSim, tick_s: f64) -> Self {
         let step_ns = cosim.step_ns();
         let steps_per_tick = ((tick_s * 1e9) / step_ns as f64).round().max(1.0) as u64;
         let robot = cosim.world.robot();
@@ -60,14 +57,11 @@ impl<'a> EngineLink<'a> {
         let dof = info.dof;
         Self {
             cosim,
-            sink,
             info,
             steps_per_tick,
             next_tick: 0,
             standing,
             torque: None,
-            probe: None,
-            error: None,
             velocity: vec![0.0; dof],
         }
     }
@@ -79,24 +73,18 @@ impl<'a> EngineLink<'a> {
         self
     }
 
-    /// Call `probe` with the co-simulation after every tick (ground truth, for reports).
-    pub fn with_probe(mut self, probe: Probe<'a>) -> Self {
-        self.probe = Some(probe);
-        self
+    pub fn info(&self) -> &RobotInfo {
+        &self.info
     }
 
-    /// The error that ended the last exchange, with its exit code (a sink's I/O error stays a
-    /// runtime error, a bad command from the robot side stays what it was).
-    pub fn take_error(&mut self, e: LinkError) -> CliError {
-        self.error
-            .take()
-            .unwrap_or_else(|| CliError::runtime(format!("robot link: {e}")))
+    /// The co-simulation (ground truth: for the engine and the reports only).
+    pub fn cosim(&self) -> &CoSim {
+        &self.cosim
     }
 
-    fn keep(&mut self, e: CliError) -> LinkError {
-        let msg = e.msg.clone();
-        self.error = Some(e);
-        LinkError::World(msg)
+    /// The co-simulation back, for loops whose world side steps it itself.
+    pub fn into_cosim(self) -> CoSim {
+        self.cosim
     }
 
     fn velocity_for(&mut self, target: &JointTarget) {
@@ -112,6 +100,76 @@ impl<'a> EngineLink<'a> {
                     *v = ((q[d] - now[d]) / period_s).clamp(-limit, limit);
                 }
             }
+        }
+    }
+
+    /// One control period: `cmd` applied, every observation to `sink`, the robot's input back.
+    /// A sink or world error comes back as it is (its exit code kept).
+    pub fn exchange_into(
+        &mut self,
+        cmd: &RobotCommand,
+        sink: &mut dyn ObservationSink,
+    ) -> Result<RobotInput, LinkFailure> {
+        check_command(&self.info, self.next_tick, cmd).map_err(LinkFailure::Link)?;
+        match cmd.operator {
+            Some(OperatorRequest::LayDown) => {
+                let lying = lying_pose(&self.standing);
+                self.cosim.world.set_base_pose(lying);
+            }
+            Some(OperatorRequest::StandUp) => self.cosim.world.set_base_pose(self.standing),
+            None => {}
+        }
+        self.velocity_for(&cmd.target);
+        let mut input = RobotInput {
+            tick: cmd.tick,
+            ..Default::default()
+        };
+        let errors_before = self.cosim.received.decode_errors;
+        for _ in 0..self.steps_per_tick {
+            let mut collect = Collect {
+                next: &mut *sink,
+                input: &mut input,
+            };
+            self.cosim
+                .step(&self.velocity, &mut collect)
+                .map_err(LinkFailure::Engine)?;
+        }
+        let c = &self.cosim;
+        input.t_ns = c.now_ns();
+        input.skin.host = HostStatus {
+            organized: c.sim.host.view_complete(),
+            cells_reporting: c.sim.host.reports().len() as u32,
+            epoch: c.sim.host.epoch(),
+        };
+        input.skin.decode_errors = c.received.decode_errors - errors_before;
+        input.encoders.q_rad = c.world.q().to_vec();
+        input.encoders.qd_rad_s = c.world.qd().to_vec();
+        if let Some(sensor) = self.torque.as_mut() {
+            let tau_nm = sensor.read(&c.world);
+            input.joint_torques.push(TorqueSample {
+                t_ns: input.t_ns,
+                joints: (0..self.info.dof as u16).collect(),
+                tau_nm,
+            });
+        }
+        self.next_tick += 1;
+        Ok(input)
+    }
+}
+
+/// Why an engine exchange failed: the robot side's command, or the engine (world, sink).
+#[derive(Debug)]
+pub enum LinkFailure {
+    Link(LinkError),
+    Engine(CliError),
+}
+
+impl LinkFailure {
+    /// As the CLI reports it.
+    pub fn into_cli(self) -> CliError {
+        match self {
+            LinkFailure::Link(e) => CliError::runtime(format!("robot link: {e}")),
+            LinkFailure::Engine(e) => e,
         }
     }
 }
@@ -134,65 +192,193 @@ impl ObservationSink for Collect<'_> {
     }
 }
 
-impl RobotLink for EngineLink<'_> {
-    fn info(&self) -> &RobotInfo {
-        &self.info
+/// How the engine runs a scenario for a controller: its control period and the force sensors
+/// the robot has, from the scenario's `[grasp]` or `[buttons]` section.
+#[derive(Debug, Clone, Copy)]
+pub struct ServeConfig {
+    pub tick_s: f64,
+    pub joint_torque: Option<JointTorqueSensorConfig>,
+}
+
+impl ServeConfig {
+    /// From the scenario file: the grasp's rate and joint-torque estimate, the buttons' rate, or
+    /// 200 Hz without force sensors.
+    pub fn of(l: &LoadedControl) -> Self {
+        match (&l.file.grasp, &l.file.buttons) {
+            (Some(g), _) => Self {
+                tick_s: 1.0 / g.control_rate_hz,
+                joint_torque: Some(g.joint_torque_sensor),
+            },
+            (None, Some(b)) => Self {
+                tick_s: 1.0 / b.rate_hz,
+                joint_torque: None,
+            },
+            (None, None) => Self {
+                tick_s: 1.0 / 200.0,
+                joint_torque: None,
+            },
+        }
+    }
+}
+
+/// A scenario's world as the robot side reaches it, in-process.
+pub struct EngineWorld<'a> {
+    l: &'a LoadedControl,
+    seed: u64,
+    config: ServeConfig,
+    sink: &'a mut dyn ObservationSink,
+    probe: Option<Probe<'a>>,
+    link: Option<EngineLink>,
+    stage: Stage,
+    /// An engine error from the last exchange, kept with its exit code.
+    error: Option<CliError>,
+    /// Commands applied, over every stage.
+    pub commands: u64,
+}
+
+impl<'a> EngineWorld<'a> {
+    pub fn new(
+        l: &'a LoadedControl,
+        seed: u64,
+        config: ServeConfig,
+        sink: &'a mut dyn ObservationSink,
+    ) -> Self {
+        Self {
+            l,
+            seed,
+            config,
+            sink,
+            probe: None,
+            link: None,
+            stage: Stage::Scene,
+            error: None,
+            commands: 0,
+        }
+    }
+
+    /// Call `probe` with the scene's co-simulation after every tick (ground truth, for reports).
+    pub fn with_probe(mut self, probe: Probe<'a>) -> Self {
+        self.probe = Some(probe);
+        self
+    }
+
+    /// The current stage's co-simulation (ground truth: for the engine and the reports only).
+    pub fn cosim(&self) -> Option<&CoSim> {
+        self.link.as_ref().map(EngineLink::cosim)
+    }
+
+    /// The engine error that ended the last exchange or start, with its exit code.
+    pub fn take_error(&mut self) -> Option<CliError> {
+        self.error.take()
+    }
+
+    /// Start `stage` and return the scene's first state for reports (the probe is not called).
+    pub fn start_stage(&mut self, stage: Stage) -> Result<&RobotInfo, CliError> {
+        let cosim = CoSim::from_scenario(&self.l.scenario(stage == Stage::Alone), self.seed)?;
+        let mut link = EngineLink::new(cosim, self.config.tick_s);
+        if let Some(cfg) = self.config.joint_torque {
+            link = link.with_joint_torque(JointTorqueSensor::new(cfg, self.seed));
+        }
+        self.stage = stage;
+        Ok(self.link.insert(link).info())
+    }
+}
+
+impl RobotLink for EngineWorld<'_> {
+    fn start(&mut self, stage: Stage) -> Result<RobotInfo, LinkError> {
+        match self.start_stage(stage) {
+            Ok(info) => Ok(info.clone()),
+            Err(e) => {
+                let msg = e.msg.clone();
+                self.error = Some(e);
+                Err(LinkError::World(msg))
+            }
+        }
     }
 
     fn exchange(&mut self, cmd: &RobotCommand) -> Result<RobotInput, LinkError> {
-        check_command(&self.info, self.next_tick, cmd)?;
-        match cmd.operator {
-            Some(OperatorRequest::LayDown) => {
-                let lying = lying_pose(&self.standing);
-                self.cosim.world.set_base_pose(lying);
+        let Some(link) = self.link.as_mut() else {
+            return Err(LinkError::BadCommand("no stage started".into()));
+        };
+        let scene = self.stage == Stage::Scene;
+        let mut null = NullSink;
+        // the robot alone runs in its own world and clock: its observations stay private
+        let sink: &mut dyn ObservationSink = if scene { &mut *self.sink } else { &mut null };
+        match link.exchange_into(cmd, sink) {
+            Ok(input) => {
+                self.commands += 1;
+                if scene {
+                    if let Some(p) = self.probe.as_mut() {
+                        p(link.cosim());
+                    }
+                }
+                Ok(input)
             }
-            Some(OperatorRequest::StandUp) => self.cosim.world.set_base_pose(self.standing),
-            None => {}
+            Err(LinkFailure::Link(e)) => Err(e),
+            Err(LinkFailure::Engine(e)) => {
+                let msg = e.msg.clone();
+                self.error = Some(e);
+                Err(LinkError::World(msg))
+            }
         }
-        self.velocity_for(&cmd.target);
-        let mut input = RobotInput {
-            tick: cmd.tick,
-            ..Default::default()
-        };
-        let errors_before = self.cosim.received.decode_errors;
-        for _ in 0..self.steps_per_tick {
-            let mut collect = Collect {
-                next: &mut *self.sink,
-                input: &mut input,
-            };
-            let v = std::mem::take(&mut self.velocity);
-            let r = self.cosim.step(&v, &mut collect);
-            self.velocity = v;
-            r.map_err(|e| self.keep(e))?;
-        }
-        let c = &*self.cosim;
-        input.t_ns = c.now_ns();
-        input.skin.host = HostStatus {
-            organized: c.sim.host.view_complete(),
-            cells_reporting: c.sim.host.reports().len() as u32,
-            epoch: c.sim.host.epoch(),
-        };
-        input.skin.decode_errors = c.received.decode_errors - errors_before;
-        input.encoders.q_rad = c.world.q().to_vec();
-        input.encoders.qd_rad_s = c.world.qd().to_vec();
-        if let Some(sensor) = self.torque.as_mut() {
-            let tau_nm = sensor.read(&c.world);
-            input.joint_torques.push(TorqueSample {
-                t_ns: input.t_ns,
-                joints: (0..self.info.dof as u16).collect(),
-                tau_nm,
-            });
-        }
-        if let Some(p) = self.probe.as_mut() {
-            p(c);
-        }
-        self.next_tick += 1;
-        Ok(input)
     }
 
     fn publish(&mut self, output: &RobotOutput) -> Result<(), LinkError> {
-        let r = self.sink.observe(&Observation::from(output.clone()));
-        r.map_err(|e| self.keep(e))
+        if self.stage != Stage::Scene {
+            return Ok(());
+        }
+        self.sink
+            .observe(&Observation::from(output.clone()))
+            .map_err(|e| {
+                let msg = e.msg.clone();
+                self.error = Some(e);
+                LinkError::World(msg)
+            })
+    }
+}
+
+/// One co-simulation as a [`RobotLink`] of a single stage, for loops whose world side also
+/// steps the co-simulation itself (the key-pose teacher); `start` accepts only that stage.
+pub struct OneStage<'s> {
+    link: EngineLink,
+    sink: &'s mut dyn ObservationSink,
+    stage: Stage,
+}
+
+impl<'s> OneStage<'s> {
+    pub fn new(link: EngineLink, stage: Stage, sink: &'s mut dyn ObservationSink) -> Self {
+        Self { link, sink, stage }
+    }
+
+    /// The co-simulation back.
+    pub fn into_cosim(self) -> CoSim {
+        self.link.into_cosim()
+    }
+}
+
+impl RobotLink for OneStage<'_> {
+    fn start(&mut self, stage: Stage) -> Result<RobotInfo, LinkError> {
+        if stage != self.stage {
+            return Err(LinkError::BadCommand(format!(
+                "this link runs stage {:?} only, not {stage:?}",
+                self.stage
+            )));
+        }
+        Ok(self.link.info().clone())
+    }
+
+    fn exchange(&mut self, cmd: &RobotCommand) -> Result<RobotInput, LinkError> {
+        self.link
+            .exchange_into(cmd, &mut *self.sink)
+            .map_err(|e| match e {
+                LinkFailure::Link(e) => e,
+                LinkFailure::Engine(e) => LinkError::World(e.msg),
+            })
+    }
+
+    fn publish(&mut self, output: &RobotOutput) -> Result<(), LinkError> {
+        let o = Observation::from(output.clone());
+        self.sink.observe(&o).map_err(|e| LinkError::World(e.msg))
     }
 }
 
@@ -207,23 +393,22 @@ mod tests {
         CoSim::from_scenario(&loaded, 1).unwrap()
     }
 
-    /// One exchange runs one control period, batches what the host decoded in it, reads the
-    /// encoders at its end, and calls the probe once; a command with the wrong tick, length or a
+    /// One exchange runs one control period, batches what the host decoded in it and reads the
+    /// encoders at its end; a command with the wrong tick, length or a
     /// NaN is refused before anything runs.
     #[test]
     fn a_tick_is_one_period_of_decoded_skin_and_encoders() {
-        let mut cosim = hrp2();
-        let mut sink = NullSink;
-        let mut probes = 0;
-        let mut probe = |_: &CoSim| probes += 1;
-        let mut link = EngineLink::new(&mut cosim, &mut sink, 0.005).with_probe(&mut probe);
+        let mut link = EngineLink::new(hrp2(), 0.005);
         let info = link.info().clone();
+        let mut sink = NullSink;
         assert_eq!(info.tick_ns, 5_000_000);
         let dof = info.dof;
         let mut samples = 0;
         let mut last = None;
         for tick in 0..40 {
-            let input = link.exchange(&RobotCommand::hold(tick, dof)).unwrap();
+            let input = link
+                .exchange_into(&RobotCommand::hold(tick, dof), &mut sink)
+                .unwrap();
             assert_eq!(input.tick, tick);
             assert_eq!(input.t_ns, (tick + 1) * 5_000_000);
             assert_eq!(input.encoders.q_rad.len(), dof);
@@ -240,24 +425,27 @@ mod tests {
         }
         assert!(samples > 74, "{samples} samples in 0.2 s");
         assert!(last.unwrap().skin.host.cells_reporting > 0);
-        let e = link.exchange(&RobotCommand::hold(7, dof)).unwrap_err();
-        assert!(e.to_string().contains("expected tick 40"), "{e}");
-        let e = link.exchange(&RobotCommand::hold(40, dof + 1)).unwrap_err();
-        assert!(e.to_string().contains("DoF"), "{e}");
+        let e = link
+            .exchange_into(&RobotCommand::hold(7, dof), &mut sink)
+            .unwrap_err();
+        assert!(format!("{e:?}").contains("expected tick 40"), "{e:?}");
+        let e = link
+            .exchange_into(&RobotCommand::hold(40, dof + 1), &mut sink)
+            .unwrap_err();
+        assert!(format!("{e:?}").contains("DoF"), "{e:?}");
         let mut v = vec![0.0; dof];
         v[0] = f64::NAN;
-        let e = link.exchange(&RobotCommand::velocity(40, v)).unwrap_err();
-        assert!(e.to_string().contains("not finite"), "{e}");
-        drop(link);
-        assert_eq!(probes, 40);
+        let e = link
+            .exchange_into(&RobotCommand::velocity(40, v), &mut sink)
+            .unwrap_err();
+        assert!(format!("{e:?}").contains("not finite"), "{e:?}");
     }
 
     /// A position target is reached by the joint servo within the period (inside the limits).
     #[test]
     fn position_targets_move_the_joints_there() {
-        let mut cosim = hrp2();
         let mut sink = NullSink;
-        let mut link = EngineLink::new(&mut cosim, &mut sink, 0.01);
+        let mut link = EngineLink::new(hrp2(), 0.01);
         let dof = link.info().dof;
         let mut q = vec![0.0; dof];
         q[0] = 0.005;
@@ -266,7 +454,7 @@ mod tests {
             target: JointTarget::PositionRad(q.clone()),
             operator: None,
         };
-        let input = link.exchange(&cmd).unwrap();
+        let input = link.exchange_into(&cmd, &mut sink).unwrap();
         assert!(
             (input.encoders.q_rad[0] - 0.005).abs() < 1e-4,
             "{:?}",

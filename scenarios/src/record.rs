@@ -1,4 +1,4 @@
-//! The MCAP recorder (SPEC §7.3): every observation of a run into one `.mcap` file that Foxglove
+//! The MCAP recorder (docs/RECORDING.md): every observation of a run into one `.mcap` file that Foxglove
 //! opens, with `log_time` = `publish_time` = simulated time in nanoseconds.
 //!
 //! Channels (all `json` messages with `jsonschema` schemas; see `docs/RECORDING.md`):

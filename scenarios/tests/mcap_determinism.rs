@@ -1,4 +1,4 @@
-//! SPEC §7.3: same seed and same config ⇒ byte-identical recording, at the CLI
+//! same seed and same config ⇒ byte-identical recording, at the CLI
 //! (`hexskin run FILE.toml --record OUT.mcap --seed N`).
 
 use std::path::{Path, PathBuf};

@@ -294,7 +294,7 @@ fn python_reader_fails_on_a_message_its_schema_rejects_and_on_a_broken_file() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// The documented command (SPEC §7.1): `hexskin run FILE.toml --record OUT.mcap`.
+/// The documented command (README.md): `hexskin run FILE.toml --record OUT.mcap`.
 #[test]
 fn python_reader_validates_a_cli_recording() {
     let dir = scratch("cli");

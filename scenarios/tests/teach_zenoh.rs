@@ -1,4 +1,4 @@
-//! `hexskin teach --serve`: the interaction API over zenoh on loopback (issue 8, SPEC §7.2). The
+//! `hexskin teach --serve`: the interaction API over zenoh on loopback (issue 8). The
 //! server listens on a free 127.0.0.1 port with multicast scouting off; a second session in the test
 //! publishes touches and corrections on `hexskin/<robot>/teach/{touch,correct}` and reads the
 //! guesses and motions back on `…/teach/motion`. Bad messages (unknown sensor, unknown joint, not

@@ -1,4 +1,4 @@
-//! The zenoh bus on loopback (SPEC §7.2): a `ZenohBus` publisher and a subscriber on a free
+//! The zenoh bus on loopback (docs/ARCHITECTURE.md, "Bus keys and defaults"): a `ZenohBus` publisher and a subscriber on a free
 //! 127.0.0.1 port, multicast and gossip scouting off. Every published sample arrives, in order per
 //! key, with the declared encoding; `hexskin watch` prints them; bad input is a one-line error.
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""External reader of hexskin MCAP recordings (SPEC §7.3), with the PyPI packages `mcap` and
+"""External reader of hexskin MCAP recordings (docs/RECORDING.md), with the PyPI packages `mcap` and
 `jsonschema` only (see tests/requirements.txt).
 
     python3 tests/python/read_mcap.py FILE.mcap

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""External zenoh client of hexskin (SPEC §7.2), used by scenarios/tests/zenoh_python.rs.
+"""External zenoh client of hexskin (docs/ARCHITECTURE.md, "Bus keys and defaults"), used by scenarios/tests/zenoh_python.rs.
 
 Listens (or connects) on a loopback endpoint as a zenoh peer with multicast and gossip scouting
 off, subscribes to a key expression (default ``hexskin/**``), and prints one JSON line per sample

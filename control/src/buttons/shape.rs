@@ -13,6 +13,13 @@ use super::ButtonError;
 /// How far (m) a contact may lie off the shape's plane and still count as on it (curved links).
 pub const SURFACE_TOLERANCE_M: f64 = 0.02;
 
+/// How far (m) outside a shape's outline a contact may lie and still count as inside. A button's
+/// outline is taught, and its presses located, from the cells' calibrated positions, which a
+/// real skin knows only to its reconstruction's accuracy (2 mm RMS assumed, `hexskin
+/// calibrate`); a press on the outline itself — a corner's own cell row — must not depend on
+/// which side of it that error falls. 5 mm is 2.5 times the assumed RMS error.
+pub const OUTLINE_TOLERANCE_M: f64 = 0.005;
+
 /// A shape on the surface.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "shape", rename_all = "snake_case", deny_unknown_fields)]
@@ -49,6 +56,24 @@ fn finite(p: &Point3<f64>, what: &str) -> Result<(), ButtonError> {
             what: format!("{what} is not finite"),
         })
     }
+}
+
+/// Distance from `p` to the closed outline through `pts` (plane coordinates).
+fn distance_to_outline(p: (f64, f64), pts: &[(f64, f64)]) -> f64 {
+    let mut best = f64::INFINITY;
+    for i in 0..pts.len() {
+        let (a, b) = (pts[i], pts[(i + 1) % pts.len()]);
+        let (ex, ey) = (b.0 - a.0, b.1 - a.1);
+        let len2 = ex * ex + ey * ey;
+        let t = if len2 > 0.0 {
+            (((p.0 - a.0) * ex + (p.1 - a.1) * ey) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let (dx, dy) = (p.0 - a.0 - t * ex, p.1 - a.1 - t * ey);
+        best = best.min((dx * dx + dy * dy).sqrt());
+    }
+    best
 }
 
 /// An orthonormal basis (u, v) of the plane with normal `n`.
@@ -166,7 +191,8 @@ impl Shape {
             } => {
                 let d = p - centre_m;
                 let off = d.dot(normal);
-                off.abs() <= SURFACE_TOLERANCE_M && (d - normal * off).norm() <= *radius_m
+                off.abs() <= SURFACE_TOLERANCE_M
+                    && (d - normal * off).norm() <= *radius_m + OUTLINE_TOLERANCE_M
             }
             Shape::Polygon { corners_m, normal } => {
                 let o = corners_m[0];
@@ -192,7 +218,7 @@ impl Shape {
                     }
                     j = i;
                 }
-                inside
+                inside || distance_to_outline((x, y), &pts) <= OUTLINE_TOLERANCE_M
             }
         }
     }
@@ -240,7 +266,9 @@ mod tests {
         )
         .unwrap();
         assert!(s.contains(&Point3::new(0.0, 0.029, 0.0)));
-        assert!(!s.contains(&Point3::new(0.0, 0.031, 0.0)));
+        // the outline tolerance: 4 mm outside counts, 6 mm does not
+        assert!(s.contains(&Point3::new(0.0, 0.034, 0.0)));
+        assert!(!s.contains(&Point3::new(0.0, 0.036, 0.0)));
         assert!(!s.contains(&Point3::new(0.0, 0.0, 0.05)), "off the surface");
     }
 
@@ -263,6 +291,13 @@ mod tests {
         assert!(s.contains(&Point3::new(0.01, 0.03, 0.0)));
         assert!(s.contains(&Point3::new(0.03, 0.01, 0.0)));
         assert!(!s.contains(&Point3::new(0.03, 0.03, 0.0)));
+        // the outline tolerance: 4 mm outside an edge counts, 6 mm does not
+        assert!(s.contains(&Point3::new(0.01, -0.004, 0.0)));
+        assert!(!s.contains(&Point3::new(0.01, -0.006, 0.0)));
+        assert!(
+            !s.contains(&Point3::new(0.045, 0.025, 0.0)),
+            "{OUTLINE_TOLERANCE_M} m off a corner"
+        );
         let r = Shape::rectangle(Point3::origin(), Vector3::x(), Vector3::y(), 0.1, 0.02).unwrap();
         assert!(r.contains(&Point3::new(0.0, 0.045, 0.005)));
         assert!(!r.contains(&Point3::new(0.0, 0.0, 0.015)));

@@ -13,8 +13,11 @@ use std::path::PathBuf;
 
 use serde_json::json;
 
-use crate::control_loop::{load_control, load_poses_file, outcome_str, run_grasp};
+use crate::control_loop::{
+    grasp_robot, grasp_setup, load_control, load_poses_file, outcome_str, robot_model, run_grasp,
+};
 use crate::observe::{ObservationSink, Outputs};
+use crate::remote;
 
 use crate::{CliError, Common, Output};
 
@@ -48,6 +51,13 @@ pub struct Args {
     /// --out`); default: one exported from the scenario's skin with 2 mm / 2 deg RMS error.
     #[arg(long, value_name = "CAL.toml")]
     pub calibration: Option<PathBuf>,
+    /// Run the robot side only, against the world of `hexskin run FILE --serve-robot` reached at
+    /// this zenoh endpoint (another process); the report then holds what the robot knows.
+    #[arg(long, value_name = "ENDPOINT", conflicts_with_all = ["record", "zenoh"])]
+    pub world: Option<String>,
+    /// With --world: seconds to wait for the world to answer (the first `start` and each reply).
+    #[arg(long, value_name = "S", default_value_t = 10.0, requires = "world")]
+    pub world_timeout: f64,
     #[command(flatten)]
     pub bus: crate::bus::BusArgs,
 }
@@ -76,6 +86,9 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let mut loaded = load_control(&path)?;
     if let Some(p) = &args.poses {
         loaded.poses_file = Some(load_poses_file(p)?);
+    }
+    if let Some(ep) = &args.world {
+        return run_remote(args, common, &loaded, ep);
     }
     let robot = match loaded.file.robot.as_ref().and_then(|r| r.builtin.clone()) {
         Some(r) => r,
@@ -148,4 +161,45 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         json: report,
         human,
     })
+}
+
+/// `--world EP`: the robot side only, against a world served by another process. The report
+/// holds what the robot knows (no ground truth: the world's process reports that).
+fn run_remote(
+    args: &Args,
+    common: &Common,
+    loaded: &crate::control_loop::LoadedControl,
+    endpoint: &str,
+) -> Result<Output, CliError> {
+    let cal = crate::cmd::calibrate::load_opt(args.calibration.as_deref())?;
+    let setup = grasp_setup(loaded, common.seed, cal.as_ref())?;
+    let robot = robot_model(loaded)?.name;
+    let mut link = remote::connect(endpoint, &robot, args.bus.encoding, args.world_timeout)?;
+    let side = grasp_robot(&mut link, setup)?;
+    let served = link
+        .end()
+        .map_err(|e| CliError::runtime(format!("robot link: {e}")))?;
+    let json = json!({
+        "outcome": outcome_str(side.outcome),
+        "reason": side.reason,
+        "states": side.states,
+        "max_external_torque_nm": side.max_external_torque_nm,
+        "time_to_hold_s": side.time_to_hold_s,
+        "safe_path_rad": side.safe_path_rad,
+        "safe_min_speed_rad_s": side.safe_min_speed_rad_s,
+        "sim_time_s": side.end_s,
+        "explore_time_s": side.explore_time_s,
+        "cells": side.cells,
+        "area_cells": side.area_cells,
+        "world": endpoint,
+        "served": served,
+        "seed": common.seed,
+    });
+    let human = format!(
+        "{}: {} ({}) against the world at {endpoint}\n",
+        args.object,
+        outcome_str(side.outcome),
+        side.reason
+    );
+    Ok(Output { json, human })
 }

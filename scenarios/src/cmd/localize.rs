@@ -8,7 +8,7 @@
 //! equal `t0` = simultaneous). Both methods see the same touches. `--json` prints
 //! `{touches, methods: {skin: M, intrinsic: M}}` (see `estimator::intrinsic::experiment::MethodReport`).
 //! `--trajectories DIR` writes the intrinsic contact estimates as touch trajectory files
-//! (SPEC §7.4), `DIR/touch_000.json`, ….
+//! (docs/ARCHITECTURE.md, "Files a user writes"), `DIR/touch_000.json`, ….
 //!
 //! `--zenoh` (the bus flags of `hexskin run`) publishes, and `--record FILE.mcap` records, the
 //! contact estimates of both methods (`hexskin/sara/estimator/contacts`, MCAP channel

@@ -7,6 +7,7 @@ pub mod grasp;
 pub mod localize;
 pub mod recognize;
 pub mod run;
+pub mod serve_robot;
 pub mod teach;
 pub mod teach_poses;
 pub mod topology;

@@ -40,7 +40,7 @@ pub enum ModelArg {
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct Args {
-    /// Touch trajectory files (SPEC §7.4).
+    /// Touch trajectory files (docs/ARCHITECTURE.md, "Files a user writes").
     pub files: Vec<PathBuf>,
     /// Which answers are allowed.
     #[arg(long, value_enum, default_value = "all")]

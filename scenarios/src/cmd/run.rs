@@ -1,6 +1,6 @@
 //! `hexskin run FILE.toml`: any scenario described by a file — robot, skin, network, world, touches —
 //! run as one co-simulation; reports what the host received, and optionally publishes on zenoh and
-//! records MCAP (SPEC §7.1–7.3).
+//! records MCAP (docs/RECORDING.md).
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -24,6 +24,19 @@ pub struct Args {
     /// Pace the simulation to the wall clock.
     #[arg(long)]
     pub realtime: bool,
+    /// Serve the scenario's world to a controller in another process over zenoh (keys
+    /// `hexskin/<robot>/robot/{start,exchange,publish,end}`, docs/ARCHITECTURE.md), on --listen
+    /// (default tcp/127.0.0.1:7447), until the controller says `end`.
+    #[arg(long, conflicts_with_all = ["realtime", "duration", "zenoh"])]
+    pub serve_robot: bool,
+    /// With --serve-robot: seconds to wait for the controller's first and each next request.
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 60.0,
+        requires = "serve_robot"
+    )]
+    pub robot_timeout: f64,
     #[command(flatten)]
     pub bus: crate::bus::BusArgs,
 }
@@ -76,6 +89,9 @@ impl ObservationSink for Counter {
 }
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
+    if args.serve_robot {
+        return crate::cmd::serve_robot::run(args, common);
+    }
     let loaded = scenario::load(&args.file)?;
     let mut cosim = CoSim::from_scenario(&loaded, common.seed)?;
     let mut duration_s = loaded.file.run.unwrap_or_default().duration_s;

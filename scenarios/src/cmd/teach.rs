@@ -1,4 +1,4 @@
-//! `hexskin teach`: teaching motions by touching (002, 003, 004; SPEC §6).
+//! `hexskin teach`: teaching motions by touching (002, 003, 004).
 //!
 //! - `--simulate`: scripted teachers at the three abstraction levels teach a walk and a kick; the
 //!   report gives touches, examples, the examples/touches ratio over time, the final motion error,
@@ -11,7 +11,7 @@
 //!   A bad line answers `{"error": "stdin:LINE: …"}` and the session goes on; the command then exits
 //!   with code 2 and names the first bad line. With `--examples FILE` the example set is loaded
 //!   (if the file exists) and saved after every correction, atomically (temporary file + rename).
-//! - `--serve`: the same session over zenoh (SPEC §7.2, docs/TEACHING.md "Over zenoh"): a touch
+//! - `--serve`: the same session over zenoh (docs/TEACHING.md "Over zenoh"): a touch
 //!   body `{"time_s", "push_ms"}` on `hexskin/<robot>/teach/touch`, a correction body
 //!   `{"joints_rad"}` on `…/teach/correct`, anything on `…/teach/stop` ends the session; every
 //!   answer goes to `…/teach/motion` as JSON, tagged with the message number `n`. Bad messages

@@ -1,4 +1,4 @@
-//! `hexskin topology`: build, self-organize and load a skin network (SPEC §7.1, 001 §2.2).
+//! `hexskin topology`: build, self-organize and load a skin network (001 §2.2).
 
 use std::path::PathBuf;
 

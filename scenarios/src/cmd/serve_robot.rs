@@ -1,0 +1,98 @@
+//! `hexskin run FILE --serve-robot [--listen EP] [--record OUT.mcap]`: the world side of a
+//! two-process run. The scenario's world (an [`EngineWorld`]: the robot alone for
+//! self-exploration, then the scene) answers a controller in another process over zenoh
+//! ([`crate::remote`]); the recording and the report hold what this side saw, ground truth
+//! included, the controller's own state changes as it published them.
+
+use std::time::Duration;
+
+use serde_json::json;
+use zenoh::Wait;
+
+use crate::bus::{self, BusArgs};
+use crate::cmd::run::Args;
+use crate::control_loop::{GraspTruth, grasp_section, load_control};
+use crate::cosim::CoSim;
+use crate::link::{EngineWorld, ServeConfig};
+use crate::observe::{ObservationSink, Outputs};
+use crate::remote::{self, RobotKeys};
+use crate::{CliError, Common, Output};
+
+pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
+    let t = args.robot_timeout;
+    if !(t.is_finite() && t > 0.0 && t <= 3600.0) {
+        return Err(CliError::input(format!(
+            "--robot-timeout: seconds in (0, 3600], got {t}"
+        )));
+    }
+    let l = load_control(&args.file)?;
+    let config = ServeConfig::of(&l);
+    let robot = crate::control_loop::robot_model(&l)?.name;
+    let keys = RobotKeys::new(&robot)?;
+    let mut truth = match &l.file.grasp {
+        Some(_) => {
+            let g = grasp_section(&l)?;
+            Some((
+                GraspTruth::for_scenario(&l, g, common.seed)?,
+                g.damage_bound_n,
+            ))
+        }
+        None => None,
+    };
+    let mut outputs = Outputs::open(args.record.as_deref(), &BusArgs::default(), &robot)?;
+    let opts = bus::ZenohOptions {
+        default_connect: false,
+        ..args.bus.zenoh_options()?
+    };
+    let session = bus::open_session(&opts)?;
+    let endpoints = if opts.listen.is_empty() {
+        vec![bus::DEFAULT_ENDPOINT.to_string()]
+    } else {
+        opts.listen.clone()
+    };
+    eprintln!(
+        "hexskin run: serving the world of `{robot}` on {}: queries on {}",
+        endpoints.join(", "),
+        keys.all()
+    );
+    let served = {
+        let mut probe = |c: &CoSim| {
+            if let Some((t, _)) = truth.as_mut() {
+                t.probe(c);
+            }
+        };
+        let mut world =
+            EngineWorld::new(&l, common.seed, config, &mut outputs).with_probe(&mut probe);
+        remote::serve(&mut world, &session, &keys, Duration::from_secs_f64(t))
+    };
+    // the recording is finished whatever happened to the controller
+    let finished = outputs.finish();
+    let _ = session.close().wait();
+    let r = served?;
+    finished?;
+    let truth_json = truth.map(|(t, bound)| {
+        json!({
+            "max_cell_force_n": t.max_cell_force_n(),
+            "max_link_force_n": t.max_link_force_n(),
+            "object": t.object(),
+            "object_displacement_m": t.displacement_m(),
+            "damage_ok": t.max_cell_force_n() <= bound && t.max_link_force_n() <= bound,
+        })
+    });
+    let json = json!({
+        "scenario": args.file.display().to_string(),
+        "robot": robot,
+        "served": r,
+        "truth": truth_json,
+    });
+    let human = format!(
+        "{}: served {} commands in {} stages to the controller ({} outputs, {} garbage, {} refused)\n",
+        args.file.display(),
+        r.commands,
+        r.starts,
+        r.outputs,
+        r.garbage,
+        r.refused
+    );
+    Ok(Output { json, human })
+}
