@@ -372,7 +372,7 @@ fn buttons_robot(
 
     let mut tk = Ticker::start(link, Stage::Scene)?;
     let mut view = HostView::default();
-    let mut input = wait_for_network(&mut tk, &mut view, &cal)?;
+    let mut input = wait_for_network(&mut tk, &mut view, cal)?;
     let run = l.file.run.unwrap_or_default();
     let total = (run.duration_s / tk.period_s()).round() as u64;
     let dof = robot.dof();
@@ -395,7 +395,7 @@ fn buttons_robot(
             let t = input.time_s();
             let t_ns = input.t_ns;
             let q = input.encoders.q_rad.clone();
-            let source = SkinContacts::from_view(&view, &cal, b.contact_threshold_n);
+            let source = SkinContacts::from_view(&view, cal, b.contact_threshold_n);
             // teaching
             let mut new_specs = Vec::new();
             for (i, teacher) in teachers.iter_mut() {

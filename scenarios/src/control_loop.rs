@@ -764,14 +764,11 @@ pub fn explore_map(
     for lying in [false, true] {
         let mut s = StructuralExplorer::new(ExplorerConfig::default(), dof).map_err(bad)?;
         let mut lay_down = lying;
-        loop {
-            match s
-                .poll_command(input.time_s(), &input.encoders.q_rad)
-                .map_err(bad)?
-            {
-                Some(v) => cmd = v.velocities_rad_s,
-                None => break,
-            }
+        while let Some(v) = s
+            .poll_command(input.time_s(), &input.encoders.q_rad)
+            .map_err(bad)?
+        {
+            cmd = v.velocities_rad_s;
             let request = std::mem::take(&mut lay_down).then_some(OperatorRequest::LayDown);
             input = t.command(&cmd, request)?;
             view.take(&input);
@@ -797,14 +794,11 @@ pub fn explore_map(
     view.take(&input);
     // 2. The sensory-motor map over the key poses (eq. 5–12).
     let mut current: Option<String> = None;
-    loop {
-        match x
-            .poll_command(input.time_s(), &input.encoders.q_rad)
-            .map_err(bad)?
-        {
-            Some(v) => cmd = v.velocities_rad_s,
-            None => break,
-        }
+    while let Some(v) = x
+        .poll_command(input.time_s(), &input.encoders.q_rad)
+        .map_err(bad)?
+    {
+        cmd = v.velocities_rad_s;
         let progress = x.progress();
         // the baseline of a pose: what the cells read while the robot stands still in it
         // (the settle before the patterns; the patterns turn cells towards or away from the
