@@ -220,6 +220,15 @@ impl SkinCalibration {
         )
     }
 
+    /// Where the calibration came from: its file, or `source` when it was built in memory.
+    pub fn origin_or_default(&self) -> &str {
+        if self.origin.is_empty() {
+            &self.source
+        } else {
+            &self.origin
+        }
+    }
+
     /// Every calibrated cell, sorted by ID.
     pub fn cells(&self) -> &[CellCalibration] {
         &self.cells

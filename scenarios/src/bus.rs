@@ -577,6 +577,18 @@ pub struct ZenohBus {
     wait_pending: bool,
     peer_wait: Duration,
     published: u64,
+    /// The latest sample of every latched key, answered to late subscribers' queries.
+    latched: LatchedStore,
+    queryables: Vec<zenoh::query::Queryable<()>>,
+}
+
+/// The latest sample of each latched key, shared with the queryables that answer for them.
+type LatchedStore = std::sync::Arc<std::sync::Mutex<HashMap<String, (Vec<u8>, Encoding)>>>;
+
+/// Keys whose latest sample stays available to a subscriber that comes late (a `get` on the key
+/// answers it): state published once or rarely, such as the skin's topology.
+pub fn is_latched(key: &str) -> bool {
+    key.ends_with("/skin/topology")
 }
 
 impl ZenohBus {
@@ -589,6 +601,8 @@ impl ZenohBus {
             wait_pending: !opts.connect.is_empty(),
             peer_wait: opts.peer_wait,
             published: 0,
+            latched: Default::default(),
+            queryables: Vec::new(),
         })
     }
 
@@ -608,8 +622,8 @@ impl ZenohBus {
         let deadline = Instant::now() + self.peer_wait;
         while connected_peers(session) == 0 {
             if Instant::now() >= deadline {
-                eprintln!(
-                    "hexskin: warning: no zenoh peer connected after {:.1} s; publishing anyway",
+                tracing::warn!(
+                    "no zenoh peer connected after {:.1} s; publishing anyway",
                     self.peer_wait.as_secs_f64()
                 );
                 return;
@@ -629,6 +643,49 @@ impl ZenohBus {
             }
             std::thread::sleep(Duration::from_millis(20));
         }
+    }
+}
+
+impl ZenohBus {
+    /// Keep `payload` as the latest of `key`, and answer queries on the key with it.
+    fn latch(
+        store: &LatchedStore,
+        queryables: &mut Vec<zenoh::query::Queryable<()>>,
+        session: &zenoh::Session,
+        key: &str,
+        payload: &[u8],
+        encoding: Encoding,
+    ) -> Result<(), CliError> {
+        let mut latched = store.lock().unwrap_or_else(|e| e.into_inner());
+        let first = latched
+            .insert(key.to_string(), (payload.to_vec(), encoding))
+            .is_none();
+        drop(latched);
+        if first {
+            let store = store.clone();
+            let k = key.to_string();
+            let q = session
+                .declare_queryable(key.to_string())
+                .callback(move |query| {
+                    let latest = store
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .get(&k)
+                        .cloned();
+                    if let Some((bytes, enc)) = latest {
+                        let _ = query
+                            .reply(k.clone(), bytes)
+                            .encoding(enc.to_zenoh())
+                            .wait();
+                    }
+                })
+                .wait()
+                .map_err(|e| {
+                    CliError::runtime(format!("cannot serve {key} to late subscribers: {e}"))
+                })?;
+            queryables.push(q);
+        }
+        Ok(())
     }
 }
 
@@ -655,6 +712,16 @@ impl Bus for ZenohBus {
             }
             self.publishers.insert(key.to_string(), publisher);
         }
+        if is_latched(key) {
+            Self::latch(
+                &self.latched,
+                &mut self.queryables,
+                session,
+                key,
+                payload,
+                encoding,
+            )?;
+        }
         let publisher = &self.publishers[key];
         publisher
             .put(payload.to_vec())
@@ -670,6 +737,9 @@ impl Bus for ZenohBus {
             return Ok(());
         };
         check_runtime()?;
+        for q in self.queryables.drain(..) {
+            let _ = q.undeclare().wait();
+        }
         for (key, p) in self.publishers.drain() {
             p.undeclare().wait().map_err(|e| {
                 CliError::runtime(format!("cannot undeclare the publisher on {key}: {e}"))
@@ -889,7 +959,21 @@ impl BusArgs {
             return Ok(None);
         }
         let keys = Keys::new(&self.robot_name(scenario_robot)?)?;
-        let bus = ZenohBus::open(&self.zenoh_options()?)?;
+        let opts = self.zenoh_options()?;
+        let bus = ZenohBus::open(&opts)?;
+        // one line saying where to find the run (stdout stays the report's)
+        let place = match (opts.listen.is_empty(), opts.connect.is_empty()) {
+            (false, _) => format!("listening on {}", opts.listen.join(", ")),
+            (true, false) => format!("connected to {}", opts.connect.join(", ")),
+            (true, true) if opts.config_file.is_some() => {
+                "with the endpoints of --zenoh-config".into()
+            }
+            (true, true) => format!("listening on {DEFAULT_ENDPOINT}"),
+        };
+        eprintln!(
+            "hexskin: publishing under {}/ on zenoh, {place}",
+            keys.prefix()
+        );
         Ok(Some(BusSink::new(bus, keys, self.encoding, self.bus_raw)))
     }
 }

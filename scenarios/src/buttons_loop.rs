@@ -249,6 +249,19 @@ pub fn run_buttons(
     sink: &mut dyn ObservationSink,
     calibration: Option<&SkinCalibration>,
 ) -> Result<ButtonsReport, CliError> {
+    let (b, robot, cal) = buttons_setup(l, seed, calibration)?;
+    let mut world = EngineWorld::new(l, seed, ServeConfig::of(l), sink);
+    let r = buttons_robot(&mut world, l, b, &robot, &cal);
+    r.map_err(|e| world.take_error().unwrap_or(e))
+}
+
+/// What the robot side of a buttons scenario knows before it starts: the section (checked), its
+/// own model and the skin calibration.
+fn buttons_setup<'l>(
+    l: &'l LoadedControl,
+    seed: u64,
+    calibration: Option<&SkinCalibration>,
+) -> Result<(&'l ButtonsSection, body::Robot, SkinCalibration), CliError> {
     let b = l
         .file
         .buttons
@@ -259,9 +272,7 @@ pub fn run_buttons(
     let cal = calibration_for(l, seed, calibration)?;
     cal.check_links(robot.links.iter().map(|k| k.name.as_str()))
         .map_err(|e| CliError::input(e.0))?;
-    let mut world = EngineWorld::new(l, seed, ServeConfig::of(l), sink);
-    let r = buttons_robot(&mut world, l, b, &robot, &cal);
-    r.map_err(|e| world.take_error().unwrap_or(e))
+    Ok((b, robot, cal))
 }
 
 /// The robot side of a buttons scenario against a world in another process (`--world`).
@@ -271,16 +282,7 @@ pub fn run_buttons_remote(
     link: &mut dyn RobotLink,
     calibration: Option<&SkinCalibration>,
 ) -> Result<ButtonsReport, CliError> {
-    let b = l
-        .file
-        .buttons
-        .as_ref()
-        .ok_or_else(|| CliError::input(format!("{}: no [buttons] section", l.origin)))?;
-    validate(l, b)?;
-    let robot = robot_model(l)?;
-    let cal = calibration_for(l, seed, calibration)?;
-    cal.check_links(robot.links.iter().map(|k| k.name.as_str()))
-        .map_err(|e| CliError::input(e.0))?;
+    let (b, robot, cal) = buttons_setup(l, seed, calibration)?;
     buttons_robot(link, l, b, &robot, &cal)
 }
 

@@ -116,11 +116,7 @@ pub fn export(
 mod tests {
     use super::*;
 
-    fn hrp2() -> CoSim {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/hrp2_touch.toml");
-        let loaded = crate::scenario::load(&path).unwrap();
-        CoSim::from_scenario(&loaded, 1).unwrap()
-    }
+    use crate::cosim::testing::hrp2_touch as hrp2;
 
     /// Without error the calibration is the mounting itself; with the default error the cells'
     /// offsets have about the stated RMS, the same seed gives the same file, and the file reads

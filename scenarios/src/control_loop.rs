@@ -184,7 +184,12 @@ pub struct Facing {
 pub struct AreaConfig {
     pub name: String,
     pub kind: AreaKind,
+    /// The cells on these links (by the skin calibration)…
+    #[serde(default)]
     pub links: Vec<String>,
+    /// …and these cells, by ID (each must be calibrated; `facing` does not filter them).
+    #[serde(default)]
+    pub cells: Vec<u16>,
     #[serde(default)]
     pub facing: Option<Facing>,
     /// Leave out the cells of these (earlier) areas.
@@ -231,8 +236,31 @@ pub fn resolve_areas(
             }
             None => None,
         };
+        if a.links.is_empty() && a.cells.is_empty() {
+            return Err(l.field_error(&at, "an area names `links`, `cells` or both"));
+        }
+        for (j, id) in a.cells.iter().enumerate() {
+            if cal.get(*id).is_none() {
+                return Err(l.field_error(
+                    &format!("{at}.cells"),
+                    &format!(
+                        "cells[{j}]: cell {id} is not in the skin calibration ({})",
+                        cal.origin_or_default()
+                    ),
+                ));
+            }
+        }
         let mut chosen = Vec::new();
         for c in cal.cells() {
+            if a.cells.contains(&c.id) {
+                if !specs
+                    .iter()
+                    .any(|s: &AreaSpec| a.except.contains(&s.name) && s.cells.contains(&c.id))
+                {
+                    chosen.push(c.id);
+                }
+                continue;
+            }
             let Some(link) = robot.link_index(&c.link).filter(|li| links.contains(li)) else {
                 continue;
             };
@@ -693,24 +721,33 @@ impl HostView {
 }
 
 /// Tick at rest until the host's view is complete and every cell the calibration lists has sent
-/// a sample (at most 5 s of the robot's clock).
+/// a sample (at most 5 s of the robot's clock). Once the host's neighbour map is complete the
+/// calibration is checked against it: an ID the skin does not have, or a cell the calibration
+/// lacks, is a one-line error naming the calibration's line.
 pub fn wait_for_network(
     t: &mut Ticker,
     view: &mut HostView,
     cal: &SkinCalibration,
 ) -> Result<RobotInput, CliError> {
     let zero = vec![0.0; t.dof()];
+    let mut known: Vec<u16> = Vec::new();
+    let mut checked = false;
     loop {
         let input = t.velocity(&zero)?;
         view.take(&input);
+        if let Some(topo) = &input.skin.topology {
+            known = topo.cells.iter().map(|c| c.cell_id).collect();
+        }
+        if input.skin.host.organized && !checked && !known.is_empty() {
+            cal.check_ids(&known).map_err(|e| CliError::input(e.0))?;
+            checked = true;
+        }
         let heard = cal
             .cells()
             .iter()
             .filter(|c| view.readings.contains_key(&c.id))
             .count();
-        if input.skin.host.organized && heard >= cal.len() {
-            let ids: Vec<u16> = view.readings.keys().copied().collect();
-            cal.check_ids(&ids).map_err(|e| CliError::input(e.0))?;
+        if checked && heard >= cal.len() {
             return Ok(input);
         }
         if input.time_s() > 5.0 {

@@ -521,6 +521,19 @@ pub fn default_world() -> WorldConfig {
     WorldConfig::default()
 }
 
+/// Co-simulations the unit tests of several modules share.
+#[cfg(test)]
+pub(crate) mod testing {
+    use super::CoSim;
+
+    /// `configs/hrp2_touch.toml` with seed 1: HRP-2's upper body, its 74 cells, touches.
+    pub fn hrp2_touch() -> CoSim {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/hrp2_touch.toml");
+        let loaded = crate::scenario::load(&path).unwrap();
+        CoSim::from_scenario(&loaded, 1).unwrap()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

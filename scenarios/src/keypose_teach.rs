@@ -1110,7 +1110,7 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
                 *c = w.clamp(-t.omega_limit_rad_s, t.omega_limit_rad_s);
             }
             report.max_omega_rad_s = report.max_omega_rad_s.max(omega.amax());
-            if std::env::var_os("HEXSKIN_TEACH_TRACE").is_some() && k % 500 == 0 {
+            if trace_enabled() && k % 500 == 0 {
                 let active: Vec<(usize, f64)> = readings
                     .iter()
                     .filter(|r| r.proximity_rho > t.proximity.threshold)
@@ -1122,7 +1122,8 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
                         (ci, (r.proximity_rho * 1000.0).round() / 1000.0)
                     })
                     .collect();
-                eprintln!(
+                tracing::debug!(
+                    target: TRACE,
                     "robot t {now:.2} |w| {:.3} tile {:?} active {active:?}",
                     omega.norm(),
                     view.tile
@@ -1137,11 +1138,12 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
                     report.max_pat_force_n = report.max_pat_force_n.max(f);
                 } else {
                     report.max_arm_force_n = report.max_arm_force_n.max(f);
-                    if std::env::var_os("HEXSKIN_TEACH_TRACE").is_some() {
-                        eprintln!(
-                            "contact t {now:.3} {} {:?} {f:.2} N",
-                            robot.links[ct.link].name, ct.source
-                        );
+                    if trace_enabled() {
+                        tracing::debug!(
+                        target: TRACE,
+                                "contact t {now:.3} {} {:?} {f:.2} N",
+                                robot.links[ct.link].name, ct.source
+                            );
                     }
                 }
             }
@@ -1320,8 +1322,9 @@ fn plan_hand(
                 from = wp;
             }
             let t2 = tk;
-            if std::env::var_os("HEXSKIN_TEACH_TRACE").is_some() {
-                eprintln!(
+            if trace_enabled() {
+                tracing::debug!(
+                    target: TRACE,
                     "t {now:.2} {} withdraws from {:.3?}: {:.3?}",
                     h.name,
                     h.pos.coords.as_slice(),
@@ -1518,8 +1521,9 @@ fn plan_hand(
     };
     let Some((_, cell, p, route)) = choice else {
         // nothing helps from here: wait
-        if std::env::var_os("HEXSKIN_TEACH_TRACE").is_some() {
-            eprintln!(
+        if trace_enabled() {
+            tracing::debug!(
+                    target: TRACE,
                 "t {now:.2} {} waits: rejected {rejected:?} e {:.2?}",
                 h.name,
                 h.dofs.iter().map(|&d| e[d]).collect::<Vec<_>>()
@@ -1566,7 +1570,7 @@ fn plan_hand(
     }
     h.plan(now, waypoints);
     h.state = HandState::Guiding { cell };
-    if std::env::var_os("HEXSKIN_TEACH_TRACE").is_some() {
+    if trace_enabled() {
         let qd = DVector::from_iterator(h.dofs.len(), h.dofs.iter().map(|&d| world.qd()[d]));
         let g = evasion_direction(world, cell, q) * if h.is_seeking(cell) { -1.0 } else { 1.0 };
         let gd = DVector::from_iterator(h.dofs.len(), h.dofs.iter().map(|&d| g[d]));
@@ -1575,7 +1579,8 @@ fn plan_hand(
         } else {
             0.0
         };
-        eprintln!(
+        tracing::debug!(
+                    target: TRACE,
             "t {now:.2} {} err {err:.3} |e| {e_norm:.3} cell {cell} at {:.3?} route {} qd {:.3} cos {cos:.2} e {:.2?}",
             h.name,
             p.coords.as_slice(),
@@ -1664,4 +1669,12 @@ pub fn poses_toml(report: &TeachReport, robot: &Robot, origin: &str, seed: u64) 
         s.push_str(&format!("{name} = [{}]\n", vals.join(", ")));
     }
     s
+}
+
+/// The teaching trace (`RUST_LOG=hexskin::teach_poses=debug`): the robot's active cells, the
+/// teacher's withdrawals and waits, the contacts.
+const TRACE: &str = "hexskin::teach_poses";
+
+fn trace_enabled() -> bool {
+    tracing::enabled!(target: TRACE, tracing::Level::DEBUG)
 }

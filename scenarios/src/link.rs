@@ -387,11 +387,7 @@ mod tests {
     use super::*;
     use crate::observe::NullSink;
 
-    fn hrp2() -> CoSim {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/hrp2_touch.toml");
-        let loaded = crate::scenario::load(&path).unwrap();
-        CoSim::from_scenario(&loaded, 1).unwrap()
-    }
+    use crate::cosim::testing::hrp2_touch as hrp2;
 
     /// One exchange runs one control period, batches what the host decoded in it and reads the
     /// encoders at its end; a command with the wrong tick, length or a

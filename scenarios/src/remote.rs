@@ -139,7 +139,6 @@ pub fn serve(
             }
             Err(e) => return Err(CliError::runtime(format!("zenoh queryable {all}: {e}"))),
         };
-        let enc = query_encoding(&q);
         let verb = q
             .key_expr()
             .as_str()
@@ -147,79 +146,81 @@ pub fn serve(
             .next()
             .unwrap_or("")
             .to_string();
-        tracing::debug!(target: "hexskin::serve", "{verb} ({enc}), {} commands so far", r.commands);
-        match verb.as_str() {
-            "start" => match decode_query::<Stage>(&q, enc) {
-                Ok(stage) => match world.start(stage) {
-                    Ok(info) => {
-                        r.starts += 1;
-                        reply(&q, enc, &info)?;
-                    }
-                    Err(e) => {
-                        reply_err(&q, &e.to_string())?;
-                        return Err(world
-                            .take_error()
-                            .unwrap_or(CliError::runtime(e.to_string())));
-                    }
-                },
-                Err(e) => {
-                    r.garbage += 1;
-                    reply_err(&q, &format!("start: {e}"))?;
-                }
-            },
-            "exchange" => match decode_query::<RobotCommand>(&q, enc) {
-                Ok(cmd) => match world.exchange(&cmd) {
-                    Ok(input) => {
-                        r.commands += 1;
-                        let bytes = bus::encode(&input, enc)?;
-                        let _ = publisher.put(bytes.clone()).encoding(enc.to_zenoh()).wait();
-                        reply(&q, enc, &input)?;
-                    }
-                    Err(LinkError::BadCommand(m)) => {
-                        r.refused += 1;
-                        reply_err(&q, &format!("bad command: {m}"))?;
-                    }
-                    Err(e) => {
-                        reply_err(&q, &e.to_string())?;
-                        return Err(world
-                            .take_error()
-                            .unwrap_or(CliError::runtime(e.to_string())));
-                    }
-                },
-                Err(e) => {
-                    r.garbage += 1;
-                    reply_err(&q, &format!("exchange: {e}"))?;
-                }
-            },
-            "publish" => match decode_query::<RobotOutput>(&q, enc) {
-                Ok(o) => {
-                    world.publish(&o).map_err(|e| {
-                        world
-                            .take_error()
-                            .unwrap_or(CliError::runtime(e.to_string()))
-                    })?;
-                    r.outputs += 1;
-                    reply(&q, enc, &"ok")?;
-                }
-                Err(e) => {
-                    r.garbage += 1;
-                    reply_err(&q, &format!("publish: {e}"))?;
-                }
-            },
-            "end" => {
-                r.ended = true;
-                reply(&q, Encoding::Json, &r)?;
-                return Ok(r);
-            }
-            other => {
-                r.garbage += 1;
-                reply_err(
-                    &q,
-                    &format!("unknown verb {other:?} (start, exchange, publish, end)"),
-                )?;
-            }
+        tracing::debug!(target: "hexskin::serve", "{verb}, {} commands so far", r.commands);
+        if handle(world, &q, &verb, &mut r, &publisher)? {
+            return Ok(r);
         }
     }
+}
+
+/// Answer one query; `true` when the controller said `end`. A payload that does not decode is
+/// garbage (answered with an error, counted); an engine failure is answered and ends the serve.
+fn handle(
+    world: &mut EngineWorld,
+    q: &zenoh::query::Query,
+    verb: &str,
+    r: &mut ServeReport,
+    inputs: &zenoh::pubsub::Publisher<'_>,
+) -> Result<bool, CliError> {
+    let enc = query_encoding(q);
+    // the engine's own error (with its exit code) once the controller has been told
+    let fail = |world: &mut EngineWorld, e: LinkError| -> CliError {
+        let _ = reply_err(q, &e.to_string());
+        world
+            .take_error()
+            .unwrap_or(CliError::runtime(e.to_string()))
+    };
+    let garbage = |r: &mut ServeReport, e: String| -> Result<bool, CliError> {
+        r.garbage += 1;
+        reply_err(q, &format!("{verb}: {e}"))?;
+        Ok(false)
+    };
+    match verb {
+        "start" => match decode_query::<Stage>(q, enc) {
+            Ok(stage) => {
+                let info = world.start(stage).map_err(|e| fail(world, e))?;
+                r.starts += 1;
+                reply(q, enc, &info)?;
+            }
+            Err(e) => return garbage(r, e),
+        },
+        "exchange" => match decode_query::<RobotCommand>(q, enc) {
+            Ok(cmd) => match world.exchange(&cmd) {
+                Ok(input) => {
+                    r.commands += 1;
+                    let bytes = bus::encode(&input, enc)?;
+                    let _ = inputs.put(bytes.clone()).encoding(enc.to_zenoh()).wait();
+                    reply(q, enc, &input)?;
+                }
+                Err(LinkError::BadCommand(m)) => {
+                    r.refused += 1;
+                    reply_err(q, &format!("bad command: {m}"))?;
+                }
+                Err(e) => return Err(fail(world, e)),
+            },
+            Err(e) => return garbage(r, e),
+        },
+        "publish" => match decode_query::<RobotOutput>(q, enc) {
+            Ok(o) => {
+                world.publish(&o).map_err(|e| fail(world, e))?;
+                r.outputs += 1;
+                reply(q, enc, &"ok")?;
+            }
+            Err(e) => return garbage(r, e),
+        },
+        "end" => {
+            r.ended = true;
+            reply(q, Encoding::Json, &*r)?;
+            return Ok(true);
+        }
+        other => {
+            return garbage(
+                r,
+                format!("unknown verb {other:?} (start, exchange, publish, end)"),
+            );
+        }
+    }
+    Ok(false)
 }
 
 /// Connect the robot side to a world served at `endpoint` (loopback only): a zenoh peer that

@@ -1,8 +1,8 @@
 //! `hexskin grasp` end to end (issue 5): shipped object scenarios through the co-simulation, and
-//! bad input. Each run first explores the sensory-motor map (about 124 s simulated), so the runs
+//! bad input. Each run first explores the sensory-motor map (about 133 s simulated), so the runs
 //! are few.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn hexskin() -> Command {
@@ -208,6 +208,23 @@ fn grasp_area_naming_no_cells_is_an_error() {
 }
 
 #[test]
+fn grasp_area_naming_a_cell_the_skin_lacks_is_an_error() {
+    let p = edited(
+        "nocell",
+        |t| t.replace("links = [\"torso\"]", "cells = [999]"),
+        |m| m,
+    );
+    bad(
+        &p,
+        &[
+            "s.toml:",
+            "grasp.areas[3].cells",
+            "cell 999 is not in the skin calibration",
+        ],
+    );
+}
+
+#[test]
 fn grasp_overlapping_areas_are_an_error() {
     let p = edited(
         "overlap",
@@ -273,4 +290,59 @@ fn grasp_unknown_object_is_an_error() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("teapot"));
+}
+
+/// A calibration file that cannot be right is a one-line error naming its file, line and field:
+/// a duplicated cell ID, a NaN position, a cell ID the skin does not have.
+#[test]
+fn grasp_bad_calibration_file_is_an_error() {
+    let dir = std::env::temp_dir().join(format!("hexskin-badcal-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let good = dir.join("good.toml");
+    let out = hexskin()
+        .arg("calibrate")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/grasp/none.toml"))
+        .arg("--out")
+        .arg(&good)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&good).unwrap();
+    let cases = [
+        (
+            "dup.toml",
+            text.replacen("id = 2\n", "id = 1\n", 1),
+            "cell ID 1 is listed twice",
+        ),
+        (
+            "nan.toml",
+            text.replacen("position_m = [", "position_m = [nan, ", 1)
+                .replacen("[nan, ", "[nan, 0.0, 0.0] # ", 1),
+            "position_m: not finite",
+        ),
+        (
+            "extra.toml",
+            text.replacen("id = 74\n", "id = 999\n", 1),
+            "cell ID 999 is not a cell of this skin",
+        ),
+    ];
+    for (name, body, want) in cases {
+        let p = dir.join(name);
+        std::fs::write(&p, body).unwrap();
+        let out = hexskin()
+            .args(["grasp", "--object", "none", "--calibration"])
+            .arg(&p)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{name}: {err}");
+        assert!(err.contains(&format!("{}:", p.display())), "{name}: {err}");
+        assert!(err.contains(want), "{name}: {err}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }

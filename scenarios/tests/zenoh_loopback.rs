@@ -353,3 +353,70 @@ fn watch_refuses_bad_input_with_one_line_and_exit_2() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `watch` with nobody publishing says so on stderr (once), and still ends at its timeout.
+#[test]
+fn watch_warns_when_nobody_is_there() {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let out = Command::new(env!("CARGO_BIN_EXE_hexskin"))
+        .args([
+            "watch",
+            "--connect",
+            &format!("tcp/127.0.0.1:{port}"),
+            "--timeout",
+            "3",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    let warnings: Vec<&str> = err
+        .lines()
+        .filter(|l| l.contains("no zenoh peer after 2 s"))
+        .collect();
+    assert_eq!(warnings.len(), 1, "{err}");
+    assert!(
+        warnings[0].contains(&format!("connecting to tcp/127.0.0.1:{port}")),
+        "{err}"
+    );
+}
+
+/// The topology is latched: a subscriber that comes after it was published gets it with a `get`.
+#[test]
+fn the_topology_stays_available_to_a_late_subscriber() {
+    let port = free_port();
+    let bus = ZenohBus::open(&listen_only(port)).unwrap();
+    let mut sink = BusSink::new(bus, Keys::new("latched").unwrap(), Encoding::Json, false);
+    let snap = Observation::Topology(TopologySnapshot {
+        t_ns: 7,
+        epoch: 1,
+        organized: true,
+        cells: vec![CellNeighbors {
+            cell_id: 3,
+            neighbors: [0, 65534, 0, 0],
+            hops: 1,
+            interface: 0,
+        }],
+    });
+    sink.observe(&snap).unwrap();
+    // the late one
+    let late = bus::open_session(&connect_to(port)).unwrap();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let got = loop {
+        let replies = late
+            .get("hexskin/latched/skin/topology")
+            .timeout(Duration::from_millis(500))
+            .wait()
+            .unwrap();
+        if let Ok(r) = replies.recv() {
+            break r.result().unwrap().payload().to_bytes().to_vec();
+        }
+        assert!(Instant::now() < deadline, "no reply to the late subscriber");
+    };
+    let back: TopologySnapshot = serde_json::from_slice(&got).unwrap();
+    assert_eq!(Observation::Topology(back), snap);
+}

@@ -63,6 +63,24 @@ impl Seen {
     }
 }
 
+/// How long `watch` waits for a peer before it says that nobody is there.
+const NOBODY_AFTER: Duration = Duration::from_secs(2);
+
+/// The warning when no peer has connected: where it looked, and what usually publishes there.
+fn nobody_line(opts: &ZenohOptions) -> String {
+    let place = if !opts.connect.is_empty() {
+        format!("connecting to {}", opts.connect.join(", "))
+    } else if !opts.listen.is_empty() {
+        format!("listening on {}", opts.listen.join(", "))
+    } else {
+        format!("connecting to {}", bus::DEFAULT_ENDPOINT)
+    };
+    format!(
+        "hexskin watch: warning: no zenoh peer after {} s ({place}); is `hexskin run FILE --zenoh` running? still waiting",
+        NOBODY_AFTER.as_secs()
+    )
+}
+
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let ke = zenoh::key_expr::KeyExpr::try_from(args.keyexpr.clone())
         .map_err(|e| CliError::input(format!("bad key expression {:?}: {e}", args.keyexpr)))?;
@@ -94,6 +112,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let start = Instant::now();
     let mut seen: Vec<Seen> = Vec::new();
     let mut count: u64 = 0;
+    let mut warned = false;
     let stdout = std::io::stdout();
     while args.count.is_none_or(|n| count < n) {
         let wait = match timeout {
@@ -103,6 +122,16 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             },
             None => Duration::from_secs(3600),
         };
+        // wake once a second, to say so when nobody is there
+        let wait = wait.min(Duration::from_secs(1));
+        if !warned
+            && count == 0
+            && start.elapsed() >= NOBODY_AFTER
+            && bus::connected_peers(&session) == 0
+        {
+            warned = true;
+            eprintln!("{}", nobody_line(&opts));
+        }
         let s = match rx.recv_timeout(wait) {
             Ok(s) => s,
             Err(mpsc::RecvTimeoutError::Timeout) => continue,
