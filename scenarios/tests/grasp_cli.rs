@@ -9,8 +9,11 @@ fn hexskin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_hexskin"))
 }
 
+/// A shipped object scenario, run from a folder that is not the source tree: the binary finds its
+/// shipped scenarios wherever it is started.
 fn grasp(object: &str) -> serde_json::Value {
     let out = hexskin()
+        .current_dir(std::env::temp_dir())
         .args(["grasp", "--object", object, "--json", "--seed", "1"])
         .output()
         .unwrap();
@@ -290,6 +293,24 @@ fn grasp_unknown_object_is_an_error() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("teapot"));
+}
+
+/// `HEXSKIN_DATA` names where the shipped scenarios are: a folder without them is a one-line
+/// error naming the file it looked for.
+#[test]
+fn grasp_shipped_scenarios_come_from_hexskin_data() {
+    let out = hexskin()
+        .env("HEXSKIN_DATA", "/nonexistent-hexskin-data")
+        .args(["grasp", "--object", "none"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("/nonexistent-hexskin-data/configs/grasp/none.toml"),
+        "{err}"
+    );
 }
 
 /// A calibration file that cannot be right is a one-line error naming its file, line and field:

@@ -64,7 +64,7 @@ pub struct Args {
 
 /// Directory of the shipped grasp scenarios.
 pub fn configs_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("configs/grasp")
+    crate::config::data_dir().join("configs/grasp")
 }
 
 /// The scenario file `--object` names.

@@ -23,7 +23,7 @@ pub struct Args {
 
 /// The shipped teaching scenario.
 pub fn shipped_file() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("configs/grasp/teach/teach_poses.toml")
+    crate::config::data_dir().join("configs/grasp/teach/teach_poses.toml")
 }
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
