@@ -64,10 +64,13 @@ def main():
         deadline = time.monotonic() + args.timeout
         info = None
         while info is None:
-            info = ask(session, f"{prefix}/start", "scene", 0.5)
+            asked = time.monotonic()
+            info = ask(session, f"{prefix}/start", "scene", 1.0)
             if info is None and time.monotonic() > deadline:
                 print(f"no world answered on {prefix}/start", file=sys.stderr)
                 return 1
+            if info is None:  # nobody there yet: try again in a second, do not spin
+                time.sleep(max(0.0, 1.0 - (time.monotonic() - asked)))
         dof = info["dof"]
         direction, reversals, samples, events, max_force = 1.0, 0, 0, 0, 0.0
         q = None

@@ -289,7 +289,7 @@ impl SkinCalibration {
         if let Some(missing) = ids.iter().find(|id| self.get(**id).is_none()) {
             return Err(CalibrationError(format!(
                 "{}: cell ID {missing} streams on the skin but is not calibrated",
-                self.origin
+                self.origin_or_default()
             )));
         }
         Ok(())
@@ -301,7 +301,7 @@ impl SkinCalibration {
         let at = if line > 0 {
             format!("{}:{line}", self.origin)
         } else {
-            self.origin.clone()
+            self.origin_or_default().to_string()
         };
         CalibrationError(format!("{at}: cell[{i}].{field}: {msg}"))
     }

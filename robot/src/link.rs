@@ -23,9 +23,6 @@ pub enum LinkError {
     /// The command does not fit the robot (wrong length, wrong tick, not finite).
     #[error("bad command: {0}")]
     BadCommand(String),
-    /// The world ended (its run is over, or it stopped).
-    #[error("the world ended: {0}")]
-    Ended(String),
     /// The world failed or could not be reached.
     #[error("{0}")]
     World(String),

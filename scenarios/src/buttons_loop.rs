@@ -5,8 +5,9 @@
 //! end effector, and drags a button to a new place.
 //!
 //! Contacts come through [`control::buttons::ContactSource`]: here [`SkinContacts`], built from the
-//! cell samples the host decoded (by cell ID) and the cells' mounting (their spatial calibration);
-//! the intrinsic estimator can be another source later.
+//! cell samples the host decoded (by cell ID) and the skin calibration (each cell's link and pose
+//! as the robot knows them, `robot::SkinCalibration`); the intrinsic estimator can be another
+//! source later. The robot side runs over a `RobotLink`, in-process or `--world`.
 
 use std::collections::BTreeMap;
 
@@ -106,7 +107,7 @@ pub struct ButtonsSection {
 }
 
 /// Contacts from the skin: per link, the force-weighted centroid of the cells pressed above the
-/// threshold (cell centres and normals in the link frame, from the skin's mounting).
+/// threshold (cell centres and normals in the link frame, from the skin calibration).
 pub struct SkinContacts {
     pub contacts: Vec<SurfaceContact>,
 }
@@ -172,7 +173,8 @@ pub struct ButtonsReport {
     pub buttons: BTreeMap<String, serde_json::Value>,
     pub probes: Vec<serde_json::Value>,
     pub probes_ok: bool,
-    /// End-effector displacement while arrows were held (m, base frame, ground truth).
+    /// End-effector displacement while arrows were held (m, base frame, by the robot's own model
+    /// from its encoders).
     pub arrow_displacement_m: Vec<serde_json::Value>,
     pub sim_time_s: f64,
 }
@@ -186,7 +188,7 @@ fn kind_name(k: &ButtonKind) -> &'static str {
     }
 }
 
-fn validate(l: &LoadedControl, b: &ButtonsSection) -> Result<(), CliError> {
+pub(crate) fn validate(l: &LoadedControl, b: &ButtonsSection) -> Result<(), CliError> {
     let positive = |v: f64| v.is_finite() && v > 0.0;
     for (what, v) in [
         ("buttons.contact_threshold_n", b.contact_threshold_n),
@@ -250,7 +252,7 @@ pub fn run_buttons(
     calibration: Option<&SkinCalibration>,
 ) -> Result<ButtonsReport, CliError> {
     let (b, robot, cal) = buttons_setup(l, seed, calibration)?;
-    let mut world = EngineWorld::new(l, seed, ServeConfig::of(l), sink);
+    let mut world = EngineWorld::new(l, seed, ServeConfig::of(l)?, sink);
     let r = buttons_robot(&mut world, l, b, &robot, &cal);
     r.map_err(|e| world.take_error().unwrap_or(e))
 }

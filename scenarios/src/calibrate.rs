@@ -59,7 +59,13 @@ pub fn organize(cosim: &mut CoSim) -> Result<Vec<u16>, CliError> {
             break;
         }
     }
-    Ok(cosim.sim.cells.iter().map(|c| c.id()).collect())
+    let ids: Vec<u16> = cosim.sim.cells.iter().map(|c| c.id()).collect();
+    if ids.iter().all(|&id| id == 0) {
+        return Err(CliError::runtime(
+            "the skin network did not organize within 5 s: no cell got an ID to calibrate",
+        ));
+    }
+    Ok(ids)
 }
 
 /// The calibration of `cosim`'s skin: every cell with an ID, its link and its mounting pose with

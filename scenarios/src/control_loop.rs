@@ -1163,7 +1163,7 @@ pub fn run_grasp(
     let g = grasp_section(l)?;
     let mut truth = GraspTruth::for_scenario(l, g, seed)?;
     let mut probe = |c: &CoSim| truth.probe(c);
-    let mut world = EngineWorld::new(l, seed, ServeConfig::of(l), sink).with_probe(&mut probe);
+    let mut world = EngineWorld::new(l, seed, ServeConfig::of(l)?, sink).with_probe(&mut probe);
     let side = grasp_robot(&mut world, setup).map_err(|e| world.take_error().unwrap_or(e))?;
     drop(world);
     Ok(truth.report(side, g.damage_bound_n))

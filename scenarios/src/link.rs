@@ -44,7 +44,8 @@ impl EngineLink {
     /// A link whose control period is `tick_s` (rounded to whole world steps, at least one).
     pub fn new(cosim: CoSim, tick_s: f64) -> Self {
         let step_ns = cosim.step_ns();
-        let steps_per_tick = ((tick_s * 1e9) / step_ns as f64).round().max(1.0) as u64;
+        // callers check their rates; the clamp keeps a bad one from overflowing the period
+        let steps_per_tick = ((tick_s * 1e9) / step_ns as f64).round().clamp(1.0, 1e6) as u64;
         let robot = cosim.world.robot();
         let info = RobotInfo {
             robot: robot.name.clone(),
@@ -201,23 +202,29 @@ pub struct ServeConfig {
 }
 
 impl ServeConfig {
-    /// From the scenario file: the grasp's rate and joint-torque estimate, the buttons' rate, or
-    /// 200 Hz without force sensors.
-    pub fn of(l: &LoadedControl) -> Self {
-        match (&l.file.grasp, &l.file.buttons) {
-            (Some(g), _) => Self {
-                tick_s: 1.0 / g.control_rate_hz,
-                joint_torque: Some(g.joint_torque_sensor),
-            },
-            (None, Some(b)) => Self {
-                tick_s: 1.0 / b.rate_hz,
-                joint_torque: None,
-            },
+    /// From the scenario file, its section checked: the grasp's rate and joint-torque estimate,
+    /// the buttons' rate, or 200 Hz without force sensors.
+    pub fn of(l: &LoadedControl) -> Result<Self, CliError> {
+        Ok(match (&l.file.grasp, &l.file.buttons) {
+            (Some(_), _) => {
+                let g = crate::control_loop::grasp_section(l)?;
+                Self {
+                    tick_s: 1.0 / g.control_rate_hz,
+                    joint_torque: Some(g.joint_torque_sensor),
+                }
+            }
+            (None, Some(b)) => {
+                crate::buttons_loop::validate(l, b)?;
+                Self {
+                    tick_s: 1.0 / b.rate_hz,
+                    joint_torque: None,
+                }
+            }
             (None, None) => Self {
                 tick_s: 1.0 / 200.0,
                 joint_torque: None,
             },
-        }
+        })
     }
 }
 

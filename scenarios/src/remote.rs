@@ -369,7 +369,12 @@ impl RobotLink for ZenohLink {
     }
 
     fn publish(&mut self, output: &RobotOutput) -> Result<(), LinkError> {
-        let _: Option<String> = self.ask("publish", Some(output), self.reply_timeout)?;
-        Ok(())
+        let answer: Option<String> = self.ask("publish", Some(output), self.reply_timeout)?;
+        answer.map(|_| ()).ok_or_else(|| {
+            LinkError::World(format!(
+                "the world did not answer a publish within {:.1} s",
+                self.reply_timeout.as_secs_f64()
+            ))
+        })
     }
 }

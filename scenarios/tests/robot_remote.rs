@@ -217,7 +217,8 @@ fn a_controller_that_never_comes_ends_the_world_with_its_recording_kept() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// Garbage on the world's keys is answered with an error and counted, never applied; a bad
+/// Garbage on the world's keys (JSON and bincode) is answered with an error and counted, never
+/// applied; a bad
 /// command is refused; the run goes on.
 #[test]
 fn garbage_on_the_robot_keys_is_counted_and_the_run_goes_on() {
@@ -230,14 +231,17 @@ fn garbage_on_the_robot_keys_is_counted_and_the_run_goes_on() {
         ..Default::default()
     };
     let session = scenarios::bus::open_session(&opts).unwrap();
+    // only `start` is repeated (the handshake); every other query is sent once, so the world's
+    // counts are exact
     let ask = |verb: &str, payload: Vec<u8>| -> Result<Vec<u8>, String> {
         let deadline = Instant::now() + Duration::from_secs(30);
         loop {
+            let wait = if verb == "start" { 1 } else { 30 };
             let replies = session
                 .get(format!("hexskin/hrp2-upper/robot/{verb}"))
                 .payload(payload.clone())
                 .encoding(zenoh::bytes::Encoding::APPLICATION_JSON)
-                .timeout(Duration::from_millis(500))
+                .timeout(Duration::from_secs(wait))
                 .wait()
                 .unwrap();
             if let Ok(r) = replies.recv() {
@@ -246,7 +250,11 @@ fn garbage_on_the_robot_keys_is_counted_and_the_run_goes_on() {
                     Err(e) => Err(String::from_utf8_lossy(&e.payload().to_bytes()).to_string()),
                 };
             }
-            assert!(Instant::now() < deadline, "no answer on {verb}");
+            assert!(
+                verb == "start" && Instant::now() < deadline,
+                "no answer on {verb}"
+            );
+            std::thread::sleep(Duration::from_millis(200));
         }
     };
     let info: serde_json::Value =
@@ -254,6 +262,17 @@ fn garbage_on_the_robot_keys_is_counted_and_the_run_goes_on() {
     let dof = info["dof"].as_u64().unwrap() as usize;
     let e = ask("exchange", vec![0xff, 0x00, 0x13]).unwrap_err();
     assert!(e.starts_with("exchange: bad JSON payload"), "{e}");
+    // bincode-declared garbage: never decoded into a command
+    let replies = session
+        .get("hexskin/hrp2-upper/robot/exchange")
+        .payload(vec![0xfd; 64])
+        .encoding(scenarios::bus::Encoding::Bincode.to_zenoh())
+        .timeout(Duration::from_secs(30))
+        .wait()
+        .unwrap();
+    let r = replies.recv().expect("an answer");
+    let e = String::from_utf8_lossy(&r.result().unwrap_err().payload().to_bytes()).to_string();
+    assert!(e.starts_with("exchange: bad bincode payload"), "{e}");
     let e = ask("launch", b"{}".to_vec()).unwrap_err();
     assert!(e.contains("unknown verb"), "{e}");
     let wrong_tick = serde_json::json!({"tick": 5, "target": {"VelocityRadS": vec![0.0; dof]}, "operator": null});
@@ -268,7 +287,7 @@ fn garbage_on_the_robot_keys_is_counted_and_the_run_goes_on() {
         assert_eq!(input["encoders"]["q_rad"].as_array().unwrap().len(), dof);
     }
     let counts: serde_json::Value = serde_json::from_slice(&ask("end", vec![]).unwrap()).unwrap();
-    assert_eq!(counts["garbage"], 2, "{counts}");
+    assert_eq!(counts["garbage"], 3, "{counts}");
     assert_eq!(counts["refused"], 1, "{counts}");
     assert_eq!(counts["commands"], 3, "{counts}");
     let out = finish(server, Duration::from_secs(60));

@@ -171,14 +171,19 @@ fn run_remote(
     loaded: &crate::control_loop::LoadedControl,
     endpoint: &str,
 ) -> Result<Output, CliError> {
-    let cal = crate::cmd::calibrate::load_opt(args.calibration.as_deref())?;
-    let setup = grasp_setup(loaded, common.seed, cal.as_ref())?;
+    args.bus.check_unused()?;
     let robot = robot_model(loaded)?.name;
     let mut link = remote::connect(endpoint, &robot, args.bus.encoding, args.world_timeout)?;
-    let side = grasp_robot(&mut link, setup)?;
-    let served = link
-        .end()
-        .map_err(|e| CliError::runtime(format!("robot link: {e}")))?;
+    let run = |link: &mut remote::ZenohLink| {
+        let cal = crate::cmd::calibrate::load_opt(args.calibration.as_deref())?;
+        let setup = grasp_setup(loaded, common.seed, cal.as_ref())?;
+        grasp_robot(link, setup)
+    };
+    // the world hears `end` whatever happened here, so it does not wait for a controller gone
+    let side = run(&mut link);
+    let served = link.end();
+    let side = side?;
+    let served = served.map_err(|e| CliError::runtime(format!("robot link: {e}")))?;
     let json = json!({
         "outcome": outcome_str(side.outcome),
         "reason": side.reason,

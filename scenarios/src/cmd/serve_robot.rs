@@ -26,7 +26,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         )));
     }
     let l = load_control(&args.file)?;
-    let config = ServeConfig::of(&l);
+    let config = ServeConfig::of(&l)?;
     let robot = crate::control_loop::robot_model(&l)?.name;
     let keys = RobotKeys::new(&robot)?;
     let mut truth = match &l.file.grasp {
@@ -45,10 +45,10 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         ..args.bus.zenoh_options()?
     };
     let session = bus::open_session(&opts)?;
-    let endpoints = if opts.listen.is_empty() {
-        vec![bus::DEFAULT_ENDPOINT.to_string()]
-    } else {
-        opts.listen.clone()
+    let endpoints = match (opts.listen.is_empty(), opts.config_file.is_some()) {
+        (false, _) => opts.listen.clone(),
+        (true, true) => vec!["the endpoints of --zenoh-config".to_string()],
+        (true, false) => vec![bus::DEFAULT_ENDPOINT.to_string()],
     };
     eprintln!(
         "hexskin run: serving the world of `{robot}` on {}: queries on {}",
