@@ -769,6 +769,35 @@ fn accel_samples(input: &RobotInput) -> impl Iterator<Item = (f64, u16, Vector3<
         .map(|s| (s.t_ns as f64 * 1e-9, s.cell_id, Vector3::from(s.accel_mps2)))
 }
 
+/// The key poses of the sensory-motor map. Every robot has `home` (its zero pose);
+/// `hrp2-upper` also has `open`, `closed` and `pulled` (see `docs/EXPLORATION.md`).
+pub fn key_poses(robot: &body::Robot) -> Vec<NamedPose> {
+    let n = robot.dof();
+    let mut poses = vec![NamedPose {
+        name: "home".into(),
+        joints_rad: vec![0.0; n],
+    }];
+    if robot.name == "hrp2-upper" && n == 14 {
+        // Per arm: shoulder pitch, roll, yaw, elbow, wrist yaw, pitch, roll; right arm first.
+        // Negative pitch raises the arm forward; the right arm's outward roll is negative.
+        let arm = |sp: f64, sr: f64, e: f64| [sp, sr, 0.0, e, 0.0, 0.0, 0.0];
+        let both = |r: [f64; 7], l: [f64; 7]| r.iter().chain(l.iter()).copied().collect();
+        poses.push(NamedPose {
+            name: "open".into(),
+            joints_rad: both(arm(-0.6, -0.5, -0.2), arm(-0.6, 0.5, -0.2)),
+        });
+        poses.push(NamedPose {
+            name: "closed".into(),
+            joints_rad: both(arm(-0.9, 0.3, -0.6), arm(-0.9, -0.3, -0.6)),
+        });
+        poses.push(NamedPose {
+            name: "pulled".into(),
+            joints_rad: both(arm(-0.5, 0.2, -1.2), arm(-0.5, -0.2, -1.2)),
+        });
+    }
+    poses
+}
+
 /// The robot explores its sensory-motor map itself (001 §4.3, eq. 5–12: `selforg::SmmExplorer`
 /// over the key poses, accelerometer samples by cell ID through the emulated network) over a
 /// link to a world without objects. The explorers are polled once per tick (the link's period,

@@ -3,7 +3,7 @@
 //!
 //! The robot first explores its sensory-motor map (structural exploration and eq. 5–13, as
 //! `hexskin grasp` does: [`explore_map`]) in the postures `hexskin explore` uses
-//! ([`crate::cmd::explore::key_poses`]) — it does not know the key poses yet. Then it runs
+//! ([`crate::control_loop::key_poses`]) — it does not know the key poses yet. Then it runs
 //! proximity guidance only: every cell gets `[teach] proximity` (t_P, P_P; force inhibited; the
 //! cells of `quiet_areas` nothing), no trajectory, so ω = ω_tactile of 001 eq. 14 through the
 //! learnt map; a hand near a cell makes the arm evade it — except the cells of `lead_areas` while
@@ -705,7 +705,7 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
     // the robot's own exploration postures (not the key poses: it does not know them yet)
     let explore = KeyPoses::new(
         dof,
-        crate::cmd::explore::key_poses(&robot)
+        crate::control_loop::key_poses(&robot)
             .into_iter()
             .map(|p| (format!("explore_{}", p.name), p.joints_rad))
             .collect(),

@@ -18,6 +18,7 @@ pub mod keypose_teach;
 pub mod link;
 pub mod locate;
 pub mod observe;
+pub mod outputs;
 pub mod progress;
 pub mod record;
 pub mod remote;

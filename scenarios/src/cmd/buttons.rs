@@ -11,7 +11,8 @@ use serde_json::json;
 use crate::buttons_loop::run_buttons;
 
 use crate::control_loop::load_control;
-use crate::observe::{ObservationSink, Outputs};
+use crate::observe::ObservationSink;
+use crate::outputs::Outputs;
 
 use crate::{CliError, Common, Output};
 

@@ -23,8 +23,8 @@ use body::Robot;
 use nalgebra::{Isometry3, Point3, Vector3};
 use network::NetworkConfig;
 use selforg::{
-    ActivityMatrix, ExplorationResult, ExplorerConfig, KinematicTree, NamedPose, PatternConfig,
-    Progress, RelativeThreshold, SensoryMotorMap, SmmExplorer, StructuralExplorer, extract_tree,
+    ActivityMatrix, ExplorationResult, ExplorerConfig, KinematicTree, PatternConfig, Progress,
+    RelativeThreshold, SensoryMotorMap, SmmExplorer, StructuralExplorer, extract_tree,
 };
 use serde_json::json;
 use world::WorldConfig;
@@ -92,34 +92,7 @@ const WARMUP_S: f64 = 0.2;
 /// Entries of the map scored: those whose true |w| exceeds this.
 const SCORE_MIN_TRUE: f64 = 0.2;
 
-/// The key poses of the sensory-motor map. Every robot has `home` (its zero pose);
-/// `hrp2-upper` also has `open`, `closed` and `pulled` (see `docs/EXPLORATION.md`).
-pub fn key_poses(robot: &Robot) -> Vec<NamedPose> {
-    let n = robot.dof();
-    let mut poses = vec![NamedPose {
-        name: "home".into(),
-        joints_rad: vec![0.0; n],
-    }];
-    if robot.name == "hrp2-upper" && n == 14 {
-        // Per arm: shoulder pitch, roll, yaw, elbow, wrist yaw, pitch, roll; right arm first.
-        // Negative pitch raises the arm forward; the right arm's outward roll is negative.
-        let arm = |sp: f64, sr: f64, e: f64| [sp, sr, 0.0, e, 0.0, 0.0, 0.0];
-        let both = |r: [f64; 7], l: [f64; 7]| r.iter().chain(l.iter()).copied().collect();
-        poses.push(NamedPose {
-            name: "open".into(),
-            joints_rad: both(arm(-0.6, -0.5, -0.2), arm(-0.6, 0.5, -0.2)),
-        });
-        poses.push(NamedPose {
-            name: "closed".into(),
-            joints_rad: both(arm(-0.9, 0.3, -0.6), arm(-0.9, -0.3, -0.6)),
-        });
-        poses.push(NamedPose {
-            name: "pulled".into(),
-            joints_rad: both(arm(-0.5, 0.2, -1.2), arm(-0.5, -0.2, -1.2)),
-        });
-    }
-    poses
-}
+pub use crate::control_loop::key_poses;
 
 /// Load `--robot`: a URDF file when the name ends in `.urdf`, else a built-in.
 fn robot_from_arg(arg: &str) -> Result<Robot, CliError> {

@@ -16,7 +16,8 @@ use serde_json::json;
 use crate::control_loop::{
     grasp_robot, grasp_setup, load_control, load_poses_file, outcome_str, robot_model, run_grasp,
 };
-use crate::observe::{ObservationSink, Outputs};
+use crate::observe::ObservationSink;
+use crate::outputs::Outputs;
 use crate::remote;
 
 use crate::{CliError, Common, Output};

@@ -29,9 +29,9 @@ use estimator::intrinsic::experiment::{
 use serde_json::json;
 
 use crate::observe::{
-    ContactEstimate, ContactEstimates, ContactState, Observation, ObservationSink, Outputs, Pose,
-    WorldState,
+    ContactEstimate, ContactEstimates, ContactState, Observation, ObservationSink, Pose, WorldState,
 };
+use crate::outputs::Outputs;
 use crate::{CliError, Common, Output, config, progress};
 
 #[derive(Debug, Clone, clap::Args)]

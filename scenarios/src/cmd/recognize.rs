@@ -436,7 +436,7 @@ pub mod demo {
     }
 
     pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
-        let mut outputs = crate::observe::Outputs::open(args.record.as_deref(), &args.bus, "sara")?;
+        let mut outputs = crate::outputs::Outputs::open(args.record.as_deref(), &args.bus, "sara")?;
         if outputs.is_empty() {
             return run_with_sink(args, common, None);
         }

@@ -14,7 +14,8 @@ use crate::cmd::run::Args;
 use crate::control_loop::{GraspTruth, grasp_section, load_control};
 use crate::cosim::CoSim;
 use crate::link::{EngineWorld, ServeConfig};
-use crate::observe::{ObservationSink, Outputs};
+use crate::observe::ObservationSink;
+use crate::outputs::Outputs;
 use crate::remote::{self, RobotKeys};
 use crate::{CliError, Common, Output};
 
