@@ -23,17 +23,8 @@ pub struct Args {
     /// Record every raw packet, event, state change and button event to MCAP.
     #[arg(long, value_name = "OUT.mcap")]
     pub record: Option<PathBuf>,
-    /// The skin calibration the robot uses (cell ID -> link and pose, `hexskin calibrate
-    /// --out`); default: one exported from the scenario's skin with 2 mm / 2 deg RMS error.
-    #[arg(long, value_name = "CAL.toml")]
-    pub calibration: Option<PathBuf>,
-    /// Run the robot side only, against the world of `hexskin run FILE --serve-robot` reached at
-    /// this zenoh endpoint (another process); the report then holds what the robot knows.
-    #[arg(long, value_name = "ENDPOINT", conflicts_with_all = ["record", "zenoh"])]
-    pub world: Option<String>,
-    /// With --world: seconds to wait for the world to answer (the first `start` and each reply).
-    #[arg(long, value_name = "S", default_value_t = 10.0, requires = "world")]
-    pub world_timeout: f64,
+    #[command(flatten)]
+    pub robot_side: crate::cmd::RobotSideArgs,
     #[command(flatten)]
     pub bus: crate::bus::BusArgs,
 }
@@ -46,12 +37,16 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         .as_ref()
         .and_then(|r| r.builtin.clone())
         .unwrap_or_else(|| "robot".into());
-    let cal = crate::cmd::calibrate::load_opt(args.calibration.as_deref())?;
-    let r = match &args.world {
+    let cal = crate::cmd::calibrate::load_opt(args.robot_side.calibration.as_deref())?;
+    let r = match &args.robot_side.world {
         Some(ep) => {
             let name = crate::control_loop::robot_model(&loaded)?.name;
-            let mut link =
-                crate::remote::connect(ep, &name, args.bus.encoding, args.world_timeout)?;
+            let mut link = crate::remote::connect(
+                ep,
+                &name,
+                args.bus.encoding,
+                args.robot_side.world_timeout,
+            )?;
             let r = crate::buttons_loop::run_buttons_remote(
                 &loaded,
                 common.seed,

@@ -48,17 +48,8 @@ pub struct Args {
     /// Record every raw packet, event, state change and the world's ground truth to MCAP.
     #[arg(long, value_name = "OUT.mcap")]
     pub record: Option<PathBuf>,
-    /// The skin calibration the robot uses (cell ID -> link and pose, `hexskin calibrate
-    /// --out`); default: one exported from the scenario's skin with 2 mm / 2 deg RMS error.
-    #[arg(long, value_name = "CAL.toml")]
-    pub calibration: Option<PathBuf>,
-    /// Run the robot side only, against the world of `hexskin run FILE --serve-robot` reached at
-    /// this zenoh endpoint (another process); the report then holds what the robot knows.
-    #[arg(long, value_name = "ENDPOINT", conflicts_with_all = ["record", "zenoh"])]
-    pub world: Option<String>,
-    /// With --world: seconds to wait for the world to answer (the first `start` and each reply).
-    #[arg(long, value_name = "S", default_value_t = 10.0, requires = "world")]
-    pub world_timeout: f64,
+    #[command(flatten)]
+    pub robot_side: crate::cmd::RobotSideArgs,
     #[command(flatten)]
     pub bus: crate::bus::BusArgs,
 }
@@ -88,7 +79,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     if let Some(p) = &args.poses {
         loaded.poses_file = Some(load_poses_file(p)?);
     }
-    if let Some(ep) = &args.world {
+    if let Some(ep) = &args.robot_side.world {
         return run_remote(args, common, &loaded, ep);
     }
     let robot = match loaded.file.robot.as_ref().and_then(|r| r.builtin.clone()) {
@@ -97,7 +88,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     };
     let mut fan = Outputs::open(args.record.as_deref(), &args.bus, &robot)?;
     let wall = std::time::Instant::now();
-    let cal = crate::cmd::calibrate::load_opt(args.calibration.as_deref())?;
+    let cal = crate::cmd::calibrate::load_opt(args.robot_side.calibration.as_deref())?;
     let r = run_grasp(&loaded, common.seed, &mut fan, cal.as_ref())?;
     fan.finish()?;
     drop(fan);
@@ -174,9 +165,14 @@ fn run_remote(
 ) -> Result<Output, CliError> {
     args.bus.check_unused()?;
     let robot = robot_model(loaded)?.name;
-    let mut link = remote::connect(endpoint, &robot, args.bus.encoding, args.world_timeout)?;
+    let mut link = remote::connect(
+        endpoint,
+        &robot,
+        args.bus.encoding,
+        args.robot_side.world_timeout,
+    )?;
     let run = |link: &mut remote::ZenohLink| {
-        let cal = crate::cmd::calibrate::load_opt(args.calibration.as_deref())?;
+        let cal = crate::cmd::calibrate::load_opt(args.robot_side.calibration.as_deref())?;
         let setup = grasp_setup(loaded, common.seed, cal.as_ref())?;
         grasp_robot(link, setup)
     };

@@ -1,4 +1,6 @@
-//! One module per subcommand.
+//! One module per subcommand, and the arguments several share.
+
+use std::path::PathBuf;
 
 pub mod buttons;
 pub mod calibrate;
@@ -13,3 +15,20 @@ pub mod teach_poses;
 pub mod topology;
 pub mod train;
 pub mod watch;
+
+/// What an app on the robot's side of the line (`grasp`, `buttons`) takes besides its scenario:
+/// the skin calibration it knows its cells by, and optionally a world in another process.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RobotSideArgs {
+    /// The skin calibration the robot uses (cell ID -> link and pose, `hexskin calibrate
+    /// --out`); default: one exported from the scenario's skin with 2 mm / 2 deg RMS error.
+    #[arg(long, value_name = "CAL.toml")]
+    pub calibration: Option<PathBuf>,
+    /// Run the robot side only, against the world of `hexskin run FILE --serve-robot` reached at
+    /// this zenoh endpoint (another process); the report then holds what the robot knows.
+    #[arg(long, value_name = "ENDPOINT", conflicts_with_all = ["record", "zenoh"])]
+    pub world: Option<String>,
+    /// With --world: seconds to wait for the world to answer (the first `start` and each reply).
+    #[arg(long, value_name = "S", default_value_t = 10.0, requires = "world")]
+    pub world_timeout: f64,
+}
