@@ -133,6 +133,7 @@ fn dispatch(cli: &Cli) -> Result<Output, CliError> {
         Command::Topology(a) => cmd::topology::run(a, &cli.common),
         Command::Teach(a) => cmd::teach::run(a, &cli.common),
         Command::Watch(a) => cmd::watch::run(a, &cli.common),
+        Command::Run(a) if a.serve_robot => cmd::serve_robot::run(a, &cli.common),
         Command::Run(a) => cmd::run::run(a, &cli.common),
         Command::Recognize(a) => cmd::recognize::run(a, &cli.common),
         Command::Train(a) => cmd::train::run(a, &cli.common),

@@ -8,11 +8,10 @@ use std::path::PathBuf;
 
 use serde_json::json;
 
-use crate::buttons_loop::run_buttons;
+use engine::buttons::run_buttons;
 
-use crate::control_loop::load_control;
-use crate::observe::ObservationSink;
-use crate::outputs::Outputs;
+use adapters::outputs::Outputs;
+use engine::observe::ObservationSink;
 
 use crate::{CliError, Common, Output};
 
@@ -26,11 +25,11 @@ pub struct Args {
     #[command(flatten)]
     pub robot_side: crate::cmd::RobotSideArgs,
     #[command(flatten)]
-    pub bus: crate::bus::BusArgs,
+    pub bus: adapters::bus::BusArgs,
 }
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
-    let loaded = load_control(&args.file)?;
+    let loaded = engine::scenario::load(&args.file)?;
     let robot = loaded
         .file
         .robot
@@ -40,19 +39,15 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let cal = crate::cmd::calibrate::load_opt(args.robot_side.calibration.as_deref())?;
     let r = match &args.robot_side.world {
         Some(ep) => {
-            let name = crate::control_loop::robot_model(&loaded)?.name;
-            let mut link = crate::remote::connect(
+            let name = engine::grasp::robot_model(&loaded)?.name;
+            let mut link = adapters::remote::connect(
                 ep,
                 &name,
                 args.bus.encoding,
                 args.robot_side.world_timeout,
             )?;
-            let r = crate::buttons_loop::run_buttons_remote(
-                &loaded,
-                common.seed,
-                &mut link,
-                cal.as_ref(),
-            )?;
+            let r =
+                engine::buttons::run_buttons_remote(&loaded, common.seed, &mut link, cal.as_ref())?;
             link.end()
                 .map_err(|e| CliError::runtime(format!("robot link: {e}")))?;
             r

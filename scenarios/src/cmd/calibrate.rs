@@ -9,10 +9,11 @@ use std::path::{Path, PathBuf};
 use robot::SkinCalibration;
 use serde_json::json;
 
-use crate::calibrate::{self, CalibrationNoise};
-use crate::control_loop::load_control;
-use crate::cosim::CoSim;
-use crate::{CliError, Common, Output, config};
+use engine::calibrate::{self, CalibrationNoise};
+
+use crate::{CliError, Common, Output};
+use engine::cosim::CoSim;
+use files::config;
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct Args {
@@ -49,7 +50,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             )));
         }
     }
-    let l = load_control(&args.scenario)?;
+    let l = engine::scenario::load(&args.scenario)?;
     let mut cosim = CoSim::from_scenario(&l.scenario(true), common.seed)?;
     let ids = calibrate::organize(&mut cosim)?;
     let noise = CalibrationNoise {

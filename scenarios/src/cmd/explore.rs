@@ -30,12 +30,14 @@ use serde_json::json;
 use world::WorldConfig;
 use world::physics::World;
 
-use crate::bus::BusArgs;
-use crate::cmd::run::Fanout;
-use crate::cosim::{CoSim, RobotSection, load_robot, load_skin, skin_topology};
-use crate::observe::{Observation, ObservationSink, StateChange};
-use crate::record::{McapRecorder, RecordOptions};
-use crate::{CliError, Common, Output, config, progress};
+use crate::{CliError, Common, Output, progress};
+use adapters::bus::BusArgs;
+use adapters::record::{McapRecorder, RecordOptions};
+use engine::cosim::{CoSim, load_robot, load_skin, skin_topology};
+use engine::observe::Fanout;
+use engine::observe::{Observation, ObservationSink, StateChange};
+use engine::scenario::RobotSection;
+use files::config;
 
 /// Orientations of the static base for the structural exploration.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -92,7 +94,7 @@ const WARMUP_S: f64 = 0.2;
 /// Entries of the map scored: those whose true |w| exceeds this.
 const SCORE_MIN_TRUE: f64 = 0.2;
 
-pub use crate::control_loop::key_poses;
+pub use apps::explore::key_poses;
 
 /// Load `--robot`: a URDF file when the name ends in `.urdf`, else a built-in.
 fn robot_from_arg(arg: &str) -> Result<Robot, CliError> {
@@ -110,7 +112,7 @@ fn robot_from_arg(arg: &str) -> Result<Robot, CliError> {
     load_robot(&section, Path::new("."), "--robot")
 }
 
-pub use crate::link::lying_pose;
+pub use engine::link::lying_pose;
 
 /// The network of a robot's skin: periodic streaming, default rates, noise and link timing.
 fn network_config(rate_hz: f64) -> NetworkConfig {

@@ -13,12 +13,11 @@ use std::path::PathBuf;
 
 use serde_json::json;
 
-use crate::control_loop::{
-    grasp_robot, grasp_setup, load_control, load_poses_file, outcome_str, robot_model, run_grasp,
-};
-use crate::observe::ObservationSink;
-use crate::outputs::Outputs;
-use crate::remote;
+use adapters::outputs::Outputs;
+use adapters::remote;
+use apps::grasp::{grasp_robot, load_poses_file, outcome_str};
+use engine::grasp::{grasp_setup, robot_model, run_grasp};
+use engine::observe::ObservationSink;
 
 use crate::{CliError, Common, Output};
 
@@ -51,12 +50,12 @@ pub struct Args {
     #[command(flatten)]
     pub robot_side: crate::cmd::RobotSideArgs,
     #[command(flatten)]
-    pub bus: crate::bus::BusArgs,
+    pub bus: adapters::bus::BusArgs,
 }
 
 /// Directory of the shipped grasp scenarios.
 pub fn configs_dir() -> PathBuf {
-    crate::config::data_dir().join("configs/grasp")
+    crate::data::data_dir().join("configs/grasp")
 }
 
 /// The scenario file `--object` names.
@@ -75,7 +74,7 @@ pub fn scenario_path(object: &str) -> Result<PathBuf, CliError> {
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let path = scenario_path(&args.object)?;
-    let mut loaded = load_control(&path)?;
+    let mut loaded = engine::scenario::load(&path)?;
     if let Some(p) = &args.poses {
         loaded.poses_file = Some(load_poses_file(p)?);
     }
@@ -160,7 +159,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
 fn run_remote(
     args: &Args,
     common: &Common,
-    loaded: &crate::control_loop::LoadedControl,
+    loaded: &engine::scenario::Loaded,
     endpoint: &str,
 ) -> Result<Output, CliError> {
     args.bus.check_unused()?;

@@ -28,11 +28,12 @@ use estimator::intrinsic::experiment::{
 };
 use serde_json::json;
 
-use crate::observe::{
+use crate::{CliError, Common, Output, progress};
+use adapters::outputs::Outputs;
+use engine::observe::{
     ContactEstimate, ContactEstimates, ContactState, Observation, ObservationSink, Pose, WorldState,
 };
-use crate::outputs::Outputs;
-use crate::{CliError, Common, Output, config, progress};
+use files::config;
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct Args {
@@ -59,7 +60,7 @@ pub struct Args {
     #[arg(long, value_name = "HZ", default_value_t = 100.0)]
     pub publish_rate: f64,
     #[command(flatten)]
-    pub bus: crate::bus::BusArgs,
+    pub bus: adapters::bus::BusArgs,
 }
 
 fn load_touches(path: &Path, robot: &body::Robot) -> Result<Vec<Touch>, CliError> {

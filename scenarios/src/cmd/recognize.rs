@@ -13,7 +13,8 @@ use estimator::recognize::{Charset, Recognizer};
 use estimator::touch::{NoBuiltinLinks, TouchFile};
 use serde_json::{Value, json};
 
-use crate::{CliError, Common, Output, config};
+use crate::{CliError, Common, Output};
+use files::config;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum CharsetArg {
@@ -76,7 +77,7 @@ pub struct Args {
     #[arg(long)]
     pub record: Option<PathBuf>,
     #[command(flatten)]
-    pub bus: crate::bus::BusArgs,
+    pub bus: adapters::bus::BusArgs,
 }
 
 fn recognizer(args: &Args) -> Result<Recognizer, CliError> {
@@ -274,8 +275,9 @@ pub mod demo {
 
     use super::Args;
 
-    use crate::observe::{LabelScore, Observation, ObservationSink, RecognizedSymbol};
-    use crate::{CliError, Common, Output, config};
+    use crate::{CliError, Common, Output};
+    use engine::observe::{LabelScore, Observation, ObservationSink, RecognizedSymbol};
+    use files::config;
 
     /// The links written on: the three middle capsules of the arm (radius 65, 65 and 55 mm).
     pub const LINKS: [&str; 3] = ["sara/link3", "sara/link4", "sara/link5"];
@@ -436,7 +438,8 @@ pub mod demo {
     }
 
     pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
-        let mut outputs = crate::outputs::Outputs::open(args.record.as_deref(), &args.bus, "sara")?;
+        let mut outputs =
+            adapters::outputs::Outputs::open(args.record.as_deref(), &args.bus, "sara")?;
         if outputs.is_empty() {
             return run_with_sink(args, common, None);
         }

@@ -7,9 +7,10 @@ use std::time::{Duration, Instant};
 
 use serde_json::json;
 
-use crate::cosim::CoSim;
-use crate::observe::{Observation, ObservationSink};
-use crate::{CliError, Common, Output, progress, scenario};
+use crate::{CliError, Common, Output, progress};
+use engine::cosim::CoSim;
+use engine::observe::{Observation, ObservationSink};
+use engine::scenario;
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct Args {
@@ -38,25 +39,7 @@ pub struct Args {
     )]
     pub robot_timeout: f64,
     #[command(flatten)]
-    pub bus: crate::bus::BusArgs,
-}
-
-/// Fans one observation out to several sinks.
-pub struct Fanout<'a>(pub Vec<&'a mut dyn ObservationSink>);
-
-impl ObservationSink for Fanout<'_> {
-    fn observe(&mut self, o: &Observation) -> Result<(), CliError> {
-        for s in self.0.iter_mut() {
-            s.observe(o)?;
-        }
-        Ok(())
-    }
-    fn finish(&mut self) -> Result<(), CliError> {
-        for s in self.0.iter_mut() {
-            s.finish()?;
-        }
-        Ok(())
-    }
+    pub bus: adapters::bus::BusArgs,
 }
 
 /// Counts observations by kind (for the report).
@@ -89,9 +72,6 @@ impl ObservationSink for Counter {
 }
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
-    if args.serve_robot {
-        return crate::cmd::serve_robot::run(args, common);
-    }
     let loaded = scenario::load(&args.file)?;
     let mut cosim = CoSim::from_scenario(&loaded, common.seed)?;
     let mut duration_s = loaded.file.run.unwrap_or_default().duration_s;
@@ -106,9 +86,9 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let steps = (duration_s * 1e9 / cosim.step_ns() as f64).round() as u64;
     let mut counter = Counter::default();
     let mut recorder = match &args.record {
-        Some(path) => Some(crate::record::McapRecorder::create(
+        Some(path) => Some(adapters::record::McapRecorder::create(
             path,
-            crate::record::RecordOptions::default(),
+            adapters::record::RecordOptions::default(),
         )?),
         None => None,
     };
@@ -120,7 +100,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     if let Some(b) = bus.as_mut() {
         sinks.push(b);
     }
-    let mut fan = Fanout(sinks);
+    let mut fan = engine::observe::Fanout(sinks);
     let bar = progress::bar(steps, "simulating", common.json);
     let wall = Instant::now();
     let cpu0 = progress::cpu_time_s();

@@ -1,7 +1,7 @@
 //! `hexskin run FILE --serve-robot [--listen EP] [--record OUT.mcap]`: the world side of a
 //! two-process run. The scenario's world (an [`EngineWorld`]: the robot alone for
 //! self-exploration, then the scene) answers a controller in another process over zenoh
-//! ([`crate::remote`]); the recording and the report hold what this side saw, ground truth
+//! ([`adapters::remote`]); the recording and the report hold what this side saw, ground truth
 //! included, the controller's own state changes as it published them.
 
 use std::time::Duration;
@@ -9,15 +9,16 @@ use std::time::Duration;
 use serde_json::json;
 use zenoh::Wait;
 
-use crate::bus::{self, BusArgs};
 use crate::cmd::run::Args;
-use crate::control_loop::{GraspTruth, grasp_section, load_control};
-use crate::cosim::CoSim;
-use crate::link::{EngineWorld, ServeConfig};
-use crate::observe::ObservationSink;
-use crate::outputs::Outputs;
-use crate::remote::{self, RobotKeys};
+use adapters::bus::{self, BusArgs};
+use engine::grasp::GraspTruth;
+
 use crate::{CliError, Common, Output};
+use adapters::outputs::Outputs;
+use adapters::remote::{self, RobotKeys};
+use engine::cosim::CoSim;
+use engine::link::{EngineWorld, ServeConfig};
+use engine::observe::ObservationSink;
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let t = args.robot_timeout;
@@ -26,13 +27,13 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             "--robot-timeout: seconds in (0, 3600], got {t}"
         )));
     }
-    let l = load_control(&args.file)?;
+    let l = engine::scenario::load(&args.file)?;
     let config = ServeConfig::of(&l)?;
-    let robot = crate::control_loop::robot_model(&l)?.name;
+    let robot = engine::grasp::robot_model(&l)?.name;
     let keys = RobotKeys::new(&robot)?;
     let mut truth = match &l.file.grasp {
         Some(_) => {
-            let g = grasp_section(&l)?;
+            let g = l.grasp_section()?;
             Some((
                 GraspTruth::for_scenario(&l, g, common.seed)?,
                 g.damage_bound_n,

@@ -30,8 +30,9 @@ use control::teach::{
 use serde::Deserialize;
 use serde_json::{Value, json};
 
-use crate::bus::{self, Keys, TeachStream, ZenohOptions};
-use crate::{CliError, Common, Output, config};
+use crate::{CliError, Common, Output};
+use adapters::bus::{self, Keys, TeachStream, ZenohOptions};
+use files::config;
 
 /// The motion a scripted session starts from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

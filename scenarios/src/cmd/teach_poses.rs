@@ -1,5 +1,5 @@
 //! `hexskin teach-poses FILE.toml [--out POSES.toml]`: key poses taught kinesthetically by
-//! proximity guidance (001 §5.3, §6.2) in a scripted teaching scenario ([`crate::keypose_teach`]).
+//! proximity guidance (001 §5.3, §6.2) in a scripted teaching scenario ([`engine::keypose_teach`]).
 //! Writes the taught poses in the `[key_poses]` format of `scenarios/configs/grasp/machine.toml`
 //! (atomically: a temporary file, then a rename); `--json` reports per pose the taught joint
 //! vector, the teacher's target, the error (max and rms, rad) and the time it took.
@@ -8,8 +8,9 @@ use std::path::PathBuf;
 
 use serde_json::json;
 
-use crate::keypose_teach::{load_teach, poses_toml, run_teach};
-use crate::{CliError, Common, Output, config};
+use crate::{CliError, Common, Output};
+use engine::keypose_teach::{load_teach, poses_toml, run_teach};
+use files::config;
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct Args {
@@ -23,28 +24,20 @@ pub struct Args {
 
 /// The shipped teaching scenario.
 pub fn shipped_file() -> PathBuf {
-    crate::config::data_dir().join("configs/grasp/teach/teach_poses.toml")
+    crate::data::data_dir().join("configs/grasp/teach/teach_poses.toml")
 }
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let l = load_teach(&args.file)?;
     let wall = std::time::Instant::now();
     let r = run_teach(&l, common.seed)?;
-    let robot = match l.file.robot.as_ref().and_then(|r| r.builtin.clone()) {
-        Some(name) => body::builtin::builtin(&name)
-            .map_err(|e| CliError::input(format!("{}: robot.builtin: {e}", l.origin)))?,
-        None => {
-            return Err(CliError::input(format!(
-                "{}: robot: a built-in robot is needed",
-                l.origin
-            )));
-        }
-    };
+    let robot = engine::grasp::robot_model(&l.control)?;
     let text = poses_toml(&r, &robot, &args.file.display().to_string(), common.seed);
     if let Some(out) = &args.out {
         config::write_atomic(out, text.as_bytes())?;
     }
     let name = l
+        .control
         .file
         .name
         .clone()

@@ -6,7 +6,8 @@ use cells::Mode;
 use network::config::*;
 use network::report::NetworkReport;
 
-use crate::{CliError, Common, Output, scenario};
+use crate::{CliError, Common, Output};
+use engine::scenario;
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct Args {

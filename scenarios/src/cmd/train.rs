@@ -14,7 +14,8 @@ use estimator::recognize::train::{TrainConfig, train};
 use estimator::recognize::{Charset, Recognizer, mnist, weights};
 use serde_json::json;
 
-use crate::{CliError, Common, Output, config, progress};
+use crate::{CliError, Common, Output, progress};
+use files::config;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Model {

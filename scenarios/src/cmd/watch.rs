@@ -10,8 +10,8 @@ use std::time::{Duration, Instant};
 
 use zenoh::Wait;
 
-use crate::bus::{self, ZenohOptions};
 use crate::{CliError, Common, Output};
+use adapters::bus::{self, ZenohOptions};
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct Args {

@@ -1,0 +1,214 @@
+//! The host's side of the skin as the robot sees it: decoded samples become readings corrected by
+//! a learnt baseline and host-side tactile events ([`HostView`]); a [`Ticker`] numbers the ticks
+//! of one stage over a [`RobotLink`]; [`wait_for_network`] waits for the skin to organize and
+//! checks the calibration against what the host found.
+
+use std::collections::BTreeMap;
+
+use cells::events::{FORCE_THRESHOLDS, LevelTracker, Modality, PROXIMITY_THRESHOLDS};
+use cells::sensors::force_normalized;
+use control::grasp::LevelEvent;
+use control::reaction::CellReading;
+use files::CliError;
+use robot::{
+    OperatorRequest, RobotCommand, RobotInfo, RobotInput, RobotLink, RobotOutput, SkinCalibration,
+    Stage,
+};
+
+/// What the host has decoded so far: the latest normalized readings and the new tactile events,
+/// by cell ID. Readings are corrected by a per-cell baseline (what the cell reads of the robot
+/// itself with nothing around, learnt during the self-exploration), and the events are made
+/// host-side from the corrected readings with the levels and hysteresis of 001 Table 3 — 001 §5.2:
+/// "currently, this is still done on the computer".
+#[derive(Debug, Default)]
+pub struct HostView {
+    pub readings: BTreeMap<u16, CellReading>,
+    pub events: Vec<LevelEvent>,
+    /// Latest force level per cell.
+    pub force_level: BTreeMap<u16, u8>,
+    /// Latest decoded samples (force per sensor, N), by ID.
+    pub force_n: BTreeMap<u16, [f64; 3]>,
+    /// Baseline (force ρ, proximity ρ) per cell, subtracted from the readings.
+    pub baseline: BTreeMap<u16, (f64, f64)>,
+    /// Smallest raw (force ρ, proximity ρ) seen per cell while `learning` (to learn a baseline).
+    pub minimum: BTreeMap<u16, (f64, f64)>,
+    /// Record `minimum`: only while the robot stands still in a key pose, not while it travels
+    /// between poses (the travel's readings belong to other poses) nor during the patterns.
+    pub learning: bool,
+    /// Baselines per key pose (the cells see other parts of the robot differently in each), and
+    /// the key pose they are taken from now (the nearest tile of the map).
+    pub tile_baseline: BTreeMap<String, BTreeMap<u16, (f64, f64)>>,
+    pub tile: Option<String>,
+    trackers: BTreeMap<u16, (LevelTracker, LevelTracker)>,
+}
+
+impl HostView {
+    /// A fresh view that corrects readings by the baselines `learnt` (from an exploration).
+    pub fn with_baselines_of(learnt: HostView) -> Self {
+        Self {
+            baseline: learnt.baseline,
+            tile_baseline: learnt.tile_baseline,
+            ..Default::default()
+        }
+    }
+
+    /// Take in one decoded sample of cell `id` (force per sensor, N; proximity ρ).
+    pub fn sample(&mut self, id: u16, force_n: [f64; 3], proximity: f64) {
+        // ρ_F of a cell: its largest sensor, normalized (001 §5.3 calibration points)
+        let force_raw = force_n
+            .iter()
+            .map(|&f| force_normalized(f))
+            .fold(0.0, f64::max);
+        if self.learning {
+            let m = self.minimum.entry(id).or_insert((force_raw, proximity));
+            m.0 = m.0.min(force_raw);
+            m.1 = m.1.min(proximity);
+        }
+        let (b_f, b_p) = self
+            .tile
+            .as_ref()
+            .and_then(|t| self.tile_baseline.get(t))
+            .and_then(|b| b.get(&id))
+            .or_else(|| self.baseline.get(&id))
+            .copied()
+            .unwrap_or((0.0, 0.0));
+        let force_rho = (force_raw - b_f).max(0.0);
+        let proximity_rho = (proximity - b_p).max(0.0);
+        self.readings.insert(
+            id,
+            CellReading {
+                cell_id: id,
+                force_rho,
+                proximity_rho,
+            },
+        );
+        self.force_n.insert(id, force_n);
+        let (tf, tp) = self.trackers.entry(id).or_insert_with(|| {
+            (
+                LevelTracker::new(FORCE_THRESHOLDS),
+                LevelTracker::new(PROXIMITY_THRESHOLDS),
+            )
+        });
+        if let Some(level) = tf.update(force_rho) {
+            self.force_level.insert(id, level);
+            self.events.push(LevelEvent {
+                cell_id: id,
+                modality: Modality::Force,
+                level,
+            });
+        }
+        if let Some(level) = tp.update(proximity_rho) {
+            self.events.push(LevelEvent {
+                cell_id: id,
+                modality: Modality::Proximity,
+                level,
+            });
+        }
+    }
+}
+
+/// The robot side's handle on a [`RobotLink`] for one stage: numbers the ticks, turns link
+/// errors into CLI errors.
+pub struct Ticker<'l> {
+    pub link: &'l mut dyn RobotLink,
+    pub info: RobotInfo,
+    tick: u64,
+}
+
+impl<'l> Ticker<'l> {
+    /// Start `stage` on `link`.
+    pub fn start(link: &'l mut dyn RobotLink, stage: Stage) -> Result<Self, CliError> {
+        let info = link.start(stage).map_err(link_error)?;
+        Ok(Self {
+            link,
+            info,
+            tick: 0,
+        })
+    }
+
+    pub fn dof(&self) -> usize {
+        self.info.dof
+    }
+
+    /// The control period (s).
+    pub fn period_s(&self) -> f64 {
+        self.info.tick_ns as f64 * 1e-9
+    }
+
+    /// One tick with joint velocities `v`.
+    pub fn velocity(&mut self, v: &[f64]) -> Result<RobotInput, CliError> {
+        self.command(v, None)
+    }
+
+    /// One tick with joint velocities `v`, after asking the operator for `request`.
+    pub fn command(
+        &mut self,
+        v: &[f64],
+        request: Option<OperatorRequest>,
+    ) -> Result<RobotInput, CliError> {
+        let mut cmd = RobotCommand::velocity(self.tick, v.to_vec());
+        cmd.operator = request;
+        let input = self.link.exchange(&cmd).map_err(link_error)?;
+        self.tick += 1;
+        Ok(input)
+    }
+
+    /// Tell the recording about the robot side.
+    pub fn publish(&mut self, o: impl Into<RobotOutput>) -> Result<(), CliError> {
+        self.link.publish(&o.into()).map_err(link_error)
+    }
+}
+
+fn link_error(e: robot::LinkError) -> CliError {
+    CliError::runtime(format!("robot link: {e}"))
+}
+
+impl HostView {
+    /// Take in a tick's decoded samples (force and proximity).
+    pub fn take(&mut self, input: &RobotInput) {
+        for s in &input.skin.samples {
+            if s.fresh & 0b11 != 0 {
+                self.sample(s.cell_id, s.force_n, s.proximity);
+            }
+        }
+    }
+}
+
+/// Tick at rest until the host's view is complete and every cell the calibration lists has sent
+/// a sample (at most 5 s of the robot's clock). Once the host's neighbour map is complete the
+/// calibration is checked against it: an ID the skin does not have, or a cell the calibration
+/// lacks, is a one-line error naming the calibration's line.
+pub fn wait_for_network(
+    t: &mut Ticker,
+    view: &mut HostView,
+    cal: &SkinCalibration,
+) -> Result<RobotInput, CliError> {
+    let zero = vec![0.0; t.dof()];
+    let mut known: Vec<u16> = Vec::new();
+    let mut checked = false;
+    loop {
+        let input = t.velocity(&zero)?;
+        view.take(&input);
+        if let Some(topo) = &input.skin.topology {
+            known = topo.cells.iter().map(|c| c.cell_id).collect();
+        }
+        if input.skin.host.organized && !checked && !known.is_empty() {
+            cal.check_ids(&known).map_err(|e| CliError::input(e.0))?;
+            checked = true;
+        }
+        let heard = cal
+            .cells()
+            .iter()
+            .filter(|c| view.readings.contains_key(&c.id))
+            .count();
+        if checked && heard >= cal.len() {
+            return Ok(input);
+        }
+        if input.time_s() > 5.0 {
+            return Err(CliError::runtime(format!(
+                "the skin network did not organize within 5 s: {heard} of {} cells streamed",
+                cal.len()
+            )));
+        }
+    }
+}

@@ -1,0 +1,15 @@
+//! `apps` — the robot-side applications: the robot explores its own body, hugs with a tactile
+//! state machine, and offers virtual buttons, each over any [`robot::RobotLink`] (the engine's
+//! world in this process, or a world in another process over zenoh).
+//!
+//! What an app knows comes from the link (each tick's [`robot::RobotInput`]) and from files a user
+//! writes or the robot learnt (the robot's model, the skin calibration, touch areas, key poses);
+//! this crate depends neither on the world nor on the emulated network, so it cannot read their
+//! truth (`tests/tests/boundary.rs`). Modules, lowest first: `host` (the skin as the host decodes
+//! it, the tick counter), `explore` (the body map), `areas`, then the apps `grasp` and `buttons`.
+
+pub mod areas;
+pub mod buttons;
+pub mod explore;
+pub mod grasp;
+pub mod host;

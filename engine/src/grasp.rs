@@ -1,0 +1,251 @@
+//! The engine's side of a grasp run: the joint torque estimate a position-controlled robot reads
+//! (emulated from the world's contacts), the truth the report is judged by ([`GraspTruth`], read
+//! by the link's probe, never by the robot), and the wiring of the robot side
+//! ([`apps::grasp::grasp_robot`]) to a scenario's world.
+
+use std::collections::BTreeMap;
+
+use apps::areas::resolve_areas;
+use apps::grasp::{GraspSection, GraspSetup, GraspSide, StateAt, grasp_robot, load_machine};
+use control::grasp::Outcome;
+use files::CliError;
+use nalgebra::Vector3;
+use robot::SkinCalibration;
+use serde::Serialize;
+
+use crate::calibrate;
+use crate::cosim::CoSim;
+use crate::link::{EngineWorld, ServeConfig};
+use crate::observe::ObservationSink;
+use crate::scenario::Loaded;
+
+/// What a grasp run did.
+#[derive(Debug, Clone, Serialize)]
+pub struct GraspReport {
+    /// held | cancelled | failed | safe.
+    pub outcome: Outcome,
+    pub reason: String,
+    pub states: Vec<StateAt>,
+    /// Largest total normal force on any cell (N, ground truth, every control step).
+    pub max_cell_force_n: f64,
+    /// Largest contact force on any link (N, ground truth, every control step): what the skin
+    /// feels and what lands on the links' bare, cell-less spots.
+    pub max_link_force_n: f64,
+    /// Largest |τ_ext,d| the robot read from its joint torque estimate (N·m).
+    pub max_external_torque_nm: f64,
+    /// From the launch (entering `open`) to entering `hold`, simulated seconds.
+    pub time_to_hold_s: Option<f64>,
+    /// How far the reported body moved from its start (m, ground truth).
+    pub object_displacement_m: Option<f64>,
+    pub object: Option<String>,
+    pub damage_bound_n: f64,
+    /// No cell carried more than the damage bound (`max_cell_force_n`).
+    pub cell_damage_ok: bool,
+    /// No contact on any link, cell or bare, carried more than the damage bound
+    /// (`max_link_force_n`).
+    pub link_damage_ok: bool,
+    /// Both: no contact force above the damage bound in the run.
+    pub damage_ok: bool,
+    /// After entering `safe`: joint-space path (rad, Σ of the largest DoF step) and the slowest
+    /// commanded speed (rad/s, largest DoF) while some cell still felt a force.
+    pub safe_path_rad: Option<f64>,
+    pub safe_min_speed_rad_s: Option<f64>,
+    /// Simulated time of the grasp run and of the exploration before it.
+    pub sim_time_s: f64,
+    pub explore_time_s: f64,
+    pub cells: usize,
+    pub area_cells: BTreeMap<String, usize>,
+}
+
+/// What the grasp run's report takes from the world's truth, read by the link's probe after
+/// every control tick of the scene (engine side: the controller never sees it).
+#[derive(Debug, Default)]
+pub struct GraspTruth {
+    object: Option<String>,
+    start_pos: Option<Vector3<f64>>,
+    end_pos: Option<Vector3<f64>>,
+    max_cell_force_n: f64,
+    max_link_force_n: f64,
+    stimuli: Vec<world::CellStimulus>,
+}
+
+impl GraspTruth {
+    fn object_pos(&self, c: &CoSim) -> Option<Vector3<f64>> {
+        let n = self.object.as_ref()?;
+        c.world
+            .bodies()
+            .iter()
+            .find(|b| &b.name == n)
+            .map(|b| b.world_pose().translation.vector)
+    }
+
+    pub fn probe(&mut self, c: &CoSim) {
+        c.world.cell_stimuli(&mut self.stimuli);
+        for s in &self.stimuli {
+            self.max_cell_force_n = self.max_cell_force_n.max(s.total_force_n());
+        }
+        let trace = tracing::enabled!(target: "hexskin::grasp::contacts", tracing::Level::DEBUG);
+        let (links, poses) = (&c.world.robot().links, c.world.link_poses());
+        for ct in c.world.contacts() {
+            self.max_link_force_n = self.max_link_force_n.max(ct.force_n.norm());
+            if trace {
+                let local = poses[ct.link].inverse_transform_point(&ct.point_m);
+                tracing::debug!(
+                    target: "hexskin::grasp::contacts",
+                    "t {:.3} contact {} {:?} at {:.3?} (link frame {:.3?}) {:.2} N",
+                    c.world.time_s(),
+                    links[ct.link].name,
+                    ct.source,
+                    ct.point_m.coords.as_slice(),
+                    local.coords.as_slice(),
+                    ct.force_n.norm()
+                );
+            }
+        }
+        self.end_pos = self.object_pos(c);
+    }
+}
+
+/// The skin calibration a run uses: the given file, or one exported from the scenario's skin
+/// with the default reconstruction error ([`calibrate::CalibrationNoise::default`]) for `seed`
+/// — as if the robot's skin had been reconstructed before the run.
+pub fn calibration_for(
+    l: &Loaded,
+    seed: u64,
+    given: Option<&SkinCalibration>,
+) -> Result<SkinCalibration, CliError> {
+    if let Some(c) = given {
+        return Ok(c.clone());
+    }
+    let mut c = CoSim::from_scenario(&l.scenario(true), seed)?;
+    let ids = calibrate::organize(&mut c)?;
+    let noise = calibrate::CalibrationNoise::default();
+    let source = format!(
+        "exported from {} (seed {seed}), {}",
+        l.origin,
+        noise.describe()
+    );
+    calibrate::export(&c, &ids, noise, seed, source)
+}
+
+/// The robot's own model, from the scenario's `[robot]` (a file a user writes).
+pub fn robot_model(l: &Loaded) -> Result<body::Robot, CliError> {
+    let section = l
+        .file
+        .robot
+        .as_ref()
+        .ok_or_else(|| CliError::input(format!("{}: no [robot] section", l.origin)))?;
+    crate::cosim::load_robot(section, &l.base_dir(), &l.origin)
+}
+
+/// Everything the robot side of a grasp scenario knows, from its file (and `calibration`, else
+/// [`calibration_for`]).
+pub fn grasp_setup(
+    l: &Loaded,
+    seed: u64,
+    calibration: Option<&SkinCalibration>,
+) -> Result<GraspSetup, CliError> {
+    let g = l.grasp_section()?;
+    let robot = robot_model(l)?;
+    let (poses, machine) = load_machine(l.source(), l.poses_file.as_ref(), g, robot.dof())?;
+    let cal = calibration_for(l, seed, calibration)?;
+    cal.check_links(robot.links.iter().map(|k| k.name.as_str()))
+        .map_err(|e| CliError::input(e.0))?;
+    let areas = resolve_areas(l.source(), "grasp.areas", &g.areas, &robot, &cal, &poses)?;
+    Ok(GraspSetup {
+        poses,
+        machine,
+        areas,
+        cal,
+        duration_s: l.file.run.unwrap_or_default().duration_s,
+        after_outcome_s: g.after_outcome_s,
+    })
+}
+
+/// Run a grasp scenario in-process: the robot side ([`grasp_robot`]) over an [`EngineWorld`] of
+/// the scenario, its truth probed for the report. Every observation (with the `grasp` and
+/// `reaction` state changes) goes to `sink`.
+pub fn run_grasp(
+    l: &Loaded,
+    seed: u64,
+    sink: &mut dyn ObservationSink,
+    calibration: Option<&SkinCalibration>,
+) -> Result<GraspReport, CliError> {
+    let setup = grasp_setup(l, seed, calibration)?;
+    let g = l.grasp_section()?;
+    let mut truth = GraspTruth::for_scenario(l, g, seed)?;
+    let mut probe = |c: &CoSim| truth.probe(c);
+    let mut world = EngineWorld::new(l, seed, ServeConfig::of(l)?, sink).with_probe(&mut probe);
+    let side = grasp_robot(&mut world, setup).map_err(|e| world.take_error().unwrap_or(e))?;
+    drop(world);
+    Ok(truth.report(side, g.damage_bound_n))
+}
+
+impl GraspTruth {
+    /// The truth a grasp scenario is judged by: which body's displacement, from where.
+    pub fn for_scenario(l: &Loaded, g: &GraspSection, seed: u64) -> Result<Self, CliError> {
+        let cosim = CoSim::from_scenario(&l.scenario(false), seed)?;
+        let mut truth = GraspTruth {
+            object: g.object.clone().or_else(|| {
+                cosim
+                    .world
+                    .bodies()
+                    .iter()
+                    .find(|b| b.kind != world::scene::bodies::BodyKind::Table)
+                    .map(|b| b.name.clone())
+            }),
+            ..Default::default()
+        };
+        truth.start_pos = truth.object_pos(&cosim);
+        if let (Some(n), None) = (&g.object, truth.start_pos) {
+            return Err(l.field_error("grasp.object", &format!("no body named \"{n}\" in [world]")));
+        }
+        Ok(truth)
+    }
+
+    pub fn max_cell_force_n(&self) -> f64 {
+        self.max_cell_force_n
+    }
+
+    pub fn max_link_force_n(&self) -> f64 {
+        self.max_link_force_n
+    }
+
+    pub fn object(&self) -> Option<&str> {
+        self.object.as_deref()
+    }
+
+    /// How far the reported body moved from its start (m).
+    pub fn displacement_m(&self) -> Option<f64> {
+        Some((self.end_pos? - self.start_pos?).norm())
+    }
+
+    /// The whole report: the robot side's account and the truth's.
+    pub fn report(&self, side: GraspSide, damage_bound_n: f64) -> GraspReport {
+        let (cell, link) = (self.max_cell_force_n, self.max_link_force_n);
+        GraspReport {
+            outcome: side.outcome,
+            reason: side.reason,
+            states: side.states,
+            max_cell_force_n: cell,
+            max_link_force_n: link,
+            time_to_hold_s: side.time_to_hold_s,
+            object_displacement_m: match (self.start_pos, self.end_pos) {
+                (Some(a), Some(b)) => Some((b - a).norm()),
+                _ => None,
+            },
+            object: self.object.clone(),
+            damage_bound_n,
+            max_external_torque_nm: side.max_external_torque_nm,
+            cell_damage_ok: cell <= damage_bound_n,
+            link_damage_ok: link <= damage_bound_n,
+            damage_ok: cell <= damage_bound_n && link <= damage_bound_n,
+            safe_path_rad: side.safe_path_rad,
+            safe_min_speed_rad_s: side.safe_min_speed_rad_s,
+            sim_time_s: side.end_s,
+            explore_time_s: side.explore_time_s,
+            cells: side.cells,
+            area_cells: side.area_cells,
+        }
+    }
+}

@@ -1,0 +1,373 @@
+//! `hexskin grasp` end to end (issue 5): shipped object scenarios through the co-simulation, and
+//! bad input. Each run first explores the sensory-motor map (about 133 s simulated), so the runs
+//! are few.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn hexskin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_hexskin-e2e"))
+}
+
+/// A shipped object scenario, run from a folder that is not the source tree: the binary finds its
+/// shipped scenarios wherever it is started.
+fn grasp(object: &str) -> serde_json::Value {
+    let out = hexskin()
+        .current_dir(std::env::temp_dir())
+        .args(["grasp", "--object", object, "--json", "--seed", "1"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{object}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn states(r: &serde_json::Value) -> Vec<String> {
+    r["states"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["state"].as_str().unwrap().to_string())
+        .collect()
+}
+
+/// No contact force above the damage bound: on the cells, and on any link (cells and bare,
+/// cell-less spots together, ground truth).
+fn damage_ok(r: &serde_json::Value) {
+    let bound = r["damage_bound_n"].as_f64().unwrap();
+    let cell = r["max_cell_force_n"].as_f64().unwrap();
+    assert!(
+        cell <= bound,
+        "largest cell force {cell} N above the bound {bound} N"
+    );
+    let link = r["max_link_force_n"].as_f64().unwrap();
+    assert!(
+        link <= bound,
+        "largest link contact force {link} N above the bound {bound} N"
+    );
+    assert_eq!(r["cell_damage_ok"], true);
+    assert_eq!(r["link_damage_ok"], true);
+    assert_eq!(r["damage_ok"], true);
+}
+
+#[test]
+fn grasp_wrist_touch_cancels() {
+    let r = grasp("wrist-touch");
+    assert_eq!(r["outcome"], "cancelled", "{r}");
+    assert!(r["reason"].as_str().unwrap().contains("non-contact"), "{r}");
+    let s = states(&r);
+    assert_eq!(s.last().unwrap(), "cancelled");
+    assert!(s.contains(&"approach".to_string()), "{s:?}");
+    damage_ok(&r);
+}
+
+#[test]
+fn grasp_pain_push_goes_safe_and_keeps_moving() {
+    let r = grasp("pain-push");
+    assert_eq!(r["outcome"], "safe", "{r}");
+    assert_eq!(r["reason"], "pain");
+    // never a hard stop: while the push lasts the arms keep evading
+    let slowest = r["safe_min_speed_rad_s"].as_f64().unwrap();
+    assert!(
+        slowest > 0.01,
+        "slowest commanded speed in safe {slowest} rad/s"
+    );
+    assert!(r["safe_path_rad"].as_f64().unwrap() > 0.05, "{r}");
+    damage_ok(&r);
+}
+
+#[test]
+fn grasp_computer_box_is_held() {
+    let r = grasp("computer-box");
+    assert_eq!(r["outcome"], "held", "{r}");
+    let s = states(&r);
+    for want in ["contact", "load", "pull", "hold"] {
+        assert!(s.contains(&want.to_string()), "{want} missing in {s:?}");
+    }
+    assert!(r["time_to_hold_s"].as_f64().is_some(), "{r}");
+    // pulled to the chest, not pushed away
+    assert!(r["object_displacement_m"].as_f64().unwrap() > 0.01, "{r}");
+    damage_ok(&r);
+}
+
+/// The skin cannot see the bare forearm spots that meet the person first in the hug; the external
+/// joint torque can. With it the grasp is cancelled as a contact on a non-contact area and no
+/// contact carries more than the damage bound; the same run with the joint-torque path switched
+/// off (no admittance, thresholds out of reach) keeps pressing with the bare spots and exceeds the
+/// bound on a link.
+#[test]
+fn grasp_joint_torque_keeps_bare_link_forces_under_the_bound() {
+    let r = grasp("human");
+    assert_eq!(r["outcome"], "cancelled", "{r}");
+    assert!(
+        r["reason"].as_str().unwrap().contains("joint torque"),
+        "{r}"
+    );
+    damage_ok(&r);
+
+    let p = edited_from(
+        "human.toml",
+        "notorque",
+        |t| t,
+        |m| {
+            let off = m
+                .replace("gain_rad_s_per_nm = 0.05", "gain_rad_s_per_nm = 0.0")
+                .replace("torque_nm = 2.0", "torque_nm = 1000.0")
+                .replace("torque_nm = 8.0", "torque_nm = 1000.0");
+            assert_ne!(off, m);
+            off
+        },
+    );
+    let out = hexskin()
+        .args([
+            "grasp",
+            "--object",
+            p.to_str().unwrap(),
+            "--json",
+            "--seed",
+            "1",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let bound = r["damage_bound_n"].as_f64().unwrap();
+    assert!(r["max_link_force_n"].as_f64().unwrap() > bound, "{r}");
+    assert_eq!(r["link_damage_ok"], false, "{r}");
+    assert_eq!(r["damage_ok"], false, "{r}");
+}
+
+#[test]
+fn grasp_sponge_rock_is_held() {
+    let r = grasp("sponge-rock");
+    assert_eq!(r["outcome"], "held", "{r}");
+    assert!(r["time_to_hold_s"].as_f64().is_some(), "{r}");
+    damage_ok(&r);
+}
+
+#[test]
+fn grasp_no_object_cancels() {
+    let r = grasp("none");
+    assert_eq!(r["outcome"], "cancelled", "{r}");
+    assert_eq!(r["reason"], "no object between the arms", "{r}");
+    damage_ok(&r);
+}
+
+/// A scenario copied from a shipped one with `edit` applied, in a temporary directory next to a
+/// copy of the machine file.
+fn edited(
+    name: &str,
+    edit: impl Fn(String) -> String,
+    machine_edit: impl Fn(String) -> String,
+) -> PathBuf {
+    edited_from("computer-box.toml", name, edit, machine_edit)
+}
+
+fn edited_from(
+    source: &str,
+    name: &str,
+    edit: impl Fn(String) -> String,
+    machine_edit: impl Fn(String) -> String,
+) -> PathBuf {
+    let src =
+        PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios")).join("configs/grasp");
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("hexskin-grasp-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(src.join(source)).unwrap();
+    std::fs::write(dir.join("s.toml"), edit(text)).unwrap();
+    let m = std::fs::read_to_string(src.join("machine.toml")).unwrap();
+    std::fs::write(dir.join("machine.toml"), machine_edit(m)).unwrap();
+    dir.join("s.toml")
+}
+
+fn bad(path: &std::path::Path, want: &[&str]) {
+    let out = hexskin()
+        .args(["grasp", "--object", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    for w in want {
+        assert!(err.contains(w), "missing {w:?} in {err}");
+    }
+}
+
+#[test]
+fn grasp_area_naming_no_cells_is_an_error() {
+    let p = edited(
+        "empty",
+        |t| t.replace("links = [\"torso\"]", "links = [\"r_shoulder_roll_link\"]"),
+        |m| m,
+    );
+    bad(&p, &["s.toml:", "grasp.areas[3]", "names no cells"]);
+}
+
+#[test]
+fn grasp_area_naming_a_cell_the_skin_lacks_is_an_error() {
+    let p = edited(
+        "nocell",
+        |t| t.replace("links = [\"torso\"]", "cells = [999]"),
+        |m| m,
+    );
+    bad(
+        &p,
+        &[
+            "s.toml:",
+            "grasp.areas[3].cells",
+            "cell 999 is not in the skin calibration",
+        ],
+    );
+}
+
+#[test]
+fn grasp_overlapping_areas_are_an_error() {
+    let p = edited(
+        "overlap",
+        |t| t.replace("links = [\"torso\"]", "links = [\"torso\", \"r_forearm\"]"),
+        |m| m,
+    );
+    bad(&p, &["s.toml:", "grasp.areas[3]", "in both touch areas"]);
+}
+
+#[test]
+fn grasp_machine_with_unknown_state_is_an_error() {
+    let p = edited(
+        "unknown",
+        |t| t,
+        |m| m.replacen("to = \"approach\"", "to = \"aproach\"", 1),
+    );
+    bad(&p, &["machine.toml:", "unknown state \"aproach\""]);
+}
+
+/// `--poses`: each pose of a key poses file (`hexskin teach-poses --out`'s format) needs one
+/// number per DoF; anything else is one line naming the file (and line and pose), exit 2, before
+/// any simulation.
+#[test]
+fn grasp_bad_poses_file_is_an_error() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("hexskin-grasp-poses-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = |text: &str| {
+        let f = dir.join("poses.toml");
+        std::fs::write(&f, text).unwrap();
+        let out = hexskin()
+            .args(["grasp", "--object", "none", "--poses"])
+            .arg(&f)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{text}");
+        let err = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        err
+    };
+    let home = vec!["0.0"; 14].join(", ");
+    let err = run(&format!(
+        "# taught\n[key_poses]\nhome = [{home}]\nclosed = [0.1, 0.2]\n"
+    ));
+    for w in ["poses.toml:4:", "key_poses.closed", "2 values", "14 DoFs"] {
+        assert!(err.contains(w), "missing {w:?} in {err}");
+    }
+    let err = run("[poses]\nclosed = [0.1]\n");
+    assert!(
+        err.contains("poses.toml:1:") && err.contains("key_poses"),
+        "{err}"
+    );
+    let err = run("[key_poses]\nclosed = \"x\"\n");
+    assert!(err.contains("poses.toml:2:"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn grasp_unknown_object_is_an_error() {
+    let out = hexskin()
+        .args(["grasp", "--object", "teapot"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("teapot"));
+}
+
+/// `HEXSKIN_DATA` names where the shipped scenarios are: a folder without them is a one-line
+/// error naming the file it looked for.
+#[test]
+fn grasp_shipped_scenarios_come_from_hexskin_data() {
+    let out = hexskin()
+        .env("HEXSKIN_DATA", "/nonexistent-hexskin-data")
+        .args(["grasp", "--object", "none"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("/nonexistent-hexskin-data/configs/grasp/none.toml"),
+        "{err}"
+    );
+}
+
+/// A calibration file that cannot be right is a one-line error naming its file, line and field:
+/// a duplicated cell ID, a NaN position, a cell ID the skin does not have.
+#[test]
+fn grasp_bad_calibration_file_is_an_error() {
+    let dir = std::env::temp_dir().join(format!("hexskin-badcal-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let good = dir.join("good.toml");
+    let out = hexskin()
+        .arg("calibrate")
+        .arg(
+            Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios"))
+                .join("configs/grasp/none.toml"),
+        )
+        .arg("--out")
+        .arg(&good)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&good).unwrap();
+    let cases = [
+        (
+            "dup.toml",
+            text.replacen("id = 2\n", "id = 1\n", 1),
+            "cell ID 1 is listed twice",
+        ),
+        (
+            "nan.toml",
+            text.replacen("position_m = [", "position_m = [nan, ", 1)
+                .replacen("[nan, ", "[nan, 0.0, 0.0] # ", 1),
+            "position_m: not finite",
+        ),
+        (
+            "extra.toml",
+            text.replacen("id = 74\n", "id = 999\n", 1),
+            "cell ID 999 is not a cell of this skin",
+        ),
+    ];
+    for (name, body, want) in cases {
+        let p = dir.join(name);
+        std::fs::write(&p, body).unwrap();
+        let out = hexskin()
+            .args(["grasp", "--object", "none", "--calibration"])
+            .arg(&p)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{name}: {err}");
+        assert!(err.contains(&format!("{}:", p.display())), "{name}: {err}");
+        assert!(err.contains(want), "{name}: {err}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

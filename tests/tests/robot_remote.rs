@@ -1,0 +1,342 @@
+//! The controller in its own process (docs/ARCHITECTURE.md, "The robot/world boundary"): the
+//! world served by `hexskin run FILE --serve-robot` on a free loopback port, the robot side in a
+//! second process — `hexskin grasp --world`, a raw zenoh client, the Python example controller.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use zenoh::Wait;
+
+fn workspace() -> PathBuf {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
+}
+
+fn hexskin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_hexskin-e2e"));
+    c.current_dir(workspace());
+    c
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+fn endpoint(port: u16) -> String {
+    format!("tcp/127.0.0.1:{port}")
+}
+
+/// `hexskin run FILE --serve-robot` on `port`, its stdout and stderr piped.
+fn serve(file: &str, port: u16, extra: &[&str]) -> Child {
+    hexskin()
+        .args([
+            "run",
+            file,
+            "--serve-robot",
+            "--listen",
+            &endpoint(port),
+            "--json",
+        ])
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("hexskin runs")
+}
+
+/// Wait for `child` (at most `limit`: a broken test fails instead of hanging).
+fn finish(mut child: Child, limit: Duration) -> Output {
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            panic!("the process did not end within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    child.wait_with_output().unwrap()
+}
+
+fn json_of(out: &Output) -> serde_json::Value {
+    let text = String::from_utf8_lossy(&out.stdout);
+    serde_json::from_str(text.trim()).unwrap_or_else(|e| {
+        panic!(
+            "not JSON ({e}): {text}\nstderr: {}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    })
+}
+
+/// The same grasp in one process and in two gives the same robot-side report, and the world
+/// counts every command it served.
+#[test]
+fn grasp_in_two_processes_matches_one_process() {
+    let port = free_port();
+    // the controller first: it waits for the world (the handshake, either order)
+    let client = hexskin()
+        .args([
+            "grasp",
+            "--object",
+            "none",
+            "--world",
+            &endpoint(port),
+            "--json",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let server = serve("scenarios/configs/grasp/none.toml", port, &[]);
+    let client = finish(client, Duration::from_secs(300));
+    let server = finish(server, Duration::from_secs(60));
+    assert!(
+        client.status.success(),
+        "{}",
+        String::from_utf8_lossy(&client.stderr)
+    );
+    assert!(
+        server.status.success(),
+        "{}",
+        String::from_utf8_lossy(&server.stderr)
+    );
+    let two = json_of(&client);
+    let world = json_of(&server);
+    let one = hexskin()
+        .args(["grasp", "--object", "none", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        one.status.success(),
+        "{}",
+        String::from_utf8_lossy(&one.stderr)
+    );
+    let one = json_of(&one);
+    for key in [
+        "outcome",
+        "reason",
+        "states",
+        "max_external_torque_nm",
+        "time_to_hold_s",
+        "safe_path_rad",
+        "safe_min_speed_rad_s",
+        "sim_time_s",
+        "explore_time_s",
+        "cells",
+        "area_cells",
+    ] {
+        assert_eq!(two[key], one[key], "{key}");
+    }
+    assert_eq!(two["outcome"], "cancelled", "{two}");
+    let served = &world["served"];
+    assert_eq!(
+        served, &two["served"],
+        "the world's counts, as it told the controller"
+    );
+    assert!(served["commands"].as_u64().unwrap() > 1000, "{served}");
+    assert_eq!(served["starts"], 2, "the robot alone, then the scene");
+    assert_eq!(served["garbage"], 0);
+    assert_eq!(served["ended"], true);
+    // the world kept the truth to itself: the controller's report has none
+    assert!(two.get("max_cell_force_n").is_none(), "{two}");
+    assert!(world["truth"]["max_cell_force_n"].is_number(), "{world}");
+    let stderr = String::from_utf8_lossy(&server.stderr);
+    assert!(
+        stderr.contains("serving the world of `hrp2-upper`"),
+        "{stderr}"
+    );
+}
+
+/// A controller given a world that is not there ends with one clear line, within its timeout.
+#[test]
+fn a_world_that_is_not_there_is_a_clear_error() {
+    let start = Instant::now();
+    let out = hexskin()
+        .args([
+            "grasp",
+            "--object",
+            "none",
+            "--world",
+            &endpoint(free_port()),
+        ])
+        .args(["--world-timeout", "1"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    let last = err.lines().last().unwrap_or_default();
+    assert!(
+        last.contains("no world answered on hexskin/hrp2-upper/robot/start within 1.0 s"),
+        "{err}"
+    );
+    assert!(
+        start.elapsed() < Duration::from_secs(60),
+        "{:?}",
+        start.elapsed()
+    );
+}
+
+/// A world whose controller never comes ends with an error after its timeout, and the
+/// recording it made is a complete MCAP file.
+#[test]
+fn a_controller_that_never_comes_ends_the_world_with_its_recording_kept() {
+    let dir = std::env::temp_dir().join(format!("hexskin-remote-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mcap = dir.join("served.mcap");
+    let port = free_port();
+    let mcap_arg = mcap.display().to_string();
+    let server = serve(
+        "scenarios/configs/hrp2_touch.toml",
+        port,
+        &["--robot-timeout", "1", "--record", &mcap_arg],
+    );
+    let out = finish(server, Duration::from_secs(60));
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.lines()
+            .last()
+            .unwrap_or_default()
+            .contains("no controller request"),
+        "{err}"
+    );
+    let bytes = std::fs::read(&mcap).expect("the recording is there");
+    let magic = b"\x89MCAP0\r\n";
+    assert!(
+        bytes.starts_with(magic) && bytes.ends_with(magic),
+        "{} bytes",
+        bytes.len()
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Garbage on the world's keys (JSON and bincode) is answered with an error and counted, never
+/// applied; a bad
+/// command is refused; the run goes on.
+#[test]
+fn garbage_on_the_robot_keys_is_counted_and_the_run_goes_on() {
+    let port = free_port();
+    let server = serve("scenarios/configs/hrp2_touch.toml", port, &[]);
+    let opts = adapters::bus::ZenohOptions {
+        listen: vec![],
+        connect: vec![endpoint(port)],
+        default_listen: false,
+        ..Default::default()
+    };
+    let session = adapters::bus::open_session(&opts).unwrap();
+    // only `start` is repeated (the handshake); every other query is sent once, so the world's
+    // counts are exact
+    let ask = |verb: &str, payload: Vec<u8>| -> Result<Vec<u8>, String> {
+        let deadline = Instant::now() + Duration::from_secs(30);
+        loop {
+            let wait = if verb == "start" { 1 } else { 30 };
+            let replies = session
+                .get(format!("hexskin/hrp2-upper/robot/{verb}"))
+                .payload(payload.clone())
+                .encoding(zenoh::bytes::Encoding::APPLICATION_JSON)
+                .timeout(Duration::from_secs(wait))
+                .wait()
+                .unwrap();
+            if let Ok(r) = replies.recv() {
+                return match r.result() {
+                    Ok(s) => Ok(s.payload().to_bytes().to_vec()),
+                    Err(e) => Err(String::from_utf8_lossy(&e.payload().to_bytes()).to_string()),
+                };
+            }
+            assert!(
+                verb == "start" && Instant::now() < deadline,
+                "no answer on {verb}"
+            );
+            std::thread::sleep(Duration::from_millis(200));
+        }
+    };
+    let info: serde_json::Value =
+        serde_json::from_slice(&ask("start", b"\"scene\"".to_vec()).unwrap()).unwrap();
+    let dof = info["dof"].as_u64().unwrap() as usize;
+    let e = ask("exchange", vec![0xff, 0x00, 0x13]).unwrap_err();
+    assert!(e.starts_with("exchange: bad JSON payload"), "{e}");
+    // bincode-declared garbage: never decoded into a command
+    let replies = session
+        .get("hexskin/hrp2-upper/robot/exchange")
+        .payload(vec![0xfd; 64])
+        .encoding(adapters::bus::Encoding::Bincode.to_zenoh())
+        .timeout(Duration::from_secs(30))
+        .wait()
+        .unwrap();
+    let r = replies.recv().expect("an answer");
+    let e = String::from_utf8_lossy(&r.result().unwrap_err().payload().to_bytes()).to_string();
+    assert!(e.starts_with("exchange: bad bincode payload"), "{e}");
+    let e = ask("launch", b"{}".to_vec()).unwrap_err();
+    assert!(e.contains("unknown verb"), "{e}");
+    let wrong_tick = serde_json::json!({"tick": 5, "target": {"VelocityRadS": vec![0.0; dof]}, "operator": null});
+    let e = ask("exchange", wrong_tick.to_string().into_bytes()).unwrap_err();
+    assert!(e.contains("expected tick 0"), "{e}");
+    for tick in 0..3 {
+        let cmd = serde_json::json!({"tick": tick, "target": {"VelocityRadS": vec![0.0; dof]}, "operator": null});
+        let input: serde_json::Value =
+            serde_json::from_slice(&ask("exchange", cmd.to_string().into_bytes()).unwrap())
+                .unwrap();
+        assert_eq!(input["tick"], tick);
+        assert_eq!(input["encoders"]["q_rad"].as_array().unwrap().len(), dof);
+    }
+    let counts: serde_json::Value = serde_json::from_slice(&ask("end", vec![]).unwrap()).unwrap();
+    assert_eq!(counts["garbage"], 3, "{counts}");
+    assert_eq!(counts["refused"], 1, "{counts}");
+    assert_eq!(counts["commands"], 3, "{counts}");
+    let out = finish(server, Duration::from_secs(60));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// The Python example controller (PyPI eclipse-zenoh) drives a shipped scenario: it receives
+/// the skin's samples, feels the scripted touch and reverses its joint, and the world served
+/// every tick it asked for.
+#[test]
+fn the_python_example_controller_drives_a_shipped_scenario() {
+    let ok = Command::new("python3")
+        .args(["-c", "import zenoh"])
+        .output();
+    assert!(
+        ok.as_ref().is_ok_and(|o| o.status.success()),
+        "python3 with eclipse-zenoh is needed (pip install -r tests/requirements.txt)"
+    );
+    let port = free_port();
+    let server = serve("scenarios/configs/hrp2_touch.toml", port, &[]);
+    let py = Command::new("python3")
+        .arg(workspace().join("examples/python_controller.py"))
+        .args(["--connect", &endpoint(port), "--ticks", "400"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let py = finish(py, Duration::from_secs(180));
+    assert!(
+        py.status.success(),
+        "{}",
+        String::from_utf8_lossy(&py.stderr)
+    );
+    let r = json_of(&py);
+    assert_eq!(r["ticks"], 400);
+    assert_eq!(r["tick_ns"], 5_000_000);
+    assert!(r["samples"].as_u64().unwrap() > 400, "{r}");
+    // hrp2_touch presses 4 N on the right forearm from 0.9 s: the reflex felt it
+    assert!(r["max_cell_force_n"].as_f64().unwrap() > 0.5, "{r}");
+    assert!(r["reversals"].as_u64().unwrap() >= 1, "{r}");
+    let out = finish(server, Duration::from_secs(60));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(json_of(&out)["served"]["commands"], 400);
+}
