@@ -135,6 +135,9 @@ fn demo_reads_symbols_written_on_the_arm_and_records_them() {
             "{s}"
         );
         assert!(s["loc_err_mm"].as_f64().unwrap() < 5.0, "{s}");
+        // the robot reads the symbol on the link its own estimates name, and they name the
+        // link written on
+        assert_eq!(s["read_link"], s["link"], "{s}");
     }
     // the recognized symbols are on their MCAP channel
     let bytes = std::fs::read(&mcap).unwrap();

@@ -313,7 +313,10 @@ pub mod demo {
         pub confidence: f64,
         pub top3: Vec<LabelScore>,
         pub error: Option<String>,
+        /// The link written on (the writer's truth).
         pub link: String,
+        /// The link the robot's estimates named most often: the surface it read the symbol on.
+        pub read_link: Option<String>,
         pub rotation_deg: f64,
         pub height_mm: f64,
         /// When writing started and the symbol was read (simulated time).
@@ -425,6 +428,56 @@ pub mod demo {
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), azimuth),
         );
         Ok((g.origin * turn, radius))
+    }
+
+    /// The robot's own model of where it was written on: the surface of link `name` (its capsule
+    /// in the robot's model) around the estimated contact points `points` (base frame), at joint
+    /// positions `q` from the encoders. The writer's choice of where on the link is not used.
+    fn surface_around(
+        robot: &Robot,
+        q: &[f64],
+        name: &str,
+        points: &[[f64; 3]],
+    ) -> Result<SurfaceMesh, String> {
+        let li = robot
+            .link_index(name)
+            .ok_or_else(|| format!("the estimates name `{name}`, which the model lacks"))?;
+        let (frame, radius) = writing_frame(robot, li, 0.0).map_err(|e| e.msg)?;
+        let to_geom = robot.link_poses(q)[li] * frame;
+        let local: Vec<Point3<f64>> = points
+            .iter()
+            .map(|p| to_geom.inverse_transform_point(&Point3::from(*p)))
+            .collect();
+        if local.is_empty() {
+            return Err("no contact was located on the structure".into());
+        }
+        // centred on the estimates' mean direction around the axis, so the unrolled strip
+        // does not wrap
+        let (sx, sy) = local
+            .iter()
+            .fold((0.0, 0.0), |(x, y), p| (x + p.x, y + p.y));
+        let (frame, _) = writing_frame(robot, li, sy.atan2(sx)).map_err(|e| e.msg)?;
+        let to_world = robot.link_poses(q)[li] * frame;
+        let (mut lo, mut hi) = (Vector2::repeat(f64::MAX), Vector2::repeat(f64::MIN));
+        for p in points {
+            let l = to_world.inverse_transform_point(&Point3::from(*p));
+            let flat = Vector2::new(radius * l.y.atan2(l.x), l.z);
+            lo = lo.inf(&flat);
+            hi = hi.sup(&flat);
+        }
+        let margin = Vector2::repeat(0.012);
+        let mesh = Part::Cylinder { radius_m: radius }.mesh(lo - margin, hi + margin, 0.003);
+        Ok(SurfaceMesh {
+            vertices: mesh
+                .vertices
+                .iter()
+                .map(|v| {
+                    let p = to_world * Point3::from(*v);
+                    [p.x, p.y, p.z]
+                })
+                .collect(),
+            triangles: mesh.triangles,
+        })
     }
 
     fn sink_observe(
@@ -545,6 +598,7 @@ pub mod demo {
             let to_world = poses[li] * frame;
             let t_start = sim.t();
             let (mut samples, mut estimated, mut err_sum) = (Vec::new(), 0usize, 0.0);
+            let mut named_links: BTreeMap<String, usize> = BTreeMap::new();
             let mut last_p = [0.0; 3];
             for (sample, q) in path.file.samples.iter().zip(&path.intended) {
                 let (p, n) = part.map(*q);
@@ -570,6 +624,7 @@ pub mod demo {
                 // no force (the pen is up)
                 match est.iter().find(|e| e.region == ContactRegion::Structure) {
                     Some(e) => {
+                        *named_links.entry(e.link.clone()).or_default() += 1;
                         last_p = [e.point_m.x, e.point_m.y, e.point_m.z];
                         samples.push(TouchSample {
                             t,
@@ -606,42 +661,39 @@ pub mod demo {
                     samples.push(TouchSample { t, p: last_p, f });
                 }
             }
+            // the symbol's size, for the report (the writer's truth)
             let (mut lo, mut hi) = (Vector2::repeat(f64::MAX), Vector2::repeat(f64::MIN));
             for q in &path.intended {
                 lo = lo.inf(q);
                 hi = hi.sup(q);
             }
-            let margin = Vector2::repeat(0.012);
-            let flat_mesh = part.mesh(lo - margin, hi + margin, 0.003);
-            let surface = SurfaceMesh {
-                vertices: flat_mesh
-                    .vertices
-                    .iter()
-                    .map(|v| {
-                        let p = to_world * Point3::from(*v);
-                        [p.x, p.y, p.z]
-                    })
-                    .collect(),
-                triangles: flat_mesh.triangles,
-            };
-            let file = TouchFile {
-                frame: "base".into(),
-                samples,
-                surface: Some(surface),
-                link: Some(link.to_string()),
-            };
-            let read_charset = if charset == Charset::All {
-                // 000 scores digits and letters as separate sets: the writer says which
-                if Charset::Digits.allows(class) {
-                    Charset::Digits
-                } else {
-                    Charset::Letters
-                }
-            } else {
-                charset
-            };
+            // what the robot reads from: its estimates, on the link they name most often, whose
+            // surface it knows from its own model; which set was written it does not know
+            // unless --charset says so
+            let read_link = named_links
+                .iter()
+                .max_by_key(|(_, n)| **n)
+                .map(|(l, _)| l.clone());
+            let read_charset = charset;
             let t_read = sim.t();
-            let result = rec.recognize(&file, &NoBuiltinLinks, read_charset);
+            let points: Vec<[f64; 3]> = samples
+                .iter()
+                .filter(|s| s.f != [0.0; 3])
+                .map(|s| s.p)
+                .collect();
+            let result = match &read_link {
+                None => Err("no contact was located on the structure".to_string()),
+                Some(l) => surface_around(&robot, &sim.q, l, &points).map(|surface| {
+                    let file = TouchFile {
+                        frame: "base".into(),
+                        samples,
+                        surface: Some(surface),
+                        link: Some(l.clone()),
+                    };
+                    let n = file.samples.len();
+                    (rec.recognize(&file, &NoBuiltinLinks, read_charset), n)
+                }),
+            };
             let mut item = DemoSymbol {
                 truth: font::CLASSES[class].to_string(),
                 read: None,
@@ -649,18 +701,19 @@ pub mod demo {
                 top3: Vec::new(),
                 error: None,
                 link: link.to_string(),
+                read_link: read_link.clone(),
                 rotation_deg: rotation.to_degrees(),
                 height_mm: 1e3 * (hi.y - lo.y).max(hi.x - lo.x),
                 t_start_s: t_start,
                 t_read_s: t_read,
-                samples: file.samples.len(),
+                samples: result.as_ref().map_or(0, |(_, n)| *n),
                 estimated,
                 loc_err_mm: (estimated > 0).then(|| 1e3 * err_sum / estimated as f64),
                 moved_to: None,
                 arrived: None,
             };
-            match result {
-                Ok(found) if !found.is_empty() => {
+            match result.map(|(r, _)| r.map_err(|e| e.to_string())) {
+                Ok(Ok(found)) if !found.is_empty() => {
                     // a symbol split by a long pause: the longest part is the symbol
                     let r = &found[0];
                     item.read = Some(r.label.clone());
@@ -684,8 +737,8 @@ pub mod demo {
                         }),
                     )?;
                 }
-                Ok(_) => item.error = Some("no symbol found".into()),
-                Err(e) => item.error = Some(e.to_string()),
+                Ok(Ok(_)) => item.error = Some("no symbol found".into()),
+                Ok(Err(e)) | Err(e) => item.error = Some(e),
             }
             if let (Some(g), Some((poses, omega, acc)), Some(label)) =
                 (traj.as_mut(), keyposes.as_ref(), item.read.as_ref())
@@ -718,6 +771,10 @@ pub mod demo {
                 s.loc_err_mm
                     .map_or("-".to_string(), |e| format!("{e:.1} mm")),
             ));
+            if s.read_link.as_deref() != Some(s.link.as_str()) {
+                let on = s.read_link.as_deref().unwrap_or("no link");
+                human.push_str(&format!("  [read on {on}]"));
+            }
             if let Some(e) = &s.error {
                 human.push_str(&format!("  [{e}]"));
             }
