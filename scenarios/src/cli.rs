@@ -66,6 +66,8 @@ enum Command {
     /// Write a skin calibration file (cell ID -> link and pose in the link) for a scenario's
     /// skin, with a reconstruction's error.
     Calibrate(cmd::calibrate::Args),
+    /// List the shipped scenarios and where they are read from, or extract a copy to edit.
+    Scenarios(cmd::scenarios::Args),
 }
 
 /// Log lines (`tracing`) go to stderr, filtered by `RUST_LOG` (default: warnings only), e.g.
@@ -142,6 +144,7 @@ fn dispatch(cli: &Cli) -> Result<Output, CliError> {
         Command::Buttons(a) => cmd::buttons::run(a, &cli.common),
         Command::TeachPoses(a) => cmd::teach_poses::run(a, &cli.common),
         Command::Calibrate(a) => cmd::calibrate::run(a, &cli.common),
+        Command::Scenarios(a) => cmd::scenarios::run(a, &cli.common),
     }
 }
 

@@ -314,6 +314,65 @@ fn grasp_shipped_scenarios_come_from_hexskin_data() {
     );
 }
 
+/// An installed binary needs no source tree: `hexskin scenarios --extract DIR` writes the
+/// embedded scenarios, and `grasp --object none` runs on that copy from any folder, with the
+/// outcome the shipped file expects (`expect`; the in-tree run of the same file is
+/// `grasp_no_object_cancels`). A second extraction to the same folder is refused.
+#[test]
+fn grasp_runs_on_an_extracted_copy_from_any_folder() {
+    let dir = std::env::temp_dir().join(format!("hexskin-data-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = hexskin()
+        .current_dir(&dir)
+        .args(["--json", "scenarios", "--extract", "."])
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["files"].as_u64().unwrap() >= 20, "{v}");
+    let src = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/configs"));
+    for rel in ["grasp/none.toml", "grasp/machine.toml", "hrp2_touch.toml"] {
+        assert_eq!(
+            std::fs::read(dir.join("configs").join(rel)).unwrap(),
+            std::fs::read(src.join(rel)).unwrap(),
+            "{rel}"
+        );
+    }
+    let again = hexskin()
+        .current_dir(&dir)
+        .args(["scenarios", "--extract", "."])
+        .output()
+        .unwrap();
+    assert_eq!(again.status.code(), Some(2));
+    let out = hexskin()
+        .current_dir(&dir)
+        .env("HEXSKIN_DATA", &dir)
+        .args(["--json", "grasp", "--object", "none"])
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let shipped: toml::Table =
+        toml::from_str(&std::fs::read_to_string(src.join("grasp/none.toml")).unwrap()).unwrap();
+    assert_eq!(
+        v["outcome"].as_str(),
+        shipped["grasp"]["expect"].as_str(),
+        "{v}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// A calibration file that cannot be right is a one-line error naming its file, line and field:
 /// a duplicated cell ID, a NaN position, a cell ID the skin does not have.
 #[test]

@@ -54,8 +54,8 @@ pub struct Args {
 }
 
 /// Directory of the shipped grasp scenarios.
-pub fn configs_dir() -> PathBuf {
-    crate::data::data_dir().join("configs/grasp")
+pub fn configs_dir() -> Result<PathBuf, CliError> {
+    Ok(crate::data::data_dir()?.join("configs/grasp"))
 }
 
 /// The scenario file `--object` names.
@@ -64,7 +64,7 @@ pub fn scenario_path(object: &str) -> Result<PathBuf, CliError> {
         return Ok(PathBuf::from(object));
     }
     if OBJECTS.contains(&object) {
-        return Ok(configs_dir().join(format!("{object}.toml")));
+        return Ok(configs_dir()?.join(format!("{object}.toml")));
     }
     Err(CliError::input(format!(
         "--object {object}: not a shipped object ({}) nor a .toml file",

@@ -9,6 +9,7 @@ pub mod grasp;
 pub mod localize;
 pub mod recognize;
 pub mod run;
+pub mod scenarios;
 pub mod serve_robot;
 pub mod teach;
 pub mod teach_poses;

@@ -14,25 +14,29 @@ use files::config;
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct Args {
-    /// The teaching scenario (e.g. scenarios/configs/grasp/teach/teach_poses.toml).
+    /// The teaching scenario (default: the shipped `grasp/teach/teach_poses.toml`).
     #[arg(value_name = "FILE.toml")]
-    pub file: PathBuf,
+    pub file: Option<PathBuf>,
     /// Write the taught poses here (`[key_poses]`, as in machine.toml).
     #[arg(long, value_name = "POSES.toml")]
     pub out: Option<PathBuf>,
 }
 
 /// The shipped teaching scenario.
-pub fn shipped_file() -> PathBuf {
-    crate::data::data_dir().join("configs/grasp/teach/teach_poses.toml")
+pub fn shipped_file() -> Result<PathBuf, CliError> {
+    Ok(crate::data::data_dir()?.join("configs/grasp/teach/teach_poses.toml"))
 }
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
-    let l = load_teach(&args.file)?;
+    let file = match &args.file {
+        Some(f) => f.clone(),
+        None => shipped_file()?,
+    };
+    let l = load_teach(&file)?;
     let wall = std::time::Instant::now();
     let r = run_teach(&l, common.seed)?;
     let robot = engine::grasp::robot_model(&l.control)?;
-    let text = poses_toml(&r, &robot, &args.file.display().to_string(), common.seed);
+    let text = poses_toml(&r, &robot, &file.display().to_string(), common.seed);
     if let Some(out) = &args.out {
         config::write_atomic(out, text.as_bytes())?;
     }
@@ -41,7 +45,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         .file
         .name
         .clone()
-        .unwrap_or_else(|| args.file.display().to_string());
+        .unwrap_or_else(|| file.display().to_string());
     let report = json!({
         "scenario": name,
         "poses": r.poses,
