@@ -12,7 +12,7 @@
 //! | [`CellSample`](engine::observe::CellSample) | `hexskin/<robot>/skin/cells/<id>/data` |
 //! | [`TactileEvent`](engine::observe::TactileEvent) | `hexskin/<robot>/skin/events` |
 //! | [`TopologySnapshot`](engine::observe::TopologySnapshot) | `hexskin/<robot>/skin/topology` |
-//! | [`StateChange`](engine::observe::StateChange) | `hexskin/<robot>/control/state`, or `hexskin/<robot>/selforg/<stage>` when `source` is `selforg` (stage = `state`) or `selforg/<stage>` |
+//! | [`StateChange`](engine::observe::StateChange) | `hexskin/<robot>/control/state`, or `hexskin/<robot>/selforg/<stage>` when `source` is `selforg` (stage = `state`) or `selforg/<stage>`, or `hexskin/<robot>/skin/calibration` when `source` is `calibration` |
 //! | [`WorldState`](engine::observe::WorldState) | `hexskin/<robot>/world/state` (extension: simulation ground truth) |
 //! | [`RawPacket`](engine::observe::RawPacket) | `hexskin/<robot>/skin/packets` (extension; only with `--bus-raw`) |
 //!
@@ -237,6 +237,11 @@ impl Keys {
         validate_segment("button name", name)?;
         Ok(format!("{}/buttons/{name}", self.prefix))
     }
+    /// `hexskin/<robot>/skin/calibration`: the skin calibration the robot side uses (a
+    /// `StateChange` from source `calibration`, the file's TOML as `detail`).
+    pub fn skin_calibration(&self) -> String {
+        format!("{}/skin/calibration", self.prefix)
+    }
     /// `hexskin/<robot>/selforg/<stage>` (stage validated).
     pub fn selforg(&self, stage: &str) -> Result<String, CliError> {
         validate_segment("self-organization stage", stage)?;
@@ -265,6 +270,7 @@ pub enum KeyKind {
     SkinEvents,
     SkinTopology,
     SkinPackets,
+    SkinCalibration,
     ControlState,
     Selforg(String),
     WorldState,
@@ -288,6 +294,7 @@ pub fn classify_key(key: &str) -> KeyKind {
         ["skin", "events"] => KeyKind::SkinEvents,
         ["skin", "topology"] => KeyKind::SkinTopology,
         ["skin", "packets"] => KeyKind::SkinPackets,
+        ["skin", "calibration"] => KeyKind::SkinCalibration,
         ["control", "state"] => KeyKind::ControlState,
         ["selforg", stage] => KeyKind::Selforg((*stage).to_string()),
         ["world", "state"] => KeyKind::WorldState,
@@ -314,7 +321,9 @@ pub fn payload_to_json(key: &str, encoding: Option<Encoding>, bytes: &[u8]) -> s
             KeyKind::SkinEvents => typed::<TactileEvent>(bytes),
             KeyKind::SkinTopology => typed::<TopologySnapshot>(bytes),
             KeyKind::SkinPackets => typed::<RawPacket>(bytes),
-            KeyKind::ControlState | KeyKind::Selforg(_) => typed::<StateChange>(bytes),
+            KeyKind::ControlState | KeyKind::Selforg(_) | KeyKind::SkinCalibration => {
+                typed::<StateChange>(bytes)
+            }
             KeyKind::WorldState => typed::<WorldState>(bytes),
             KeyKind::EstimatorContacts => typed::<ContactEstimates>(bytes),
             KeyKind::TouchSymbols => typed::<RecognizedSymbol>(bytes),
@@ -586,9 +595,17 @@ pub struct ZenohBus {
 type LatchedStore = std::sync::Arc<std::sync::Mutex<HashMap<String, (Vec<u8>, Encoding)>>>;
 
 /// Keys whose latest sample stays available to a subscriber that comes late (a `get` on the key
-/// answers it): state published once or rarely, such as the skin's topology.
+/// answers it): state published once or rarely — the skin's topology and calibration, and what
+/// the robot learnt of its body (activity matrix, tree, sensory-motor map).
 pub fn is_latched(key: &str) -> bool {
-    key.ends_with("/skin/topology")
+    const LATCHED: [&str; 5] = [
+        "/skin/topology",
+        "/skin/calibration",
+        "/selforg/activity",
+        "/selforg/tree",
+        "/selforg/map",
+    ];
+    LATCHED.iter().any(|k| key.ends_with(k))
 }
 
 impl ZenohBus {
@@ -810,7 +827,9 @@ impl<B: Bus> BusSink<B> {
             Observation::Topology(_) => self.keys.skin_topology(),
             Observation::World(_) => self.keys.world_state(),
             Observation::State(s) => {
-                if s.source == "selforg" {
+                if s.source == "calibration" {
+                    self.keys.skin_calibration()
+                } else if s.source == "selforg" {
                     self.keys.selforg(&sanitize_segment(&s.state)).ok()?
                 } else if let Some(stage) = s.source.strip_prefix("selforg/") {
                     self.keys.selforg(&sanitize_segment(stage)).ok()?
@@ -1102,7 +1121,7 @@ mod tests {
             KeyKind::SkinEvents => Observation::Event(decode(&r.bytes, r.encoding).unwrap()),
             KeyKind::SkinTopology => Observation::Topology(decode(&r.bytes, r.encoding).unwrap()),
             KeyKind::WorldState => Observation::World(decode(&r.bytes, r.encoding).unwrap()),
-            KeyKind::ControlState | KeyKind::Selforg(_) => {
+            KeyKind::ControlState | KeyKind::Selforg(_) | KeyKind::SkinCalibration => {
                 Observation::State(decode(&r.bytes, r.encoding).unwrap())
             }
             KeyKind::EstimatorContacts => {

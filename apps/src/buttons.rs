@@ -22,7 +22,7 @@ use files::{CliError, Source};
 use robot::output::ButtonEvent;
 use robot::{RobotLink, RobotOutput, SkinCalibration, Stage};
 
-use crate::host::{HostView, Ticker, wait_for_network};
+use crate::host::{HostView, Ticker, publish_knowledge, wait_for_network};
 
 fn contact_threshold() -> f64 {
     0.5
@@ -331,6 +331,7 @@ pub fn buttons_robot(
     };
 
     let mut tk = Ticker::start(link, Stage::Scene)?;
+    publish_knowledge(&mut tk, cal, None)?;
     let mut view = HostView::default();
     let mut input = wait_for_network(&mut tk, &mut view, cal)?;
     let total = (duration_s / tk.period_s()).round() as u64;

@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::areas::AreaConfig;
 use crate::explore::explore_map;
-use crate::host::{HostView, Ticker, wait_for_network};
+use crate::host::{HostView, Ticker, publish_knowledge, wait_for_network};
 
 /// A key poses file: a `[key_poses]` table of joint positions (rad) in DoF order, as
 /// `hexskin teach-poses --out` writes it (the same table as in the machine file).
@@ -311,10 +311,11 @@ pub fn grasp_robot(link: &mut dyn RobotLink, setup: GraspSetup) -> Result<GraspS
         explore_map(&mut t, &setup.poses, &setup.cal)?
     };
     // 2. The grasp.
+    let mut t = Ticker::start(link, Stage::Scene)?;
+    publish_knowledge(&mut t, &setup.cal, Some(&map))?;
     let controller = GraspController::new(setup.machine, setup.areas, setup.poses, map)
         .map_err(|e| CliError::input(format!("grasp: {e}")))?;
     let mut view = HostView::with_baselines_of(learnt);
-    let mut t = Ticker::start(link, Stage::Scene)?;
     let first = wait_for_network(&mut t, &mut view, &setup.cal)?;
     let mut side = grasp_loop(
         &mut t,

@@ -12,7 +12,7 @@ use control::reaction::CellReading;
 use files::CliError;
 use robot::{
     OperatorRequest, RobotCommand, RobotInfo, RobotInput, RobotLink, RobotOutput, SkinCalibration,
-    Stage,
+    Stage, StateChange,
 };
 
 /// What the host has decoded so far: the latest normalized readings and the new tactile events,
@@ -172,6 +172,32 @@ impl HostView {
             }
         }
     }
+}
+
+/// Tell the recording and the bus, at the start of a stage, what the robot knows besides its
+/// sensors: the skin calibration it locates its cells by (source `calibration`, the file's TOML)
+/// and, when it explored itself, its sensory-motor map (source `selforg`, state `map`, the map's
+/// versioned JSON). The bus keeps both for late subscribers (`skin/calibration`, `selforg/map`).
+pub fn publish_knowledge(
+    t: &mut Ticker,
+    cal: &SkinCalibration,
+    map: Option<&selforg::SensoryMotorMap>,
+) -> Result<(), CliError> {
+    t.publish(StateChange {
+        t_ns: 0,
+        source: "calibration".into(),
+        state: "skin".into(),
+        detail: cal.to_toml(),
+    })?;
+    if let Some(m) = map {
+        t.publish(StateChange {
+            t_ns: 0,
+            source: "selforg".into(),
+            state: "map".into(),
+            detail: m.to_json(),
+        })?;
+    }
+    Ok(())
 }
 
 /// Tick at rest until the host's view is complete and every cell the calibration lists has sent

@@ -385,9 +385,11 @@ fn watch_warns_when_nobody_is_there() {
     );
 }
 
-/// The topology is latched: a subscriber that comes after it was published gets it with a `get`.
+/// State published once is latched: a subscriber that comes after it was published gets the
+/// latest with a `get` — the topology, the skin calibration and the explored map; a key that is not
+/// latched (the control state) answers nothing.
 #[test]
-fn the_topology_stays_available_to_a_late_subscriber() {
+fn state_published_once_stays_available_to_a_late_subscriber() {
     let port = free_port();
     let bus = ZenohBus::open(&listen_only(port)).unwrap();
     let mut sink = BusSink::new(bus, Keys::new("latched").unwrap(), Encoding::Json, false);
@@ -402,21 +404,49 @@ fn the_topology_stays_available_to_a_late_subscriber() {
             interface: 0,
         }],
     });
-    sink.observe(&snap).unwrap();
+    let state = |source: &str, state: &str, detail: &str| {
+        Observation::State(StateChange {
+            t_ns: 0,
+            source: source.into(),
+            state: state.into(),
+            detail: detail.into(),
+        })
+    };
+    let old_cal = state("calibration", "skin", "robot = \"old\"");
+    let cal = state("calibration", "skin", "robot = \"hrp2-upper\"");
+    let map = state("selforg", "map", "{\"version\": 1}");
+    for o in [&snap, &old_cal, &cal, &map, &state("grasp", "open", "")] {
+        sink.observe(o).unwrap();
+    }
     // the late one
     let late = bus::open_session(&connect_to(port)).unwrap();
-    let deadline = Instant::now() + Duration::from_secs(20);
-    let got = loop {
-        let replies = late
-            .get("hexskin/latched/skin/topology")
-            .timeout(Duration::from_millis(500))
-            .wait()
-            .unwrap();
-        if let Ok(r) = replies.recv() {
-            break r.result().unwrap().payload().to_bytes().to_vec();
+    let get = |key: &str, patience: Duration| {
+        let deadline = Instant::now() + patience;
+        loop {
+            let replies = late
+                .get(key)
+                .timeout(Duration::from_millis(500))
+                .wait()
+                .unwrap();
+            if let Ok(r) = replies.recv() {
+                return Some(r.result().unwrap().payload().to_bytes().to_vec());
+            }
+            if Instant::now() > deadline {
+                return None;
+            }
         }
-        assert!(Instant::now() < deadline, "no reply to the late subscriber");
     };
+    let got = get("hexskin/latched/skin/topology", Duration::from_secs(20))
+        .expect("no reply to the late subscriber");
     let back: TopologySnapshot = serde_json::from_slice(&got).unwrap();
     assert_eq!(Observation::Topology(back), snap);
+    for (key, want) in [
+        ("hexskin/latched/skin/calibration", &cal),
+        ("hexskin/latched/selforg/map", &map),
+    ] {
+        let got = get(key, Duration::from_secs(5)).unwrap_or_else(|| panic!("{key}: no reply"));
+        let back: StateChange = serde_json::from_slice(&got).unwrap();
+        assert_eq!(&Observation::State(back), want, "{key}");
+    }
+    assert!(get("hexskin/latched/control/state", Duration::from_secs(1)).is_none());
 }

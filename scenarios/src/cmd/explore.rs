@@ -573,12 +573,8 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             .map_err(|e| CliError::runtime(e.to_string()))?;
         let t = host.drive(&mut x, "smm", &bar, exploration_time_s)?;
         let r = x.finish().map_err(|e| CliError::runtime(e.to_string()))?;
-        host.publish(
-            "map",
-            json!({"poses": r.map.tiles.iter().map(|t| t.name.clone()).collect::<Vec<_>>(),
-                   "cells": r.map.cell_ids.len(), "unmeasured": r.unmeasured.len()})
-            .to_string(),
-        )?;
+        // the map itself, as `--save` writes it: latched on the bus for late subscribers
+        host.publish("map", r.map.to_json())?;
         smm = Some((r, t));
     }
     host.publish("done", String::new())?;
