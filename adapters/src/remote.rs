@@ -20,6 +20,13 @@
 //! (`garbage`), never applied; bytes from the network never panic the server. Each input is also
 //! put on `hexskin/<robot>/robot/input` for watchers.
 //!
+//! Pacing: by default ([`Pacing::Lockstep`]) the world runs one tick per command. Paced to the
+//! wall clock ([`Pacing::Realtime`], `--realtime`) it runs one tick per control period whether
+//! or not a command came: a late controller's last command is held for the tick (counted as
+//! `late`), and its next `exchange` is answered at the next tick boundary with everything sensed
+//! since its last answer ([`RobotInput::absorb`]). The world numbers the ticks then; the
+//! controller's tick numbers are not checked. Realtime runs are not reproducible.
+//!
 //! Handshake: the robot side repeats `start` until a world answers (or its timeout passes, a
 //! clear error), so either side may start first; the world side waits for its first query up to
 //! its timeout, and for each next one up to the same timeout (a controller that stops answering
@@ -27,6 +34,7 @@
 
 use std::time::{Duration, Instant};
 
+use robot::link::check_command;
 use robot::{LinkError, RobotCommand, RobotInfo, RobotInput, RobotLink, RobotOutput, Stage};
 use serde::Serialize;
 use serde::de::DeserializeOwned;
@@ -77,6 +85,20 @@ pub struct ServeReport {
     pub refused: u64,
     /// `end` (the controller said so).
     pub ended: bool,
+    /// Realtime: ticks the world ran without a new command (the last one held).
+    pub late: u64,
+    /// Realtime: ticks that began more than a control period after their time (the simulation
+    /// slower than the wall clock); the pace restarts from then.
+    pub overruns: u64,
+}
+
+/// How a served world keeps time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pacing {
+    /// One tick per command: the world waits for its controller (reproducible).
+    Lockstep,
+    /// One tick per control period of the wall clock (see the module doc).
+    Realtime,
 }
 
 fn query_encoding(q: &zenoh::query::Query) -> Encoding {
@@ -115,17 +137,13 @@ pub fn serve(
     session: &zenoh::Session,
     keys: &RobotKeys,
     timeout: Duration,
+    pacing: Pacing,
 ) -> Result<ServeReport, CliError> {
+    if pacing == Pacing::Realtime {
+        return serve_realtime(world, session, keys, timeout);
+    }
     let all = keys.all();
-    let queryable = session
-        .declare_queryable(all.clone())
-        .wait()
-        .map_err(|e| CliError::runtime(format!("cannot serve {all}: {e}")))?;
-    let input_key = keys.input();
-    let publisher = session
-        .declare_publisher(input_key.clone())
-        .wait()
-        .map_err(|e| CliError::runtime(format!("cannot publish on {input_key}: {e}")))?;
+    let (queryable, publisher) = declare(session, keys)?;
     let mut r = ServeReport::default();
     loop {
         let q = match queryable.recv_timeout(timeout) {
@@ -377,4 +395,223 @@ impl RobotLink for ZenohLink {
             ))
         })
     }
+}
+
+/// The clock of a served world paced to the wall clock, for one stage.
+struct Paced {
+    info: Option<RobotInfo>,
+    period: Duration,
+    /// When the next tick is due; `None` until the stage's first command.
+    next: Option<Instant>,
+    /// The command the world runs (the latest received), its tick restamped.
+    held: Option<RobotCommand>,
+    /// A command came since the last tick.
+    fresh: bool,
+    world_tick: u64,
+    /// The controller's `exchange` waiting for the next tick, with its encoding.
+    waiting: Option<(zenoh::query::Query, Encoding)>,
+    /// Everything sensed since the controller's last answer.
+    sensed: Option<RobotInput>,
+}
+
+impl Paced {
+    fn new(info: RobotInfo) -> Self {
+        Self {
+            period: Duration::from_nanos(info.tick_ns.max(1)),
+            info: Some(info),
+            next: None,
+            held: None,
+            fresh: false,
+            world_tick: 0,
+            waiting: None,
+            sensed: None,
+        }
+    }
+}
+
+type Queries = zenoh::query::Queryable<zenoh::handlers::FifoChannelHandler<zenoh::query::Query>>;
+
+/// The server's queryable on every verb and its publisher of the inputs.
+fn declare(
+    session: &zenoh::Session,
+    keys: &RobotKeys,
+) -> Result<(Queries, zenoh::pubsub::Publisher<'static>), CliError> {
+    let all = keys.all();
+    let queryable = session
+        .declare_queryable(all.clone())
+        .wait()
+        .map_err(|e| CliError::runtime(format!("cannot serve {all}: {e}")))?;
+    let input_key = keys.input();
+    let publisher = session
+        .declare_publisher(input_key.clone())
+        .wait()
+        .map_err(|e| CliError::runtime(format!("cannot publish on {input_key}: {e}")))?;
+    Ok((queryable, publisher))
+}
+
+/// [`serve`] paced to the wall clock ([`Pacing::Realtime`]).
+fn serve_realtime(
+    world: &mut EngineWorld,
+    session: &zenoh::Session,
+    keys: &RobotKeys,
+    timeout: Duration,
+) -> Result<ServeReport, CliError> {
+    let (queryable, publisher) = declare(session, keys)?;
+    let all = keys.all();
+    let mut r = ServeReport::default();
+    let mut paced: Option<Paced> = None;
+    let mut last_query = Instant::now();
+    loop {
+        let due = paced.as_ref().and_then(|p| p.next);
+        let wait = due
+            .map(|d| d.saturating_duration_since(Instant::now()))
+            .unwrap_or(timeout)
+            .min(timeout);
+        let q = queryable
+            .recv_timeout(wait)
+            .map_err(|e| CliError::runtime(format!("zenoh queryable {all}: {e}")))?;
+        if let Some(q) = q {
+            last_query = Instant::now();
+            let verb = q
+                .key_expr()
+                .as_str()
+                .rsplit('/')
+                .next()
+                .unwrap_or("")
+                .to_string();
+            match verb.as_str() {
+                "start" => {
+                    let enc = query_encoding(&q);
+                    match decode_query::<Stage>(&q, enc) {
+                        Ok(stage) => {
+                            let info = world.start(stage).map_err(|e| {
+                                world
+                                    .take_error()
+                                    .unwrap_or(CliError::runtime(e.to_string()))
+                            })?;
+                            r.starts += 1;
+                            reply(&q, enc, &info)?;
+                            paced = Some(Paced::new(info));
+                        }
+                        Err(e) => {
+                            r.garbage += 1;
+                            reply_err(&q, &format!("start: {e}"))?;
+                        }
+                    }
+                }
+                "exchange" => match paced.as_mut() {
+                    Some(p) => take_command(world, p, q, &mut r, &publisher)?,
+                    None => {
+                        r.refused += 1;
+                        reply_err(&q, "bad command: no stage started")?;
+                    }
+                },
+                _ => {
+                    if handle(world, &q, &verb, &mut r, &publisher)? {
+                        return Ok(r);
+                    }
+                }
+            }
+        } else if due.is_none_or(|d| Instant::now() < d) && last_query.elapsed() >= timeout {
+            return Err(CliError::runtime(format!(
+                "no controller request on {all} within {:.1} s (after {} commands)",
+                timeout.as_secs_f64(),
+                r.commands
+            )));
+        }
+        if let Some(p) = paced.as_mut() {
+            if p.next.is_some_and(|d| Instant::now() >= d) {
+                if last_query.elapsed() >= timeout {
+                    return Err(CliError::runtime(format!(
+                        "the controller fell silent on {all} for {:.1} s (after {} commands)",
+                        timeout.as_secs_f64(),
+                        r.commands
+                    )));
+                }
+                paced_tick(world, p, &mut r, &publisher)?;
+            }
+        }
+    }
+}
+
+/// A command for a paced world: checked (length, finite; not its tick), held for the next tick;
+/// the stage's first one starts the clock and is answered at once.
+fn take_command(
+    world: &mut EngineWorld,
+    p: &mut Paced,
+    q: zenoh::query::Query,
+    r: &mut ServeReport,
+    inputs: &zenoh::pubsub::Publisher<'_>,
+) -> Result<(), CliError> {
+    let enc = query_encoding(&q);
+    let cmd = match decode_query::<RobotCommand>(&q, enc) {
+        Ok(c) => c,
+        Err(e) => {
+            r.garbage += 1;
+            return reply_err(&q, &format!("exchange: {e}"));
+        }
+    };
+    let info = p.info.as_ref().expect("set at start");
+    if let Err(LinkError::BadCommand(m)) = check_command(info, cmd.tick, &cmd) {
+        r.refused += 1;
+        return reply_err(&q, &format!("bad command: {m}"));
+    }
+    r.commands += 1;
+    p.held = Some(cmd);
+    p.fresh = true;
+    if let Some((old, _)) = p.waiting.take() {
+        // a controller that did not wait for its answer: the newer command wins
+        reply_err(&old, "superseded by a newer command before the tick")?;
+    }
+    p.waiting = Some((q, enc));
+    if p.next.is_none() {
+        paced_tick(world, p, r, inputs)?;
+    }
+    Ok(())
+}
+
+/// One tick of a paced world with the held command; answers a waiting controller with what was
+/// sensed since its last answer.
+fn paced_tick(
+    world: &mut EngineWorld,
+    p: &mut Paced,
+    r: &mut ServeReport,
+    inputs: &zenoh::pubsub::Publisher<'_>,
+) -> Result<(), CliError> {
+    let Some(mut cmd) = p.held.clone() else {
+        return Ok(());
+    };
+    if !std::mem::take(&mut p.fresh) {
+        r.late += 1;
+    }
+    cmd.tick = p.world_tick;
+    // an operator request is carried out once, with the tick it came with
+    if let Some(h) = p.held.as_mut() {
+        h.operator = None;
+    }
+    let input = world.exchange(&cmd).map_err(|e| {
+        world
+            .take_error()
+            .unwrap_or(CliError::runtime(e.to_string()))
+    })?;
+    p.world_tick += 1;
+    match p.sensed.as_mut() {
+        Some(s) => s.absorb(input),
+        None => p.sensed = Some(input),
+    }
+    let now = Instant::now();
+    let next = p.next.map_or(now, |d| d) + p.period;
+    p.next = Some(if now > next + p.period {
+        r.overruns += 1;
+        now + p.period
+    } else {
+        next
+    });
+    if let Some((q, enc)) = p.waiting.take() {
+        let sensed = p.sensed.take().expect("this tick's input");
+        let bytes = bus::encode(&sensed, enc)?;
+        let _ = inputs.put(bytes).encoding(enc.to_zenoh()).wait();
+        reply(&q, enc, &sensed)?;
+    }
+    Ok(())
 }

@@ -121,6 +121,25 @@ impl RobotInput {
     pub fn time_s(&self) -> f64 {
         self.t_ns as f64 * 1e-9
     }
+
+    /// Append the input of a later tick of the same stage, for a world that ran several ticks
+    /// between two answers (a served world paced to the wall clock, its controller late): the
+    /// samples, events and force readings stay in time order; the clock, the tick, the encoders
+    /// and the host's status become the later ones; the topology the latest sent.
+    pub fn absorb(&mut self, later: RobotInput) {
+        self.tick = later.tick;
+        self.t_ns = later.t_ns;
+        self.skin.samples.extend(later.skin.samples);
+        self.skin.events.extend(later.skin.events);
+        if later.skin.topology.is_some() {
+            self.skin.topology = later.skin.topology;
+        }
+        self.skin.host = later.skin.host;
+        self.skin.decode_errors += later.skin.decode_errors;
+        self.encoders = later.encoders;
+        self.joint_torques.extend(later.joint_torques);
+        self.wrenches.extend(later.wrenches);
+    }
 }
 
 /// A state change of a controller or a self-organization stage (free-form name and detail): what
@@ -131,4 +150,43 @@ pub struct StateChange {
     pub source: String,
     pub state: String,
     pub detail: String,
+}
+
+#[cfg(test)]
+mod absorb_tests {
+    use super::*;
+
+    fn tick(n: u64, organized: bool) -> RobotInput {
+        let mut i = RobotInput {
+            tick: n,
+            t_ns: (n + 1) * 5_000_000,
+            ..Default::default()
+        };
+        i.skin.samples.push(CellSample {
+            t_ns: i.t_ns,
+            cell_id: 7,
+            fresh: 1,
+            force_n: [n as f64; 3],
+            proximity: 0.0,
+            accel_mps2: [0.0; 3],
+            temperature_c: 25.0,
+        });
+        i.skin.host.organized = organized;
+        i.skin.decode_errors = 1;
+        i.encoders.q_rad = vec![n as f64];
+        i
+    }
+
+    #[test]
+    fn absorbing_keeps_time_order_and_the_latest_state() {
+        let mut a = tick(0, false);
+        a.absorb(tick(1, false));
+        a.absorb(tick(2, true));
+        assert_eq!((a.tick, a.t_ns), (2, 15_000_000));
+        let t: Vec<u64> = a.skin.samples.iter().map(|s| s.t_ns).collect();
+        assert_eq!(t, vec![5_000_000, 10_000_000, 15_000_000]);
+        assert!(a.skin.host.organized);
+        assert_eq!(a.skin.decode_errors, 3);
+        assert_eq!(a.encoders.q_rad, vec![2.0]);
+    }
 }

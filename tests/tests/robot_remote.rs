@@ -340,3 +340,188 @@ fn the_python_example_controller_drives_a_shipped_scenario() {
     );
     assert_eq!(json_of(&out)["served"]["commands"], 400);
 }
+
+/// A small arm of our own (not a shipped robot): a fixed base and two pitch/roll links.
+const TWO_LINK_ARM: &str = r#"<?xml version="1.0"?>
+<robot name="two_link_arm">
+  <link name="base">
+    <inertial><mass value="5.0"/><inertia ixx="0.05" ixy="0" ixz="0" iyy="0.05" iyz="0" izz="0.05"/></inertial>
+    <collision><geometry><box size="0.2 0.2 0.1"/></geometry></collision>
+  </link>
+  <link name="upper">
+    <inertial><origin xyz="0 0 0.15"/><mass value="1.0"/>
+      <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.002"/></inertial>
+    <collision><origin xyz="0 0 0.15"/><geometry><cylinder radius="0.045" length="0.2"/></geometry></collision>
+  </link>
+  <link name="fore">
+    <inertial><origin xyz="0 0 0.12"/><mass value="0.6"/>
+      <inertia ixx="0.005" ixy="0" ixz="0" iyy="0.005" iyz="0" izz="0.001"/></inertial>
+    <collision><origin xyz="0 0 0.12"/><geometry><cylinder radius="0.04" length="0.16"/></geometry></collision>
+  </link>
+  <joint name="shoulder_pitch" type="revolute">
+    <parent link="base"/><child link="upper"/>
+    <origin xyz="0 0 0.05" rpy="0 0.3 0"/><axis xyz="0 1 0"/>
+    <limit lower="-1.5" upper="1.5" effort="20" velocity="2.0"/>
+  </joint>
+  <joint name="elbow_roll" type="revolute">
+    <parent link="upper"/><child link="fore"/>
+    <origin xyz="0 0 0.3"/><axis xyz="1 0 0"/>
+    <limit lower="-1.5" upper="1.5" effort="10" velocity="2.0"/>
+  </joint>
+</robot>
+"#;
+
+/// `explore --world`: the robot side of the exploration against a world in another process
+/// finds what the in-process run finds (activity matrix, tree, times) for the same seed, on a
+/// robot of our own; the world counts the commands.
+#[test]
+fn explore_in_two_processes_matches_one_process() {
+    let dir = std::env::temp_dir().join(format!("hexskin-explore-world-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = dir.join("arm.urdf");
+    std::fs::write(&urdf, TWO_LINK_ARM).unwrap();
+    let scenario = dir.join("arm.toml");
+    std::fs::write(
+        &scenario,
+        "[robot]\nurdf = \"arm.urdf\"\n\n[network.load]\npresses_per_s = 0.0\n",
+    )
+    .unwrap();
+    let port = free_port();
+    let server = serve(scenario.to_str().unwrap(), port, &[]);
+    let robot = urdf.to_str().unwrap();
+    let args = ["--json", "explore", "--robot", robot, "--no-smm"];
+    let client = hexskin()
+        .args(args)
+        .args(["--world", &endpoint(port)])
+        .output()
+        .unwrap();
+    let server = finish(server, Duration::from_secs(60));
+    assert!(
+        client.status.success(),
+        "{}",
+        String::from_utf8_lossy(&client.stderr)
+    );
+    assert!(
+        server.status.success(),
+        "{}",
+        String::from_utf8_lossy(&server.stderr)
+    );
+    let two = json_of(&client);
+    let one = hexskin().args(args).output().unwrap();
+    assert!(
+        one.status.success(),
+        "{}",
+        String::from_utf8_lossy(&one.stderr)
+    );
+    let one = json_of(&one);
+    assert_eq!(one["tree_correct"], true, "{one}");
+    for key in [
+        "cells_known",
+        "cells_silent",
+        "empty_dofs",
+        "tree",
+        "exploration_time_s",
+        "sim_time_s",
+    ] {
+        assert_eq!(two[key], one[key], "{key}: {two} vs {one}");
+    }
+    // no ground truth on the robot's side of another process's world
+    assert!(
+        two["tree_correct"].is_null() && two["matrix_errors"].is_null(),
+        "{two}"
+    );
+    let world = json_of(&server);
+    assert!(
+        world["served"]["commands"].as_u64().unwrap() > 1000,
+        "{world}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `--serve-robot --realtime`: the world keeps the wall clock's pace instead of waiting. A
+/// controller that pauses gets, with its next answer, every tick the world ran meanwhile (its
+/// last command held, the ticks counted as late); one that keeps up is answered tick by tick.
+#[test]
+fn a_realtime_world_keeps_going_when_the_controller_is_late() {
+    let port = free_port();
+    let server = serve("scenarios/configs/hrp2_touch.toml", port, &["--realtime"]);
+    let opts = adapters::bus::ZenohOptions {
+        listen: vec![],
+        connect: vec![endpoint(port)],
+        default_listen: false,
+        ..Default::default()
+    };
+    let session = adapters::bus::open_session(&opts).unwrap();
+    let ask = |verb: &str, payload: Vec<u8>| -> serde_json::Value {
+        let deadline = Instant::now() + Duration::from_secs(30);
+        loop {
+            let replies = session
+                .get(format!("hexskin/hrp2-upper/robot/{verb}"))
+                .payload(payload.clone())
+                .encoding(zenoh::bytes::Encoding::APPLICATION_JSON)
+                .timeout(Duration::from_secs(if verb == "start" { 1 } else { 30 }))
+                .wait()
+                .unwrap();
+            if let Ok(r) = replies.recv() {
+                let bytes = r
+                    .result()
+                    .expect("an answer, not an error")
+                    .payload()
+                    .to_bytes();
+                return serde_json::from_slice(&bytes).unwrap();
+            }
+            assert!(
+                verb == "start" && Instant::now() < deadline,
+                "no answer on {verb}"
+            );
+            std::thread::sleep(Duration::from_millis(200));
+        }
+    };
+    let info = ask("start", b"\"scene\"".to_vec());
+    let (dof, tick_ns) = (
+        info["dof"].as_u64().unwrap() as usize,
+        info["tick_ns"].as_u64().unwrap(),
+    );
+    let exchange = |tick: u64| {
+        let cmd = serde_json::json!({"tick": tick, "target": {"VelocityRadS": vec![0.0; dof]}, "operator": null});
+        ask("exchange", cmd.to_string().into_bytes())
+    };
+    let first = exchange(0);
+    assert_eq!(first["tick"], 0, "{first}");
+    let mut last = first["t_ns"].as_u64().unwrap();
+    for tick in 1..=5 {
+        let input = exchange(tick);
+        assert!(input["t_ns"].as_u64().unwrap() > last);
+        last = input["t_ns"].as_u64().unwrap();
+    }
+    // the controller pauses for 20 control periods
+    std::thread::sleep(Duration::from_nanos(20 * tick_ns));
+    let after = exchange(6);
+    let covered = (after["t_ns"].as_u64().unwrap() - last) / tick_ns;
+    assert!(
+        covered >= 2,
+        "the world waited: {covered} tick(s) in one answer"
+    );
+    // the samples of every tick it ran are in the answer, in time order
+    let t: Vec<u64> = after["skin"]["samples"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["t_ns"].as_u64().unwrap())
+        .collect();
+    assert!(t.windows(2).all(|w| w[0] <= w[1]));
+    assert!(
+        t.first().is_some_and(|&f| f <= last + tick_ns),
+        "{:?}",
+        t.first()
+    );
+    let counts = ask("end", vec![]);
+    assert_eq!(counts["commands"], 7, "{counts}");
+    assert!(counts["late"].as_u64().unwrap() >= 1, "{counts}");
+    let out = finish(server, Duration::from_secs(60));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -28,7 +28,9 @@ pub struct Args {
     /// Serve the scenario's world to a controller in another process over zenoh (keys
     /// `hexskin/<robot>/robot/{start,exchange,publish,end}`, docs/ARCHITECTURE.md), on --listen
     /// (default tcp/127.0.0.1:7447), until the controller says `end`.
-    #[arg(long, conflicts_with_all = ["realtime", "duration", "zenoh"])]
+    /// With --realtime the world runs one tick per control period of the wall clock and holds a
+    /// late controller's last command (counted), instead of waiting for it.
+    #[arg(long, conflicts_with_all = ["duration", "zenoh"])]
     pub serve_robot: bool,
     /// With --serve-robot: seconds to wait for the controller's first and each next request.
     #[arg(

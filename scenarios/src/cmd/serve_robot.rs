@@ -65,7 +65,18 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         };
         let mut world =
             EngineWorld::new(&l, common.seed, config, &mut outputs).with_probe(&mut probe);
-        remote::serve(&mut world, &session, &keys, Duration::from_secs_f64(t))
+        let pacing = if args.realtime {
+            remote::Pacing::Realtime
+        } else {
+            remote::Pacing::Lockstep
+        };
+        remote::serve(
+            &mut world,
+            &session,
+            &keys,
+            Duration::from_secs_f64(t),
+            pacing,
+        )
     };
     // the recording is finished whatever happened to the controller
     let finished = outputs.finish();
@@ -88,13 +99,18 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         "truth": truth_json,
     });
     let human = format!(
-        "{}: served {} commands in {} stages to the controller ({} outputs, {} garbage, {} refused)\n",
+        "{}: served {} commands in {} stages to the controller ({} outputs, {} garbage, {} refused{})\n",
         args.file.display(),
         r.commands,
         r.starts,
         r.outputs,
         r.garbage,
-        r.refused
+        r.refused,
+        if args.realtime {
+            format!("; paced: {} ticks late, {} overruns", r.late, r.overruns)
+        } else {
+            String::new()
+        }
     );
     Ok(Output { json, human })
 }
