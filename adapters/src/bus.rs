@@ -565,12 +565,36 @@ fn check_runtime() -> Result<(), CliError> {
 }
 
 /// Open a zenoh session with [`zenoh_config`].
+/// Why a session did not open, on one line: a listen endpoint already in use is the user's to
+/// change (exit 2, naming it); zenoh's message otherwise, without the source locations it
+/// appends (`… at /path/file.rs:61.`).
+fn session_error(msg: &str, listen: &[String]) -> CliError {
+    let clean: String = msg
+        .split(" at /")
+        .next()
+        .unwrap_or(msg)
+        .trim_end_matches(['.', ' '])
+        .to_string();
+    if msg.contains("Address already in use") || msg.contains("AddrInUse") {
+        let which = listen
+            .iter()
+            .find(|ep| msg.contains(ep.trim_start_matches("tcp/")))
+            .cloned()
+            .unwrap_or_else(|| listen.join(", "));
+        return CliError::input(format!(
+            "cannot listen on {which}: the address is already in use (another hexskin or zenoh \
+             peer?); pick another with --listen"
+        ));
+    }
+    CliError::runtime(format!("cannot open the zenoh session: {clean}"))
+}
+
 pub fn open_session(opts: &ZenohOptions) -> Result<zenoh::Session, CliError> {
     let config = zenoh_config(opts)?;
     check_runtime()?;
     zenoh::open(config)
         .wait()
-        .map_err(|e| CliError::runtime(format!("cannot open the zenoh session: {e}")))
+        .map_err(|e| session_error(&e.to_string(), &opts.listen))
 }
 
 /// Number of peers and routers the session is connected to.
@@ -1589,5 +1613,24 @@ mod tests {
         assert_eq!(e.code, 2);
         assert!(e.msg.contains("--bus-robot"));
         assert_eq!(BusArgs::default().robot_name("HRP 2").unwrap(), "HRP_2");
+    }
+}
+
+#[cfg(test)]
+mod session_error_tests {
+    use super::*;
+
+    #[test]
+    fn a_port_in_use_is_bad_input_naming_the_endpoint_without_source_paths() {
+        let zenoh_text = "Can not create a new TCP listener bound to tcp/127.0.0.1:7655: \
+            [127.0.0.1:7655: Address already in use (os error 98) at /root/.cargo/registry/src/\
+            zenoh-link-commons-1.10.2/src/tcp.rs:61.] at /root/x/unicast.rs:338.";
+        let e = session_error(zenoh_text, &["tcp/127.0.0.1:7655".into()]);
+        assert_eq!(e.code, 2);
+        assert!(e.msg.contains("tcp/127.0.0.1:7655"), "{}", e.msg);
+        assert!(!e.msg.contains(".rs"), "{}", e.msg);
+        let e = session_error("something else at /root/x/y.rs:3.", &[]);
+        assert_eq!(e.code, 1);
+        assert_eq!(e.msg, "cannot open the zenoh session: something else");
     }
 }

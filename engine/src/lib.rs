@@ -14,13 +14,13 @@ pub mod buttons;
 pub mod calibrate;
 pub mod cosim;
 pub mod grasp;
-mod keypose_plan;
+pub mod keypose_plan;
 pub mod keypose_teach;
 pub mod link;
 pub mod observe;
 pub mod scenario;
 pub mod teach_config;
-mod teacher_geometry;
+pub mod teacher_geometry;
 pub mod torque_sensor;
 
 pub use files::CliError;

@@ -10,7 +10,7 @@ use world::scene::primitive::Primitive;
 
 /// The robot's collision geometry as primitives, per link (the skin height added, as the world's
 /// contacts use it).
-pub(crate) fn link_primitives(robot: &Robot) -> Vec<Vec<(Isometry3<f64>, Primitive)>> {
+pub fn link_primitives(robot: &Robot) -> Vec<Vec<(Isometry3<f64>, Primitive)>> {
     robot
         .links
         .iter()
@@ -25,10 +25,10 @@ pub(crate) fn link_primitives(robot: &Robot) -> Vec<Vec<(Isometry3<f64>, Primiti
 
 /// Skin height over the links' geometry the teacher keeps clear of: the cells on their foam,
 /// plus 2 mm.
-pub(crate) const SKIN_M: f64 = body::skin::MOUNT_HEIGHT_M + 0.002;
+pub const SKIN_M: f64 = body::skin::MOUNT_HEIGHT_M + 0.002;
 
 /// Distance from a world point to the robot's surface (negative inside).
-pub(crate) fn clearance(
+pub fn clearance(
     prims: &[Vec<(Isometry3<f64>, Primitive)>],
     poses: &[Isometry3<f64>],
     p: &Point3<f64>,
@@ -37,7 +37,7 @@ pub(crate) fn clearance(
 }
 
 /// [`clearance`] to every link but `skip`.
-pub(crate) fn clearance_but(
+pub fn clearance_but(
     prims: &[Vec<(Isometry3<f64>, Primitive)>],
     poses: &[Isometry3<f64>],
     p: &Point3<f64>,
@@ -57,7 +57,7 @@ pub(crate) fn clearance_but(
 }
 
 /// Is the straight segment a → b at least `r` away from the robot everywhere?
-pub(crate) fn segment_clear(
+pub fn segment_clear(
     prims: &[Vec<(Isometry3<f64>, Primitive)>],
     poses: &[Isometry3<f64>],
     a: &Point3<f64>,
@@ -74,7 +74,7 @@ pub(crate) fn segment_clear(
 /// What the teacher expects the robot to do when it hovers in front of cell `ci`: evade along
 /// the cell's inward normal, i.e. move the joints along w = −n·J_d / Σ|R^T J_d| (the ground
 /// truth of the map's weights, 001 eq. 12), normalized (eq. 13). Zero when no DoF moves the cell.
-pub(crate) fn evasion_direction(world: &World, ci: usize, q: &[f64]) -> DVector<f64> {
+pub fn evasion_direction(world: &World, ci: usize, q: &[f64]) -> DVector<f64> {
     let robot = world.robot();
     let link = world.skin().cells().nth(ci).map(|c| c.link).unwrap_or(0);
     let axes = robot.dof_axes_world(&robot.link_poses(q));
@@ -83,7 +83,7 @@ pub(crate) fn evasion_direction(world: &World, ci: usize, q: &[f64]) -> DVector<
 
 /// [`evasion_direction`] for a cell on `link` at world pose `pose`, given the DoF axes
 /// (`Robot::dof_axes_world`): w_d = −n·J_d / Σ|R^T J_d|, normalized over all DoFs (001 eq. 12–13).
-pub(crate) fn evasion_weights(
+pub fn evasion_weights(
     robot: &Robot,
     axes: &[(Unit<Vector3<f64>>, Point3<f64>)],
     link: usize,
@@ -107,7 +107,7 @@ pub(crate) fn evasion_weights(
 
 /// Distance in front of a cell at which the VCNL4010 response minus the threshold, times the
 /// gain, gives `omega_rad_s` (inverse of [`vcnl4010_signal`]).
-pub(crate) fn distance_for_speed(omega_rad_s: f64, g: &ModalityGain) -> f64 {
+pub fn distance_for_speed(omega_rad_s: f64, g: &ModalityGain) -> f64 {
     let rho = (g.threshold + omega_rad_s / g.gain).clamp(1e-4, 1.0);
     let d0 = world::physics::sensors::PROXIMITY_HALF_DISTANCE_M;
     let d = d0 * (1.0 / rho.sqrt() - 1.0);

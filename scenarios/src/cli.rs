@@ -84,6 +84,14 @@ fn init_logging() {
         .try_init();
 }
 
+/// Write to stdout; a reader that went away (`hexskin … | head`) ends the output quietly instead
+/// of a panic.
+fn print_quietly(text: &str) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    let _ = out.write_all(text.as_bytes()).and_then(|()| out.flush());
+}
+
 /// Parse the process arguments, run, print; returns the exit code.
 pub fn main() -> i32 {
     init_logging();
@@ -102,6 +110,7 @@ pub fn main() -> i32 {
     };
     match dispatch(&cli) {
         Ok(out) => {
+            let mut text = String::new();
             if cli.common.json {
                 // a JSON array (e.g. `recognize` with several files) prints one element per line
                 let items: Vec<&serde_json::Value> = match &out.json {
@@ -109,17 +118,16 @@ pub fn main() -> i32 {
                     v => vec![v],
                 };
                 for v in items {
-                    println!(
-                        "{}",
-                        serde_json::to_string(v).unwrap_or_else(|_| "{}".into())
-                    );
+                    text.push_str(&serde_json::to_string(v).unwrap_or_else(|_| "{}".into()));
+                    text.push('\n');
                 }
             } else {
-                print!("{}", out.human);
-                if !out.human.ends_with('\n') {
-                    println!();
+                text.push_str(&out.human);
+                if !text.ends_with('\n') {
+                    text.push('\n');
                 }
             }
+            print_quietly(&text);
             0
         }
         Err(e) => {

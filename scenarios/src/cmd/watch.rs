@@ -143,8 +143,13 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         } else {
             use std::io::Write;
             let mut out = stdout.lock();
-            let _ = writeln!(out, "{}", s.line());
-            let _ = out.flush();
+            // nobody reads any more (`hexskin watch | head -3`): stop
+            if writeln!(out, "{}", s.line())
+                .and_then(|()| out.flush())
+                .is_err()
+            {
+                break;
+            }
         }
     }
     let _ = subscriber.undeclare().wait();
