@@ -27,6 +27,9 @@ use crate::observe::*;
 use crate::scenario::{Loaded, RobotSection};
 use files::config;
 
+/// The longest run of simulated time a scenario or `--duration` may ask for (s): a day.
+pub const MAX_DURATION_S: f64 = 86_400.0;
+
 /// Load a robot for a scenario: a built-in by name, or a URDF file read here.
 pub fn load_robot(
     section: &RobotSection,
@@ -174,11 +177,14 @@ impl CoSim {
                 "a robot's skin network comes from its skin; leave out [[network.patches]]",
             ));
         }
+        network::validate(&net)
+            .map_err(|e| l.field_error(&format!("network.{}", e.path), &e.msg))?;
         let run = f.run.unwrap_or_default();
-        if !(run.duration_s.is_finite() && run.duration_s > 0.0) {
+        if !(run.duration_s.is_finite() && run.duration_s > 0.0 && run.duration_s <= MAX_DURATION_S)
+        {
             return Err(l.field_error(
                 "run.duration_s",
-                &format!("must be > 0, got {}", run.duration_s),
+                &format!("seconds in (0, {MAX_DURATION_S}], got {}", run.duration_s),
             ));
         }
         if !(run.world_state_period_s.is_finite() && run.world_state_period_s > 0.0) {

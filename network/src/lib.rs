@@ -15,6 +15,6 @@ pub mod stimulus;
 pub mod topology;
 
 pub use config::NetworkConfig;
-pub use report::{NetworkReport, run};
+pub use report::{NetworkReport, run, validate};
 pub use sim::Sim;
-pub use topology::{ConfigError, Topology};
+pub use topology::{ConfigError, MAX_CELLS, Topology};

@@ -49,8 +49,13 @@ pub struct Traffic {
 pub struct NetworkReport {
     pub cells: usize,
     pub interfaces: usize,
+    /// Every powered cell has an ID, the host's map is complete and right, and no powered cell
+    /// is cut off from every interface (`unreachable_cells` = 0).
     pub organized: bool,
     pub ids_unique: bool,
+    /// Powered cells with a path to an interface (the ones the host can hear).
+    pub reachable_cells: usize,
+    /// Powered cells with no path to any interface: the host cannot know of them.
     pub unreachable_cells: usize,
     pub max_depth: u32,
     pub organize_time_us: Option<f64>,
@@ -96,7 +101,9 @@ pub fn run(cfg: &NetworkConfig, seed: u64) -> Result<NetworkReport, ConfigError>
     Ok(run_sim(&mut sim, cfg, seed))
 }
 
-fn validate(cfg: &NetworkConfig) -> Result<(), ConfigError> {
+/// Check the stream, link and load settings (rates, durations, timings) against their ranges,
+/// the same for a config from a file or from flags.
+pub fn validate(cfg: &NetworkConfig) -> Result<(), ConfigError> {
     let e = |path: &str, msg: String| {
         Err(ConfigError {
             path: path.into(),
@@ -251,8 +258,11 @@ fn measure(
             }
         }
     }
-    let organized =
-        ids_unique && adjacency_correct && sim.host.view_complete() && !sim.host.gave_up();
+    let organized = ids_unique
+        && adjacency_correct
+        && sim.host.view_complete()
+        && !sim.host.gave_up()
+        && unreachable_cells == 0;
     // trees
     let max_depth = (0..n)
         .filter(|&i| reach[i])
@@ -336,6 +346,7 @@ fn measure(
         interfaces: k,
         organized,
         ids_unique,
+        reachable_cells: (0..n).filter(|&i| powered[i] && reach[i]).count(),
         unreachable_cells,
         max_depth,
         organize_time_us: sim.host.organized_ns().map(|t| t as f64 / 1000.0),

@@ -68,6 +68,30 @@ pub struct Topology {
     pub faults: Vec<Fault>,
 }
 
+/// The most cells a configured skin may have: generous (a 30,000-cell skin fits three times
+/// over), and checked before anything is allocated.
+pub const MAX_CELLS: u64 = 100_000;
+
+/// The skin's size from the patches' fields alone; more than [`MAX_CELLS`] is refused.
+fn check_size(cfg: &NetworkConfig) -> Result<(), ConfigError> {
+    let field = |v: Option<i64>| v.unwrap_or(0).max(0) as u64;
+    let mut total: u64 = 0;
+    for (pi, p) in cfg.patches.iter().enumerate() {
+        let n = match p.shape {
+            PatchShape::Rect => field(p.rows).saturating_mul(field(p.cols)),
+            PatchShape::Compact | PatchShape::Chain => field(p.cells),
+        };
+        total = total.saturating_add(n);
+        if total > MAX_CELLS {
+            return Err(err(
+                format!("patches[{pi}]"),
+                format!("the skin would have more than {MAX_CELLS} cells (at least {total})"),
+            ));
+        }
+    }
+    Ok(())
+}
+
 impl Topology {
     pub fn cell_count(&self) -> usize {
         self.sites.len()
@@ -202,6 +226,7 @@ impl Topology {
         if cfg.patches.is_empty() {
             return Err(err("patches", "at least one patch is needed"));
         }
+        check_size(cfg)?;
         let mut patch_names = Vec::new();
         let mut sites = Vec::new();
         // per patch: axial → cell index, and cell order

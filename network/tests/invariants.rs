@@ -105,7 +105,10 @@ fn disconnected_patch_cells_are_reported_unreachable() {
     c.stream.organize_timeout_s = 0.05;
     let r = network::run(&c, 1).unwrap();
     assert_eq!(r.unreachable_cells, 4);
+    assert_eq!(r.reachable_cells, 4);
     assert!(r.ids_unique, "reachable cells still get unique IDs");
+    // `organized` means every cell
+    assert!(!r.organized, "{r:?}");
 }
 
 #[test]

@@ -53,3 +53,121 @@ fn a_port_in_use_is_bad_input_naming_it() {
     assert!(err.contains(&ep) && err.contains("already in use"), "{err}");
     assert!(!err.contains(".rs:"), "a source path in the message: {err}");
 }
+
+/// Sizes and durations beyond the bounds are refused in one line before anything is allocated
+/// (these aborted on allocation, exit 134, or ran for hours).
+#[test]
+fn oversized_skins_and_runs_are_refused_before_they_start() {
+    for args in [
+        vec!["topology", "--cells", "99999999999"],
+        vec!["topology", "--rows", "100000", "--cols", "100000"],
+        vec![
+            "run",
+            "scenarios/configs/hrp2_touch.toml",
+            "--duration",
+            "1e12",
+        ],
+    ] {
+        let (code, err) = refused(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(
+            err.contains("at most") || err.contains("in (0,"),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+/// A scenario file's network fields follow the rules the command line does: a negative or huge
+/// rate is a FILE:LINE error, not a quietly different run.
+#[test]
+fn a_scenario_file_with_a_bad_rate_is_refused_with_its_line() {
+    let dir = std::env::temp_dir().join(format!("hexskin-rate-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let src = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenarios/configs/hrp2_touch.toml"
+    ))
+    .unwrap();
+    for (field, value) in [
+        ("rate_hz", "-250.0"),
+        ("rate_hz", "1e6"),
+        ("accel_rate_hz", "100000.0"),
+    ] {
+        let text = src.replace(
+            "[network.stream]",
+            &format!("[network.stream]\n{field} = {value}"),
+        );
+        assert_ne!(text, src, "the scenario has a [network.stream] table");
+        // a key given twice is a TOML error of its own: keep only the first
+        let mut seen = false;
+        let text: String = text
+            .lines()
+            .filter(|l| {
+                let dup = l.trim_start().starts_with(&format!("{field} ="));
+                let keep = !(dup && seen);
+                seen |= dup;
+                keep
+            })
+            .map(|l| format!("{l}\n"))
+            .collect();
+        let file = dir.join("bad_rate.toml");
+        std::fs::write(&file, &text).unwrap();
+        let (code, err) = refused(&["run", file.to_str().unwrap(), "--duration", "0.05"]);
+        assert_eq!(code, 2, "{field} = {value}: {err}");
+        assert!(err.contains(&format!("network.stream.{field}")), "{err}");
+        assert!(err.contains("bad_rate.toml:"), "{err}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The actors runtime builds no faults: asking for them is refused, not silently ignored.
+#[test]
+fn faults_on_the_actors_runtime_are_refused() {
+    let (code, err) = refused(&[
+        "topology",
+        "--cells",
+        "20",
+        "--runtime",
+        "actors",
+        "--fail-links",
+        "0.1",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--fail-links") && err.contains("actors"),
+        "{err}"
+    );
+}
+
+/// Patches without an interface: `organized` is false and the report says how many cells the
+/// host can reach.
+#[test]
+fn a_skin_with_unreachable_patches_is_not_organized() {
+    let out = hexskin()
+        .args([
+            "--json",
+            "topology",
+            "--cells",
+            "1000",
+            "--interfaces",
+            "13",
+            "--duration",
+            "0.05",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let unreachable = r["unreachable_cells"].as_u64().unwrap();
+    assert!(unreachable > 0, "{r}");
+    assert_eq!(
+        r["reachable_cells"].as_u64().unwrap() + unreachable,
+        1000,
+        "{r}"
+    );
+    assert_eq!(r["organized"], false, "{r}");
+}

@@ -78,8 +78,11 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let mut cosim = CoSim::from_scenario(&loaded, common.seed)?;
     let mut duration_s = loaded.file.run.unwrap_or_default().duration_s;
     if let Some(d) = args.duration {
-        if !(d.is_finite() && d > 0.0) {
-            return Err(CliError::input(format!("--duration: must be > 0, got {d}")));
+        if !(d.is_finite() && d > 0.0 && d <= engine::cosim::MAX_DURATION_S) {
+            return Err(CliError::input(format!(
+                "--duration: seconds in (0, {}], got {d}",
+                engine::cosim::MAX_DURATION_S
+            )));
         }
         duration_s = d;
     }

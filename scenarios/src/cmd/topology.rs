@@ -98,9 +98,13 @@ pub fn network_config(args: &Args) -> Result<(NetworkConfig, Option<scenario::Lo
             Ok(v)
         }
     };
+    let max = network::MAX_CELLS as i64;
     let mut n_cells = None;
     if let Some(n) = args.cells {
         let n = flag("cells", n)?;
+        if n > max {
+            return Err(CliError::input(format!("--cells {n}: at most {max} cells")));
+        }
         let per = flag("patch-cells", args.patch_cells)?;
         // a large skin is made of patches, as real skin is: interfaces sit on boundary ports only,
         // so one huge patch would leave its middle too deep for any deadline
@@ -129,6 +133,11 @@ pub fn network_config(args: &Args) -> Result<(NetworkConfig, Option<scenario::Lo
     }
     if let (Some(r), Some(c)) = (args.rows, args.cols) {
         let (r, c) = (flag("rows", r)?, flag("cols", c)?);
+        if r.checked_mul(c).is_none_or(|n| n > max) {
+            return Err(CliError::input(format!(
+                "--rows {r} --cols {c}: at most {max} cells"
+            )));
+        }
         n_cells = Some(((r * c) + 63) / 64);
         cfg.patches = vec![PatchConfig {
             name: "skin".into(),
@@ -190,6 +199,17 @@ fn config_error(e: network::ConfigError, loaded: &Option<scenario::Loaded>) -> C
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let (cfg, loaded) = network_config(args)?;
+    if args.runtime == Runtime::Actors && !cfg.faults.is_empty() {
+        // the actors runtime builds no fault schedule: refuse rather than run without the faults
+        let from = if args.fail_links.is_some() {
+            "--fail-links"
+        } else {
+            "[[network.faults]]"
+        };
+        return Err(CliError::input(format!(
+            "{from}: faults are not supported by the actors runtime; use --runtime sim"
+        )));
+    }
     let wall = std::time::Instant::now();
     let cpu0 = crate::progress::cpu_time_s();
     let (mut json, report) = match args.runtime {
@@ -256,8 +276,8 @@ fn human_table(r: &NetworkReport, json: &serde_json::Value) -> String {
     );
     s += &format!("organize time      {}\n", opt(r.organize_time_us));
     s += &format!(
-        "unreachable cells  {}   dead cells {}\n",
-        r.unreachable_cells, r.dead_cells
+        "reachable cells    {}   unreachable {}   dead cells {}\n",
+        r.reachable_cells, r.unreachable_cells, r.dead_cells
     );
     s += &format!("max depth          {}\n", r.max_depth);
     s += &format!(
