@@ -403,6 +403,8 @@ pub fn explore_map(
     };
     let x = explore(t, &cfg, (ready, input), &mut |_| {})?;
     let (r, _) = x.smm.expect("the map was asked for");
+    let mut learnt = x.view;
+    learnt.silent = view.silent;
     // 3. Decoupling (eq. 13): W_p ∘ AM, reaction vectors shorter than the suppression threshold
     //    cut, the others normalized. Without it every cell's row holds eq. 12's noise ratio
     //    (about ±1/3 per DoF) for the DoFs that do not move it — the chest cells, on the static
@@ -411,7 +413,7 @@ pub fn explore_map(
         .map
         .decoupled(&x.activity, SUPPRESSION_THRESHOLD)
         .map_err(|e| CliError::runtime(format!("sensory-motor map: {e}")))?;
-    Ok((map, x.view, x.end_s - x.skin.start_s))
+    Ok((map, learnt, x.end_s - x.skin.start_s))
 }
 
 /// The key poses of the sensory-motor map. Every robot has `home` (its zero pose);
@@ -446,6 +448,7 @@ pub fn key_poses(robot: &body::Robot) -> Vec<NamedPose> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::host::wait_for_network;
     use robot::{
         CellNeighbors, CellSample, LinkError, RobotCommand, RobotInfo, RobotLink, RobotOutput,
         Stage, TopologySnapshot,
@@ -503,7 +506,7 @@ mod tests {
                 .map(|&cell_id| CellSample {
                     t_ns,
                     cell_id,
-                    fresh: 0b100,
+                    fresh: 0b111,
                     force_n: [0.0; 3],
                     accel_mps2: [0.0, 0.0, 9.81],
                     proximity: 0.0,
@@ -555,5 +558,56 @@ mod tests {
         let e = ready(&[1, 2], &[]).unwrap_err();
         assert_eq!(e.code, 1);
         assert!(e.msg.contains("0 of 2 cells streamed"), "{}", e.msg);
+    }
+
+    fn calibration(ids: &[u16]) -> SkinCalibration {
+        let cells = ids
+            .iter()
+            .enumerate()
+            .map(|(entry, &id)| robot::CellCalibration {
+                id,
+                link: "base".into(),
+                pose_in_link: nalgebra::Isometry3::identity(),
+                line: 0,
+                entry,
+            })
+            .collect();
+        SkinCalibration::new("scripted", "test", cells).unwrap()
+    }
+
+    fn with_calibration(cal: &[u16], map: &[u16], streaming: &[u16]) -> Result<HostView, CliError> {
+        let mut skin = ScriptedSkin {
+            cells: map.to_vec(),
+            streaming: streaming.to_vec(),
+            tick: 0,
+        };
+        let mut t = Ticker::start(&mut skin, Stage::Scene)?;
+        let mut view = HostView::default();
+        wait_for_network(&mut t, &mut view, &calibration(cal))?;
+        Ok(view)
+    }
+
+    /// The grasp's and the buttons' wait degrades the same way: calibrated cells that never
+    /// stream are left out and named.
+    #[test]
+    fn calibrated_cells_that_never_stream_are_left_out() {
+        let view = with_calibration(&[1, 2, 3, 4], &[1, 2, 3, 4], &[1, 2, 3, 4]).unwrap();
+        assert!(view.silent.is_empty());
+        let view = with_calibration(&[1, 2, 3, 4], &[1, 2, 3, 4], &[1, 3]).unwrap();
+        assert_eq!(view.silent, vec![2, 4]);
+    }
+
+    /// A calibrated ID the host's map does not have is bad input (the file is not this skin's),
+    /// not a degraded run; so is a whole calibration of another skin.
+    #[test]
+    fn a_calibration_that_is_not_this_skins_is_an_error() {
+        for (cal, map) in [
+            (&[1, 2, 3, 4][..], &[1, 2, 3][..]),
+            (&[10, 11, 12], &[1, 2, 3]),
+        ] {
+            let e = with_calibration(cal, map, map).unwrap_err();
+            assert_eq!(e.code, 2, "{}", e.msg);
+            assert!(e.msg.contains("not a cell of this skin"), "{}", e.msg);
+        }
     }
 }

@@ -315,8 +315,10 @@ pub fn grasp_robot(link: &mut dyn RobotLink, setup: GraspSetup) -> Result<GraspS
     publish_knowledge(&mut t, &setup.cal, Some(&map))?;
     let controller = GraspController::new(setup.machine, setup.areas, setup.poses, map)
         .map_err(|e| CliError::input(format!("grasp: {e}")))?;
+    let learnt_silent = learnt.silent.clone();
     let mut view = HostView::with_baselines_of(learnt);
     let first = wait_for_network(&mut t, &mut view, &setup.cal)?;
+    let view_silent = view.silent.clone();
     let mut side = grasp_loop(
         &mut t,
         controller,
@@ -327,6 +329,11 @@ pub fn grasp_robot(link: &mut dyn RobotLink, setup: GraspSetup) -> Result<GraspS
     )?;
     side.explore_time_s = explore_time_s;
     side.cells = cells;
+    let mut silent = learnt_silent;
+    silent.extend(&view_silent);
+    silent.sort_unstable();
+    silent.dedup();
+    side.cells_silent = silent;
     side.area_cells = area_cells;
     Ok(side)
 }
@@ -345,6 +352,8 @@ pub struct GraspSide {
     pub end_s: f64,
     pub explore_time_s: f64,
     pub cells: usize,
+    /// Calibrated cells that never streamed, in the exploration or the scene: left out.
+    pub cells_silent: Vec<u16>,
     pub area_cells: BTreeMap<String, usize>,
 }
 
@@ -503,6 +512,7 @@ fn grasp_loop(
         end_s,
         explore_time_s: 0.0,
         cells: 0,
+        cells_silent: Vec::new(),
         area_cells: BTreeMap::new(),
     })
 }

@@ -39,6 +39,9 @@ pub struct HostView {
     /// the key pose they are taken from now (the nearest tile of the map).
     pub tile_baseline: BTreeMap<String, BTreeMap<u16, (f64, f64)>>,
     pub tile: Option<String>,
+    /// Calibrated cells that never streamed when the network came up (left out, see
+    /// [`wait_for_network`]).
+    pub silent: Vec<u16>,
     trackers: BTreeMap<u16, (LevelTracker, LevelTracker)>,
 }
 
@@ -202,8 +205,11 @@ pub fn publish_knowledge(
 
 /// Tick at rest until the host's view is complete and every cell the calibration lists has sent
 /// a sample (at most 5 s of the robot's clock). Once the host's neighbour map is complete the
-/// calibration is checked against it: an ID the skin does not have, or a cell the calibration
-/// lacks, is a one-line error naming the calibration's line.
+/// calibration is checked against it: a calibrated ID the map does not have, or a cell of the map
+/// the calibration lacks, is a one-line error naming the calibration's line (the file is not this
+/// skin's). Degrade, don't die: calibrated cells of the map that never streamed are left out and
+/// named in [`HostView::silent`], with a warning; the robot goes on with the others. No
+/// calibrated cell heard at all is an error.
 pub fn wait_for_network(
     t: &mut Ticker,
     view: &mut HostView,
@@ -222,19 +228,32 @@ pub fn wait_for_network(
             cal.check_ids(&known).map_err(|e| CliError::input(e.0))?;
             checked = true;
         }
-        let heard = cal
+        let silent: Vec<u16> = cal
             .cells()
             .iter()
-            .filter(|c| view.readings.contains_key(&c.id))
-            .count();
-        if checked && heard >= cal.len() {
+            .map(|c| c.id)
+            .filter(|id| !view.readings.contains_key(id))
+            .collect();
+        if checked && silent.is_empty() {
+            view.silent.clear();
             return Ok(input);
         }
         if input.time_s() > 5.0 {
-            return Err(CliError::runtime(format!(
-                "the skin network did not organize within 5 s: {heard} of {} cells streamed",
+            let heard = cal.len() - silent.len();
+            if !checked || heard == 0 {
+                return Err(CliError::runtime(format!(
+                    "the skin network did not organize within 5 s: {heard} of {} cells streamed",
+                    cal.len()
+                )));
+            }
+            tracing::warn!(
+                target: "hexskin::skin",
+                "{} of {} calibrated cells never streamed within 5 s; going on without them: {silent:?}",
+                silent.len(),
                 cal.len()
-            )));
+            );
+            view.silent = silent;
+            return Ok(input);
         }
     }
 }

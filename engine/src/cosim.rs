@@ -177,6 +177,13 @@ impl CoSim {
                 "a robot's skin network comes from its skin; leave out [[network.patches]]",
             ));
         }
+        if !net.faults.is_empty() {
+            return Err(l.field_error(
+                "network.faults",
+                "faults are not applied to a robot's skin in a co-simulation; \
+                 `hexskin topology` runs a network with faults",
+            ));
+        }
         network::validate(&net)
             .map_err(|e| l.field_error(&format!("network.{}", e.path), &e.msg))?;
         let run = f.run.unwrap_or_default();

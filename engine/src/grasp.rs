@@ -54,6 +54,8 @@ pub struct GraspReport {
     pub sim_time_s: f64,
     pub explore_time_s: f64,
     pub cells: usize,
+    /// Calibrated cells that never streamed (left out, not fatal).
+    pub cells_silent: Vec<u16>,
     pub area_cells: BTreeMap<String, usize>,
 }
 
@@ -245,6 +247,7 @@ impl GraspTruth {
             sim_time_s: side.end_s,
             explore_time_s: side.explore_time_s,
             cells: side.cells,
+            cells_silent: side.cells_silent,
             area_cells: side.area_cells,
         }
     }

@@ -191,6 +191,7 @@ fn run_remote(
         "sim_time_s": side.end_s,
         "explore_time_s": side.explore_time_s,
         "cells": side.cells,
+        "cells_silent": side.cells_silent,
         "area_cells": side.area_cells,
         "world": endpoint,
         "served": served,
