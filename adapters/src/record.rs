@@ -27,8 +27,14 @@
 //! assigned in a fixed order, and schema texts are written with sorted keys — so the same
 //! observations give the same bytes.
 //!
-//! The file is written to `.NAME.tmp-PID` beside the target and renamed into place by
-//! [`ObservationSink::finish`]; a recorder dropped without `finish` (a failed run) removes it.
+//! Nothing of a run is lost on the way out. While the run lasts the file is `NAME.partial.mcap`
+//! beside the target (visible, not hidden; an existing target stays untouched until the new
+//! recording is complete), renamed to the target when finished. A chunk is closed and flushed to
+//! disk every simulated second ([`FLUSH_PERIOD_NS`], by the messages' times, so the
+//! bytes stay the same for the same input): a crash (kill -9, power loss) leaves the partial file,
+//! which readers stream up to its last complete chunk and [`recover`] rewrites whole. A recorder
+//! dropped without [`ObservationSink::finish`] — a failed or interrupted run — finishes the file
+//! (summary and footer) with what it got and notes it as kept ([`files::interrupt::note_kept`]).
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -125,11 +131,31 @@ impl Default for RecordOptions {
 /// The value written in the MCAP header's `library` field (fixed: no version, host or time).
 pub const LIBRARY: &str = "hexskin";
 
+/// Where a recording for `target` is written until it is finished: `out.partial.mcap` for
+/// `out.mcap` (a name without the `.mcap` extension gets `.partial` appended).
+pub fn partial_path(target: &Path) -> PathBuf {
+    let name = target
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let partial = match name.strip_suffix(".mcap") {
+        Some(stem) => format!("{stem}.partial.mcap"),
+        None => format!("{name}.partial"),
+    };
+    target.with_file_name(partial)
+}
+
+/// A chunk is closed and flushed to disk at least this often in the messages' (simulated) time.
+pub const FLUSH_PERIOD_NS: u64 = 1_000_000_000;
+
 /// Writes observations to an MCAP file. See the module documentation.
 pub struct McapRecorder {
     path: PathBuf,
-    tmp: PathBuf,
+    /// Where the recording is written until it is finished.
+    partial: PathBuf,
     writer: Option<mcap::Writer<BufWriter<File>>>,
+    /// The message time of the last chunk flush.
+    flushed_ns: u64,
     channel_ids: [u16; N_CHANNELS],
     counts: [u64; N_CHANNELS],
     options: RecordOptions,
@@ -139,8 +165,9 @@ pub struct McapRecorder {
 }
 
 impl McapRecorder {
-    /// Start a recording at `path` (written to a temporary file beside it until `finish`).
-    /// A path whose directory does not exist or cannot be written is bad input.
+    /// Start a recording at `path` (written to [`partial_path`] until finished; an existing file
+    /// at `path` is replaced then). A path whose directory does not exist or cannot be written is
+    /// bad input.
     pub fn create(path: &Path, options: RecordOptions) -> Result<Self, CliError> {
         let name = path
             .file_name()
@@ -167,18 +194,16 @@ impl McapRecorder {
                 "recording: force_full_scale_n and proximity_range_m must be positive",
             ));
         }
-        let tmp = dir.join(format!(
-            ".{}.tmp-{}",
-            name.to_string_lossy(),
-            std::process::id()
-        ));
-        let file = File::create(&tmp).map_err(|e| {
+        let _ = name;
+        let partial = partial_path(path);
+        let file = File::create(&partial).map_err(|e| {
             CliError::input(format!("{}: cannot create recording: {e}", path.display()))
         })?;
         let mut rec = Self {
             path: path.to_path_buf(),
-            tmp,
+            partial,
             writer: None,
+            flushed_ns: 0,
             channel_ids: [0; N_CHANNELS],
             counts: [0; N_CHANNELS],
             options,
@@ -252,7 +277,12 @@ impl McapRecorder {
             log_time: t_ns,
             publish_time: t_ns,
         };
-        let r = writer.write_to_known_channel(&header, data);
+        let mut r = writer.write_to_known_channel(&header, data);
+        if r.is_ok() && t_ns >= self.flushed_ns + FLUSH_PERIOD_NS {
+            // close the chunk and put it on disk: a crash keeps everything before it
+            r = writer.flush();
+            self.flushed_ns = t_ns;
+        }
         r.map_err(|e| self.write_error(e))?;
         self.counts[channel] += 1;
         Ok(())
@@ -299,7 +329,7 @@ impl ObservationSink for McapRecorder {
         }
     }
 
-    /// Close the MCAP (summary, footer), sync it and rename it into place. Calling it again
+    /// Close the MCAP (summary, footer), sync it and rename it to the target. Calling it again
     /// does nothing.
     fn finish(&mut self) -> Result<(), CliError> {
         if self.finished {
@@ -319,27 +349,36 @@ impl ObservationSink for McapRecorder {
                 .map_err(|e| e.error().to_string())?;
             file.sync_all().map_err(|e| e.to_string())?;
             drop(file);
-            std::fs::rename(&self.tmp, &self.path).map_err(|e| e.to_string())
+            std::fs::rename(&self.partial, &self.path).map_err(|e| e.to_string())
         })();
-        match result {
-            Ok(()) => {
-                self.finished = true;
-                Ok(())
-            }
-            Err(e) => {
-                let _ = std::fs::remove_file(&self.tmp);
-                Err(self.write_error(e))
-            }
+        self.finished = true;
+        result.map_err(|e| self.write_error(e))?;
+        if files::interrupt::requested().is_some() {
+            files::interrupt::note_kept(self.kept_line());
         }
+        Ok(())
+    }
+}
+
+impl McapRecorder {
+    fn kept_line(&self) -> String {
+        format!(
+            "{} ({} messages, up to where the run stopped)",
+            self.path.display(),
+            self.counts.iter().sum::<u64>()
+        )
     }
 }
 
 impl Drop for McapRecorder {
     fn drop(&mut self) {
-        if !self.finished {
-            // The mcap writer finishes itself on drop; then the incomplete run's file goes.
-            drop(self.writer.take());
-            let _ = std::fs::remove_file(&self.tmp);
+        // a run that failed or was interrupted: keep what it recorded, as a complete file
+        if !self.finished
+            && self.writer.is_some()
+            && self.finish().is_ok()
+            && files::interrupt::requested().is_none()
+        {
+            files::interrupt::note_kept(self.kept_line());
         }
     }
 }
@@ -1695,4 +1734,66 @@ mod tests {
     fn time_splits_seconds_and_nanoseconds() {
         assert_eq!(Time::from_ns(3_000_000_007), Time { sec: 3, nsec: 7 });
     }
+}
+
+/// What [`recover`] found.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Recovered {
+    pub messages: u64,
+    pub channels: usize,
+    /// The input was a complete MCAP (summary and footer).
+    pub complete: bool,
+    /// Where reading stopped, when the input was cut off (a crash).
+    pub cut_off: Option<String>,
+}
+
+/// Rewrite the MCAP at `input` — complete, or cut off by a crash — as a complete file at
+/// `output` (written atomically): every message up to the last one that can be read, with its
+/// channel and schema.
+pub fn recover(input: &Path, output: &Path) -> Result<Recovered, CliError> {
+    let bytes = std::fs::read(input)
+        .map_err(|e| CliError::input(format!("{}: cannot read: {e}", input.display())))?;
+    let bad =
+        |e: mcap::McapError| CliError::input(format!("{}: not an MCAP file: {e}", input.display()));
+    let stream = mcap::MessageStream::new(&bytes).map_err(bad)?;
+    let opts = mcap::WriteOptions::new()
+        .library(LIBRARY)
+        .profile("")
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_level(3)
+        .compression_threads(0);
+    let mut out = std::io::Cursor::new(Vec::new());
+    let mut writer = opts
+        .create(&mut out)
+        .map_err(|e| CliError::runtime(format!("recover: {e}")))?;
+    let mut r = Recovered {
+        messages: 0,
+        channels: 0,
+        complete: true,
+        cut_off: None,
+    };
+    let mut channels = std::collections::BTreeSet::new();
+    for m in stream {
+        match m {
+            Ok(m) => {
+                channels.insert(m.channel.id);
+                writer
+                    .write(&m)
+                    .map_err(|e| CliError::runtime(format!("recover: {e}")))?;
+                r.messages += 1;
+            }
+            Err(e) => {
+                r.complete = false;
+                r.cut_off = Some(e.to_string());
+                break;
+            }
+        }
+    }
+    writer
+        .finish()
+        .map_err(|e| CliError::runtime(format!("recover: {e}")))?;
+    drop(writer);
+    r.channels = channels.len();
+    files::config::write_atomic(output, out.get_ref())?;
+    Ok(r)
 }

@@ -145,9 +145,12 @@ pub fn serve(
     let all = keys.all();
     let (queryable, publisher) = declare(session, keys)?;
     let mut r = ServeReport::default();
+    let mut waited = Instant::now();
     loop {
-        let q = match queryable.recv_timeout(timeout) {
+        files::interrupt::check(0.0)?;
+        let q = match queryable.recv_timeout(timeout.min(Duration::from_millis(200))) {
             Ok(Some(q)) => q,
+            Ok(None) if waited.elapsed() < timeout => continue,
             Ok(None) => {
                 return Err(CliError::runtime(format!(
                     "no controller request on {all} within {:.1} s (after {} commands)",
@@ -164,6 +167,7 @@ pub fn serve(
             .next()
             .unwrap_or("")
             .to_string();
+        waited = Instant::now();
         tracing::debug!(target: "hexskin::serve", "{verb}, {} commands so far", r.commands);
         if handle(world, &q, &verb, &mut r, &publisher)? {
             return Ok(r);
@@ -462,11 +466,13 @@ fn serve_realtime(
     let mut paced: Option<Paced> = None;
     let mut last_query = Instant::now();
     loop {
+        files::interrupt::check(0.0)?;
         let due = paced.as_ref().and_then(|p| p.next);
         let wait = due
             .map(|d| d.saturating_duration_since(Instant::now()))
             .unwrap_or(timeout)
-            .min(timeout);
+            .min(timeout)
+            .min(Duration::from_millis(200));
         let q = queryable
             .recv_timeout(wait)
             .map_err(|e| CliError::runtime(format!("zenoh queryable {all}: {e}")))?;

@@ -116,6 +116,8 @@ pub struct Ticker<'l> {
     pub link: &'l mut dyn RobotLink,
     pub info: RobotInfo,
     tick: u64,
+    /// The robot's clock at the last input (s).
+    t_s: f64,
 }
 
 impl<'l> Ticker<'l> {
@@ -126,6 +128,7 @@ impl<'l> Ticker<'l> {
             link,
             info,
             tick: 0,
+            t_s: 0.0,
         })
     }
 
@@ -149,10 +152,13 @@ impl<'l> Ticker<'l> {
         v: &[f64],
         request: Option<OperatorRequest>,
     ) -> Result<RobotInput, CliError> {
+        // a stop asked for from outside ends the stage at this tick (what is open gets finished)
+        files::interrupt::check(self.t_s)?;
         let mut cmd = RobotCommand::velocity(self.tick, v.to_vec());
         cmd.operator = request;
         let input = self.link.exchange(&cmd).map_err(link_error)?;
         self.tick += 1;
+        self.t_s = input.time_s();
         Ok(input)
     }
 

@@ -115,6 +115,7 @@ impl EngineLink {
         sink: &mut dyn ObservationSink,
     ) -> Result<RobotInput, LinkFailure> {
         check_command(&self.info, self.next_tick, cmd).map_err(LinkFailure::Link)?;
+        files::interrupt::check(self.cosim.now_ns() as f64 * 1e-9).map_err(LinkFailure::Engine)?;
         match cmd.operator {
             Some(OperatorRequest::LayDown) => {
                 let lying = lying_pose(&self.standing);

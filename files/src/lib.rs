@@ -8,6 +8,7 @@
 
 pub mod config;
 pub mod error;
+pub mod interrupt;
 pub mod locate;
 pub mod source;
 

@@ -68,6 +68,8 @@ enum Command {
     Calibrate(cmd::calibrate::Args),
     /// List the shipped scenarios and where they are read from, or extract a copy to edit.
     Scenarios(cmd::scenarios::Args),
+    /// Rewrite a recording cut off by a crash as a complete MCAP.
+    Recover(cmd::recover::Args),
 }
 
 /// Log lines (`tracing`) go to stderr, filtered by `RUST_LOG` (default: warnings only), e.g.
@@ -95,6 +97,10 @@ fn print_quietly(text: &str) {
 /// Parse the process arguments, run, print; returns the exit code.
 pub fn main() -> i32 {
     init_logging();
+    // Ctrl-C / SIGTERM: the loops stop at their next step and what is open is finished
+    if let Err(e) = files::interrupt::install() {
+        tracing::warn!("cannot install the signal handlers: {e}");
+    }
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
@@ -130,6 +136,17 @@ pub fn main() -> i32 {
             print_quietly(&text);
             0
         }
+        Err(e) if e.code > 128 => {
+            // interrupted: one line saying what was kept
+            let kept = files::interrupt::kept_files();
+            let kept = if kept.is_empty() {
+                "nothing was open to keep".to_string()
+            } else {
+                format!("kept {}", kept.join(", "))
+            };
+            eprintln!("hexskin: {e}; {kept}");
+            e.code
+        }
         Err(e) => {
             eprintln!("hexskin: error: {e}");
             e.code
@@ -153,6 +170,7 @@ fn dispatch(cli: &Cli) -> Result<Output, CliError> {
         Command::TeachPoses(a) => cmd::teach_poses::run(a, &cli.common),
         Command::Calibrate(a) => cmd::calibrate::run(a, &cli.common),
         Command::Scenarios(a) => cmd::scenarios::run(a, &cli.common),
+        Command::Recover(a) => cmd::recover::run(a, &cli.common),
     }
 }
 

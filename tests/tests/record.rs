@@ -720,8 +720,11 @@ fn missing_directory_is_a_one_line_input_error() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A run that fails or is interrupted keeps what it recorded: the recorder dropped without
+/// `finish` completes the file and puts it in place; while it runs, the previous file is
+/// untouched and the recording is a visible `out.partial.mcap`, not a hidden temporary.
 #[test]
-fn nothing_is_left_behind_without_finish_and_finish_leaves_only_the_file() {
+fn an_unfinished_run_keeps_its_recording_and_finish_leaves_only_the_file() {
     let dir = scratch("atomic");
     let target = dir.join("out.mcap");
     std::fs::write(&target, b"previous").unwrap();
@@ -730,23 +733,39 @@ fn nothing_is_left_behind_without_finish_and_finish_leaves_only_the_file() {
         for o in synthetic(1).iter().take(50) {
             rec.observe(o).unwrap();
         }
+        let mut names: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["out.mcap", "out.partial.mcap"]);
         assert_eq!(
-            std::fs::read_dir(&dir).unwrap().count(),
-            2,
-            "the temporary file beside the target"
+            std::fs::read(&target).unwrap(),
+            b"previous",
+            "untouched while running"
         );
-        // dropped without finish: a failed run
+        // dropped without finish: a failed or interrupted run
     }
     let names: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().into_string().unwrap())
         .collect();
     assert_eq!(names, ["out.mcap"]);
+    // the same as a recording of the same observations that was finished
+    let whole_dir = scratch("atomic-whole");
+    let whole = whole_dir.join("out.mcap");
+    let mut rec = McapRecorder::create(&whole, RecordOptions::default()).unwrap();
+    for o in synthetic(1).iter().take(50) {
+        rec.observe(o).unwrap();
+    }
+    rec.finish().unwrap();
+    assert!(!read_back(&std::fs::read(&target).unwrap()).is_empty());
     assert_eq!(
         std::fs::read(&target).unwrap(),
-        b"previous",
-        "an unfinished run must not replace the file"
+        std::fs::read(&whole).unwrap(),
+        "every message kept"
     );
+    std::fs::remove_dir_all(&whole_dir).unwrap();
 
     let mut rec = McapRecorder::create(&target, RecordOptions::default()).unwrap();
     rec.observe(&synthetic(1)[0]).unwrap();

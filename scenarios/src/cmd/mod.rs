@@ -8,6 +8,7 @@ pub mod explore;
 pub mod grasp;
 pub mod localize;
 pub mod recognize;
+pub mod recover;
 pub mod run;
 pub mod scenarios;
 pub mod serve_robot;

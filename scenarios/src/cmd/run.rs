@@ -110,6 +110,15 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let wall = Instant::now();
     let cpu0 = progress::cpu_time_s();
     for k in 0..steps {
+        if let Some(sig) = files::interrupt::requested() {
+            // stop at this step boundary, the recording finished with what came before
+            bar.finish_and_clear();
+            fan.finish()?;
+            return Err(files::interrupt::interrupted_error(
+                sig,
+                cosim.now_ns() as f64 * 1e-9,
+            ));
+        }
         cosim.step(&zero, &mut fan)?;
         if args.realtime {
             let target = Duration::from_nanos((k + 1) * cosim.step_ns());
