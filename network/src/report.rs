@@ -62,7 +62,14 @@ pub struct NetworkReport {
     pub per_hop_worst_us: f64,
     pub e2e_latency_us: Percentiles,
     pub deadline_us: f64,
+    /// The network organized, is not overloaded, the per-hop bound held for every measured hop
+    /// (`bound_holds`), and both the worst case from the bound and the measured end-to-end
+    /// latency fit in one sampling period.
     pub deadline_met: bool,
+    /// Every measured hop was within `per_hop_bound_us`. The bound covers the round-robin wait
+    /// at a port, not queueing behind a cell's own FIFO; when a hop waited longer, the bound does
+    /// not describe this run and cannot vouch for the deadline.
+    pub bound_holds: bool,
     pub port_load: PortLoad,
     pub delivered: u64,
     pub dropped: u64,
@@ -325,7 +332,15 @@ fn measure(
     let udp_us = sim.udp_ns() as f64 / 1000.0;
     let worst_case_e2e_us = max_depth as f64 * per_hop_bound_us + udp_us;
     let deadline_us = 1e6 / rate;
-    let deadline_met = organized && !overloaded && worst_case_e2e_us <= deadline_us;
+    // measured figures have 1 µs histogram buckets: compare with that slack
+    let per_hop_worst_us = sim.m.per_hop.max_us();
+    let bound_holds = per_hop_worst_us <= per_hop_bound_us + 1.0;
+    let e2e = sim.m.e2e.percentiles();
+    let deadline_met = organized
+        && !overloaded
+        && bound_holds
+        && worst_case_e2e_us <= deadline_us
+        && e2e.max <= deadline_us;
     let streaming_cells = (0..n)
         .filter(|&i| reach[i] && sim.cells[i].mode().is_some())
         .count();
@@ -350,10 +365,11 @@ fn measure(
         unreachable_cells,
         max_depth,
         organize_time_us: sim.host.organized_ns().map(|t| t as f64 / 1000.0),
-        per_hop_worst_us: sim.m.per_hop.max_us(),
-        e2e_latency_us: sim.m.e2e.percentiles(),
+        per_hop_worst_us,
+        e2e_latency_us: e2e,
         deadline_us,
         deadline_met,
+        bound_holds,
         port_load: PortLoad {
             max_utilization,
             max_cells_per_port,

@@ -233,3 +233,22 @@ fn bad_input_is_a_one_line_error() {
     );
     expect_error(&["topology"], "--cells");
 }
+
+/// The verdict follows the measurement: in `port_80` (80 cells behind one port, not overloaded)
+/// packets queue behind a cell's own FIFO, a measured hop exceeds the round-robin bound, and the
+/// deadline is not vouched for; in `chain_14` every hop stays within it.
+#[test]
+fn the_deadline_verdict_needs_the_bound_to_hold_in_the_run() {
+    let a = file("port_80.toml");
+    assert_eq!(a["overloaded"], false, "{a}");
+    let (worst, bound) = (
+        a["per_hop_worst_us"].as_f64().unwrap(),
+        a["per_hop_bound_us"].as_f64().unwrap(),
+    );
+    assert!(worst > bound + 1.0, "{a}");
+    assert_eq!(a["bound_holds"], false, "{a}");
+    assert_eq!(a["deadline_met"], false, "{a}");
+    let c = file("chain_14.toml");
+    assert_eq!(c["bound_holds"], true, "{c}");
+    assert!(c["e2e_latency_us"]["max"].as_f64().unwrap() <= c["deadline_us"].as_f64().unwrap());
+}

@@ -281,8 +281,15 @@ fn human_table(r: &NetworkReport, json: &serde_json::Value) -> String {
     );
     s += &format!("max depth          {}\n", r.max_depth);
     s += &format!(
-        "per hop            p50 {:.1} µs   worst {:.1} µs   bound {:.1} µs\n",
-        r.per_hop_p50_us, r.per_hop_worst_us, r.per_hop_bound_us
+        "per hop            p50 {:.1} µs   worst {:.1} µs   bound {:.1} µs{}\n",
+        r.per_hop_p50_us,
+        r.per_hop_worst_us,
+        r.per_hop_bound_us,
+        if r.bound_holds {
+            ""
+        } else {
+            " (a measured hop exceeded the bound)"
+        }
     );
     s += &format!(
         "end to end         p50 {:.1} µs   p99 {:.1} µs   max {:.1} µs\n",
