@@ -544,6 +544,34 @@ fn cap(
     })
 }
 
+/// The most cells one skin may hold (the network's bound too): checked from a region's
+/// parameters before its cells are laid out, so an absurd geometry or patch is refused, not
+/// allocated.
+pub const MAX_SKIN_CELLS: f64 = 100_000.0;
+
+fn check_region_size(region: &Region, shape: &Shape, what: &str) -> Result<(), BodyError> {
+    let n = match (region, shape) {
+        (Region::Band { rows, cols, .. }, Shape::Cylinder { radius_m, .. })
+        | (Region::Band { rows, cols, .. }, Shape::Capsule { radius_m, .. }) => {
+            let around = 2.0 * std::f64::consts::PI * (radius_m + MOUNT_HEIGHT_M) / CELL_PITCH_M;
+            f64::from(*rows) * cols.map_or(around, f64::from)
+        }
+        (Region::Band { rows, cols, .. }, _) => f64::from(*rows) * f64::from(cols.unwrap_or(1)),
+        (Region::Face { rows, cols, .. }, _) => f64::from(*rows) * f64::from(*cols),
+        (Region::Cap { rings, .. }, _) => {
+            let r = f64::from(*rings);
+            3.0 * r * (r + 1.0) + 1.0
+        }
+    };
+    if n.is_finite() && n <= MAX_SKIN_CELLS {
+        Ok(())
+    } else {
+        Err(BodyError::Invalid(format!(
+            "{what}: a patch of about {n:.0} cells; a skin holds at most {MAX_SKIN_CELLS:.0}"
+        )))
+    }
+}
+
 fn patch_cells(
     robot: &Robot,
     link: usize,
@@ -559,6 +587,7 @@ fn patch_cells(
             l.collision.len()
         ))
     })?;
+    check_region_size(region, &geom.shape, what)?;
     let mismatch = |region: &str| {
         BodyError::Invalid(format!(
             "{what}: region `{region}` does not fit the {} of link `{}`",
@@ -644,6 +673,12 @@ fn push_patch(
 ) -> Result<(), BodyError> {
     let patch = layout.patches.len();
     let offset = layout.cell_count();
+    if (offset + pc.cells.len()) as f64 > MAX_SKIN_CELLS {
+        return Err(BodyError::Invalid(format!(
+            "patch `{name}`: the skin would have {} cells; a skin holds at most {MAX_SKIN_CELLS:.0}",
+            offset + pc.cells.len()
+        )));
+    }
     let cells: Vec<MountedCell> = pc
         .cells
         .into_iter()

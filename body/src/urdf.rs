@@ -217,12 +217,17 @@ pub fn robot_from_urdf_with_meshes(
     Robot::new(u.name.clone(), links, joints).map_err(|e| bad(e.to_string()))
 }
 
+/// The largest size (m) a link's geometry may have: a robot, not a building.
+pub const MAX_SHAPE_M: f64 = 50.0;
+
 fn check_shape(s: &Shape) -> Result<(), String> {
-    let pos = |v: f64| v.is_finite() && v > 0.0;
+    let pos = |v: f64| v.is_finite() && v > 0.0 && v <= MAX_SHAPE_M;
     let ok = match s {
         Shape::Box { half_extents_m } => half_extents_m.iter().all(|&v| pos(v)),
         Shape::Cylinder { radius_m, length_m } => pos(*radius_m) && pos(*length_m),
-        Shape::Capsule { radius_m, length_m } => pos(*radius_m) && *length_m >= 0.0,
+        Shape::Capsule { radius_m, length_m } => {
+            pos(*radius_m) && *length_m >= 0.0 && *length_m <= MAX_SHAPE_M
+        }
         Shape::Sphere { radius_m } => pos(*radius_m),
         Shape::Mesh {
             vertices_m,
@@ -239,6 +244,8 @@ fn check_shape(s: &Shape) -> Result<(), String> {
     if ok {
         Ok(())
     } else {
-        Err("geometry has a non-positive or invalid size".to_string())
+        Err(format!(
+            "geometry has a non-positive, invalid or larger than {MAX_SHAPE_M} m size"
+        ))
     }
 }
