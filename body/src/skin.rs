@@ -376,6 +376,14 @@ pub fn mount_skin(robot: &Robot, config: &SkinConfig) -> Result<SkinLayout, Body
 }
 
 /// Cells of a flat rows × cols lattice piece: axial coordinates and centred plane positions.
+/// Whether a `rows` × `cols` lattice, centred as [`face`] centres it, keeps every cell centre
+/// on a face of `su` × `sv` (m).
+fn face_lattice_fits(rows: u32, cols: u32, su: f64, sv: f64) -> bool {
+    rect_lattice(rows, cols, CELL_PITCH_M)
+        .iter()
+        .all(|(_, (x, y))| x.abs() <= su / 2.0 + 1e-9 && y.abs() <= sv / 2.0 + 1e-9)
+}
+
 fn rect_lattice(rows: u32, cols: u32, pitch_m: f64) -> Vec<((i32, i32), (f64, f64))> {
     let mut cells = Vec::new();
     for r in 0..rows as i32 {
@@ -814,9 +822,15 @@ pub fn default_skin(robot: &Robot) -> Result<SkinLayout, BodyError> {
                         };
                         // Odd rows are shifted by half a pitch: keep the widest row inside.
                         let extra = if rows > 1 { 0.5 } else { 0.0 };
-                        let cols = ((su / CELL_PITCH_M - extra).floor() as i64 + 1).max(0) as u32;
-                        let fits = (rows - 1) as f64 * row_h <= sv
-                            && (cols as f64 - 1.0 + extra) * CELL_PITCH_M <= su;
+                        let mut cols =
+                            ((su / CELL_PITCH_M - extra).floor() as i64 + 1).max(0) as u32;
+                        // the face patch centres the lattice on its cells' mean, so with an odd
+                        // number of rows the shifted rows reach a little further on one side:
+                        // check as the face patch will, one column fewer until it fits
+                        while cols > 0 && !face_lattice_fits(rows, cols, su, sv) {
+                            cols -= 1;
+                        }
+                        let fits = cols > 0;
                         if cols == 0
                             || !fits
                             || su < CELL_ACROSS_FLATS_M

@@ -208,7 +208,11 @@ fn touch_text() -> String {
 #[test]
 fn an_absurd_geometry_is_refused_not_tiled() {
     let base = shipped("urdf/branching_torso.urdf");
-    let text = base.replacen("box size=\"0.24 0.34 0.5\"", "box size=\"0.24 1e308 0.5\"", 1);
+    let text = base.replacen(
+        "box size=\"0.24 0.34 0.5\"",
+        "box size=\"0.24 1e308 0.5\"",
+        1,
+    );
     assert_ne!(text, base);
     let e = body::urdf::robot_from_urdf(&text).unwrap_err().to_string();
     assert!(e.contains("50 m"), "{e}");
@@ -221,6 +225,8 @@ fn an_absurd_geometry_is_refused_not_tiled() {
         center_m: 0.0,
         angle_center_rad: 0.0,
     };
-    let e = body::skin::mount_skin(&robot, &cfg).unwrap_err().to_string();
+    let e = body::skin::mount_skin(&robot, &cfg)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("at most 100000"), "{e}");
 }
