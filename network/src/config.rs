@@ -165,6 +165,10 @@ pub struct FaultConfig {
     pub fail_links: Option<f64>,
     /// A seeded fraction of the cells to kill.
     pub kill_fraction: Option<f64>,
+    /// Switch this fault's killed cells on again this many seconds later (a power cycle): they
+    /// boot with the ID their non-volatile memory kept (001 §2.2.2) and rejoin the network.
+    #[serde(default)]
+    pub power_on_after_s: Option<f64>,
 }
 
 /// Extra load: host broadcasts and scripted touches.

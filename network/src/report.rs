@@ -83,6 +83,11 @@ pub struct NetworkReport {
     /// Demand above capacity, or queues overflowing in steady streaming (before any fault).
     pub overloaded: bool,
     pub dead_cells: usize,
+    /// Cells switched off and on again (`power_on_after_s`) whose data reached the host again.
+    pub rejoined_cells: usize,
+    /// Power cycles: the longest time from switching a cell on to its first data at the host
+    /// (µs); `None` when some cycled cell never delivered again.
+    pub rejoin_time_us: Option<f64>,
     pub per_hop_p50_us: f64,
     /// Smallest measured hop (processing + airtime of an uncontended hop).
     pub per_hop_min_us: f64,
@@ -362,6 +367,14 @@ fn measure(
         organized,
         ids_unique,
         reachable_cells: (0..n).filter(|&i| powered[i] && reach[i]).count(),
+        rejoined_cells: sim.m.rejoins.iter().filter(|r| r.2.is_some()).count(),
+        rejoin_time_us: sim
+            .m
+            .rejoins
+            .iter()
+            .try_fold(None::<u64>, |acc, r| r.2.map(|t| Some(acc.map_or(t, |a| a.max(t)))))
+            .flatten()
+            .map(|t| t as f64 / 1000.0),
         unreachable_cells,
         max_depth,
         organize_time_us: sim.host.organized_ns().map(|t| t as f64 / 1000.0),

@@ -40,6 +40,8 @@ enum Ev {
     InterfaceTxDone(u16),
     HostWake,
     Fault(usize),
+    /// The killed cells of fault `usize` are switched on again.
+    PowerOn(usize),
     LinkDownNotice {
         cell: u32,
         port: u8,
@@ -79,6 +81,8 @@ pub struct Measurements {
     pub recovery_ns: Vec<Option<u64>>,
     /// Per fault: cells whose way to the interface went through a failure.
     pub affected_cells: Vec<usize>,
+    /// Per power-cycled cell: (ID, switched on at, first data from it at the host after that).
+    pub rejoins: Vec<(u16, u64, Option<u64>)>,
     /// Wake-ups served after a newer one replaced them (the queue's overhead, for profiling).
     pub stale_wakes: u64,
 }
@@ -500,6 +504,7 @@ impl Sim {
                     }
                 }
                 Ev::Fault(i) => self.apply_fault(i),
+                Ev::PowerOn(i) => self.power_on(i),
                 Ev::LinkDownNotice { cell, port } => {
                     self.cells[cell as usize].handle(t, Input::LinkDown { port });
                     self.drain_cell(cell);
@@ -542,6 +547,11 @@ impl Sim {
         let id = u16::from_le_bytes([wire[1], wire[2]]);
         if id == ID_NONE || !Kind::from_wire_is_upward(wire) {
             return;
+        }
+        for r in self.m.rejoins.iter_mut() {
+            if r.0 == id && r.2.is_none() && trace.born_ns >= r.1 {
+                r.2 = Some(host_t - r.1);
+            }
         }
         for (fi, map) in self.affected_first_delivery.iter_mut().enumerate() {
             let tf = self.fault_times[fi];
@@ -677,8 +687,59 @@ impl Sim {
             .map(|&c| (self.cells[c as usize].id() as u32, None))
             .collect();
         self.m.affected_cells.push(map.len());
+        if let Some(after) = fault.power_on_after_ns {
+            self.push(now + after, Ev::PowerOn(i));
+        }
         self.pending_faults.push((i, affected));
         self.affected_first_delivery.push(map);
+    }
+
+    /// Switch the killed cells of fault `i` on again: each boots with the ID its NVM kept, and
+    /// its links to powered neighbours come up (both ends told, so both probe). Links that a
+    /// fault cut stay cut; a link to an interface stays down (the host does not re-open an
+    /// interface).
+    fn power_on(&mut self, i: usize) {
+        let now = self.now_ns;
+        let fault = self.topo.faults[i].clone();
+        let cut: std::collections::HashSet<(u32, u8)> = self
+            .topo
+            .faults
+            .iter()
+            .take(i + 1)
+            .flat_map(|f| f.cut_links.iter())
+            .flat_map(|at| {
+                let mut ends = vec![(at.cell, at.port)];
+                if let Peer::Cell { cell, port } = self.topo.peers[at.cell as usize][at.port as usize] {
+                    ends.push((cell, port));
+                }
+                ends
+            })
+            .collect();
+        for &dc in &fault.kill_cells {
+            let ci = dc as usize;
+            if self.cells[ci].is_powered() {
+                continue;
+            }
+            self.cells[ci].boot(now);
+            self.m.rejoins.push((self.cells[ci].id(), now, None));
+            for p in 0..4u8 {
+                let Peer::Cell { cell, port } = self.topo.peers[ci][p as usize] else {
+                    continue;
+                };
+                if cut.contains(&(dc, p)) || !self.cells[cell as usize].is_powered() {
+                    continue;
+                }
+                self.link_up[ci][p as usize] = true;
+                self.link_gen[ci][p as usize] += 1;
+                self.link_up[cell as usize][port as usize] = true;
+                self.link_gen[cell as usize][port as usize] += 1;
+                self.cells[cell as usize].handle(now, Input::LinkUp { port });
+                self.drain_cell(cell);
+                self.schedule_cell(cell);
+            }
+            self.drain_cell(dc);
+            self.schedule_cell(dc);
+        }
     }
 
     /// Which cells can still reach an interface over intact links (ground truth).

@@ -55,6 +55,8 @@ pub struct Fault {
     /// Links to cut, each given by one of its two ends.
     pub cut_links: Vec<PortAt>,
     pub kill_cells: Vec<u32>,
+    /// The killed cells are switched on again this long after the fault.
+    pub power_on_after_ns: Option<u64>,
 }
 
 /// A complete skin network layout.
@@ -489,10 +491,27 @@ fn resolve_fault(
         kill.extend(all.into_iter().take(n));
     }
     let _ = rng.random::<u8>();
+    let power_on_after_ns = match f.power_on_after_s {
+        Some(d) if !(d.is_finite() && d > 0.0 && d <= 3600.0) => {
+            return Err(err(
+                format!("{path}.power_on_after_s"),
+                format!("seconds in (0, 3600], got {d}"),
+            ));
+        }
+        Some(_) if kill.is_empty() => {
+            return Err(err(
+                format!("{path}.power_on_after_s"),
+                "switches cells on again, but the fault kills none (kill_cells, kill_fraction)",
+            ));
+        }
+        Some(d) => Some((d * 1e9).round() as u64),
+        None => None,
+    };
     Ok(Fault {
         at_ns: (f.at_s * 1e9).round() as u64,
         cut_links: cut,
         kill_cells: kill,
+        power_on_after_ns,
     })
 }
 

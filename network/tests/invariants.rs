@@ -121,6 +121,7 @@ fn reorganization_keeps_ids_and_recovers() {
         kill_cells: vec![],
         fail_links: Some(0.08),
         kill_fraction: None,
+        power_on_after_s: None,
     });
     let topo = network::Topology::from_config(&c, 5).unwrap();
     let mut sim = network::Sim::new(topo, &c, 5);
@@ -162,6 +163,7 @@ fn same_seed_same_report() {
         kill_cells: vec![],
         fail_links: Some(0.1),
         kill_fraction: None,
+        power_on_after_s: None,
     });
     c.stream.mode = cells::Mode::Events;
     c.load.presses_per_s = 50.0;

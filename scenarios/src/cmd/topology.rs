@@ -185,6 +185,7 @@ pub fn network_config(args: &Args) -> Result<(NetworkConfig, Option<scenario::Lo
             kill_cells: vec![],
             fail_links: Some(f),
             kill_fraction: None,
+            power_on_after_s: None,
         });
     }
     Ok((cfg, loaded))
