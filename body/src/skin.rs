@@ -670,6 +670,60 @@ fn shape_name(s: &Shape) -> &'static str {
     }
 }
 
+/// A default interface serves at most this many cells: one port at 250 Hz carries about 80
+/// (`scenarios/configs/port_80.toml` fits, `port_90.toml` overloads), so 64 leaves a margin.
+pub const CELLS_PER_DEFAULT_INTERFACE: usize = 64;
+
+/// Interfaces for a patch that names none (cells `offset..offset + n` of the layout):
+/// ⌈n / [`CELLS_PER_DEFAULT_INTERFACE`]⌉ of them, the first on the first cell with a free port,
+/// each next one on the cell with a free port farthest (in hops within the patch) from those
+/// placed, so that trees stay shallow and no port serves too many cells. A patch whose cells are
+/// all fully wired (impossible on a finite lattice) gets none.
+fn default_interfaces(
+    neighbors: &[[Option<usize>; PORTS]],
+    offset: usize,
+    n: usize,
+) -> Vec<InterfacePort> {
+    let free = |c: usize| (0..PORTS).find(|&p| neighbors[c][p].is_none());
+    let want = n.div_ceil(CELLS_PER_DEFAULT_INTERFACE).max(1);
+    let mut placed: Vec<InterfacePort> = Vec::new();
+    let Some(first) = (offset..offset + n).find(|&c| free(c).is_some()) else {
+        return placed;
+    };
+    placed.push(InterfacePort {
+        cell: first,
+        port: free(first).expect("found") as u8,
+    });
+    while placed.len() < want {
+        // hops from the placed interfaces, within the patch
+        let mut hops = vec![usize::MAX; n];
+        let mut queue = std::collections::VecDeque::new();
+        for i in &placed {
+            hops[i.cell - offset] = 0;
+            queue.push_back(i.cell);
+        }
+        while let Some(c) = queue.pop_front() {
+            for &m in neighbors[c].iter().flatten() {
+                if (offset..offset + n).contains(&m) && hops[m - offset] == usize::MAX {
+                    hops[m - offset] = hops[c - offset] + 1;
+                    queue.push_back(m);
+                }
+            }
+        }
+        let next = (offset..offset + n)
+            .filter(|&c| free(c).is_some() && !placed.iter().any(|i| i.cell == c))
+            .max_by_key(|&c| (hops[c - offset], std::cmp::Reverse(c)));
+        match next {
+            Some(c) if hops[c - offset] > 0 => placed.push(InterfacePort {
+                cell: c,
+                port: free(c).expect("filtered") as u8,
+            }),
+            _ => break,
+        }
+    }
+    placed
+}
+
 /// Append a patch and its interfaces (given ones are checked; none = first free port of cell 0).
 fn push_patch(
     layout: &mut SkinLayout,
@@ -708,13 +762,8 @@ fn push_patch(
     });
     let neighbors = layout.neighbors();
     if interfaces.is_empty() {
-        if let Some(p) = (0..PORTS).find(|&p| neighbors[offset][p].is_none()) {
-            layout.interfaces.push(InterfacePort {
-                cell: offset,
-                port: p as u8,
-            });
-        }
-        // A fully wired patch with no free port (impossible on a finite lattice) gets none.
+        let placed = default_interfaces(&neighbors, offset, n);
+        layout.interfaces.extend(placed);
     }
     for i in interfaces {
         if i.cell >= n || i.port as usize >= PORTS {

@@ -263,3 +263,56 @@ fn skin_config_reads_from_toml() {
     let bad: Result<SkinConfig, _> = toml::from_str(&text.replace("\"face\"", "\"blob\""));
     assert!(bad.unwrap_err().to_string().contains("blob"));
 }
+
+/// The default skin spreads interfaces so no port serves too many cells: a patch of n cells
+/// gets ⌈n / 64⌉ interfaces on distinct cells with free ports; a small patch keeps exactly one.
+#[test]
+fn default_skin_patches_get_enough_interfaces() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenarios/configs/urdf/branching_torso.urdf"
+    ))
+    .unwrap();
+    let robot = body::urdf::robot_from_urdf(&text).unwrap();
+    let skin = body::skin::default_skin(&robot).unwrap();
+    let neighbors = skin.neighbors();
+    let mut start = 0;
+    let mut large = 0;
+    for p in &skin.patches {
+        let range = start..start + p.cells.len();
+        let here: Vec<_> = skin
+            .interfaces
+            .iter()
+            .filter(|i| range.contains(&i.cell))
+            .collect();
+        let want = p
+            .cells
+            .len()
+            .div_ceil(body::skin::CELLS_PER_DEFAULT_INTERFACE);
+        assert_eq!(
+            here.len(),
+            want.max(1),
+            "patch {} of {} cells",
+            p.name,
+            p.cells.len()
+        );
+        for i in &here {
+            assert!(
+                neighbors[i.cell][i.port as usize].is_none(),
+                "{}: port not free",
+                p.name
+            );
+        }
+        let mut cells: Vec<usize> = here.iter().map(|i| i.cell).collect();
+        cells.dedup();
+        assert_eq!(
+            cells.len(),
+            here.len(),
+            "{}: one interface per cell",
+            p.name
+        );
+        large += usize::from(want > 1);
+        start += p.cells.len();
+    }
+    assert!(large > 0, "the torso's faces are large patches");
+}

@@ -372,7 +372,9 @@ fn measure(
             .m
             .rejoins
             .iter()
-            .try_fold(None::<u64>, |acc, r| r.2.map(|t| Some(acc.map_or(t, |a| a.max(t)))))
+            .try_fold(None::<u64>, |acc, r| {
+                r.2.map(|t| Some(acc.map_or(t, |a| a.max(t))))
+            })
             .flatten()
             .map(|t| t as f64 / 1000.0),
         unreachable_cells,

@@ -709,7 +709,9 @@ impl Sim {
             .flat_map(|f| f.cut_links.iter())
             .flat_map(|at| {
                 let mut ends = vec![(at.cell, at.port)];
-                if let Peer::Cell { cell, port } = self.topo.peers[at.cell as usize][at.port as usize] {
+                if let Peer::Cell { cell, port } =
+                    self.topo.peers[at.cell as usize][at.port as usize]
+                {
                     ends.push((cell, port));
                 }
                 ends
