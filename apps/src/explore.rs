@@ -97,7 +97,7 @@ pub struct Exploration {
 }
 
 /// Tick at rest until the host's map is complete and every cell in it has sent an accelerometer
-/// sample, then [`WARMUP_S`] more. A cell that has not streamed by [`ORGANIZE_TIMEOUT_S`] is
+/// sample, then 0.2 s more (`WARMUP_S`). A cell that has not streamed by [`ORGANIZE_TIMEOUT_S`] is
 /// left out (in [`SkinReady::silent`], with a warning): one dead patch must not stop a robot from
 /// exploring the rest of its body. No cell at all, or no complete map, is an error.
 pub fn wait_for_skin(t: &mut Ticker) -> Result<(SkinReady, RobotInput), CliError> {

@@ -84,7 +84,7 @@ pub struct GraspSection {
     /// What the scenario should show (documentation; tests compare with it).
     #[serde(default)]
     pub expect: Option<String>,
-    /// The robot's external joint torque estimate ([`JointTorqueSensor`]).
+    /// The robot's external joint torque estimate (emulated by the engine's `JointTorqueSensor`).
     #[serde(default)]
     pub joint_torque_sensor: JointTorqueSensorConfig,
 }

@@ -30,7 +30,7 @@
 //!
 //! The fingertips are scripted world bodies (`[[world.objects]]` with a `path`, parked far away
 //! at t = 0 so the start-overlap check passes), put into the world once when teaching starts
-//! ([`rebuild_world`]); at every teacher tick they get their new paths with
+//! (`rebuild_world`); at every teacher tick they get their new paths with
 //! `World::set_body_path`, and a pat is added with `World::add_touch`. The network, the host and
 //! the controller run on untouched.
 
