@@ -150,6 +150,40 @@ pub struct SkinLayout {
     pub interfaces: Vec<InterfacePort>,
 }
 
+/// A link of the robot that the skin leaves without a cell, and why.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct Uncovered {
+    pub link: String,
+    pub reason: &'static str,
+}
+
+impl SkinLayout {
+    /// The links with no cell, each with the reason: no collision geometry (nothing to mount on;
+    /// an unread mesh counts as none), or geometry on which no cell was placed. The DoFs that
+    /// move only such links cannot be felt by the skin.
+    pub fn uncovered(&self, robot: &Robot) -> Vec<Uncovered> {
+        robot
+            .links
+            .iter()
+            .enumerate()
+            .filter(|(li, _)| {
+                !self
+                    .patches
+                    .iter()
+                    .any(|p| p.link == *li && !p.cells.is_empty())
+            })
+            .map(|(_, l)| Uncovered {
+                link: l.name.clone(),
+                reason: if l.collision.is_empty() {
+                    "no collision geometry"
+                } else {
+                    "no cell on its geometry"
+                },
+            })
+            .collect()
+    }
+}
+
 /// Canonical column of `q` in row `r` of a wrapped patch (rows start at q = −⌊r/2⌋).
 fn wrap_q(q: i32, r: i32, cols: i32) -> i32 {
     let start = -r.div_euclid(2);

@@ -61,6 +61,12 @@ fn branching_urdf_tree_is_exact_and_its_map_agrees_with_the_jacobian() {
         "--save",
         save.to_str().unwrap(),
     ]);
+    // the neck has no collision geometry: no cell, and the report says so
+    assert_eq!(
+        r["uncovered_links"],
+        serde_json::json!([{"link": "neck", "reason": "no collision geometry"}]),
+        "{r}"
+    );
     for k in [
         "body_parts",
         "joints",

@@ -400,6 +400,10 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     };
     let plan_s = runs * explorer.schedule_duration_s(dof) + smm_s;
     let bar = progress::bar((plan_s * 10.0) as u64, "exploring", common.json);
+    // what the skin design leaves without a cell (its DoFs may go unseen)
+    let uncovered = engine::cosim::load_skin(&robot, scenario_of(args, &robot).file.skin.as_ref())
+        .map(|s| s.uncovered(&robot))
+        .unwrap_or_default();
     let (x, truth, cells) = match &args.world {
         Some(ep) => {
             args.bus.check_unused()?;
@@ -434,15 +438,17 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     if let (Some(path), Some((r, _))) = (&args.save, &x.smm) {
         config::write_atomic(path, r.map.to_json().as_bytes())?;
     }
-    Ok(report(
-        args,
-        common,
-        &robot,
-        &x,
-        truth.as_ref(),
-        cells,
-        wall,
-    ))
+    let mut out = report(args, common, &robot, &x, truth.as_ref(), cells, wall);
+    out.json["uncovered_links"] = serde_json::json!(uncovered);
+    if !uncovered.is_empty() {
+        let names: Vec<String> = uncovered
+            .iter()
+            .map(|u| format!("{} ({})", u.link, u.reason))
+            .collect();
+        out.human
+            .push_str(&format!("links without cells: {}\n", names.join(", ")));
+    }
+    Ok(out)
 }
 
 fn report(

@@ -146,6 +146,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         "robot": cosim.robot,
         "dof": dof,
         "cells": cosim.world.skin().cell_count(),
+        "uncovered_links": cosim.world.skin().uncovered(cosim.world.robot()),
         "interfaces": cosim.sim.topo.interfaces.len(),
         "organized": organized,
         "organize_time_us": cosim.sim.host.organized_ns().map(|t| t as f64 / 1000.0),
