@@ -15,6 +15,6 @@ pub mod stimulus;
 pub mod topology;
 
 pub use config::NetworkConfig;
-pub use report::{NetworkReport, run, validate};
+pub use report::{NetworkReport, run, run_with_stop, validate};
 pub use sim::Sim;
 pub use topology::{ConfigError, MAX_CELLS, Topology};

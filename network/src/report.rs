@@ -85,6 +85,8 @@ pub struct NetworkReport {
     pub dead_cells: usize,
     /// Cells switched off and on again (`power_on_after_s`) whose data reached the host again.
     pub rejoined_cells: usize,
+    /// The run was stopped from outside at this simulated time (s); the figures cover what ran.
+    pub stopped_at_s: Option<f64>,
     /// Power cycles: the longest time from switching a cell on to its first data at the host
     /// (µs); `None` when some cycled cell never delivered again.
     pub rejoin_time_us: Option<f64>,
@@ -107,10 +109,20 @@ pub struct NetworkReport {
 
 /// Build and run a network from its configuration.
 pub fn run(cfg: &NetworkConfig, seed: u64) -> Result<NetworkReport, ConfigError> {
+    run_with_stop(cfg, seed, &|| false)
+}
+
+/// [`run`], polling `stop` every 10 ms of simulated streaming: when it says so the run ends
+/// there and the report measures what ran (`stopped_at_s`).
+pub fn run_with_stop(
+    cfg: &NetworkConfig,
+    seed: u64,
+    stop: &dyn Fn() -> bool,
+) -> Result<NetworkReport, ConfigError> {
     let topo = Topology::from_config(cfg, seed)?;
     validate(cfg)?;
     let mut sim = Sim::new(topo, cfg, seed);
-    Ok(run_sim(&mut sim, cfg, seed))
+    Ok(run_sim_with_stop(&mut sim, cfg, seed, stop))
 }
 
 /// Check the stream, link and load settings (rates, durations, timings) against their ranges,
@@ -195,10 +207,20 @@ pub fn validate(cfg: &NetworkConfig) -> Result<(), ConfigError> {
 
 /// Run a built simulation through organization and streaming, and measure.
 pub fn run_sim(sim: &mut Sim, cfg: &NetworkConfig, seed: u64) -> NetworkReport {
+    run_sim_with_stop(sim, cfg, seed, &|| false)
+}
+
+/// [`run_sim`], polling `stop` every 10 ms of simulated time.
+pub fn run_sim_with_stop(
+    sim: &mut Sim,
+    cfg: &NetworkConfig,
+    seed: u64,
+    stop: &dyn Fn() -> bool,
+) -> NetworkReport {
     sim.boot();
     let timeout_ns = (cfg.stream.organize_timeout_s * 1e9) as u64 + 10_000_000;
     let mut t = 0;
-    while sim.streaming_since().is_none() && t < timeout_ns {
+    while sim.streaming_since().is_none() && t < timeout_ns && !stop() {
         t += 1_000_000;
         sim.run_until(t, &mut AtRest);
     }
@@ -216,9 +238,21 @@ pub fn run_sim(sim: &mut Sim, cfg: &NetworkConfig, seed: u64) -> NetworkReport {
     );
     let n_presses = presses.presses();
     let src: &mut dyn StimulusSource = &mut presses;
-    sim.run_until(end, src);
+    let mut stopped_at = None;
+    let mut t = start;
+    while t < end {
+        if stop() {
+            stopped_at = Some(sim.now_ns());
+            break;
+        }
+        t = (t + 10_000_000).min(end);
+        sim.run_until(t, src);
+    }
     sim.finish_recovery();
-    measure(sim, cfg, seed, start, end, n_presses)
+    let end = stopped_at.unwrap_or(end).max(start + 1);
+    let mut r = measure(sim, cfg, seed, start, end, n_presses);
+    r.stopped_at_s = stopped_at.map(|t| t as f64 * 1e-9);
+    r
 }
 
 fn measure(
@@ -368,6 +402,7 @@ fn measure(
         ids_unique,
         reachable_cells: (0..n).filter(|&i| powered[i] && reach[i]).count(),
         rejoined_cells: sim.m.rejoins.iter().filter(|r| r.2.is_some()).count(),
+        stopped_at_s: None,
         rejoin_time_us: sim
             .m
             .rejoins

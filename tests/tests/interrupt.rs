@@ -142,3 +142,28 @@ fn a_killed_run_leaves_a_partial_recording_that_recover_rewrites_whole() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `topology` stopped with Ctrl-C still prints the report of what ran (`stopped_at_s`), then
+/// exits 130 saying so.
+#[test]
+fn an_interrupted_topology_run_reports_what_ran() {
+    let child = hexskin()
+        .args(["--json", "topology", "--cells", "3000", "--duration", "600"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    signal(&child, "-INT");
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).trim().to_string();
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(
+        err.contains("interrupted by SIGINT") && err.contains("report"),
+        "{err}"
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let at = r["stopped_at_s"].as_f64().expect("stopped_at_s");
+    assert!(at > 0.0 && at < 600.0, "{r}");
+    assert_eq!(r["cells"], 3000);
+}

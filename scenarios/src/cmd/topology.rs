@@ -215,7 +215,10 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let cpu0 = crate::progress::cpu_time_s();
     let (mut json, report) = match args.runtime {
         Runtime::Sim => {
-            let report = network::run(&cfg, common.seed).map_err(|e| config_error(e, &loaded))?;
+            // Ctrl-C / SIGTERM end the streaming at the next 10 ms; the report covers what ran
+            let stop = || files::interrupt::requested().is_some();
+            let report = network::run_with_stop(&cfg, common.seed, &stop)
+                .map_err(|e| config_error(e, &loaded))?;
             (
                 serde_json::to_value(&report).map_err(|e| CliError::runtime(e.to_string()))?,
                 Some(report),
@@ -254,6 +257,21 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             serde_json::to_string_pretty(&json).unwrap_or_default()
         ),
     };
+    if let (Some(sig), Some(at)) = (
+        files::interrupt::requested(),
+        report.as_ref().and_then(|r| r.stopped_at_s),
+    ) {
+        // stopped from outside: the report of what ran still goes out, then the exit says so
+        use std::io::Write;
+        let text = if common.json {
+            format!("{}\n", serde_json::to_string(&json).unwrap_or_default())
+        } else {
+            human
+        };
+        let _ = std::io::stdout().lock().write_all(text.as_bytes());
+        files::interrupt::note_kept(format!("the report of the first {at:.3} s (stdout)"));
+        return Err(files::interrupt::interrupted_error(sig, at));
+    }
     Ok(Output { json, human })
 }
 
