@@ -450,3 +450,64 @@ fn state_published_once_stays_available_to_a_late_subscriber() {
     }
     assert!(get("hexskin/latched/control/state", Duration::from_secs(1)).is_none());
 }
+
+/// `hexskin watch | head -3`: once its reader is gone, watch ends (it printed forever before),
+/// quietly and with exit 0, while the publisher goes on.
+#[test]
+fn watch_ends_when_its_reader_goes_away() {
+    use std::io::{BufRead, BufReader};
+    let port = free_port();
+    let mut child = hexskin()
+        .args([
+            "watch",
+            "--listen",
+            &format!("tcp/127.0.0.1:{port}"),
+            "--timeout",
+            "120",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let bus = ZenohBus::open(&connect_to(port)).unwrap();
+    let mut sink = BusSink::new(bus, Keys::new("head").unwrap(), Encoding::Json, false);
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let publisher = {
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            let obs = observations(5);
+            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                for o in &obs {
+                    sink.observe(o).unwrap();
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            sink.finish().unwrap();
+        })
+    };
+    // read three lines, then close the pipe, as `head -3` does
+    let mut reader = BufReader::new(child.stdout.take().unwrap());
+    for _ in 0..3 {
+        let mut line = String::new();
+        reader.read_line(&mut line).unwrap();
+        assert!(line.starts_with("hexskin/head/"), "{line}");
+    }
+    drop(reader);
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            start.elapsed() < PATIENCE,
+            "watch did not end after its reader went away"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    publisher.join().unwrap();
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(status.code(), Some(0), "{err}");
+}
