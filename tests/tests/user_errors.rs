@@ -67,6 +67,12 @@ fn oversized_skins_and_runs_are_refused_before_they_start() {
             "--duration",
             "1e12",
         ],
+        // counts: an OOM kill (exit 137) and runs without end before
+        vec!["localize", "--touches", "99999999999"],
+        vec!["recognize", "--demo", "--symbols", "99999999999"],
+        vec!["recognize", "--evaluate", "99999999999"],
+        vec!["train", "--epochs", "99999999999"],
+        vec!["teach", "--simulate", "--touches", "99999999999"],
     ] {
         let (code, err) = refused(&args);
         assert_eq!(code, 2, "{args:?}: {err}");

@@ -113,6 +113,9 @@ pub fn run_with_sink(
     sink: Option<&mut dyn ObservationSink>,
 ) -> Result<Output, CliError> {
     check_rate(args.publish_rate)?;
+    if let Some(n) = args.touches {
+        crate::cmd::at_most("touches", n, 100_000)?;
+    }
     let robot = sara().map_err(|e| CliError::runtime(e.to_string()))?;
     let frames = FtSensorFrames::sara();
     let skin = default_skin(&robot).map_err(|e| CliError::runtime(e.to_string()))?;

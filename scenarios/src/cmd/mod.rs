@@ -18,6 +18,17 @@ pub mod topology;
 pub mod train;
 pub mod watch;
 
+/// A count flag's bound, checked before anything is allocated or run: `--NAME N` with N above
+/// `max` is a one-line error (exit 2).
+pub fn at_most(flag: &str, v: usize, max: usize) -> Result<(), crate::CliError> {
+    if v > max {
+        return Err(crate::CliError::input(format!(
+            "--{flag} {v}: at most {max}"
+        )));
+    }
+    Ok(())
+}
+
 /// What an app on the robot's side of the line (`grasp`, `buttons`) takes besides its scenario:
 /// the skin calibration it knows its cells by, and optionally a world in another process.
 #[derive(Debug, Clone, clap::Args)]

@@ -119,6 +119,9 @@ pub fn load_touch(path: &Path) -> Result<TouchFile, CliError> {
 }
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
+    crate::cmd::at_most("symbols", args.symbols, 10_000)?;
+    crate::cmd::at_most("evaluate", args.evaluate.unwrap_or(0), 10_000)?;
+    crate::cmd::at_most("distortion", args.distortion.unwrap_or(0), 10_000)?;
     if args.demo {
         return demo::run(args, common);
     }

@@ -97,6 +97,8 @@ pub struct Args {
 }
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
+    crate::cmd::at_most("teachers-per-level", args.teachers_per_level, 10_000)?;
+    crate::cmd::at_most("touches", args.touches, 100_000)?;
     if args.simulate {
         run_simulate(args, common)
     } else if args.script {

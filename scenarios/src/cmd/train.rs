@@ -81,6 +81,16 @@ fn read_mnist(path: &std::path::Path) -> Result<Vec<mnist::Digit>, CliError> {
 }
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
+    for (flag, v, max) in [
+        ("epochs", args.epochs, 10_000),
+        ("batch", args.batch, 65_536),
+        ("threads", args.threads, 256),
+        ("letters-per-class", args.letters_per_class, 100_000),
+        ("digits-per-class", args.digits_per_class, 100_000),
+        ("eval-per-class", args.eval_per_class, 10_000),
+    ] {
+        crate::cmd::at_most(flag, v, max)?;
+    }
     let digits = read_mnist(&args.data)?;
     let models: Vec<(&str, Arch)> = match args.model {
         Model::Gcnn => vec![("gcnn", Arch::gcnn(CLASSES.len()))],
