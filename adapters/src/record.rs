@@ -131,6 +131,17 @@ impl Default for RecordOptions {
 /// The value written in the MCAP header's `library` field (fixed: no version, host or time).
 pub const LIBRARY: &str = "hexskin";
 
+/// The writer settings every hexskin MCAP uses: a fixed library field, zstd single-threaded
+/// (its output then depends only on its input), or no compression.
+fn write_options(compress: bool) -> mcap::WriteOptions {
+    mcap::WriteOptions::new()
+        .library(LIBRARY)
+        .profile("")
+        .compression(compress.then_some(mcap::Compression::Zstd))
+        .compression_level(3)
+        .compression_threads(0)
+}
+
 /// Where a recording for `target` is written until it is finished: `out.partial.mcap` for
 /// `out.mcap` (a name without the `.mcap` extension gets `.partial` appended).
 pub fn partial_path(target: &Path) -> PathBuf {
@@ -211,16 +222,7 @@ impl McapRecorder {
             skipped_world: 0,
             finished: false,
         };
-        let opts = mcap::WriteOptions::new()
-            .library(LIBRARY)
-            .profile("")
-            .compression(if rec.options.compress {
-                Some(mcap::Compression::Zstd)
-            } else {
-                None
-            })
-            .compression_level(3)
-            .compression_threads(0);
+        let opts = write_options(rec.options.compress);
         let mut writer = opts
             .create(BufWriter::new(file))
             .map_err(|e| rec.write_error(e))?;
@@ -1756,12 +1758,7 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, CliError> {
     let bad =
         |e: mcap::McapError| CliError::input(format!("{}: not an MCAP file: {e}", input.display()));
     let stream = mcap::MessageStream::new(&bytes).map_err(bad)?;
-    let opts = mcap::WriteOptions::new()
-        .library(LIBRARY)
-        .profile("")
-        .compression(Some(mcap::Compression::Zstd))
-        .compression_level(3)
-        .compression_threads(0);
+    let opts = write_options(true);
     let mut out = std::io::Cursor::new(Vec::new());
     let mut writer = opts
         .create(&mut out)

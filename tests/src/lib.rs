@@ -7,9 +7,8 @@
 //! `cargo test` with the same features and profile — no nested build, never a stale binary.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-/// The workspace root.
+/// The workspace root (where relative scenario paths such as `scenarios/configs/…` start).
 pub fn workspace() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
@@ -17,13 +16,22 @@ pub fn workspace() -> PathBuf {
         .to_path_buf()
 }
 
-/// The shipped scenarios' folder (`scenarios/`), holding `configs/`.
-pub fn scenarios_dir() -> PathBuf {
-    workspace().join("scenarios")
+/// A free TCP port on loopback, for a zenoh endpoint of one test.
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
 }
 
-/// A command running the `hexskin` binary (integration tests pass their
-/// `env!("CARGO_BIN_EXE_hexskin-e2e")`, which only they can name).
-pub fn hexskin_at(bin: &str) -> Command {
-    Command::new(bin)
+/// A `Command` running the `hexskin` binary (`hexskin-e2e`) in the workspace root. A macro, not
+/// a function: `CARGO_BIN_EXE_hexskin-e2e` exists only while an integration test compiles.
+#[macro_export]
+macro_rules! hexskin {
+    () => {{
+        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_hexskin-e2e"));
+        c.current_dir($crate::workspace());
+        c
+    }};
 }

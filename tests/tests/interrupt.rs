@@ -9,9 +9,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
 fn hexskin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_hexskin-e2e"));
-    c.current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."));
-    c
+    tests::hexskin!()
 }
 
 fn scratch(name: &str) -> PathBuf {

@@ -8,6 +8,7 @@ use std::collections::BTreeMap;
 use std::process::{Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
+use tests::free_port;
 
 use adapters::bus::{self, BusSink, Encoding, InMemoryBus, KeyKind, Keys, ZenohOptions};
 use engine::observe::{ContactEstimates, WorldState};
@@ -196,14 +197,6 @@ fn record_writes_the_contacts_channel() {
     );
     assert!(methods["skin"] > 50);
     assert!(topics.contains_key("/world/state"), "{topics:?}");
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
 }
 
 #[test]

@@ -2,31 +2,15 @@
 //! world served by `hexskin run FILE --serve-robot` on a free loopback port, the robot side in a
 //! second process — `hexskin grasp --world`, a raw zenoh client, the Python example controller.
 
-use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
+use tests::free_port;
+use tests::workspace;
 
 use zenoh::Wait;
 
-fn workspace() -> PathBuf {
-    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios"))
-        .parent()
-        .unwrap()
-        .to_path_buf()
-}
-
 fn hexskin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_hexskin-e2e"));
-    c.current_dir(workspace());
-    c
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
+    tests::hexskin!()
 }
 
 fn endpoint(port: u16) -> String {

@@ -7,6 +7,7 @@
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
+use tests::free_port;
 
 use adapters::bus::{self, ZenohOptions};
 use serde_json::Value;
@@ -14,14 +15,6 @@ use zenoh::Wait;
 
 /// Generous: only there so that a broken test fails instead of hanging.
 const PATIENCE: Duration = Duration::from_secs(90);
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
 
 /// Kills the server if the test fails before it exits.
 struct Server(Option<Child>);

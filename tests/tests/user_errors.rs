@@ -5,9 +5,7 @@
 use std::process::{Command, Stdio};
 
 fn hexskin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_hexskin-e2e"));
-    c.current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."));
-    c
+    tests::hexskin!()
 }
 
 /// One line on stderr, the exit code.

@@ -5,6 +5,7 @@
 use std::process::{Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
+use tests::free_port;
 
 use adapters::bus::{self, BusSink, Encoding, Keys, ZenohBus, ZenohOptions};
 use engine::observe::*;
@@ -12,14 +13,6 @@ use zenoh::Wait;
 
 /// Generous: only there so that a broken test fails instead of hanging.
 const PATIENCE: Duration = Duration::from_secs(90);
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
 
 fn observations(n_samples: u16) -> Vec<Observation> {
     let mut v = vec![Observation::Topology(TopologySnapshot {

@@ -400,8 +400,9 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     };
     let plan_s = runs * explorer.schedule_duration_s(dof) + smm_s;
     let bar = progress::bar((plan_s * 10.0) as u64, "exploring", common.json);
+    let loaded = scenario_of(args, &robot);
     // what the skin design leaves without a cell (its DoFs may go unseen)
-    let uncovered = engine::cosim::load_skin(&robot, scenario_of(args, &robot).file.skin.as_ref())
+    let uncovered = engine::cosim::load_skin(&robot, loaded.file.skin.as_ref())
         .map(|s| s.uncovered(&robot))
         .unwrap_or_default();
     let (x, truth, cells) = match &args.world {
@@ -417,7 +418,6 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             (x, None, None)
         }
         None => {
-            let loaded = scenario_of(args, &robot);
             let mut outputs = Outputs::open(args.record.as_deref(), &args.bus, &robot.name)?;
             let serve = ServeConfig {
                 tick_s: CONTROL_PERIOD_S,
