@@ -117,5 +117,26 @@ fn bench_two_on_structure(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench, bench_two_on_structure);
+/// 000's SARA layout (16 measurements: base and wrist F/T, four joint torques), one contact on
+/// link 4 and one beyond the wrist, at rest: the step the issue asks ≥ 400 kHz of.
+fn bench_sara_layout(c: &mut Criterion) {
+    let robot = sara().unwrap();
+    let m = two_contact_measurement(&[0.0; 7]);
+    let layout = SensorLayout::new(&robot, &FtSensorFrames::sara())
+        .unwrap()
+        .with_joint_sensors("sara")
+        .unwrap();
+    let mut touch =
+        IntrinsicTouch::with_layout(&layout, IntrinsicConfig::default(), 8000.0).unwrap();
+    for _ in 0..2000 {
+        touch.step(&m);
+    }
+    let found = touch.step(&m);
+    assert_eq!(found.len(), 2, "both contacts localized: {found:?}");
+    c.bench_function("intrinsic_step_sara16_two_contacts_rest", |b| {
+        b.iter(|| black_box(touch.step(black_box(&m))))
+    });
+}
+
+criterion_group!(benches, bench, bench_two_on_structure, bench_sara_layout);
 criterion_main!(benches);

@@ -37,9 +37,18 @@ fn touches_file() -> std::path::PathBuf {
 fn args(file: &std::path::Path) -> Args {
     Args {
         touches: None,
+        buttons: false,
         touches_file: Some(file.to_path_buf()),
         moving: false,
         contacts: 1,
+        sensors: None,
+        // the exact model: this test is about what reaches the bus. Under `typical` model error
+        // the link-7 touch is placed on another link (docs/LOCALIZATION.md).
+        model_error: Some("none".into()),
+        drift_tracking_s: None,
+        motor_currents: false,
+        config: None,
+        idle_s: 0.0,
         trajectories: None,
         record: None,
         publish_rate: 100.0,

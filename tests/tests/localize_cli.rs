@@ -48,11 +48,13 @@ fn json_report_has_both_methods_and_is_deterministic() {
 
 #[test]
 fn touches_file_with_two_simultaneous_contacts() {
-    // Link 4 (structure) and the tool beyond the wrist, pressed at once, 8 N and 3 N.
+    // Link 3 (structure, a point on a cell) and the top of the tool beyond the wrist, pressed at
+    // once, 8 N and 3 N. (The points of this file lay up to 197 mm off their links and were
+    // snapped onto them; such a file is an error now, so these are on the surfaces.)
     let file = temp(
         "two.json",
-        r#"[{"link": "sara/link4", "p": [0.45, 0.2, 0.75], "f": [0.0, 0.0, -8.0], "t0": 0.4, "duration_s": 0.5},
-            {"link": "sara/ee", "p": [0.6, 0.3, 0.6], "f": [0.0, 0.0, -3.0], "t0": 0.4, "duration_s": 0.5}]"#,
+        r#"[{"link": "sara/link3", "p": [0.2086, 0.0142, 0.5800], "f": [-4.95, 4.83, 4.03], "t0": 0.4, "duration_s": 0.5},
+            {"link": "sara/ee", "p": [-0.0398, 0.1742, 1.1486], "f": [0.0, 0.0, -3.0], "t0": 0.4, "duration_s": 0.5}]"#,
     );
     let traj = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
         .join(format!("hexskin-localize-traj-{}", std::process::id()));
@@ -112,4 +114,30 @@ fn unknown_link_in_a_touches_file_is_a_one_line_error() {
         String::from_utf8_lossy(&out.stderr).contains("typo.json:1"),
         "names file and line"
     );
+}
+
+/// Virtual buttons and a slider on `sara` driven by the intrinsic estimates (000 Fig. 4), SARA's
+/// 16 measurements and `typical` model error (the defaults), seed 1: every button press lands on
+/// its button, the slider reports every press within 0.1 of its level (14 mm of its 140 mm), and
+/// the presses where no button is press none.
+#[test]
+fn intrinsic_buttons_and_slider_on_sara() {
+    let out = hexskin(&["localize", "--buttons", "--seed", "1", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["sensors"], "sara");
+    assert_eq!(v["model_error"], "typical");
+    let b = &v["buttons"];
+    assert_eq!(b["button_presses"], 12, "{b}");
+    assert_eq!(b["correct"], 12, "{b}");
+    assert_eq!(b["false_presses"], 0, "{b}");
+    let errors = b["slider_level_errors"].as_array().unwrap();
+    assert_eq!(errors.len(), 5);
+    for e in errors {
+        assert!(e.as_f64().is_some_and(|e| e <= 0.1), "{b}");
+    }
 }

@@ -338,3 +338,47 @@ fn python_reader_validates_a_cli_recording() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `hexskin localize --record`: the external reader validates every message of the recording
+/// against its channel's schema, the contact estimates of both methods on `/estimator/contacts`
+/// among them, as many as the run says it published.
+#[test]
+fn python_reader_validates_a_localize_recording() {
+    let dir = scratch("localize");
+    let file = dir.join("localize.mcap");
+    let out = Command::new(env!("CARGO_BIN_EXE_hexskin-e2e"))
+        .args([
+            "localize",
+            "--touches",
+            "4",
+            "--seed",
+            "5",
+            "--json",
+            "--record",
+        ])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "hexskin localize failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let run: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (code, report, stderr) = read_mcap(&file);
+    assert_eq!(code, 0, "reader failed: {stderr}");
+    assert_eq!(report["error_count"], 0, "{report}");
+    let contacts = report["channels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["topic"] == "/estimator/contacts")
+        .expect("the contacts channel");
+    let published = &run["published"];
+    assert_eq!(
+        contacts["messages"].as_u64().unwrap(),
+        published["contacts_intrinsic"].as_u64().unwrap()
+            + published["contacts_skin"].as_u64().unwrap()
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

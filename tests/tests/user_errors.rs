@@ -175,3 +175,46 @@ fn a_skin_with_unreachable_patches_is_not_organized() {
     );
     assert_eq!(r["organized"], false, "{r}");
 }
+
+/// `localize`'s intrinsic sensors and touches: an unknown layout, a joint listed twice, a
+/// model-error profile that does not exist, a touches file with a point off every link — each a
+/// one-line error, exit 2.
+#[test]
+fn localize_refuses_bad_sensors_profiles_and_touches() {
+    let dir = std::env::temp_dir().join(format!("hexskin-localize-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let off = dir.join("off.json");
+    std::fs::write(
+        &off,
+        r#"[{"link": "sara/link3", "p": [3.0, 3.0, 3.0], "f": [1, 0, 0], "t0": 0.4, "duration_s": 0.5}]"#,
+    )
+    .unwrap();
+    let off = off.to_str().unwrap();
+    let cfg = dir.join("intrinsic.toml");
+    std::fs::write(
+        &cfg,
+        "[intrinsic]\nmodel_error = \"typical\"\nsensors = \"sarah\"\n",
+    )
+    .unwrap();
+    let cfg = cfg.to_str().unwrap();
+    let at_line = format!("{cfg}:3: intrinsic.sensors");
+    for (args, want) in [
+        (vec!["localize", "--config", cfg], at_line.as_str()),
+        (
+            vec!["localize", "--sensors", "sarah"],
+            "is not a sensor layout",
+        ),
+        (vec!["localize", "--sensors", "2,4,2"], "listed twice"),
+        (vec!["localize", "--model-error", "awful"], "does not exist"),
+        (
+            vec!["localize", "--touches-file", off],
+            "from the link's surface",
+        ),
+    ] {
+        let (code, err) = refused(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

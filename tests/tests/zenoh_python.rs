@@ -261,3 +261,67 @@ fn python_subscriber_receives_a_hexskin_run() {
         lines.len()
     );
 }
+
+/// The intrinsic and skin contact estimates of `hexskin localize` (000's 16 measurements,
+/// `typical` model error) reach the Python client on `hexskin/sara/estimator/contacts`, as JSON
+/// with both methods and points in metres.
+#[test]
+fn python_subscriber_receives_the_localized_contacts() {
+    let port = free_port();
+    let sub = start_subscriber(
+        port,
+        &[
+            "--key",
+            "hexskin/sara/estimator/contacts",
+            "--idle",
+            "5",
+            "--timeout",
+            "300",
+        ],
+    );
+    let run = hexskin()
+        .args([
+            "localize",
+            "--touches",
+            "4",
+            "--seed",
+            "5",
+            "--json",
+            "--zenoh",
+        ])
+        .args(["--connect", &format!("tcp/127.0.0.1:{port}")])
+        .args(["--encoding", "json", "--zenoh-wait", "120"])
+        .output()
+        .unwrap();
+    let run_err = String::from_utf8_lossy(&run.stderr).to_string();
+    assert!(run.status.success(), "hexskin localize failed: {run_err}");
+    let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(report["sensors"], "sara");
+    assert_eq!(report["measurements"], 16);
+    let (code, lines, stderr) = collect(sub);
+    assert_eq!(code, Some(0), "python: {stderr}");
+    let published = &report["published"];
+    let sent = published["contacts_intrinsic"].as_u64().unwrap()
+        + published["contacts_skin"].as_u64().unwrap();
+    assert_eq!(
+        lines.len() as u64,
+        sent,
+        "every contact message reached Python"
+    );
+    let mut methods = std::collections::BTreeSet::new();
+    for l in &lines {
+        assert_eq!(l["key"], "hexskin/sara/estimator/contacts");
+        let p = &l["payload"];
+        methods.insert(p["method"].as_str().unwrap().to_string());
+        for c in p["contacts"].as_array().unwrap() {
+            let point = c["point_m"].as_array().unwrap();
+            assert_eq!(point.len(), 3, "{c}");
+            assert!(point.iter().all(|v| v.as_f64().unwrap().abs() < 2.0), "{c}");
+            assert!(c["link"].as_str().unwrap().starts_with("sara/"), "{c}");
+        }
+    }
+    assert_eq!(
+        methods.into_iter().collect::<Vec<_>>(),
+        vec!["intrinsic", "skin"]
+    );
+}

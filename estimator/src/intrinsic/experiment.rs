@@ -130,6 +130,14 @@ impl Motion {
 /// Everything the experiment needs besides the touches.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ExperimentConfig {
+    /// The joints with a torque sensor ([`SensorLayout::with_joint_sensors`]: `sara`,
+    /// `all-joints` or a list).
+    pub joint_sensors: String,
+    /// How far the estimator's model and the sensors stray from the robot
+    /// ([`super::model_error::ModelError::profile`]: `none`, `typical`, `poor`).
+    pub model_error: String,
+    /// Read the joints without a torque sensor from their motor currents (friction included).
+    pub motor_currents: bool,
     pub sensors: SensorConfig,
     pub intrinsic: IntrinsicConfig,
     pub skin: SkinSensing,
@@ -140,11 +148,16 @@ pub struct ExperimentConfig {
     pub tracker: TrackerConfig,
     /// Keep the intrinsic contact estimates as touch trajectories.
     pub record_trajectories: bool,
+    /// Untouched time after the last touch (s), for the false alarms of a robot at rest.
+    pub idle_s: f64,
 }
 
 impl Default for ExperimentConfig {
     fn default() -> Self {
         Self {
+            joint_sensors: "sara".into(),
+            model_error: "none".into(),
+            motor_currents: false,
             sensors: SensorConfig::default(),
             intrinsic: IntrinsicConfig::default(),
             skin: SkinSensing::default(),
@@ -153,9 +166,17 @@ impl Default for ExperimentConfig {
             settle_s: 0.2,
             tracker: TrackerConfig::default(),
             record_trajectories: false,
+            idle_s: 0.0,
         }
     }
 }
+
+/// A reported contact counts for a touch only this near the true point, on the right link (the
+/// gate of honest scoring): anything else is a false localization.
+pub const GATE_M: f64 = 0.030;
+
+/// How far a touches file's point may lie from its link's surface and still be projected onto it.
+pub const MAX_OFF_LINK_M: f64 = 0.05;
 
 /// Time before which no touch may start (the tare window ends at 0.3 s).
 pub const FIRST_TOUCH_S: f64 = 0.35;
@@ -401,7 +422,17 @@ fn bind(robot: &Robot, motion: &Motion, touches: &[Touch]) -> Result<Vec<Bound>,
         }
         let (q, _, _) = motion.state(t.t0);
         let pose = robot.link_poses(&q)[link];
-        let p = project_on_link(robot, link, &pose, &Point3::from(t.p));
+        let given = Point3::from(t.p);
+        let p = project_on_link(robot, link, &pose, &given);
+        // a point well off the link is a typing error, not a touch to snap onto it
+        let off = (p - given).norm();
+        if off > MAX_OFF_LINK_M {
+            return Err(bad(format!(
+                "p is {:.0} mm from the link's surface (at most {:.0} mm)",
+                off * 1000.0,
+                MAX_OFF_LINK_M * 1000.0
+            )));
+        }
         let f = Vector3::from(t.f);
         out.push(Bound {
             link,
@@ -419,7 +450,11 @@ fn bind(robot: &Robot, motion: &Motion, touches: &[Touch]) -> Result<Vec<Bound>,
 /// What one method made of one touch.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct MethodOutcome {
+    /// A contact within the gate ([`GATE_M`], right link) in at least half of the window.
     pub detected: bool,
+    /// Not detected, but a contact reported elsewhere (outside the gate or on another link) in
+    /// at least half of the window: a false localization.
+    pub mislocalized: bool,
     pub loc_err_m: Option<f64>,
     pub force_err_n: Option<f64>,
     pub latency_s: Option<f64>,
@@ -465,6 +500,9 @@ pub struct ForceBin {
     pub hi_n: Option<f64>,
     pub touches: usize,
     pub detection_rate: Option<f64>,
+    /// Touches not detected (1 − detection rate); of them, reported in the wrong place:
+    pub miss_rate: Option<f64>,
+    pub false_localization_rate: Option<f64>,
     pub loc_err_mm: Percentiles,
 }
 
@@ -474,6 +512,8 @@ pub struct ContactsBin {
     pub contacts: usize,
     pub touches: usize,
     pub detection_rate: Option<f64>,
+    pub miss_rate: Option<f64>,
+    pub false_localization_rate: Option<f64>,
     pub loc_err_mm: Percentiles,
 }
 
@@ -481,6 +521,15 @@ pub struct ContactsBin {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MethodReport {
     pub detection_rate: Option<f64>,
+    /// 1 − detection rate: touches with no contact within the gate most of the time.
+    pub miss_rate: Option<f64>,
+    /// Touches reported in the wrong place (outside the gate or on another link).
+    pub false_localization_rate: Option<f64>,
+    /// Contacts reported while nothing touched the robot: onsets per minute of untouched time.
+    pub false_alarms_per_min: Option<f64>,
+    /// Untouched time the false alarms were counted over (s).
+    pub untouched_s: f64,
+    /// Errors over the detected touches only (within the gate).
     pub loc_err_mm: Percentiles,
     pub force_err_n: Percentiles,
     /// Median latency of the detected touches.
@@ -500,6 +549,15 @@ pub struct Methods {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Report {
     pub touches: usize,
+    /// The intrinsic sensor layout and how many values it measures (000's SARA: 16).
+    pub sensors: String,
+    pub measurements: usize,
+    /// The model-error profile of the run.
+    pub model_error: String,
+    /// The joints without a torque sensor were read from their motor currents.
+    pub motor_currents: bool,
+    /// How many contacts the layout can separate, derived from its sensor equations.
+    pub separable: super::sensors::Separable,
     pub methods: Methods,
 }
 
@@ -510,10 +568,13 @@ fn summarize(
     outcomes: &[TouchOutcome],
     pick: impl Fn(&TouchOutcome) -> &MethodOutcome,
 ) -> MethodReport {
-    let rate = |set: &[&TouchOutcome]| {
+    let share = |set: &[&TouchOutcome], f: &dyn Fn(&MethodOutcome) -> bool| {
         (!set.is_empty())
-            .then(|| set.iter().filter(|o| pick(o).detected).count() as f64 / set.len() as f64)
+            .then(|| set.iter().filter(|o| f(pick(o))).count() as f64 / set.len() as f64)
     };
+    let rate = |set: &[&TouchOutcome]| share(set, &|o| o.detected);
+    let miss = |set: &[&TouchOutcome]| share(set, &|o| !o.detected);
+    let wrong = |set: &[&TouchOutcome]| share(set, &|o| o.mislocalized);
     let loc = |set: &[&TouchOutcome]| {
         Percentiles::of(
             &set.iter()
@@ -539,6 +600,8 @@ fn summarize(
                 hi_n: hi,
                 touches: set.len(),
                 detection_rate: rate(&set),
+                miss_rate: miss(&set),
+                false_localization_rate: wrong(&set),
                 loc_err_mm: loc(&set),
             }
         })
@@ -554,12 +617,18 @@ fn summarize(
                 contacts: c,
                 touches: set.len(),
                 detection_rate: rate(&set),
+                miss_rate: miss(&set),
+                false_localization_rate: wrong(&set),
                 loc_err_mm: loc(&set),
             }
         })
         .collect();
     MethodReport {
         detection_rate: rate(&all),
+        miss_rate: miss(&all),
+        false_localization_rate: wrong(&all),
+        false_alarms_per_min: None,
+        untouched_s: 0.0,
         loc_err_mm: loc(&all),
         force_err_n: Percentiles::of(
             &outcomes
@@ -585,10 +654,41 @@ pub struct ExperimentResult {
     pub skin_false_reports: usize,
 }
 
+/// Contacts reported while nothing touches the robot: the untouched samples and the onsets.
+#[derive(Debug, Clone, Copy, Default)]
+struct Idle {
+    samples: usize,
+    onsets: usize,
+    reporting: bool,
+}
+
+impl Idle {
+    /// One scored sample: `touched` (a touch is in progress), `falsely` (a contact reported
+    /// while none is).
+    fn sample(&mut self, touched: bool, falsely: bool) {
+        if touched {
+            self.reporting = false;
+            return;
+        }
+        self.samples += 1;
+        self.onsets += usize::from(falsely && !self.reporting);
+        self.reporting = falsely;
+    }
+
+    /// Onsets per minute over the untouched time, at `dt_s` per sample.
+    fn fill(&self, report: &mut MethodReport, dt_s: f64) {
+        report.untouched_s = self.samples as f64 * dt_s;
+        report.false_alarms_per_min =
+            (self.samples > 0).then(|| self.onsets as f64 / (report.untouched_s / 60.0));
+    }
+}
+
 #[derive(Debug, Clone, Default)]
 struct Tally {
     window: usize,
     hits: usize,
+    /// Window samples with a contact reported for the touch, but outside the gate.
+    wrong: usize,
     right_link: usize,
     loc_sum: f64,
     force_sum: f64,
@@ -598,9 +698,11 @@ struct Tally {
 impl Tally {
     fn outcome(&self) -> MethodOutcome {
         let detected = self.window > 0 && 2 * self.hits >= self.window;
+        let mislocalized = !detected && 2 * (self.hits + self.wrong) >= self.window.max(1);
         let mean = |s: f64| (self.hits > 0).then(|| s / self.hits as f64);
         MethodOutcome {
             detected,
+            mislocalized,
             loc_err_m: if detected { mean(self.loc_sum) } else { None },
             force_err_n: if detected { mean(self.force_sum) } else { None },
             latency_s: if detected { self.first } else { None },
@@ -665,11 +767,15 @@ fn score(
         tally.window += 1;
         if let Some(ei) = matched[ai] {
             let e = &ests[ei];
-            tally.hits += 1;
-            tally.loc_sum += (e.point - p).norm();
-            tally.force_sum += (e.force - f).norm();
-            if e.link == robot.links[b.link].name {
-                tally.right_link += 1;
+            let right_link = e.link == robot.links[b.link].name;
+            tally.right_link += usize::from(right_link);
+            let err = (e.point - p).norm();
+            if right_link && err <= GATE_M {
+                tally.hits += 1;
+                tally.loc_sum += err;
+                tally.force_sum += (e.force - f).norm();
+            } else {
+                tally.wrong += 1;
             }
         }
     }
@@ -730,7 +836,11 @@ pub fn run_experiment_with_progress(
 #[derive(Debug, Clone, Copy)]
 pub struct StepView<'a> {
     pub t_s: f64,
+    /// The arm's true joint positions (ground truth: for recordings and scoring).
     pub q_rad: &'a [f64],
+    /// What the robot knows: its encoders' reading and its own (imperfect) model.
+    pub encoders_rad: &'a [f64],
+    pub model: &'a Robot,
     pub qd_rad_s: &'a [f64],
     pub contacts: &'a [PointForce],
     pub intrinsic: &'a [ContactEstimate],
@@ -758,10 +868,31 @@ pub fn run_experiment_observed(
         ));
     }
     let bound = bind(robot, motion, touches)?;
-    let layout = SensorLayout::new(robot, frames)?;
-    let mut sensors = IntrinsicSensors::new(layout, config.sensors.clone(), seed)?;
+    let layout = SensorLayout::new(robot, frames)?
+        .with_joint_sensors(&config.joint_sensors)?
+        .with_motor_currents(config.motor_currents);
+    let (layout_name, measurements) = (layout.name.clone(), layout.measurements());
+    let separable = layout.separable();
+    // the robot as it is (the sensors) and as the estimator models it
+    let profile = super::model_error::ModelError::profile(&config.model_error)?;
+    let drawn = profile.draw(robot, seed);
+    let model_layout = SensorLayout {
+        robot: drawn.model.clone(),
+        ..layout.clone()
+    };
     let mut intrinsic =
-        IntrinsicTouch::new(robot, frames, config.intrinsic, config.sensors.rate_hz)?;
+        IntrinsicTouch::with_layout(&model_layout, config.intrinsic, config.sensors.rate_hz)?;
+    let mut sensor_config = config.sensors.clone();
+    if let Some(noise) = profile.noise {
+        sensor_config.noise = noise;
+    }
+    let mut elastic = profile
+        .joint_stiffness_nm_per_rad
+        .map(|k| super::model_error::Elastic::new(k, robot.dof(), config.sensors.dt_s()));
+    let mut sensors = IntrinsicSensors::new(layout, sensor_config, seed)?;
+    if !profile.is_none() || config.motor_currents {
+        sensors = sensors.with_errors(drawn);
+    }
     let skin = SkinModel::new(robot, skin_layout, config.skin)?;
     let mut skin_rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5_c1e);
     let mut tracker = ContactTracker::new(config.tracker);
@@ -771,11 +902,13 @@ pub fn run_experiment_observed(
         .iter()
         .map(|b| b.t0 + b.duration_s)
         .fold(TARE_S[1], f64::max)
-        + TAIL_S;
+        + TAIL_S
+        + config.idle_s.max(0.0);
     let steps = (end_s / dt).ceil() as usize;
     let mut tally_i = vec![Tally::default(); bound.len()];
     let mut tally_s = vec![Tally::default(); bound.len()];
     let (mut false_i, mut false_s) = (0, 0);
+    let (mut idle_i, mut idle_s) = (Idle::default(), Idle::default());
     let ramp = |b: &Bound, t: f64| -> f64 {
         let (a, e) = (t - b.t0, b.t0 + b.duration_s - t);
         if a < 0.0 || e < 0.0 {
@@ -797,7 +930,16 @@ pub fn run_experiment_observed(
         if (t - TARE_S[1]).abs() < 0.5 * dt {
             intrinsic.observer.end_tare();
         }
-        let (q, qd, qdd) = motion.state(t);
+        let (q_cmd, qd_cmd, qdd_cmd) = motion.state(t);
+        // where the arm is: the motion, and with elastic joints the last step's deflection
+        let q = match &elastic {
+            Some(e) => q_cmd
+                .iter()
+                .zip(e.deflection())
+                .map(|(a, b)| a + b)
+                .collect(),
+            None => q_cmd.clone(),
+        };
         let poses = robot.link_poses(&q);
         let mut contacts: Vec<PointForce> = Vec::new();
         // (touch index, world point, full force) of touches in progress.
@@ -819,6 +961,10 @@ pub fn run_experiment_observed(
                 }
             }
         }
+        let (q, qd, qdd) = match elastic.as_mut() {
+            Some(e) => e.apply(robot, (&q_cmd, &qd_cmd, &qdd_cmd), &contacts),
+            None => (q_cmd, qd_cmd, qdd_cmd),
+        };
         let m = sensors.sample(t, &q, &qd, &qdd, &contacts)?;
         let est = intrinsic.step(&m);
         if config.record_trajectories {
@@ -833,7 +979,7 @@ pub fn run_experiment_observed(
                     force: e.force_n,
                 })
                 .collect();
-            false_i += score(
+            let falsely = score(
                 t,
                 robot,
                 &active,
@@ -843,6 +989,8 @@ pub fn run_experiment_observed(
                 config.settle_s,
                 config.ramp_s,
             );
+            false_i += falsely;
+            idle_i.sample(!active.is_empty(), falsely > 0);
         }
         let sk = (k % skin_every == 0).then(|| {
             let readings = skin.readings(&poses, &contacts, &mut skin_rng);
@@ -851,6 +999,8 @@ pub fn run_experiment_observed(
         on_step(&StepView {
             t_s: t,
             q_rad: &q,
+            encoders_rad: &m.q_rad,
+            model: &model_layout.robot,
             qd_rad_s: &qd,
             contacts: &contacts,
             intrinsic: &est,
@@ -865,7 +1015,7 @@ pub fn run_experiment_observed(
                     force: e.force_n,
                 })
                 .collect();
-            false_s += score(
+            let falsely = score(
                 t,
                 robot,
                 &active,
@@ -875,6 +1025,8 @@ pub fn run_experiment_observed(
                 config.settle_s,
                 config.ramp_s,
             );
+            false_s += falsely;
+            idle_s.sample(!active.is_empty(), falsely > 0);
         }
     }
     let outcomes: Vec<TouchOutcome> = bound
@@ -888,13 +1040,20 @@ pub fn run_experiment_observed(
             intrinsic: tally_i[i].outcome(),
         })
         .collect();
-    let report = Report {
+    let mut report = Report {
         touches: outcomes.len(),
+        sensors: layout_name,
+        measurements,
+        separable,
+        model_error: config.model_error.clone(),
+        motor_currents: config.motor_currents,
         methods: Methods {
             skin: summarize(&outcomes, |o| &o.skin),
             intrinsic: summarize(&outcomes, |o| &o.intrinsic),
         },
     };
+    idle_i.fill(&mut report.methods.intrinsic, dt);
+    idle_s.fill(&mut report.methods.skin, dt * skin_every as f64);
     let trajectories = if config.record_trajectories {
         tracker.finish()
     } else {

@@ -65,6 +65,14 @@ pub struct LocalizerConfig {
     /// `None`: never (the structure then carries at most one contact).
     #[serde(default = "default_two_on_structure")]
     pub two_on_structure_nm2: Option<f64>,
+    /// Candidate links whose joint-torque mismatch is within this of the best (Nm²) are taken as
+    /// equally likely; the first entry of the line of action into the robot wins among them.
+    #[serde(default = "default_ambiguity")]
+    pub ambiguity_nm2: f64,
+}
+
+fn default_ambiguity() -> f64 {
+    0.02
 }
 
 fn default_two_on_structure() -> Option<f64> {
@@ -79,6 +87,7 @@ impl Default for LocalizerConfig {
             speed_high_rad_s: 1.0,
             max_line_miss_m: 0.02,
             two_on_structure_nm2: default_two_on_structure(),
+            ambiguity_nm2: default_ambiguity(),
         }
     }
 }
@@ -101,6 +110,8 @@ pub struct Localizer {
     moving_dofs: Vec<Vec<usize>>,
     /// For every DoF: the index of its joint.
     dof_joints: Vec<usize>,
+    /// The DoFs whose joints have a torque sensor.
+    sensed: Vec<usize>,
     /// Two contacts on the structure: the last split found (warm start for the next step).
     warm: Cell<Option<Warm>>,
     /// Steps left before the next full search for a split after one failed.
@@ -164,6 +175,7 @@ impl Localizer {
             end_effector_links,
             moving_dofs,
             dof_joints,
+            sensed: layout.observed_joints(),
             warm: Cell::new(None),
             cooldown: Cell::new(0),
         })
@@ -183,7 +195,6 @@ impl Localizer {
         joint_twists: &[Vector6<f64>],
         speed_rad_s: f64,
     ) -> Vec<ContactEstimate> {
-        let robot = &self.layout.robot;
         let base_w = residual.base.to_world(&poses[self.layout.base_link]);
         let wrist_w = residual.wrist.to_world(&poses[self.layout.wrist_link]);
         // 000 eq. 10: the structure's share of the base wrench.
@@ -216,8 +227,9 @@ impl Localizer {
             .threshold(self.config.structure_threshold_n, speed_rad_s);
         if force_of(&surf_w).norm() >= st_thr {
             let judge = |link: usize, w: &Vector6<f64>| -> f64 {
-                (0..robot.dof())
-                    .map(|d| {
+                self.sensed
+                    .iter()
+                    .map(|&d| {
                         let pred = if self.moving_dofs[link].contains(&d) {
                             dof_twist(d).dot(w)
                         } else {
@@ -338,10 +350,11 @@ impl Localizer {
         min_force_n: f64,
         start: Option<[f64; 2]>,
     ) -> Option<(f64, ContactEstimate, ContactEstimate, [f64; 2])> {
+        // the sensed joints between a and b: only they see B alone
         let distal: Vec<usize> = self.moving_dofs[b]
             .iter()
             .copied()
-            .filter(|d| !self.moving_dofs[a].contains(d))
+            .filter(|&d| !self.moving_dofs[a].contains(&d) && self.layout.observed(d))
             .collect();
         if distal.len() < 4 {
             return None;
@@ -365,6 +378,9 @@ impl Localizer {
             let wb = point_wrench(&cb.point_m, &cb.force_n);
             let mut cost = (surf_w - wa - wb).norm_squared();
             for (d, t) in tau.iter().enumerate() {
+                if !self.layout.observed(d) {
+                    continue;
+                }
                 let mut pred = 0.0;
                 if self.moving_dofs[a].contains(&d) {
                     pred += dof_twist(d).dot(&wa);
@@ -400,8 +416,8 @@ impl Localizer {
         let x = Point3::from(f.cross(&m) / (fnorm * fnorm));
         let dir = f / fnorm;
         let robot = &self.layout.robot;
-        // (score, alpha, link, point, miss)
-        let mut best: Option<(f64, f64, usize, Point3<f64>, f64)> = None;
+        // (score, alpha, link, point, miss) of every link the line enters
+        let mut entries: Vec<(f64, f64, usize, Point3<f64>, f64)> = Vec::new();
         let mut nearest: Option<(f64, usize, Point3<f64>)> = None;
         for &li in links {
             let mut entry: Option<f64> = None;
@@ -428,11 +444,22 @@ impl Localizer {
             if let Some(a) = entry {
                 let p = x + dir * a;
                 let score = judge.map_or(a, |j| j(li, &point_wrench(&p.coords, &f)));
-                if best.is_none_or(|b| score < b.0) {
-                    best = Some((score, a, li, p, 0.0));
-                }
+                entries.push((score, a, li, p, 0.0));
             }
         }
+        // Links the joint torques cannot tell apart (mismatches within `ambiguity_nm2` of the
+        // best: no sensed joint between them, or one whose axis the line passes near): the
+        // finger came from outside, so it is where the line first enters the robot.
+        let least = entries.iter().map(|e| e.0).fold(f64::INFINITY, f64::min);
+        let tie = if judge.is_some() {
+            self.config.ambiguity_nm2
+        } else {
+            0.0
+        };
+        let best = entries
+            .into_iter()
+            .filter(|e| e.0 <= least + tie)
+            .min_by(|a, b| a.1.total_cmp(&b.1));
         let (score, li, p, miss) = match (best, nearest) {
             (Some(b), _) => (b.0, b.2, b.3, b.4),
             (None, Some(n)) if n.0 <= self.config.max_line_miss_m => {

@@ -7,6 +7,7 @@ pub mod error;
 pub mod experiment;
 pub mod geometry;
 pub mod localize;
+pub mod model_error;
 pub mod observer;
 pub mod pipeline;
 pub mod sensors;
@@ -16,10 +17,12 @@ pub mod trajectory;
 pub use error::IntrinsicError;
 pub use experiment::{Motion, RandomTouches, Report, Touch, random_touches, run_experiment};
 pub use localize::{ContactEstimate, ContactRegion, Localizer, LocalizerConfig};
+pub use model_error::{ModelError, PROFILES as MODEL_ERROR_PROFILES};
 pub use observer::{MomentumObserver, ObserverGain, Residual};
 pub use pipeline::{IntrinsicConfig, IntrinsicTouch};
 pub use sensors::{
-    ContactSource, IntrinsicSensors, Measurement, SensorConfig, SensorLayout, Wrench,
+    ContactSource, IntrinsicSensors, Measurement, SARA_TORQUE_JOINTS, SensorConfig, SensorLayout,
+    Separable, Wrench,
 };
 pub use skin::{SkinEstimate, SkinModel, SkinSensing};
 pub use trajectory::{ContactTracker, TrackerConfig};

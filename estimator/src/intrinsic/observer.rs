@@ -67,6 +67,8 @@ pub struct MomentumObserver {
     robot: Robot,
     base_link: usize,
     wrist_link: usize,
+    /// Per DoF: a torque sensor measures it (else its residual stays 0: nothing to compare).
+    joint_sensed: Vec<bool>,
     gain: DVector<f64>,
     dt_s: f64,
     mass: Vec<MassData>,
@@ -82,6 +84,8 @@ pub struct MomentumObserver {
     started: bool,
     bias: DVector<f64>,
     calibration: Option<(DVector<f64>, usize)>,
+    ws_p: DVector<f64>,
+    ws_rate: DVector<f64>,
 }
 
 impl MomentumObserver {
@@ -128,6 +132,9 @@ impl MomentumObserver {
         Ok(Self {
             base_link: layout.base_link,
             wrist_link: layout.wrist_link,
+            joint_sensed: (0..layout.joint_sensed.len())
+                .map(|d| layout.observed(d))
+                .collect(),
             gain: g,
             dt_s,
             mass,
@@ -142,6 +149,8 @@ impl MomentumObserver {
             started: false,
             bias: DVector::zeros(n + 12),
             calibration: None,
+            ws_p: DVector::zeros(n + 12),
+            ws_rate: DVector::zeros(n + 12),
             robot,
         })
     }
@@ -171,6 +180,32 @@ impl MomentumObserver {
             && k > 0
         {
             self.bias = sum / k as f64;
+        }
+    }
+
+    /// Follow slow drift while the robot is untouched: move the subtracted offsets towards the
+    /// present residual by `share` (dt / time constant). Call only when nothing touches the
+    /// robot; what the offsets absorb is then drift, not contact.
+    ///
+    /// Each offset moves at most `max_step` per call (joints; base force, torque; wrist force,
+    /// torque: the slew limit that keeps a light touch nobody detected from being taken for
+    /// drift).
+    pub fn track_offsets(&mut self, share: f64, max_step: [f64; 5]) {
+        if self.calibration.is_some() || !self.started {
+            return;
+        }
+        let share = share.clamp(0.0, 1.0);
+        let n = self.robot.dof();
+        for i in 0..self.r.len() {
+            let limit = match i {
+                i if i < n => max_step[0],
+                i if i < n + 3 => max_step[1],
+                i if i < n + 6 => max_step[2],
+                i if i < n + 9 => max_step[3],
+                _ => max_step[4],
+            };
+            let step = ((self.r[i] - self.bias[i]) * share).clamp(-limit, limit);
+            self.bias[i] += step;
         }
     }
 
@@ -222,7 +257,7 @@ impl MomentumObserver {
             self.gravity[j.parent] += g;
         }
         for (ji, j) in robot.joints.iter().enumerate() {
-            if let Some(d) = j.dof {
+            if let Some(d) = j.dof.filter(|&d| self.joint_sensed[d]) {
                 let s = self.twists[ji];
                 let h = self.momentum[j.child];
                 p[d] = s.dot(&h);
@@ -258,9 +293,13 @@ impl MomentumObserver {
 
     /// One observer step (000 eq. 9, rectangle rule); returns the residual.
     pub fn step(&mut self, m: &Measurement) -> Residual {
-        let len = self.r.len();
-        let mut p = DVector::zeros(len);
-        let mut rate = DVector::zeros(len);
+        // the workspace vectors, taken out for the call (no allocation per step)
+        let (mut p, mut rate) = (
+            std::mem::take(&mut self.ws_p),
+            std::mem::take(&mut self.ws_rate),
+        );
+        p.fill(0.0);
+        rate.fill(0.0);
         self.dynamics_terms(m, &mut p, &mut rate);
         if !self.started {
             self.p0.copy_from(&p);
@@ -268,19 +307,23 @@ impl MomentumObserver {
             self.r.fill(0.0);
             self.started = true;
         } else {
-            self.integral += (&rate + &self.r) * self.dt_s;
-            self.r = self.gain.component_mul(&(&p - &self.p0 - &self.integral));
+            let dt = self.dt_s;
+            for i in 0..self.r.len() {
+                self.integral[i] += (rate[i] + self.r[i]) * dt;
+                self.r[i] = self.gain[i] * (p[i] - self.p0[i] - self.integral[i]);
+            }
         }
+        (self.ws_p, self.ws_rate) = (p, rate);
         if let Some((sum, k)) = &mut self.calibration {
             *sum += &self.r;
             *k += 1;
         }
-        let out = &self.r - &self.bias;
         let n = self.robot.dof();
+        let out = |i: usize| self.r[i] - self.bias[i];
         Residual {
-            joints_nm: out.rows(0, n).iter().copied().collect(),
-            base: Wrench::from_vector(&Vector6::from_iterator(out.rows(n, 6).iter().copied())),
-            wrist: Wrench::from_vector(&Vector6::from_iterator(out.rows(n + 6, 6).iter().copied())),
+            joints_nm: (0..n).map(out).collect(),
+            base: Wrench::from_vector(&Vector6::from_fn(|k, _| out(n + k))),
+            wrist: Wrench::from_vector(&Vector6::from_fn(|k, _| out(n + 6 + k))),
         }
     }
 

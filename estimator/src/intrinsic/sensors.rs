@@ -68,7 +68,14 @@ impl Wrench {
     }
 }
 
-/// Which links carry the two F/T sensors, resolved and checked against a robot.
+/// The joints of `sara` with a torque sensor in the `"sara"` layout (DoF indices; joints 2, 3, 5
+/// and 6 counted from 1). 000 gives "four in total" and not which; these four detected the most
+/// validation touches of the 35 choices (`scripts/choose_sara_joints.py`, docs/LOCALIZATION.md,
+/// "Which four joints").
+pub const SARA_TORQUE_JOINTS: [usize; 4] = [1, 2, 4, 5];
+
+/// Which links carry the two F/T sensors and which joints a torque sensor, resolved and checked
+/// against a robot.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SensorLayout {
     pub robot: Robot,
@@ -76,6 +83,149 @@ pub struct SensorLayout {
     pub base_link: usize,
     /// Link carried by the wrist sensor.
     pub wrist_link: usize,
+    /// Per DoF: the joint has a torque sensor.
+    pub joint_sensed: Vec<bool>,
+    /// The joints without a torque sensor are read from their motor currents instead (the
+    /// motor's torque, friction included: see `model_error`), and used like the sensed ones.
+    pub motor_currents: bool,
+    /// The layout's name (`sara`, `all-joints`, or the list it was given).
+    pub name: String,
+}
+
+/// How many contacts a layout can tell apart ([`SensorLayout::separable`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Separable {
+    pub beyond_wrist: usize,
+    /// 2 when some pair of structure links has four sensed joints between them, else 1.
+    pub on_structure: usize,
+    /// The most at once: beyond the wrist and on the structure.
+    pub at_once: usize,
+    /// Ordered pairs of touchable structure links (one beyond the other)…
+    pub structure_pairs: usize,
+    /// …and those with at least four sensed joints between them: two contacts there separate.
+    pub separable_pairs: Vec<[String; 2]>,
+}
+
+impl SensorLayout {
+    /// How many values the layout measures: 6 per F/T sensor and one per joint torque sensor.
+    pub fn measurements(&self) -> usize {
+        12 + self.joint_sensed.iter().filter(|&&s| s).count()
+    }
+
+    /// How many contacts the layout can separate (000 eq. 10 and the count of the stacked sensor
+    /// equations; docs/LOCALIZATION.md, "How many contacts"). A touch is a pure force: 5 unknowns
+    /// (its line of action 4, its magnitude 1). Beyond the wrist only the wrist sensor's 6
+    /// equations see it: one contact there. On the structure the base wrench minus the wrist's
+    /// (eq. 10) gives 6 equations, enough for one; a second contact B on link b beyond A's link
+    /// a adds 5 unknowns, and only the sensed joints between a and b add equations that the
+    /// first six do not already hold (the joints before a see the same wrench, those beyond b
+    /// nothing): two on the structure need at least 4 sensed joints between their links.
+    pub fn separable(&self) -> Separable {
+        let r = &self.robot;
+        let structure: Vec<usize> = (0..r.links.len())
+            .filter(|&li| {
+                !r.links[li].collision.is_empty()
+                    && r.is_ancestor(self.base_link, li)
+                    && !self.beyond_wrist(li)
+            })
+            .collect();
+        let mut pairs = 0;
+        let mut separable = Vec::new();
+        for &a in &structure {
+            for &b in &structure {
+                if a == b || !r.is_ancestor(a, b) {
+                    continue;
+                }
+                pairs += 1;
+                let between = (0..r.dof())
+                    .filter(|&d| {
+                        self.observed(d) && r.dof_moves_link(d, b) && !r.dof_moves_link(d, a)
+                    })
+                    .count();
+                if between >= 4 {
+                    separable.push([r.links[a].name.clone(), r.links[b].name.clone()]);
+                }
+            }
+        }
+        let on_structure = if separable.is_empty() { 1 } else { 2 };
+        Separable {
+            beyond_wrist: 1,
+            on_structure,
+            at_once: 1 + on_structure,
+            structure_pairs: pairs,
+            separable_pairs: separable,
+        }
+    }
+
+    /// DoF indices of the joints with a torque sensor.
+    pub fn sensed_joints(&self) -> Vec<usize> {
+        (0..self.joint_sensed.len())
+            .filter(|&d| self.joint_sensed[d])
+            .collect()
+    }
+
+    /// Does the estimator have a torque for DoF `d` (a sensor, or its motor current)?
+    pub fn observed(&self, d: usize) -> bool {
+        self.joint_sensed[d] || self.motor_currents
+    }
+
+    /// DoF indices of the joints the estimator has a torque for.
+    pub fn observed_joints(&self) -> Vec<usize> {
+        (0..self.joint_sensed.len())
+            .filter(|&d| self.observed(d))
+            .collect()
+    }
+
+    /// Read the joints without a torque sensor from their motor currents.
+    pub fn with_motor_currents(mut self, on: bool) -> Self {
+        self.motor_currents = on;
+        self
+    }
+
+    /// The layout named `spec`: `all-joints` (a torque sensor in every joint), `sara` (the four of
+    /// [`SARA_TORQUE_JOINTS`], on a 7-DoF arm), or a comma-separated list of joints by name or by
+    /// number counted from 1 (`2,4,6` or `sara/joint2,sara/joint4`). An unknown joint, one listed
+    /// twice or an empty list is an error.
+    pub fn with_joint_sensors(mut self, spec: &str) -> Result<Self, IntrinsicError> {
+        let dof = self.robot.dof();
+        let bad =
+            |what: String| IntrinsicError::BadParameter(format!("sensors \"{spec}\": {what}"));
+        let joints: Vec<usize> = match spec.trim() {
+            "all-joints" => (0..dof).collect(),
+            "sara" if dof == SARA_TORQUE_JOINTS.len() + 3 => SARA_TORQUE_JOINTS.to_vec(),
+            "sara" => {
+                return Err(bad(format!(
+                    "the sara layout is for a 7-DoF arm, not {dof} DoFs"
+                )));
+            }
+            list => {
+                let mut out = Vec::new();
+                for item in list.split(',').map(str::trim) {
+                    let d = match item.parse::<usize>() {
+                        Ok(k) if (1..=dof).contains(&k) => k - 1,
+                        Ok(k) => return Err(bad(format!("joint {k}: the robot has joints 1 to {dof}"))),
+                        Err(_) => (0..dof)
+                            .find(|&d| self.robot.dof_joint(d).name == item)
+                            .ok_or_else(|| bad(format!(
+                                "`{item}` is not a sensor layout (sara, all-joints) nor a joint of `{}`",
+                                self.robot.name
+                            )))?,
+                    };
+                    if out.contains(&d) {
+                        return Err(bad(format!("joint `{item}` is listed twice")));
+                    }
+                    out.push(d);
+                }
+                out
+            }
+        };
+        if joints.is_empty() {
+            return Err(bad("no joint".into()));
+        }
+        self.joint_sensed = (0..dof).map(|d| joints.contains(&d)).collect();
+        self.name = spec.trim().to_string();
+        Ok(self)
+    }
 }
 
 impl SensorLayout {
@@ -118,6 +268,9 @@ impl SensorLayout {
             robot: robot.clone(),
             base_link,
             wrist_link,
+            joint_sensed: vec![true; robot.dof()],
+            motor_currents: false,
+            name: "all-joints".into(),
         })
     }
 
@@ -274,7 +427,9 @@ pub struct Measurement {
     pub t_s: f64,
     pub q_rad: Vec<f64>,
     pub qd_rad_s: Vec<f64>,
-    /// Joint torque sensors (the torque each joint applies to its child side).
+    /// Joint torque sensors (the torque each joint applies to its child side), one per DoF; for a
+    /// joint without a sensor its motor-current torque with `motor_currents`, else 0 (see
+    /// [`SensorLayout::joint_sensed`]).
     pub tau_nm: Vec<f64>,
     /// Base F/T sensor (the arm's wrench on its mounting, in the base sensor frame).
     pub base: Wrench,
@@ -292,6 +447,8 @@ pub struct IntrinsicSensors {
     base_offset: Wrench,
     wrist_offset: Wrench,
     rng: ChaCha8Rng,
+    /// Scale errors, drift and encoder errors of an imperfect robot (none: exact).
+    errors: Option<super::model_error::Drawn>,
 }
 
 fn normal(sigma: f64) -> Normal<f64> {
@@ -342,7 +499,14 @@ impl IntrinsicSensors {
             base_offset,
             wrist_offset,
             rng,
+            errors: None,
         })
+    }
+
+    /// Sensors with the scale errors, drift and encoder errors of `errors`.
+    pub fn with_errors(mut self, errors: super::model_error::Drawn) -> Self {
+        self.errors = Some(errors);
+        self
     }
 
     /// Sample every sensor at time `t_s` for the motion state (q, q̇, q̈) and the contact forces.
@@ -357,14 +521,36 @@ impl IntrinsicSensors {
         let id = inverse_dynamics(&self.layout.robot, q, qd, qdd, contacts)?;
         let (c, bits) = (&self.config, self.config.bits);
         let n = c.noise;
+        let drift = self.errors.as_ref().map(|e| e.drift_at(t_s));
+        // per channel: (1 + scale error) × value + drift
+        let err = |scale: Option<f64>, drift: Option<f64>, v: f64| {
+            v * (1.0 + scale.unwrap_or(0.0)) + drift.unwrap_or(0.0)
+        };
+        let errors = self.errors.as_ref();
         let tau_nm = id
             .tau_nm
             .iter()
             .enumerate()
-            .map(|(d, t)| {
+            .map(|(d, &t)| {
+                let t = err(
+                    errors.map(|e| e.scale.joints[d]),
+                    drift.as_ref().map(|x| x.joints[d]),
+                    t,
+                );
                 let noisy =
                     t + self.joint_offset_nm[d] + normal(n.joint_torque_nm).sample(&mut self.rng);
-                quantize(noisy, self.joint_range_nm[d], bits)
+                if self.layout.joint_sensed[d] {
+                    quantize(noisy, self.joint_range_nm[d], bits)
+                } else if self.layout.motor_currents {
+                    // the motor's torque: the link's plus the friction in the motor and gear,
+                    // which no link-side sensor sees
+                    let motor = errors.map_or(0.0, |e| e.motor_friction_nm(d, qd[d]));
+                    let sigma = errors.map_or(0.0, |e| e.motor_current_noise_nm);
+                    let noise = normal(sigma).sample(&mut self.rng);
+                    quantize(id.tau_nm[d] + motor + noise, self.joint_range_nm[d], bits)
+                } else {
+                    0.0
+                }
             })
             .collect();
         let read = |link: usize,
@@ -373,9 +559,16 @@ impl IntrinsicSensors {
                     st: f64,
                     rf: f64,
                     rt: f64,
-                    rng: &mut ChaCha8Rng| {
+                    rng: &mut ChaCha8Rng,
+                    imperfect: Option<([f64; 6], [f64; 6])>| {
             // The subtree's wrench on its parent is minus what the parent transmits to it.
-            let w = Wrench::from_world(&(-id.transmitted[link]), &id.kinematics.poses[link]);
+            let mut w = Wrench::from_world(&(-id.transmitted[link]), &id.kinematics.poses[link]);
+            if let Some((scale, drift)) = imperfect {
+                for k in 0..3 {
+                    w.force_n[k] = w.force_n[k] * (1.0 + scale[k]) + drift[k];
+                    w.torque_nm[k] = w.torque_nm[k] * (1.0 + scale[k + 3]) + drift[k + 3];
+                }
+            }
             let (nf, nt) = (normal(sf), normal(st));
             let f = w.force_n + off.force_n + Vector3::from_fn(|_, _| nf.sample(rng));
             let t = w.torque_nm + off.torque_nm + Vector3::from_fn(|_, _| nt.sample(rng));
@@ -392,6 +585,9 @@ impl IntrinsicSensors {
             c.base_force_range_n,
             c.base_torque_range_nm,
             &mut self.rng,
+            errors
+                .zip(drift.as_ref())
+                .map(|(e, d)| (e.scale.base, d.base)),
         );
         let wrist = read(
             self.layout.wrist_link,
@@ -401,10 +597,13 @@ impl IntrinsicSensors {
             c.wrist_force_range_n,
             c.wrist_torque_range_nm,
             &mut self.rng,
+            errors
+                .zip(drift.as_ref())
+                .map(|(e, d)| (e.scale.wrist, d.wrist)),
         );
         Ok(Measurement {
             t_s,
-            q_rad: q.to_vec(),
+            q_rad: errors.map_or_else(|| q.to_vec(), |e| e.encoders(q)),
             qd_rad_s: qd.to_vec(),
             tau_nm,
             base,

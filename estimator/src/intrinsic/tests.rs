@@ -8,7 +8,26 @@ use body::skin::default_skin;
 use super::IntrinsicError;
 use super::experiment::*;
 
+/// The experiment with 000's SARA layout (16 measurements).
 fn run(touches: &[Touch], motion: &Motion, seed: u64) -> ExperimentResult {
+    run_with(touches, motion, seed, "sara")
+}
+
+/// The experiment with the torque sensors of `layout`.
+fn run_with(touches: &[Touch], motion: &Motion, seed: u64, layout: &str) -> ExperimentResult {
+    let cfg = ExperimentConfig {
+        joint_sensors: layout.into(),
+        ..ExperimentConfig::default()
+    };
+    run_config(touches, motion, seed, &cfg)
+}
+
+fn run_config(
+    touches: &[Touch],
+    motion: &Motion,
+    seed: u64,
+    cfg: &ExperimentConfig,
+) -> ExperimentResult {
     let robot = sara().unwrap();
     let skin = default_skin(&robot).unwrap();
     run_experiment(
@@ -17,7 +36,7 @@ fn run(touches: &[Touch], motion: &Motion, seed: u64) -> ExperimentResult {
         &skin,
         touches,
         motion,
-        &ExperimentConfig::default(),
+        cfg,
         seed,
     )
     .unwrap()
@@ -326,8 +345,9 @@ fn structure_pairs(near: &[&str], far: &[&str], seed: u64) -> Vec<Touch> {
 }
 
 /// Two contacts both on the structure with at least four joints between their links (base or
-/// link 1 with link 5, 6 or 7): the joints between feel only the distal contact, which splits the
-/// structure wrench (see `Localizer::two_on_structure`); both are localized.
+/// link 1 with link 5, 6 or 7), a torque sensor in every joint: the joints between feel only the
+/// distal contact, which splits the structure wrench (see `Localizer::two_on_structure`); both
+/// are localized.
 #[test]
 fn two_contacts_on_the_structure_four_joints_apart_are_separated() {
     let touches = structure_pairs(
@@ -336,7 +356,7 @@ fn two_contacts_on_the_structure_four_joints_apart_are_separated() {
         21,
     );
     assert!(touches.len() >= 12, "{} touches", touches.len());
-    let r = run(&touches, &Motion::sara_rest(), 21);
+    let r = run_with(&touches, &Motion::sara_rest(), 21, "all-joints");
     let bin = &r.report.methods.intrinsic.by_contacts[0];
     assert_eq!(bin.contacts, 2);
     let p = bin.loc_err_mm.p95.unwrap();
@@ -347,7 +367,12 @@ fn two_contacts_on_the_structure_four_joints_apart_are_separated() {
         bin.loc_err_mm.p50.unwrap(),
         r.report.methods.intrinsic.force_err_n.p95
     );
-    assert_eq!(bin.detection_rate, Some(1.0));
+    // 65 of 66 within the 30 mm gate (the scoring without a gate counted all 66)
+    assert!(
+        bin.detection_rate.unwrap() >= 0.95,
+        "{:?}",
+        bin.detection_rate
+    );
     assert!(p <= 10.0, "p95 {p} mm");
 }
 
@@ -380,4 +405,138 @@ fn two_contacts_on_the_structure_close_together_are_not_reliably_separated() {
     );
     assert!(bin.loc_err_mm.p95.is_none_or(|p| p > 10.0));
     assert!(both < r.outcomes.len() / 2);
+}
+
+/// 000: "currently only two contacts can be properly detected". With SARA's 16 measurements (four
+/// joint torques) the derivation allows a second contact on the structure only across all four
+/// sensed joints (base or link 1 with link 6 or 7 for joints 2, 3, 5, 6): one beyond the wrist
+/// and one on the structure in general. Measured on the same pairs as the all-joints test: the
+/// pairs on link 5, which all seven sensors separate, are no longer both found.
+#[test]
+fn the_sara_layout_separates_two_on_the_structure_only_across_its_four_sensed_joints() {
+    let robot = sara().unwrap();
+    let layout = |spec: &str| {
+        super::sensors::SensorLayout::new(&robot, &FtSensorFrames::sara())
+            .unwrap()
+            .with_joint_sensors(spec)
+            .unwrap()
+    };
+    let (s, all) = (layout("sara").separable(), layout("all-joints").separable());
+    assert_eq!(
+        (
+            layout("sara").measurements(),
+            layout("all-joints").measurements()
+        ),
+        (16, 19)
+    );
+    assert_eq!((s.on_structure, s.at_once), (2, 3));
+    assert!(s.separable_pairs.len() < all.separable_pairs.len());
+    for [a, b] in &s.separable_pairs {
+        assert!(["sara/base", "sara/link1"].contains(&a.as_str()), "{a}");
+        assert!(["sara/link6", "sara/link7"].contains(&b.as_str()), "{b}");
+    }
+    let only_two = layout("2,3,4").separable();
+    assert_eq!((only_two.on_structure, only_two.at_once), (1, 2));
+    let touches = structure_pairs(&["sara/base", "sara/link1"], &["sara/link5"], 21);
+    let both = |r: &ExperimentResult| {
+        r.outcomes
+            .chunks(2)
+            .filter(|c| c[0].intrinsic.detected && c[1].intrinsic.detected)
+            .count()
+    };
+    let m = Motion::sara_rest();
+    let (with_all, with_sara) = (
+        both(&run_with(&touches, &m, 21, "all-joints")),
+        both(&run(&touches, &m, 21)),
+    );
+    eprintln!(
+        "pairs (base or link 1, link 5), both detected: all-joints {with_all}, sara {with_sara} of {}",
+        touches.len() / 2
+    );
+    assert!(with_all > with_sara, "{with_all} vs {with_sara}");
+}
+
+/// Bad layouts are one-line errors: an unknown name, a joint listed twice, a joint out of range.
+#[test]
+fn bad_sensor_layouts_are_errors() {
+    let robot = sara().unwrap();
+    let l = super::sensors::SensorLayout::new(&robot, &FtSensorFrames::sara()).unwrap();
+    for (spec, want) in [
+        ("sarah", "is not a sensor layout"),
+        ("2,4,2", "listed twice"),
+        ("0,3", "joint 0"),
+        ("9", "joint 9"),
+        ("sara/joint2,sara/joint2", "listed twice"),
+    ] {
+        let e = l.clone().with_joint_sensors(spec).unwrap_err().to_string();
+        assert!(e.contains(want), "{spec}: {e}");
+        assert_eq!(e.lines().count(), 1);
+    }
+    assert_eq!(
+        l.with_joint_sensors("sara/joint2,4")
+            .unwrap()
+            .sensed_joints(),
+        vec![1, 3]
+    );
+}
+
+/// The experiment with the SARA layout and a model-error profile.
+fn run_imperfect(touches: &[Touch], motion: &Motion, seed: u64, profile: &str) -> ExperimentResult {
+    let cfg = ExperimentConfig {
+        model_error: profile.into(),
+        ..ExperimentConfig::default()
+    };
+    run_config(touches, motion, seed, &cfg)
+}
+
+/// Static touches of 3–30 N anywhere on the tared arm, SARA's 16 measurements, `typical` model
+/// error (seed 31, decided before the run; the drift tracking and the layout were chosen on
+/// seeds 101 and 102): p95 localization error ≤ 10 mm with a miss rate ≤ 5 % (within the 30 mm
+/// gate, on the right link).
+#[test]
+fn typical_model_error_static_touches_of_three_newtons_and_more() {
+    let m = Motion::sara_rest();
+    let touches = random(60, 1, [3.0, 30.0], &m, 31);
+    let r = run_imperfect(&touches, &m, 31, "typical");
+    let i = &r.report.methods.intrinsic;
+    eprintln!(
+        "typical, static ≥ 3 N ({} touches): miss {:?} (misplaced {:?}), loc p50 {:?} p95 {:?} mm, force p50 {:?} N",
+        r.report.touches,
+        i.miss_rate,
+        i.false_localization_rate,
+        i.loc_err_mm.p50,
+        i.loc_err_mm.p95,
+        i.force_err_n.p50
+    );
+    assert_eq!(r.report.model_error, "typical");
+    assert!(i.miss_rate.unwrap() <= 0.05, "{:?}", i.miss_rate);
+    assert!(i.loc_err_mm.p95.unwrap() <= 10.0, "{:?}", i.loc_err_mm);
+}
+
+/// Nobody touches the arm for 20 s after one touch, `typical` drift: no false alarm (the
+/// 10-minute figure is in docs/LOCALIZATION.md).
+#[test]
+fn an_untouched_arm_with_drift_raises_no_false_alarm() {
+    let robot = sara().unwrap();
+    let skin = default_skin(&robot).unwrap();
+    let m = Motion::sara_rest();
+    let touches = random(1, 1, [5.0, 6.0], &m, 32);
+    let cfg = ExperimentConfig {
+        model_error: "typical".into(),
+        idle_s: 20.0,
+        ..ExperimentConfig::default()
+    };
+    let r = run_experiment(
+        &robot,
+        &FtSensorFrames::sara(),
+        &skin,
+        &touches,
+        &m,
+        &cfg,
+        32,
+    )
+    .unwrap();
+    let i = &r.report.methods.intrinsic;
+    assert!(i.untouched_s >= 20.0, "{}", i.untouched_s);
+    assert_eq!(i.false_alarms_per_min, Some(0.0), "{i:?}");
 }

@@ -7,6 +7,7 @@ pub mod calibrate;
 pub mod explore;
 pub mod grasp;
 pub mod localize;
+pub mod localize_buttons;
 pub mod recognize;
 pub mod recover;
 pub mod run;

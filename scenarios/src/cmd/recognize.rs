@@ -547,16 +547,18 @@ pub mod demo {
             })
             .collect();
         let sensor_cfg = SensorConfig::default();
-        let layout = SensorLayout::new(&robot, &frames).map_err(rt)?;
+        // 000's 16 measurements, as `hexskin localize` has them by default
+        let layout = SensorLayout::new(&robot, &frames)
+            .and_then(|l| l.with_joint_sensors("sara"))
+            .map_err(rt)?;
         let mut sim = Sim {
-            sensors: IntrinsicSensors::new(layout, sensor_cfg.clone(), common.seed).map_err(rt)?,
-            intrinsic: IntrinsicTouch::new(
-                &robot,
-                &frames,
+            intrinsic: IntrinsicTouch::with_layout(
+                &layout,
                 IntrinsicConfig::default(),
                 sensor_cfg.rate_hz,
             )
             .map_err(rt)?,
+            sensors: IntrinsicSensors::new(layout, sensor_cfg.clone(), common.seed).map_err(rt)?,
             q: HOME_Q_RAD.to_vec(),
             qd: vec![0.0; robot.dof()],
             qdd: vec![0.0; robot.dof()],
