@@ -57,7 +57,8 @@ pub fn robot_from_urdf_with_meshes(
             return Err(bad(format!("link `{}` is defined twice", l.name)));
         }
     }
-    let mut has_parent = vec![false; u.links.len()];
+    // the joint that makes each link a child
+    let mut parent_joint: Vec<Option<&str>> = vec![None; u.links.len()];
     for j in &u.joints {
         for end in [&j.parent.link, &j.child.link] {
             if !by_name.contains_key(end.as_str()) {
@@ -67,13 +68,28 @@ pub fn robot_from_urdf_with_meshes(
                 )));
             }
         }
-        has_parent[by_name[j.child.link.as_str()]] = true;
+        let child = by_name[j.child.link.as_str()];
+        if let Some(first) = parent_joint[child] {
+            return Err(bad(format!(
+                "link `{}` is the child of two joints, `{first}` and `{}`: a kinematic loop, \
+                 which a URDF tree cannot have",
+                j.child.link, j.name
+            )));
+        }
+        parent_joint[child] = Some(j.name.as_str());
     }
-    let roots: Vec<usize> = (0..u.links.len()).filter(|&i| !has_parent[i]).collect();
-    if roots.len() != 1 {
+    let roots: Vec<usize> = (0..u.links.len())
+        .filter(|&i| parent_joint[i].is_none())
+        .collect();
+    if roots.is_empty() {
+        return Err(bad(
+            "has a kinematic loop: every link is some joint's child, so none is the root".into(),
+        ));
+    }
+    if roots.len() > 1 {
         let names: Vec<&str> = roots.iter().map(|&i| u.links[i].name.as_str()).collect();
         return Err(bad(format!(
-            "needs exactly one root link, found {} ({})",
+            "needs exactly one root link, found {} ({}): the others are joined to nothing",
             roots.len(),
             names.join(", ")
         )));

@@ -131,3 +131,50 @@ fn link_motions_match_finite_differences() {
         assert!((m.omega_rad_s - w_fd).norm() < 1e-5, "link {li} omega");
     }
 }
+
+/// A URDF that is not a tree says so: a link with two parents, a loop with no root at all, two
+/// pieces joined to nothing (the corpus of `tests/fuzz/corpus/urdf` has the loop).
+#[test]
+fn urdfs_that_are_not_trees_say_why() {
+    let link = |n: &str| {
+        format!(
+            r#"<link name="{n}"><collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision></link>"#
+        )
+    };
+    let joint = |n: &str, p: &str, c: &str| {
+        format!(
+            r#"<joint name="{n}" type="revolute"><parent link="{p}"/><child link="{c}"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>"#
+        )
+    };
+    let robot = |parts: &[String]| format!("<robot name=\"t\">{}</robot>", parts.concat());
+    let cases = [
+        (
+            robot(&[
+                link("a"),
+                link("b"),
+                link("c"),
+                joint("ab", "a", "b"),
+                joint("cb", "c", "b"),
+            ]),
+            "link `b` is the child of two joints, `ab` and `cb`",
+        ),
+        (
+            robot(&[
+                link("a"),
+                link("b"),
+                joint("ab", "a", "b"),
+                joint("ba", "b", "a"),
+            ]),
+            "has a kinematic loop: every link is some joint's child",
+        ),
+        (
+            robot(&[link("a"), link("b")]),
+            "found 2 (a, b): the others are joined to nothing",
+        ),
+    ];
+    for (text, want) in cases {
+        let e = body::urdf::robot_from_urdf(&text).unwrap_err().to_string();
+        assert!(e.contains(want), "{e}");
+        assert_eq!(e.lines().count(), 1);
+    }
+}

@@ -230,3 +230,89 @@ fn an_absurd_geometry_is_refused_not_tiled() {
         .to_string();
     assert!(e.contains("at most 100000"), "{e}");
 }
+
+/// The committed corpus (`tests/fuzz/corpus/<target>/`): hand-written inputs of the kinds real
+/// files get wrong — empty, extreme numbers, a kinematic loop, a prismatic finger and an empty
+/// `<texture/>`, a duplicated cell ID, an explored body of another version. Each is loaded
+/// as-is, and each is a seed the mutations below start from.
+fn corpus() -> Vec<(String, std::path::PathBuf, String)> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus");
+    let mut out = Vec::new();
+    for target in ["scenario", "urdf", "calibration", "touch", "explored"] {
+        let mut files: Vec<_> = std::fs::read_dir(root.join(target))
+            .unwrap_or_else(|e| panic!("{target}: {e}"))
+            .map(|e| e.unwrap().path())
+            .collect();
+        files.sort();
+        for p in files {
+            let text = std::fs::read_to_string(&p).unwrap();
+            out.push((target.to_string(), p, text));
+        }
+    }
+    out
+}
+
+/// Load `text` as a `target` file the way `hexskin` does: `Ok` if accepted, else the error line.
+fn answer(target: &str, path: &Path, text: &str) -> Result<(), String> {
+    match target {
+        "scenario" => load_scenario(text, path).map_err(|e| e.msg),
+        "urdf" => {
+            let robot = body::urdf::robot_from_urdf(text).map_err(|e| e.to_string())?;
+            engine::cosim::load_skin(&robot, None)
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+        }
+        "calibration" => robot::SkinCalibration::parse(text, "cal.toml")
+            .map(|_| ())
+            .map_err(|e| e.0),
+        "touch" => {
+            let file = serde_json::from_str::<estimator::touch::TouchFile>(text)
+                .map_err(|e| e.to_string())?;
+            file.validate().map_err(|e| e.to_string())
+        }
+        "explored" => {
+            // the loader reads a file: a scratch copy per call
+            use std::sync::atomic::{AtomicUsize, Ordering};
+            static N: AtomicUsize = AtomicUsize::new(0);
+            let p = std::env::temp_dir().join(format!(
+                "hexskin-fuzz-explored-{}-{}.json",
+                std::process::id(),
+                N.fetch_add(1, Ordering::Relaxed)
+            ));
+            std::fs::write(&p, text).unwrap();
+            let r = apps::explored::ExploredBody::load(&p, "hrp2-upper", 14)
+                .map(|_| ())
+                .map_err(|e| e.msg);
+            let _ = std::fs::remove_file(&p);
+            r
+        }
+        other => panic!("no fuzz target {other}"),
+    }
+}
+
+#[test]
+fn the_corpus_answers_in_one_line() {
+    let files = corpus();
+    assert!(files.len() >= 15, "{} corpus files", files.len());
+    for (target, path, text) in &files {
+        if let Err(msg) = answer(target, path, text) {
+            assert!(!msg.contains('\n'), "{}: {msg}", path.display());
+            assert!(!msg.is_empty(), "{}", path.display());
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: cases(), ..ProptestConfig::default() })]
+
+    #[test]
+    fn mutated_corpus_files_answer_or_say_why(edits in edits(), which in any::<usize>()) {
+        let files = corpus();
+        let (target, path, text) = &files[which % files.len()];
+        let r = answer(target, path, &mutate(text, &edits));
+        tally(&format!("corpus {target}"), r.is_ok());
+        if let Err(msg) = r {
+            prop_assert!(!msg.contains('\n'), "{}: {msg}", path.display());
+        }
+    }
+}
