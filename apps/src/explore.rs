@@ -94,6 +94,10 @@ pub struct Exploration {
     pub view: HostView,
     /// The robot's clock at the end (s).
     pub end_s: f64,
+    /// A stop asked for from outside (Ctrl-C, SIGTERM) while the map was explored: the structure
+    /// and the tree are whole, the map is not (`smm` is `None`). The caller keeps what it can
+    /// and ends with this error.
+    pub interrupted: Option<CliError>,
 }
 
 /// Tick at rest until the host's map is complete and every cell in it has sent an accelerometer
@@ -308,7 +312,7 @@ pub fn explore(
         let mut x = SmmExplorer::new(cfg.pattern.clone(), dof, poses.clone()).map_err(bad)?;
         let smm_start = input.time_s();
         let mut current: Option<String> = None;
-        input = drive(
+        let mapped = drive(
             t,
             &mut x,
             input,
@@ -319,12 +323,32 @@ pub fn explore(
                 learn_baseline(view, p, &mut current);
                 progress_s(now - start)
             },
-        )?;
+        );
+        view.learning = false;
+        match mapped {
+            // stopped from outside while mapping: the structure and the tree are whole
+            Err(e) if e.code > 128 => {
+                view.minimum.clear();
+                overall_baseline(&mut view);
+                return Ok(Exploration {
+                    skin,
+                    orientations,
+                    activity,
+                    tree,
+                    smm: None,
+                    structure_time_s,
+                    view,
+                    end_s: t.time_s(),
+                    interrupted: Some(e),
+                });
+            }
+            Err(e) => return Err(e),
+            Ok(i) => input = i,
+        }
         if let Some(name) = current.take() {
             let m = std::mem::take(&mut view.minimum);
             view.tile_baseline.insert(name, m);
         }
-        view.learning = false;
         let r = x.finish().map_err(bad)?;
         // the map itself, as `explore --save` writes it
         publish(t, input.t_ns, "map", r.map.to_json())?;
@@ -341,6 +365,7 @@ pub fn explore(
         structure_time_s,
         view,
         end_s: input.time_s(),
+        interrupted: None,
     })
 }
 
@@ -372,6 +397,16 @@ fn overall_baseline(view: &mut HostView) {
     view.baseline = all;
 }
 
+/// What the robot knows of its body before a task: the decoupled map (eq. 13), the host view with
+/// the baselines learnt per pose, the explored tree (for touch areas by body part), and the
+/// robot's time spent exploring.
+pub struct LearntBody {
+    pub map: SensoryMotorMap,
+    pub view: HostView,
+    pub tree: Result<KinematicTree, String>,
+    pub explore_time_s: f64,
+}
+
 /// The grasp's exploration (001 §4.3): the body over a link to a world without objects, the map
 /// over `poses` decoupled (eq. 13), after checking the calibration against the host's map.
 /// Returns the map, the host view with the baselines learnt per pose, and the robot's time spent.
@@ -379,7 +414,7 @@ pub fn explore_map(
     t: &mut Ticker,
     poses: &KeyPoses,
     cal: &SkinCalibration,
-) -> Result<(SensoryMotorMap, HostView, f64), CliError> {
+) -> Result<LearntBody, CliError> {
     let named: Vec<NamedPose> = poses
         .poses
         .iter()
@@ -402,7 +437,10 @@ pub fn explore_map(
         poses: Some(named),
     };
     let x = explore(t, &cfg, (ready, input), &mut |_| {})?;
-    let (r, _) = x.smm.expect("the map was asked for");
+    if let Some(e) = x.interrupted {
+        return Err(e);
+    }
+    let (r, _) = x.smm.expect("the map was asked for and not interrupted");
     let mut learnt = x.view;
     learnt.silent = view.silent;
     // 3. Decoupling (eq. 13): W_p ∘ AM, reaction vectors shorter than the suppression threshold
@@ -413,7 +451,12 @@ pub fn explore_map(
         .map
         .decoupled(&x.activity, SUPPRESSION_THRESHOLD)
         .map_err(|e| CliError::runtime(format!("sensory-motor map: {e}")))?;
-    Ok((map, learnt, x.end_s - x.skin.start_s))
+    Ok(LearntBody {
+        map,
+        view: learnt,
+        tree: x.tree.map_err(|e| e.to_string()),
+        explore_time_s: x.end_s - x.skin.start_s,
+    })
 }
 
 /// The key poses of the sensory-motor map. Every robot has `home` (its zero pose);

@@ -5,7 +5,6 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use control::areas::TouchAreas;
 use control::grasp::{GraspConfig, GraspController, Outcome};
 use control::reaction::CellReading;
 use control::trajectory::KeyPoses;
@@ -13,8 +12,9 @@ use files::{CliError, Source, config, field_error};
 use robot::{RobotInput, RobotLink, SkinCalibration, Stage, StateChange};
 use serde::{Deserialize, Serialize};
 
-use crate::areas::AreaConfig;
-use crate::explore::explore_map;
+use crate::areas::{AreaConfig, Areas};
+use crate::explore::{LearntBody, explore_map};
+use crate::explored::ExploredBody;
 use crate::host::{HostView, Ticker, publish_knowledge, wait_for_network};
 
 /// A key poses file: a `[key_poses]` table of joint positions (rad) in DoF order, as
@@ -24,6 +24,26 @@ pub struct PosesFile {
     pub poses: BTreeMap<String, Vec<f64>>,
     pub text: String,
     pub origin: String,
+}
+
+impl PosesFile {
+    /// Every pose has `dof` finite values; else a one-line error naming the file, line and pose.
+    pub fn check(&self, dof: usize) -> Result<(), CliError> {
+        for (name, q) in &self.poses {
+            let bad = if q.len() != dof {
+                Some(format!("{} values, the robot has {dof} DoFs", q.len()))
+            } else if q.iter().any(|v| !v.is_finite()) {
+                Some("a value is not a finite number".to_string())
+            } else {
+                None
+            };
+            if let Some(msg) = bad {
+                let field = format!("key_poses.{name}");
+                return Err(field_error(&self.text, &self.origin, &field, &msg));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Read a key poses file ([`PosesFile`]); anything but a `[key_poses]` table of number lists is
@@ -173,24 +193,8 @@ pub fn load_machine(
             })?;
     let mut key_poses = file.key_poses.clone();
     if let Some(pf) = poses_file {
-        for (name, q) in &pf.poses {
-            let bad = if q.len() != dof {
-                Some(format!("{} values, the robot has {dof} DoFs", q.len()))
-            } else if q.iter().any(|v| !v.is_finite()) {
-                Some("a value is not a finite number".to_string())
-            } else {
-                None
-            };
-            if let Some(msg) = bad {
-                return Err(field_error(
-                    &pf.text,
-                    &pf.origin,
-                    &format!("key_poses.{name}"),
-                    &msg,
-                ));
-            }
-            key_poses.insert(name.clone(), q.clone());
-        }
+        pf.check(dof)?;
+        key_poses.extend(pf.poses.iter().map(|(n, q)| (n.clone(), q.clone())));
     }
     let poses = KeyPoses::new(dof, key_poses)
         .map_err(|e| field_error(&text, &origin, "key_poses", &e.to_string()))?;
@@ -285,35 +289,53 @@ pub fn check_grasp_section(src: Source<'_>, g: &GraspSection) -> Result<(), CliE
 }
 
 /// What the robot side of a grasp needs before it starts: its own model, key poses, machine,
-/// touch areas (by calibrated cell) and the skin calibration.
+/// touch areas (by calibrated cell), the skin calibration and, when it explored itself before,
+/// its explored body file (`hexskin explore --save`) with the file's name.
 pub struct GraspSetup {
     pub poses: KeyPoses,
     pub machine: GraspConfig,
-    pub areas: TouchAreas,
+    pub areas: Areas,
     pub cal: SkinCalibration,
     pub duration_s: f64,
     pub after_outcome_s: f64,
+    pub explored: Option<(ExploredBody, String)>,
 }
 
 /// The robot side of a grasp over any [`RobotLink`] (in-process, or another process's world over
-/// zenoh): explore the map alone ([`Stage::Alone`]), then the grasp in the scene.
+/// zenoh): explore the map alone ([`Stage::Alone`]) — or take it from the explored body file —
+/// then the grasp in the scene.
 pub fn grasp_robot(link: &mut dyn RobotLink, setup: GraspSetup) -> Result<GraspSide, CliError> {
-    let area_cells = setup
-        .areas
+    let cells = setup.cal.len();
+    // 1. Self-exploration of the map, the robot alone, or what it learnt in an earlier run.
+    let learnt = match &setup.explored {
+        Some((body, origin)) => {
+            body.check_cells(&setup.cal, origin)?;
+            body.learnt(origin)?
+        }
+        None => {
+            let mut t = Ticker::start(link, Stage::Alone)?;
+            explore_map(&mut t, &setup.poses, &setup.cal)?
+        }
+    };
+    let areas = match setup.areas {
+        Areas::Resolved(a) => a,
+        Areas::AfterExploring(plan) => plan.resolve(&setup.cal, Some(&learnt.tree))?,
+    };
+    let area_cells = areas
         .areas()
         .iter()
         .map(|a| (a.name.clone(), a.cells.len()))
         .collect();
-    let cells = setup.cal.len();
-    // 1. Self-exploration of the map, the robot alone.
-    let (map, learnt, explore_time_s) = {
-        let mut t = Ticker::start(link, Stage::Alone)?;
-        explore_map(&mut t, &setup.poses, &setup.cal)?
-    };
+    let LearntBody {
+        map,
+        view: learnt,
+        explore_time_s,
+        ..
+    } = learnt;
     // 2. The grasp.
     let mut t = Ticker::start(link, Stage::Scene)?;
     publish_knowledge(&mut t, &setup.cal, Some(&map))?;
-    let controller = GraspController::new(setup.machine, setup.areas, setup.poses, map)
+    let controller = GraspController::new(setup.machine, areas, setup.poses, map)
         .map_err(|e| CliError::input(format!("grasp: {e}")))?;
     let learnt_silent = learnt.silent.clone();
     let mut view = HostView::with_baselines_of(learnt);

@@ -136,6 +136,11 @@ impl<'l> Ticker<'l> {
         self.info.dof
     }
 
+    /// The robot's clock at the last input (s).
+    pub fn time_s(&self) -> f64 {
+        self.t_s
+    }
+
     /// The control period (s).
     pub fn period_s(&self) -> f64 {
         self.info.tick_ns as f64 * 1e-9

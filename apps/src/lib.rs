@@ -6,10 +6,13 @@
 //! writes or the robot learnt (the robot's model, the skin calibration, touch areas, key poses);
 //! this crate depends neither on the world nor on the emulated network, so it cannot read their
 //! truth (`tests/tests/boundary.rs`). Modules, lowest first: `host` (the skin as the host decodes
-//! it, the tick counter), `explore` (the body map), `areas`, then the apps `grasp` and `buttons`.
+//! it, the tick counter), `explore` (the body map), `explored` (its file), `areas`, then the apps `grasp`, `buttons` and
+//! `teach_poses`.
 
 pub mod areas;
 pub mod buttons;
 pub mod explore;
+pub mod explored;
 pub mod grasp;
 pub mod host;
+pub mod teach_poses;

@@ -4,8 +4,10 @@
 //! ([`apps::grasp::grasp_robot`]) to a scenario's world.
 
 use std::collections::BTreeMap;
+use std::path::Path;
 
-use apps::areas::resolve_areas;
+use apps::areas::{AreaPlan, Areas, need_tree, resolve_areas};
+use apps::explored::ExploredBody;
 use apps::grasp::{GraspSection, GraspSetup, GraspSide, StateAt, grasp_robot, load_machine};
 use control::grasp::Outcome;
 use files::CliError;
@@ -146,6 +148,7 @@ pub fn grasp_setup(
     l: &Loaded,
     seed: u64,
     calibration: Option<&SkinCalibration>,
+    explored: Option<&Path>,
 ) -> Result<GraspSetup, CliError> {
     let g = l.grasp_section()?;
     let robot = robot_model(l)?;
@@ -153,7 +156,39 @@ pub fn grasp_setup(
     let cal = calibration_for(l, seed, calibration)?;
     cal.check_links(robot.links.iter().map(|k| k.name.as_str()))
         .map_err(|e| CliError::input(e.0))?;
-    let areas = resolve_areas(l.source(), "grasp.areas", &g.areas, &robot, &cal, &poses)?;
+    let explored = match explored {
+        Some(p) => {
+            let body = ExploredBody::load(p, &robot.name, robot.dof())?;
+            Some((body, p.display().to_string()))
+        }
+        None => None,
+    };
+    let areas = if need_tree(&g.areas) {
+        let plan = AreaPlan {
+            text: l.text.clone(),
+            origin: l.origin.clone(),
+            prefix: "grasp.areas".into(),
+            configs: g.areas.clone(),
+            robot: robot.clone(),
+            poses: poses.clone(),
+        };
+        match &explored {
+            // the tree is known now: say what is wrong with the areas before anything runs
+            Some((body, _)) => Areas::Resolved(plan.resolve(&cal, Some(&body.tree))?),
+            None => Areas::AfterExploring(Box::new(plan)),
+        }
+    } else {
+        let src = l.source();
+        Areas::Resolved(resolve_areas(
+            src,
+            "grasp.areas",
+            &g.areas,
+            &robot,
+            &cal,
+            &poses,
+            None,
+        )?)
+    };
     Ok(GraspSetup {
         poses,
         machine,
@@ -161,6 +196,7 @@ pub fn grasp_setup(
         cal,
         duration_s: l.file.run.unwrap_or_default().duration_s,
         after_outcome_s: g.after_outcome_s,
+        explored,
     })
 }
 
@@ -172,8 +208,9 @@ pub fn run_grasp(
     seed: u64,
     sink: &mut dyn ObservationSink,
     calibration: Option<&SkinCalibration>,
+    explored: Option<&Path>,
 ) -> Result<GraspReport, CliError> {
-    let setup = grasp_setup(l, seed, calibration)?;
+    let setup = grasp_setup(l, seed, calibration, explored)?;
     let g = l.grasp_section()?;
     let mut truth = GraspTruth::for_scenario(l, g, seed)?;
     let mut probe = |c: &CoSim| truth.probe(c);

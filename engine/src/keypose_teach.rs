@@ -1,17 +1,11 @@
 //! Key poses taught kinesthetically by proximity guidance (001 §5.3, §6.2; issue 5): "All key
 //! poses for the grasping application have been taught via the pre-contact sensor" (001 §5.3).
 //!
-//! The robot first explores its sensory-motor map (structural exploration and eq. 5–13, as
-//! `hexskin grasp` does: [`explore_map`]) in the postures `hexskin explore` uses
-//! ([`apps::explore::key_poses`]) — it does not know the key poses yet. Then it runs
-//! proximity guidance only: every cell gets `[teach] proximity` (t_P, P_P; force inhibited; the
-//! cells of `quiet_areas` nothing), no trajectory, so ω = ω_tactile of 001 eq. 14 through the
-//! learnt map; a hand near a cell makes the arm evade it — except the cells of `lead_areas` while
-//! a pose of `lead_poses` is taught: they get −P_P and seek (001 eq. 14, "negative inverts"), so
-//! a fingertip in front of them leads the arm (the shipped file: the upper arms' front columns
-//! for `closed`, whose evasion could only push the arm back). The robot stores its joint positions
-//! (encoders) under the next pose name each time it is patted on its pat area (a force event
-//! rising to ≥ low, 001 Table 3).
+//! Two sides, one line between them. The robot ([`apps::teach_poses`]) explores its map alone,
+//! then evades (or, in its lead areas, seeks) what its proximity sensors see and stores its
+//! encoders at each pat on its pat area; it runs over an [`EngineWorld`] like every app and
+//! knows only its skin by cell ID, its encoders and its files. The person who teaches is a
+//! [`WorldAgent`] of the scene ([`Teacher`]): it begins when the robot says it is ready.
 //!
 //! The teacher is a person in the world: it sees the arm (ground truth, never given to the robot)
 //! and knows where the arm should go (the key poses of a machine file, the teacher's intention).
@@ -32,15 +26,13 @@
 //! at t = 0 so the start-overlap check passes), put into the world once when teaching starts
 //! (`rebuild_world`); at every teacher tick they get their new paths with
 //! `World::set_body_path`, and a pat is added with `World::add_touch`. The network, the host and
-//! the controller run on untouched.
+//! the robot run on untouched.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use body::Robot;
-use cells::events::Modality;
 use control::areas::AreaKind;
-use control::reaction::{CellGains, CellReading, ModalityGain, ReactionController};
 use control::trajectory::KeyPoses;
 use nalgebra::{DVector, Isometry3, Point3, Vector3};
 use serde::Serialize;
@@ -50,18 +42,16 @@ use world::scene::config::{ObjectConfig, PathPoint, ShapeConfig, TouchConfig, To
 use world::scene::primitive::Primitive;
 
 use apps::areas::{AreaConfig, resolve_areas};
-use apps::explore::explore_map;
 use apps::grasp::MachineFile;
-use apps::host::{HostView, Ticker, wait_for_network};
+use apps::teach_poses::{Taught, TeachRobot};
 use files::config;
-use robot::Stage;
 
 use crate::CliError;
 use crate::cosim::CoSim;
 use crate::grasp::calibration_for;
 use crate::keypose_plan::{ArmModel, MoveParams, PlanCell};
-use crate::link::{EngineLink, OneStage};
-use crate::observe::{NullSink, Observation, ObservationSink};
+use crate::link::{EngineWorld, ServeConfig, WorldAgent};
+use crate::observe::ObservationSink;
 use crate::scenario::Loaded;
 use crate::teach_config::*;
 use crate::teacher_geometry::*;
@@ -177,25 +167,6 @@ impl LoadedTeach {
     }
 }
 
-/// Forwards every observation and keeps the decoded samples in a [`HostView`] (for loops that
-/// still step a co-simulation themselves: the key-pose teaching, whose teacher is part of the
-/// world).
-pub struct Tap<'a> {
-    pub next: &'a mut dyn ObservationSink,
-    pub view: &'a mut HostView,
-}
-
-impl ObservationSink for Tap<'_> {
-    fn observe(&mut self, o: &Observation) -> Result<(), CliError> {
-        if let Observation::Sample(s) = o {
-            if s.fresh & 0b11 != 0 {
-                self.view.sample(s.cell_id, s.force_n, s.proximity);
-            }
-        }
-        self.next.observe(o)
-    }
-}
-
 // ---------------------------------------------------------------------------------------------
 // The teacher
 
@@ -227,9 +198,85 @@ struct Hand {
     switches: usize,
     /// The point the teacher watches: link, point in the link frame, tolerance (m).
     goal: Option<(usize, Point3<f64>, f64)>,
+    /// The links whose cells the fingertip may hover over.
+    links: Vec<usize>,
+    /// The one-line error (file, line, field) if those links carry no cell.
+    no_cells: String,
 }
 
 impl Hand {
+    /// The `i`-th hand of `[[teach.teacher.hands]]`, its links and goal checked; its cells are
+    /// found when the teacher first looks at the skin ([`Teacher::bind`]).
+    fn of_config(
+        l: &LoadedTeach,
+        robot: &Robot,
+        i: usize,
+        h: &HandConfig,
+        dof: usize,
+    ) -> Result<Self, CliError> {
+        let mut links = Vec::new();
+        for name in &h.links {
+            links.push(robot.link_index(name).ok_or_else(|| {
+                l.field_error(
+                    &format!("teach.teacher.hands[{i}].links"),
+                    &format!("link \"{name}\" does not exist on robot `{}`", robot.name),
+                )
+            })?);
+        }
+        let dofs: Vec<usize> = (0..dof)
+            .filter(|&d| links.iter().any(|&li| robot.dof_moves_link(d, li)))
+            .collect();
+        let goal = match &h.goal {
+            None => None,
+            Some(g) => {
+                let li = robot.link_index(&g.link).ok_or_else(|| {
+                    l.field_error(
+                        &format!("teach.teacher.hands[{i}].goal.link"),
+                        &format!(
+                            "link \"{}\" does not exist on robot `{}`",
+                            g.link, robot.name
+                        ),
+                    )
+                })?;
+                if !dofs.iter().any(|&d| robot.dof_moves_link(d, li)) {
+                    return Err(l.field_error(
+                        &format!("teach.teacher.hands[{i}].goal.link"),
+                        "is not moved by the DoFs of the hand's links",
+                    ));
+                }
+                if !(g.tolerance_m > 0.0 && g.tolerance_m.is_finite()) {
+                    return Err(l.field_error(
+                        &format!("teach.teacher.hands[{i}].goal.tolerance_m"),
+                        "must be a positive number",
+                    ));
+                }
+                Some((li, Point3::from(g.point_m), g.tolerance_m))
+            }
+        };
+        let park = Point3::from(h.park_m);
+        Ok(Hand {
+            name: h.name.clone(),
+            cells: Vec::new(),
+            seeks: Vec::new(),
+            lead: Vec::new(),
+            dofs,
+            park,
+            state: HandState::Parked,
+            pos: park,
+            path: Vec::new(),
+            done: false,
+            switches: 0,
+            goal,
+            links,
+            no_cells: l
+                .field_error(
+                    &format!("teach.teacher.hands[{i}].links"),
+                    "carry no skin cells",
+                )
+                .msg,
+        })
+    }
+
     /// Does cell `c` (global index) seek rather than evade?
     fn is_seeking(&self, c: usize) -> bool {
         self.cells
@@ -400,14 +447,29 @@ fn rebuild_world(
     Ok(())
 }
 
-/// Run a teaching scenario: explore the map in a bare world, then teach every pose.
-pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
+/// Both sides of a teaching scenario: what the robot knows ([`TeachRobot`] and its skin
+/// calibration) and the person who teaches.
+pub struct TeachSetup {
+    pub me: TeachRobot,
+    pub cal: robot::SkinCalibration,
+    pub teacher: Teacher,
+    pub robot: Robot,
+    /// The robot's own exploration postures (not the key poses: it does not know them yet).
+    pub explore: KeyPoses,
+}
+
+/// Check a teaching scenario and set both sides up; the robot locates its cells by `cal`
+/// (default: one exported from the scenario's skin, [`calibration_for`]).
+pub fn teach_setup(
+    l: &LoadedTeach,
+    seed: u64,
+    cal: Option<&robot::SkinCalibration>,
+) -> Result<TeachSetup, CliError> {
     l.check()?;
     let t = &l.teach;
-    let tc = &t.teacher;
     let lc = &l.control;
-    let cosim = CoSim::from_scenario(&lc.scenario(false), seed)?;
-    let dof = cosim.world.robot().dof();
+    let robot = crate::grasp::robot_model(lc)?;
+    let dof = robot.dof();
     let targets = l.targets(dof)?;
     for (k, p) in t.lead_poses.iter().enumerate() {
         if !t.poses.contains(p) {
@@ -417,8 +479,6 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
             ));
         }
     }
-    let robot = cosim.world.robot().clone();
-    // the robot's own exploration postures (not the key poses: it does not know them yet)
     let explore = KeyPoses::new(
         dof,
         apps::explore::key_poses(&robot)
@@ -427,37 +487,104 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
             .collect(),
     )
     .map_err(|e| CliError::runtime(format!("exploration poses: {e}")))?;
-
-    let mut sink = NullSink;
-    let mut view = HostView::default();
-    let cal = calibration_for(lc, seed, None)?;
+    let cal = calibration_for(lc, seed, cal)?;
     cal.check_links(robot.links.iter().map(|k| k.name.as_str()))
         .map_err(|e| CliError::input(e.0))?;
-    let mut cosim = {
-        let link = EngineLink::new(cosim, 1.0 / t.control_rate_hz);
-        let mut one = OneStage::new(link, Stage::Scene, &mut sink);
-        wait_for_network(&mut Ticker::start(&mut one, Stage::Scene)?, &mut view, &cal)?;
-        one.into_cosim()
+    let areas = teach_areas(l, &robot, &cal, &explore)?;
+    let run = lc.file.run.unwrap_or_default();
+    let me = TeachRobot {
+        leads: (0..t.poses.len()).map(|i| t.leads_in(i)).collect(),
+        pat_cells: areas.pat,
+        quiet_cells: areas.quiet,
+        lead_cells: areas.lead,
+        proximity: t.proximity,
+        omega_limit_rad_s: t.omega_limit_rad_s,
+        explore: explore.clone(),
+        duration_s: run.duration_s,
     };
-    // the teacher's view (world side): the network ID of every skin cell, in skin order
-    let ids: Vec<u16> = cosim.sim.cells.iter().map(|c| c.id()).collect();
-    let mut area_configs = vec![t.pat_area.clone()];
-    area_configs.extend(t.quiet_areas.iter().cloned());
-    area_configs.extend(t.lead_areas.iter().cloned());
-    let areas = resolve_areas(lc.source(), "teach", &area_configs, &robot, &cal, &explore)
-        .map_err(|e| {
-            let mut msg = e.msg.replace("teach[0]", "teach.pat_area");
-            // the highest index first: "teach[1]" must not match inside "teach[12]"
-            for k in (1..area_configs.len()).rev() {
-                let field = if k <= t.quiet_areas.len() {
-                    format!("teach.quiet_areas[{}]", k - 1)
-                } else {
-                    format!("teach.lead_areas[{}]", k - 1 - t.quiet_areas.len())
-                };
-                msg = msg.replace(&format!("teach[{k}]"), &field);
-            }
-            CliError::input(msg)
-        })?;
+    let teacher = Teacher::new(l, &robot, targets, &me, seed)?;
+    Ok(TeachSetup {
+        me,
+        cal,
+        teacher,
+        robot,
+        explore,
+    })
+}
+
+/// How the engine serves a teaching scenario: the robot's control period, no force sensors.
+pub fn serve_config(l: &LoadedTeach) -> ServeConfig {
+    ServeConfig {
+        tick_s: 1.0 / l.teach.control_rate_hz,
+        joint_torque: None,
+    }
+}
+
+/// Run a teaching scenario in this process: the robot ([`apps::teach_poses`]) explores its map
+/// alone and is then taught every pose in the scene by the teacher ([`Teacher`], a
+/// [`WorldAgent`]), over an [`EngineWorld`] like any app.
+pub fn run_teach(
+    l: &LoadedTeach,
+    seed: u64,
+    cal: Option<&robot::SkinCalibration>,
+    sink: &mut dyn ObservationSink,
+) -> Result<TeachReport, CliError> {
+    let TeachSetup {
+        me,
+        cal,
+        mut teacher,
+        robot,
+        explore,
+    } = teach_setup(l, seed, cal)?;
+    let mut world =
+        EngineWorld::new(&l.control, seed, serve_config(l), sink).with_agent(&mut teacher);
+    let taught = apps::teach_poses::teach_poses(&mut world, &me, &cal)
+        .map_err(|e| world.take_error().unwrap_or(e))?;
+    let cells = world.cosim().map_or(0, |c| c.sim.cells.len());
+    drop(world);
+    Ok(teacher.report(&robot, &me, &taught, explore, cells))
+}
+
+/// The teaching areas resolved to cell IDs by the robot's calibration: the pat area, the quiet
+/// areas (kind `non_contact`), the lead areas (kind `contact`).
+struct TeachAreas {
+    pat: Vec<u16>,
+    quiet: Vec<u16>,
+    lead: Vec<u16>,
+}
+
+fn teach_areas(
+    l: &LoadedTeach,
+    robot: &Robot,
+    cal: &robot::SkinCalibration,
+    explore: &KeyPoses,
+) -> Result<TeachAreas, CliError> {
+    let t = &l.teach;
+    let mut configs = vec![t.pat_area.clone()];
+    configs.extend(t.quiet_areas.iter().cloned());
+    configs.extend(t.lead_areas.iter().cloned());
+    let areas = resolve_areas(
+        l.control.source(),
+        "teach",
+        &configs,
+        robot,
+        cal,
+        explore,
+        None,
+    )
+    .map_err(|e| {
+        let mut msg = e.msg.replace("teach[0]", "teach.pat_area");
+        // the highest index first: "teach[1]" must not match inside "teach[12]"
+        for k in (1..configs.len()).rev() {
+            let field = if k <= t.quiet_areas.len() {
+                format!("teach.quiet_areas[{}]", k - 1)
+            } else {
+                format!("teach.lead_areas[{}]", k - 1 - t.quiet_areas.len())
+            };
+            msg = msg.replace(&format!("teach[{k}]"), &field);
+        }
+        CliError::input(msg)
+    })?;
     for (k, a) in t.quiet_areas.iter().enumerate() {
         if a.kind != AreaKind::NonContact {
             return Err(l.field_error(
@@ -482,449 +609,478 @@ pub fn run_teach(l: &LoadedTeach, seed: u64) -> Result<TeachReport, CliError> {
             .flat_map(|a| a.cells.iter().copied())
             .collect()
     };
-    let quiet_cells = cells_of(&t.quiet_areas);
-    let lead_cells = cells_of(&t.lead_areas);
-    let pat_cells: Vec<u16> = areas
+    let pat: Vec<u16> = areas
         .areas()
         .iter()
         .filter(|a| a.kind == AreaKind::Pat)
         .flat_map(|a| a.cells.iter().copied())
         .collect();
-    if pat_cells.is_empty() {
+    if pat.is_empty() {
         return Err(l.field_error(
             "teach.pat_area.kind",
             "the pat area must be of kind \"pat\"",
         ));
     }
+    Ok(TeachAreas {
+        pat,
+        quiet: cells_of(&t.quiet_areas),
+        lead: cells_of(&t.lead_areas),
+    })
+}
 
-    // The teacher's view of the world: hands, cells, geometry (ground truth).
-    let cell_links: Vec<usize> = cosim.world.skin().cells().map(|c| c.link).collect();
-    let mut hands = Vec::new();
-    for (i, h) in tc.hands.iter().enumerate() {
-        let mut links = Vec::new();
-        for name in &h.links {
-            links.push(robot.link_index(name).ok_or_else(|| {
-                l.field_error(
-                    &format!("teach.teacher.hands[{i}].links"),
-                    &format!("link \"{name}\" does not exist on robot `{}`", robot.name),
-                )
-            })?);
+/// The person who teaches: one fingertip per arm that it moves near the skin, and a pat on the
+/// chest when a pose is right. It sees the arm (ground truth, never given to the robot) and
+/// knows the poses it wants (the machine file's key poses); it begins when the robot says it is
+/// ready (state `teach`/`ready`). It also keeps the run's ground-truth figures for the report.
+pub struct Teacher {
+    t: TeachSection,
+    robot: Robot,
+    targets: KeyPoses,
+    prims: Vec<Vec<(Isometry3<f64>, Primitive)>>,
+    base_world: WorldConfig,
+    seed: u64,
+    pat_link: usize,
+    quiet_cells: Vec<u16>,
+    lead_cells: Vec<u16>,
+    hands: Vec<Hand>,
+    /// The robot has said it is ready; the teacher's own step count since then.
+    ready: bool,
+    k: u64,
+    every: u64,
+    teach_every: u64,
+    start_s: f64,
+    // per pose
+    pose_index: usize,
+    pose_start_s: f64,
+    still_since: Option<f64>,
+    pats: Vec<TouchConfig>,
+    world_built: bool,
+    pats_added: usize,
+    pat_until: Option<f64>,
+    gave_up: bool,
+    best_err: f64,
+    best_at: f64,
+    gave_up_per_pose: Vec<bool>,
+    switches_at_store: Vec<usize>,
+    /// The posture when the teacher began on each pose.
+    began: Vec<Vec<f64>>,
+    /// Every cell that seeks (skin indices): no fingertip may come within their reach.
+    lead_all: Vec<usize>,
+    // ground truth, for the report
+    max_arm_force_n: f64,
+    max_pat_force_n: f64,
+    min_fingertip_clearance_m: f64,
+}
+
+impl Teacher {
+    /// The teacher of `l`, its hands and pat checked against the robot's links.
+    fn new(
+        l: &LoadedTeach,
+        robot: &Robot,
+        targets: KeyPoses,
+        me: &TeachRobot,
+        seed: u64,
+    ) -> Result<Self, CliError> {
+        let t = &l.teach;
+        let tc = &t.teacher;
+        let dof = robot.dof();
+        let mut hands = Vec::new();
+        for (i, h) in tc.hands.iter().enumerate() {
+            hands.push(Hand::of_config(l, robot, i, h, dof)?);
         }
-        let cells: Vec<usize> = (0..cell_links.len())
-            .filter(|&c| links.contains(&cell_links[c]) && !quiet_cells.contains(&ids[c]))
-            .collect();
-        if cells.is_empty() {
-            return Err(l.field_error(
-                &format!("teach.teacher.hands[{i}].links"),
-                "carry no skin cells",
-            ));
-        }
-        let dofs: Vec<usize> = (0..dof)
-            .filter(|&d| links.iter().any(|&li| robot.dof_moves_link(d, li)))
-            .collect();
-        let park = Point3::from(h.park_m);
-        let goal = match &h.goal {
-            None => None,
-            Some(g) => {
-                let li = robot.link_index(&g.link).ok_or_else(|| {
-                    l.field_error(
-                        &format!("teach.teacher.hands[{i}].goal.link"),
-                        &format!(
-                            "link \"{}\" does not exist on robot `{}`",
-                            g.link, robot.name
-                        ),
-                    )
-                })?;
-                if !dofs.iter().any(|&d| robot.dof_moves_link(d, li)) {
-                    return Err(l.field_error(
-                        &format!("teach.teacher.hands[{i}].goal.link"),
-                        "is not moved by the DoFs of the hand's links",
-                    ));
-                }
-                if !(g.tolerance_m > 0.0 && g.tolerance_m.is_finite()) {
-                    return Err(l.field_error(
-                        &format!("teach.teacher.hands[{i}].goal.tolerance_m"),
-                        "must be a positive number",
-                    ));
-                }
-                Some((li, Point3::from(g.point_m), g.tolerance_m))
-            }
-        };
-        let lead: Vec<bool> = cells
-            .iter()
-            .map(|&c| lead_cells.contains(&ids[c]))
-            .collect();
-        hands.push(Hand {
-            name: h.name.clone(),
-            cells,
-            seeks: vec![false; lead.len()],
-            lead,
-            dofs,
-            park,
-            state: HandState::Parked,
-            pos: park,
-            path: Vec::new(),
-            done: false,
-            switches: 0,
-            goal,
-        });
+        let pat_link = robot.link_index(&tc.pat.link).ok_or_else(|| {
+            l.field_error(
+                "teach.teacher.pat.link",
+                &format!(
+                    "link \"{}\" does not exist on robot `{}`",
+                    tc.pat.link, robot.name
+                ),
+            )
+        })?;
+        let step_s = l.control.file.world.clone().unwrap_or_default().step_s;
+        let every = ((1.0 / t.control_rate_hz) / step_s).round().max(1.0) as u64;
+        Ok(Self {
+            t: t.clone(),
+            robot: robot.clone(),
+            targets,
+            prims: link_primitives(robot),
+            base_world: l.control.file.world.clone().unwrap_or_default(),
+            seed,
+            pat_link,
+            quiet_cells: me.quiet_cells.clone(),
+            lead_cells: me.lead_cells.clone(),
+            hands,
+            ready: false,
+            k: 0,
+            every,
+            teach_every: ((tc.period_s / step_s).round() as u64).max(1),
+            start_s: 0.0,
+            pose_index: 0,
+            pose_start_s: 0.0,
+            still_since: None,
+            pats: Vec::new(),
+            world_built: false,
+            pats_added: 0,
+            pat_until: None,
+            gave_up: false,
+            best_err: f64::INFINITY,
+            best_at: 0.0,
+            gave_up_per_pose: Vec::new(),
+            switches_at_store: Vec::new(),
+            began: Vec::new(),
+            lead_all: Vec::new(),
+            max_arm_force_n: 0.0,
+            max_pat_force_n: 0.0,
+            min_fingertip_clearance_m: f64::INFINITY,
+        })
     }
-    // every cell that seeks (global indices): no fingertip may come within their reach
-    let lead_all: Vec<usize> = (0..ids.len())
-        .filter(|&c| lead_cells.contains(&ids[c]))
-        .collect();
-    let leads_in = |pose: usize| {
-        t.poses
-            .get(pose)
-            .is_some_and(|p| t.lead_poses.is_empty() || t.lead_poses.contains(p))
-    };
-    let mut seekers: Vec<usize>;
-    let pat_link = robot.link_index(&tc.pat.link).ok_or_else(|| {
-        l.field_error(
-            "teach.teacher.pat.link",
-            &format!(
-                "link \"{}\" does not exist on robot `{}`",
-                tc.pat.link, robot.name
-            ),
-        )
-    })?;
-    let prims = link_primitives(&robot);
 
-    // 1. Self-exploration of the map in a world without objects and touches.
-    let bare = CoSim::from_scenario(&lc.scenario(true), seed)?;
-    let mut null = NullSink;
-    let mut one = OneStage::new(
-        EngineLink::new(bare, 1.0 / t.control_rate_hz),
-        Stage::Alone,
-        &mut null,
-    );
-    let (map, learnt, explore_time_s) =
-        explore_map(&mut Ticker::start(&mut one, Stage::Alone)?, &explore, &cal)?;
-    drop(one);
-    view.baseline = learnt.baseline;
-    view.tile_baseline = learnt.tile_baseline;
-
-    // 2. Proximity guidance, no trajectory.
-    let mut reaction =
-        ReactionController::new(CellGains::new(ModalityGain::INHIBITED, t.proximity));
-    // the pat area only signals
-    reaction.set_cells(pat_cells.iter().copied(), CellGains::INHIBITED);
-    reaction.set_cells(quiet_cells.iter().copied(), CellGains::INHIBITED);
-    let lead_gains = CellGains::new(
-        ModalityGain::INHIBITED,
-        ModalityGain::new(t.proximity.threshold, -t.proximity.gain),
-    );
-    let evade_gains = CellGains::new(ModalityGain::INHIBITED, t.proximity);
-    // the robot: which pose it stores next, and whether its lead areas seek for it
-    let mut leading = None;
-    let base_world = l.control.file.world.clone().unwrap_or_default();
-    let step_s = cosim.world.config().step_s;
-    let every = ((1.0 / t.control_rate_hz) / step_s).round().max(1.0) as u64;
-    let teach_every = ((tc.period_s / step_s).round() as u64).max(1);
-    let run = l.control.file.run.unwrap_or_default();
-    let total_steps = (run.duration_s / step_s).round() as u64;
-    let start_s = cosim.world.time_s();
-
-    let mut cmd = vec![0.0; dof];
-    let mut report = TeachReport {
-        poses: Vec::new(),
-        max_arm_force_n: 0.0,
-        max_pat_force_n: 0.0,
-        min_fingertip_clearance_m: f64::INFINITY,
-        max_omega_rad_s: 0.0,
-        explore_time_s,
-        teach_time_s: 0.0,
-        explore_poses: explore.poses.keys().cloned().collect(),
-        cells: ids.len(),
-        pat_cells: pat_cells.len(),
-        lead_cells: lead_cells.len(),
-    };
-    // teacher state
-    let mut pose_index = 0usize; // the pose the teacher works on
-    let mut pose_start_s = start_s;
-    let mut still_since: Option<f64> = None;
-    let mut pats: Vec<TouchConfig> = Vec::new();
-    // the fingertips enter the world once; then only their paths change (and pats are added)
-    let mut world_built = false;
-    let mut pats_added = 0usize;
-    let mut pat_until: Option<f64> = None;
-    let mut gave_up = false;
-    let mut best_err = f64::INFINITY;
-    let mut best_at = start_s;
-    // robot state
-    let mut pressed = false;
-    let mut stored: Vec<(f64, Vec<f64>)> = Vec::new();
-    let mut gave_up_per_pose: Vec<bool> = Vec::new();
-    let mut switches_at_store: Vec<usize> = Vec::new();
-    // the posture when the teacher began on each pose
-    let mut began: Vec<Vec<f64>> = vec![cosim.world.q().to_vec()];
-
-    for k in 0..total_steps {
-        let now = cosim.world.time_s();
-        // --- the teacher (ground truth) ---
-        if k % teach_every == 0 && pose_index < t.poses.len() && pat_until.is_none_or(|u| now > u) {
-            if pat_until.is_some() {
-                // the pat is over: the next pose
-                pat_until = None;
-                pose_index += 1;
-                pose_start_s = now;
-                began.push(cosim.world.q().to_vec());
-                gave_up = false;
-                best_err = f64::INFINITY;
-                best_at = now;
-                for h in hands.iter_mut() {
-                    h.done = false;
-                }
+    /// The teacher looks at the skin for the first time: which cell is where, by network ID.
+    fn bind(&mut self, cosim: &CoSim) -> Result<(), CliError> {
+        let ids: Vec<u16> = cosim.sim.cells.iter().map(|c| c.id()).collect();
+        let cell_links: Vec<usize> = cosim.world.skin().cells().map(|c| c.link).collect();
+        for h in self.hands.iter_mut() {
+            h.cells = (0..cell_links.len())
+                .filter(|&c| {
+                    h.links.contains(&cell_links[c]) && !self.quiet_cells.contains(&ids[c])
+                })
+                .collect();
+            if h.cells.is_empty() {
+                return Err(CliError::input(h.no_cells.clone()));
             }
-            if pose_index < t.poses.len() {
-                let target = targets.get(&t.poses[pose_index]).expect("checked");
-                // the teacher knows which pose it teaches, and so whether the lead areas seek
-                let on = leads_in(pose_index);
-                for h in hands.iter_mut() {
-                    h.seeks = h.lead.iter().map(|&l| l && on).collect();
-                }
-                seekers = if on { lead_all.clone() } else { Vec::new() };
-                let q = cosim.world.q().to_vec();
-                let poses = cosim.world.link_poses().to_vec();
-                // progress: the joint-space distance to the target, or with goal points their
-                // distances in rad-equivalent over a 0.5 m lever (5 mm of progress ~ 0.01 rad)
-                let total_err = if hands.iter().any(|h| h.goal.is_some()) {
-                    hands
-                        .iter()
-                        .map(|h| {
-                            h.goal_offset(&robot, &poses, target)
-                                .map_or(0.0, |o| (o.norm() / GOAL_LEVER_M).powi(2))
-                        })
-                        .sum::<f64>()
-                        .sqrt()
-                } else {
-                    q.iter()
-                        .zip(target)
-                        .map(|(a, b)| (a - b).powi(2))
-                        .sum::<f64>()
-                        .sqrt()
-                };
-                if total_err < best_err - 0.005 {
-                    best_err = total_err;
-                    best_at = now;
-                }
-                if !gave_up
-                    && (now - pose_start_s > tc.pose_timeout_s || now - best_at > tc.patience_s)
-                {
-                    gave_up = true;
-                }
-                for h in hands.iter_mut() {
-                    plan_hand(
-                        h,
-                        &cosim.world,
-                        &q,
-                        target,
-                        &poses,
-                        &prims,
-                        tc,
-                        t,
-                        now,
-                        gave_up,
-                        &seekers,
+            h.lead = h
+                .cells
+                .iter()
+                .map(|&c| self.lead_cells.contains(&ids[c]))
+                .collect();
+            h.seeks = vec![false; h.lead.len()];
+        }
+        self.lead_all = (0..ids.len())
+            .filter(|&c| self.lead_cells.contains(&ids[c]))
+            .collect();
+        let now = cosim.world.time_s();
+        self.start_s = now;
+        self.pose_start_s = now;
+        self.best_at = now;
+        self.began = vec![cosim.world.q().to_vec()];
+        Ok(())
+    }
+
+    /// The report: the robot's stored poses against the teacher's intention, the ground truth.
+    fn report(
+        &self,
+        robot: &Robot,
+        me: &TeachRobot,
+        taught: &Taught,
+        explore: KeyPoses,
+        cells: usize,
+    ) -> TeachReport {
+        let mut poses = Vec::new();
+        for (i, (at, q)) in taught.stored.iter().enumerate() {
+            let name = &self.t.poses[i];
+            let target = self.targets.get(name).expect("checked").to_vec();
+            let goal_errors = |q: &[f64]| -> Vec<f64> {
+                self.hands
+                    .iter()
+                    .filter_map(|h| {
+                        h.goal_offset(robot, &robot.link_poses(q), &target)
+                            .map(|o| o.norm())
+                    })
+                    .collect()
+            };
+            let errs: Vec<f64> = q.iter().zip(&target).map(|(a, b)| a - b).collect();
+            let prev = if i == 0 {
+                taught.start_s
+            } else {
+                taught.stored[i - 1].0
+            };
+            let sw = |i: usize| self.switches_at_store.get(i).copied().unwrap_or(0);
+            let prev_sw = if i == 0 { 0 } else { sw(i - 1) };
+            poses.push(TaughtPose {
+                name: name.clone(),
+                taught_rad: q.clone(),
+                target_rad: target.clone(),
+                error_max_rad: errs.iter().map(|e| e.abs()).fold(0.0, f64::max),
+                error_rms_rad: (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt(),
+                time_s: at - prev,
+                stored_at_s: *at,
+                teacher_gave_up: self.gave_up_per_pose.get(i).copied().unwrap_or(false),
+                cell_switches: sw(i) - prev_sw,
+                goal_error_m: goal_errors(q),
+                goal_error_start_m: self
+                    .began
+                    .get(i)
+                    .map(|b| goal_errors(b))
+                    .unwrap_or_default(),
+            });
+        }
+        let truth = self.truth();
+        TeachReport {
+            poses,
+            max_arm_force_n: truth.max_arm_force_n,
+            max_pat_force_n: truth.max_pat_force_n,
+            min_fingertip_clearance_m: truth.min_fingertip_clearance_m,
+            max_omega_rad_s: taught.max_omega_rad_s,
+            explore_time_s: taught.explore_time_s,
+            teach_time_s: taught.end_s - taught.start_s,
+            explore_poses: explore.poses.keys().cloned().collect(),
+            cells,
+            pat_cells: me.pat_cells.len(),
+            lead_cells: me.lead_cells.len(),
+        }
+    }
+
+    /// One re-planning of the teacher (every `period_s`): the next pose after a pat, the
+    /// fingertips' paths, a pat when both arms are still and the fingertips away.
+    fn plan(&mut self, cosim: &mut CoSim) -> Result<(), CliError> {
+        let now = cosim.world.time_s();
+        let t = &self.t;
+        let tc = &t.teacher;
+        if self.pat_until.is_some() {
+            // the pat is over: the next pose
+            self.pat_until = None;
+            self.pose_index += 1;
+            self.pose_start_s = now;
+            self.began.push(cosim.world.q().to_vec());
+            self.gave_up = false;
+            self.best_err = f64::INFINITY;
+            self.best_at = now;
+            for h in self.hands.iter_mut() {
+                h.done = false;
+            }
+        }
+        if self.pose_index >= t.poses.len() {
+            return Ok(());
+        }
+        let target = self
+            .targets
+            .get(&t.poses[self.pose_index])
+            .expect("checked");
+        // the teacher knows which pose it teaches, and so whether the lead areas seek
+        let on = t.leads_in(self.pose_index);
+        for h in self.hands.iter_mut() {
+            h.seeks = h.lead.iter().map(|&l| l && on).collect();
+        }
+        let seekers = if on {
+            self.lead_all.clone()
+        } else {
+            Vec::new()
+        };
+        let q = cosim.world.q().to_vec();
+        let poses = cosim.world.link_poses().to_vec();
+        let total_err = progress_error(&self.hands, &self.robot, &poses, &q, target);
+        if total_err < self.best_err - 0.005 {
+            self.best_err = total_err;
+            self.best_at = now;
+        }
+        if !self.gave_up
+            && (now - self.pose_start_s > tc.pose_timeout_s || now - self.best_at > tc.patience_s)
+        {
+            self.gave_up = true;
+        }
+        for h in self.hands.iter_mut() {
+            plan_hand(
+                h,
+                &cosim.world,
+                &q,
+                target,
+                &poses,
+                &self.prims,
+                tc,
+                t,
+                now,
+                self.gave_up,
+                &seekers,
+            );
+        }
+        let all_away = self
+            .hands
+            .iter()
+            .all(|h| h.done && h.state == HandState::Parked);
+        let still = cosim.world.qd().iter().all(|v| v.abs() < 1e-3);
+        if all_away && still {
+            let since = *self.still_since.get_or_insert(now);
+            if now - since >= tc.still_s {
+                self.pats
+                    .push(pat_touch(tc, &t.poses[self.pose_index], now));
+                self.pat_until = Some(now + 0.6);
+                self.gave_up_per_pose.push(self.gave_up);
+                self.switches_at_store
+                    .push(self.hands.iter().map(|h| h.switches).sum());
+                self.still_since = None;
+            }
+        } else {
+            self.still_since = None;
+        }
+        self.update_world(cosim, now)
+    }
+
+    /// The fingertips and pats into the world: once in full, then only their new paths.
+    fn update_world(&mut self, cosim: &mut CoSim, now: f64) -> Result<(), CliError> {
+        if !self.world_built {
+            rebuild_world(
+                cosim,
+                &self.base_world,
+                &self.hands,
+                &self.pats,
+                self.t.teacher.fingertip_radius_m,
+                self.seed,
+            )?;
+            self.world_built = true;
+        } else {
+            let bad = |e: body::BodyError| CliError::runtime(format!("teacher: world: {e}"));
+            for h in &self.hands {
+                cosim
+                    .world
+                    .set_body_path(&hand_body_name(h), hand_path(h, now))
+                    .map_err(bad)?;
+            }
+            for p in &self.pats[self.pats_added..] {
+                cosim.world.add_touch(p).map_err(bad)?;
+            }
+        }
+        self.pats_added = self.pats.len();
+        Ok(())
+    }
+
+    /// The ground truth the report gives: contact forces on the arms and the pat, clearance.
+    fn measure(&mut self, cosim: &CoSim) {
+        let now = cosim.world.time_s();
+        for ct in cosim.world.contacts() {
+            let f = ct.force_n.norm();
+            let pat = ct.link == self.pat_link
+                && matches!(ct.source, world::physics::ContactSource::Touch(_));
+            if pat {
+                self.max_pat_force_n = self.max_pat_force_n.max(f);
+            } else {
+                self.max_arm_force_n = self.max_arm_force_n.max(f);
+                if trace_enabled() {
+                    tracing::debug!(
+                        target: TRACE,
+                        "contact t {now:.3} {} {:?} {f:.2} N",
+                        self.robot.links[ct.link].name, ct.source
                     );
                 }
-                let all_away = hands.iter().all(|h| h.done && h.state == HandState::Parked);
-                let still = cosim.world.qd().iter().all(|v| v.abs() < 1e-3);
-                if all_away && still {
-                    let since = *still_since.get_or_insert(now);
-                    if now - since >= tc.still_s {
-                        // pat the robot
-                        let p = tc.pat.point_m;
-                        let f = tc.pat.force_n;
-                        let key = |dt: f64, force_n: f64, gap_m: f64, point: bool| TouchKey {
-                            t_s: now + dt,
-                            force_n,
-                            point_m: point.then_some(p),
-                            gap_m,
-                        };
-                        pats.push(TouchConfig {
-                            name: Some(format!("pat {}", t.poses[pose_index])),
-                            link: tc.pat.link.clone(),
-                            keys: vec![
-                                key(0.0, 0.0, 0.03, true),
-                                key(0.1, 0.0, 0.0, false),
-                                key(0.15, f, 0.0, false),
-                                key(0.3, f, 0.0, false),
-                                key(0.35, 0.0, 0.0, false),
-                                key(0.5, 0.0, 0.1, false),
-                            ],
-                            radius_m: 0.006,
-                            finger_radius_m: 0.008,
-                            direction: None,
-                        });
-                        pat_until = Some(now + 0.6);
-                        gave_up_per_pose.push(gave_up);
-                        switches_at_store.push(hands.iter().map(|h| h.switches).sum());
-                        still_since = None;
-                    }
-                } else {
-                    still_since = None;
-                }
-                if !world_built {
-                    rebuild_world(
-                        &mut cosim,
-                        &base_world,
-                        &hands,
-                        &pats,
-                        tc.fingertip_radius_m,
-                        seed,
-                    )?;
-                    world_built = true;
-                    pats_added = pats.len();
-                } else {
-                    let bad =
-                        |e: body::BodyError| CliError::runtime(format!("teacher: world: {e}"));
-                    for h in &hands {
-                        cosim
-                            .world
-                            .set_body_path(&hand_body_name(h), hand_path(h, now))
-                            .map_err(bad)?;
-                    }
-                    for p in &pats[pats_added..] {
-                        cosim.world.add_touch(p).map_err(bad)?;
-                    }
-                    pats_added = pats.len();
-                }
             }
         }
-        // --- the robot (what its host decodes, its encoders, its map) ---
-        if k % every == 0 {
-            let q = cosim.world.q().to_vec();
-            let lead_now = leads_in(stored.len());
-            if leading != Some(lead_now) {
-                let g = if lead_now { lead_gains } else { evade_gains };
-                reaction.set_cells(lead_cells.iter().copied(), g);
-                leading = Some(lead_now);
-            }
-            for ev in view.events.drain(..) {
-                if ev.modality == Modality::Force
-                    && pat_cells.contains(&ev.cell_id)
-                    && ev.level >= 1
-                    && !pressed
-                {
-                    pressed = true;
-                    stored.push((now, q.clone()));
-                }
-            }
-            if pressed
-                && pat_cells
-                    .iter()
-                    .all(|c| view.force_level.get(c).copied().unwrap_or(0) == 0)
-            {
-                pressed = false;
-            }
-            view.tile = map.nearest_tile(&q).ok().map(|tile| tile.name.clone());
-            let readings: Vec<CellReading> = view.readings.values().copied().collect();
-            let omega = reaction
-                .omega_tactile(&map, &q, &readings)
-                .map_err(|e| CliError::runtime(format!("reaction: {e}")))?;
-            for (c, w) in cmd.iter_mut().zip(omega.iter()) {
-                *c = w.clamp(-t.omega_limit_rad_s, t.omega_limit_rad_s);
-            }
-            report.max_omega_rad_s = report.max_omega_rad_s.max(omega.amax());
-            if trace_enabled() && k % 500 == 0 {
-                let active: Vec<(usize, f64)> = readings
-                    .iter()
-                    .filter(|r| r.proximity_rho > t.proximity.threshold)
-                    .map(|r| {
-                        let ci = ids
-                            .iter()
-                            .position(|&i| i == r.cell_id)
-                            .unwrap_or(usize::MAX);
-                        (ci, (r.proximity_rho * 1000.0).round() / 1000.0)
-                    })
-                    .collect();
-                tracing::debug!(
-                    target: TRACE,
-                    "robot t {now:.2} |w| {:.3} tile {:?} active {active:?}",
-                    omega.norm(),
-                    view.tile
-                );
-            }
-            // ground truth, to report only
-            for ct in cosim.world.contacts() {
-                let f = ct.force_n.norm();
-                if ct.link == pat_link
-                    && matches!(ct.source, world::physics::ContactSource::Touch(_))
-                {
-                    report.max_pat_force_n = report.max_pat_force_n.max(f);
-                } else {
-                    report.max_arm_force_n = report.max_arm_force_n.max(f);
-                    if trace_enabled() {
-                        tracing::debug!(
-                        target: TRACE,
-                                "contact t {now:.3} {} {:?} {f:.2} N",
-                                robot.links[ct.link].name, ct.source
-                            );
-                    }
-                }
-            }
-            let poses = cosim.world.link_poses();
-            for h in &hands {
-                if h.state != HandState::Parked {
-                    let c = clearance(&prims, poses, &h.at(now)) - tc.fingertip_radius_m;
-                    report.min_fingertip_clearance_m = report.min_fingertip_clearance_m.min(c);
-                }
-            }
-            if stored.len() == t.poses.len() && pat_until.is_none_or(|u| now > u) {
-                break;
+        let poses = cosim.world.link_poses();
+        let r = self.t.teacher.fingertip_radius_m;
+        for h in &self.hands {
+            if h.state != HandState::Parked {
+                let c = clearance(&self.prims, poses, &h.at(now)) - r;
+                self.min_fingertip_clearance_m = self.min_fingertip_clearance_m.min(c);
             }
         }
-        cosim.step(
-            &cmd,
-            &mut Tap {
-                next: &mut sink,
-                view: &mut view,
+    }
+}
+
+/// What the teacher saw of a teaching run (ground truth, for the world's report).
+#[derive(Debug, Clone, Serialize)]
+pub struct TeacherTruth {
+    /// Pats given, one per pose taught.
+    pub pats: usize,
+    /// Per pat: the teacher patted because it ran out of patience.
+    pub gave_up: Vec<bool>,
+    pub max_arm_force_n: f64,
+    pub max_pat_force_n: f64,
+    pub min_fingertip_clearance_m: f64,
+}
+
+impl Teacher {
+    pub fn truth(&self) -> TeacherTruth {
+        TeacherTruth {
+            pats: self.pats.len(),
+            gave_up: self.gave_up_per_pose.clone(),
+            max_arm_force_n: self.max_arm_force_n,
+            max_pat_force_n: self.max_pat_force_n,
+            min_fingertip_clearance_m: if self.min_fingertip_clearance_m.is_finite() {
+                self.min_fingertip_clearance_m
+            } else {
+                0.0
             },
-        )?;
+        }
     }
-    if stored.len() < t.poses.len() {
-        return Err(CliError::runtime(format!(
-            "teaching did not finish within run.duration_s = {} s: {} of {} poses stored",
-            run.duration_s,
-            stored.len(),
-            t.poses.len()
-        )));
+}
+
+impl WorldAgent for Teacher {
+    fn robot_said(&mut self, output: &robot::RobotOutput) {
+        if let robot::RobotOutput::State(s) = output {
+            self.ready |= s.source == "teach" && s.state == "ready";
+        }
     }
-    for (i, (at, q)) in stored.iter().enumerate() {
-        let name = &t.poses[i];
-        let target = targets.get(name).expect("checked").to_vec();
-        let goal_errors = |q: &[f64]| -> Vec<f64> {
-            hands
-                .iter()
-                .filter_map(|h| {
-                    h.goal_offset(&robot, &robot.link_poses(q), &target)
-                        .map(|o| o.norm())
-                })
-                .collect()
-        };
-        let errs: Vec<f64> = q.iter().zip(&target).map(|(a, b)| a - b).collect();
-        let prev = if i == 0 { start_s } else { stored[i - 1].0 };
-        let prev_sw = if i == 0 { 0 } else { switches_at_store[i - 1] };
-        report.poses.push(TaughtPose {
-            name: name.clone(),
-            taught_rad: q.clone(),
-            target_rad: target.clone(),
-            error_max_rad: errs.iter().map(|e| e.abs()).fold(0.0, f64::max),
-            error_rms_rad: (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt(),
-            time_s: at - prev,
-            stored_at_s: *at,
-            teacher_gave_up: gave_up_per_pose.get(i).copied().unwrap_or(false),
-            cell_switches: switches_at_store.get(i).copied().unwrap_or(0) - prev_sw,
-            goal_error_m: goal_errors(q),
-            goal_error_start_m: goal_errors(&began[i]),
-        });
+
+    fn before_step(&mut self, cosim: &mut CoSim) -> Result<(), CliError> {
+        if !self.ready {
+            return Ok(());
+        }
+        if self.k == 0 {
+            self.bind(cosim)?;
+        }
+        let now = cosim.world.time_s();
+        let teaching = self.pose_index < self.t.poses.len();
+        if self.k % self.teach_every == 0 && teaching && self.pat_until.is_none_or(|u| now > u) {
+            self.plan(cosim)?;
+        }
+        if self.k % self.every == 0 {
+            self.measure(cosim);
+        }
+        self.k += 1;
+        Ok(())
     }
-    report.teach_time_s = cosim.world.time_s() - start_s;
-    if !report.min_fingertip_clearance_m.is_finite() {
-        report.min_fingertip_clearance_m = 0.0;
+}
+
+/// How far the arm is from the pose the teacher wants: the joint-space distance, or with goal
+/// points their distances in rad-equivalent over a 0.5 m lever (5 mm of progress ~ 0.01 rad).
+fn progress_error(
+    hands: &[Hand],
+    robot: &Robot,
+    poses: &[Isometry3<f64>],
+    q: &[f64],
+    target: &[f64],
+) -> f64 {
+    if hands.iter().any(|h| h.goal.is_some()) {
+        hands
+            .iter()
+            .map(|h| {
+                h.goal_offset(robot, poses, target)
+                    .map_or(0.0, |o| (o.norm() / GOAL_LEVER_M).powi(2))
+            })
+            .sum::<f64>()
+            .sqrt()
+    } else {
+        q.iter()
+            .zip(target)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt()
     }
-    Ok(report)
+}
+
+/// The teacher's pat at `now`: a fingertip onto the pat point, pressing, and away.
+fn pat_touch(tc: &TeacherConfig, pose: &str, now: f64) -> TouchConfig {
+    let p = tc.pat.point_m;
+    let f = tc.pat.force_n;
+    let key = |dt: f64, force_n: f64, gap_m: f64, point: bool| TouchKey {
+        t_s: now + dt,
+        force_n,
+        point_m: point.then_some(p),
+        gap_m,
+    };
+    TouchConfig {
+        name: Some(format!("pat {pose}")),
+        link: tc.pat.link.clone(),
+        keys: vec![
+            key(0.0, 0.0, 0.03, true),
+            key(0.1, 0.0, 0.0, false),
+            key(0.15, f, 0.0, false),
+            key(0.3, f, 0.0, false),
+            key(0.35, 0.0, 0.0, false),
+            key(0.5, 0.0, 0.1, false),
+        ],
+        radius_m: 0.006,
+        finger_radius_m: 0.008,
+        direction: None,
+    }
 }
 
 /// Lever (m) that turns a goal point's distance into a rad-equivalent error (the teacher's
@@ -1359,7 +1515,7 @@ fn route_to(
 }
 
 /// The taught poses in the `[key_poses]` format of `machine.toml`, byte-stable (4 decimals).
-pub fn poses_toml(report: &TeachReport, robot: &Robot, origin: &str, seed: u64) -> String {
+pub fn poses_toml(taught: &[(String, Vec<f64>)], robot: &Robot, origin: &str, seed: u64) -> String {
     let mut s = String::new();
     s.push_str(&format!(
         "# Key poses taught kinesthetically by proximity guidance: hexskin teach-poses {origin} --seed {seed}\n"
@@ -1372,11 +1528,9 @@ pub fn poses_toml(report: &TeachReport, robot: &Robot, origin: &str, seed: u64) 
         "# Use in a grasp scenario as [grasp.overrides.key_poses] (rename the table header).\n",
     );
     s.push_str("[key_poses]\n");
-    let sorted: BTreeMap<&str, &TaughtPose> =
-        report.poses.iter().map(|p| (p.name.as_str(), p)).collect();
-    for (name, p) in sorted {
-        let vals: Vec<String> = p
-            .taught_rad
+    let sorted: BTreeMap<&str, &Vec<f64>> = taught.iter().map(|(n, q)| (n.as_str(), q)).collect();
+    for (name, q) in sorted {
+        let vals: Vec<String> = q
             .iter()
             .map(|v| {
                 let r = (v * 1e4).round() / 1e4;

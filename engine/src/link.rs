@@ -32,6 +32,26 @@ pub fn lying_pose(standing: &Isometry3<f64>) -> Isometry3<f64> {
 /// A probe of the world's truth after every tick of the scene (reports only).
 pub type Probe<'a> = &'a mut dyn FnMut(&CoSim);
 
+/// Someone in the world besides the robot — a person who moves a hand near the skin, pats it —
+/// who acts before every world step of the scene. An agent may read and change the world (it is
+/// the world); the robot side meets it only through the skin.
+pub trait WorldAgent {
+    fn before_step(&mut self, cosim: &mut CoSim) -> Result<(), CliError>;
+
+    /// What the robot shows (a state it announces, a button it reports), as a person in the
+    /// room would see it on a display; called in the scene only.
+    fn robot_said(&mut self, _output: &RobotOutput) {}
+}
+
+/// The world without agents.
+pub struct NoAgent;
+
+impl WorldAgent for NoAgent {
+    fn before_step(&mut self, _: &mut CoSim) -> Result<(), CliError> {
+        Ok(())
+    }
+}
+
 /// One co-simulation seen from the robot side.
 pub struct EngineLink {
     cosim: CoSim,
@@ -86,11 +106,6 @@ impl EngineLink {
         &self.cosim
     }
 
-    /// The co-simulation back, for loops whose world side steps it itself.
-    pub fn into_cosim(self) -> CoSim {
-        self.cosim
-    }
-
     fn velocity_for(&mut self, target: &JointTarget) {
         match target {
             JointTarget::VelocityRadS(v) => self.velocity.copy_from_slice(v),
@@ -114,6 +129,16 @@ impl EngineLink {
         cmd: &RobotCommand,
         sink: &mut dyn ObservationSink,
     ) -> Result<RobotInput, LinkFailure> {
+        self.exchange_with(cmd, sink, &mut NoAgent)
+    }
+
+    /// [`Self::exchange_into`] with `agent` acting before every world step.
+    pub fn exchange_with(
+        &mut self,
+        cmd: &RobotCommand,
+        sink: &mut dyn ObservationSink,
+        agent: &mut dyn WorldAgent,
+    ) -> Result<RobotInput, LinkFailure> {
         check_command(&self.info, self.next_tick, cmd).map_err(LinkFailure::Link)?;
         files::interrupt::check(self.cosim.now_ns() as f64 * 1e-9).map_err(LinkFailure::Engine)?;
         match cmd.operator {
@@ -131,6 +156,9 @@ impl EngineLink {
         };
         let errors_before = self.cosim.received.decode_errors;
         for _ in 0..self.steps_per_tick {
+            agent
+                .before_step(&mut self.cosim)
+                .map_err(LinkFailure::Engine)?;
             let mut collect = Collect {
                 next: &mut *sink,
                 input: &mut input,
@@ -198,7 +226,8 @@ impl ObservationSink for Collect<'_> {
 }
 
 /// How the engine runs a scenario for a controller: its control period and the force sensors
-/// the robot has, from the scenario's `[grasp]` or `[buttons]` section.
+/// the robot has, from the scenario's `[grasp]` or `[buttons]` section (a `[teach]` scenario's:
+/// `keypose_teach::serve_config`).
 #[derive(Debug, Clone, Copy)]
 pub struct ServeConfig {
     pub tick_s: f64,
@@ -239,6 +268,7 @@ pub struct EngineWorld<'a> {
     config: ServeConfig,
     sink: &'a mut dyn ObservationSink,
     probe: Option<Probe<'a>>,
+    agent: Option<&'a mut dyn WorldAgent>,
     link: Option<EngineLink>,
     stage: Stage,
     /// An engine error from the last exchange, kept with its exit code.
@@ -260,6 +290,7 @@ impl<'a> EngineWorld<'a> {
             config,
             sink,
             probe: None,
+            agent: None,
             link: None,
             stage: Stage::Scene,
             error: None,
@@ -270,6 +301,12 @@ impl<'a> EngineWorld<'a> {
     /// Call `probe` with the scene's co-simulation after every tick (ground truth, for reports).
     pub fn with_probe(mut self, probe: Probe<'a>) -> Self {
         self.probe = Some(probe);
+        self
+    }
+
+    /// Let `agent` act in the scene (not in the robot's world alone) before every world step.
+    pub fn with_agent(mut self, agent: &'a mut dyn WorldAgent) -> Self {
+        self.agent = Some(agent);
         self
     }
 
@@ -315,7 +352,12 @@ impl RobotLink for EngineWorld<'_> {
         let mut null = NullSink;
         // the robot alone runs in its own world and clock: its observations stay private
         let sink: &mut dyn ObservationSink = if scene { &mut *self.sink } else { &mut null };
-        match link.exchange_into(cmd, sink) {
+        let mut none = NoAgent;
+        let agent: &mut dyn WorldAgent = match (&mut self.agent, scene) {
+            (Some(a), true) => &mut **a,
+            _ => &mut none,
+        };
+        match link.exchange_with(cmd, sink, agent) {
             Ok(input) => {
                 self.commands += 1;
                 if scene {
@@ -338,6 +380,9 @@ impl RobotLink for EngineWorld<'_> {
         if self.stage != Stage::Scene {
             return Ok(());
         }
+        if let Some(a) = self.agent.as_mut() {
+            a.robot_said(output);
+        }
         self.sink
             .observe(&Observation::from(output.clone()))
             .map_err(|e| {
@@ -345,51 +390,6 @@ impl RobotLink for EngineWorld<'_> {
                 self.error = Some(e);
                 LinkError::World(msg)
             })
-    }
-}
-
-/// One co-simulation as a [`RobotLink`] of a single stage, for loops whose world side also
-/// steps the co-simulation itself (the key-pose teacher); `start` accepts only that stage.
-pub struct OneStage<'s> {
-    link: EngineLink,
-    sink: &'s mut dyn ObservationSink,
-    stage: Stage,
-}
-
-impl<'s> OneStage<'s> {
-    pub fn new(link: EngineLink, stage: Stage, sink: &'s mut dyn ObservationSink) -> Self {
-        Self { link, sink, stage }
-    }
-
-    /// The co-simulation back.
-    pub fn into_cosim(self) -> CoSim {
-        self.link.into_cosim()
-    }
-}
-
-impl RobotLink for OneStage<'_> {
-    fn start(&mut self, stage: Stage) -> Result<RobotInfo, LinkError> {
-        if stage != self.stage {
-            return Err(LinkError::BadCommand(format!(
-                "this link runs stage {:?} only, not {stage:?}",
-                self.stage
-            )));
-        }
-        Ok(self.link.info().clone())
-    }
-
-    fn exchange(&mut self, cmd: &RobotCommand) -> Result<RobotInput, LinkError> {
-        self.link
-            .exchange_into(cmd, &mut *self.sink)
-            .map_err(|e| match e {
-                LinkFailure::Link(e) => e,
-                LinkFailure::Engine(e) => LinkError::World(e.msg),
-            })
-    }
-
-    fn publish(&mut self, output: &RobotOutput) -> Result<(), LinkError> {
-        let o = Observation::from(output.clone());
-        self.sink.observe(&o).map_err(|e| LinkError::World(e.msg))
     }
 }
 

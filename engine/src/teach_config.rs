@@ -55,6 +55,15 @@ pub struct TeachSection {
     pub teacher: TeacherConfig,
 }
 
+impl TeachSection {
+    /// Whether the lead areas seek while the `i`-th pose of `poses` is taught.
+    pub fn leads_in(&self, i: usize) -> bool {
+        self.poses
+            .get(i)
+            .is_some_and(|p| self.lead_poses.is_empty() || self.lead_poses.contains(p))
+    }
+}
+
 fn radius() -> f64 {
     0.012
 }

@@ -106,11 +106,15 @@ fn branching_urdf_tree_is_exact_and_its_map_agrees_with_the_jacobian() {
     assert!(smm["entries"].as_u64().unwrap() > 10, "{smm}");
     assert!(smm["sign_agreement"].as_f64().unwrap() >= 0.95, "{smm}");
     assert!(smm["mean_abs_error"].is_number());
-    // The saved map loads back.
-    let text = std::fs::read_to_string(&save).unwrap();
-    let map = selforg::SensoryMotorMap::from_json(&text).unwrap();
+    // The saved explored body loads back: the same tree as reported, the map, the baselines.
+    let body = apps::explored::ExploredBody::load(&save, "branching_torso", 8).unwrap();
+    let map = body.map.as_ref().unwrap();
     assert_eq!(map.dof_count, 8);
     assert_eq!(map.cell_ids.len() as u64, r["cells"].as_u64().unwrap());
+    let tree = body.tree.as_ref().unwrap();
+    assert_eq!(tree.joints.len(), 7);
+    assert_eq!(body.activity.cell_ids(), map.cell_ids.as_slice());
+    assert!(!body.baseline.is_empty());
     std::fs::remove_file(&save).unwrap();
 }
 

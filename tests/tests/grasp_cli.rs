@@ -430,3 +430,181 @@ fn grasp_bad_calibration_file_is_an_error() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A folder of its own for a test, emptied first.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hexskin-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// `hexskin explore --robot hrp2-upper --poses P --save BODY.json` in the grasp machine's key
+/// poses (written to `dir/poses.toml` from the shipped machine file): the explored body a user
+/// keeps for later grasps.
+fn explored_body(dir: &Path) -> PathBuf {
+    let machine = tests::workspace().join("scenarios/configs/grasp/machine.toml");
+    let table: toml::Table = toml::from_str(&std::fs::read_to_string(machine).unwrap()).unwrap();
+    let mut poses = toml::Table::new();
+    poses.insert("key_poses".into(), table["key_poses"].clone());
+    let poses_file = dir.join("poses.toml");
+    std::fs::write(&poses_file, toml::to_string(&poses).unwrap()).unwrap();
+    let body = dir.join("body.json");
+    let out = hexskin()
+        .args(["explore", "--robot", "hrp2-upper", "--poses"])
+        .arg(&poses_file)
+        .arg("--save")
+        .arg(&body)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    body
+}
+
+/// The shipped sponge-rock scenario with its chest and wrist areas named by explored body part
+/// (a torso cell, a cell of each hand, their IDs from the skin calibration) instead of by link;
+/// its machine path made absolute. Returns the file and the calibration.
+fn body_part_scenario(dir: &Path) -> (PathBuf, PathBuf) {
+    let cal = dir.join("cal.toml");
+    let src = tests::workspace().join("scenarios/configs/grasp/sponge-rock.toml");
+    let out = hexskin()
+        .arg("calibrate")
+        .arg(&src)
+        .arg("--out")
+        .arg(&cal)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let cal_text: toml::Table = toml::from_str(&std::fs::read_to_string(&cal).unwrap()).unwrap();
+    let first_on = |link: &str| {
+        cal_text["cell"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["link"].as_str() == Some(link))
+            .map(|c| c["id"].as_integer().unwrap())
+            .unwrap()
+    };
+    let machine = tests::workspace().join("scenarios/configs/grasp/machine.toml");
+    let text = std::fs::read_to_string(&src)
+        .unwrap()
+        .replace(
+            "links = [\"torso\"]",
+            &format!("body_part_of = [{}]", first_on("torso")),
+        )
+        .replace(
+            "links = [\"r_hand\", \"l_hand\"]",
+            &format!(
+                "body_part_of = [{}, {}]",
+                first_on("r_hand"),
+                first_on("l_hand")
+            ),
+        )
+        .replace(
+            "machine = \"machine.toml\"",
+            &format!("machine = {:?}", machine.display().to_string()),
+        );
+    assert!(text.contains("body_part_of"));
+    let file = dir.join("sponge-rock-parts.toml");
+    std::fs::write(&file, text).unwrap();
+    (file, cal)
+}
+
+/// What the robot learnt in `hexskin explore --save` carries over: the grasp starts from the
+/// explored body file instead of exploring alone (no time spent exploring), its touch areas
+/// named by explored body part hold the same cells as the shipped file's link areas (chest 14,
+/// wrists 20 on hrp2-upper), and the sponge rock is held. Then bad explored files, each a
+/// one-line error naming the file: a bare map (the old `--save`), another robot, an ID the
+/// calibration lacks, a body part named by a cell on no part.
+#[test]
+fn grasp_starts_from_an_explored_body_and_names_areas_by_body_part() {
+    let dir = scratch("explored");
+    let body = explored_body(&dir);
+    let (scenario, cal) = body_part_scenario(&dir);
+    let out = hexskin()
+        .args(["grasp", "--json", "--object"])
+        .arg(&scenario)
+        .arg("--explored")
+        .arg(&body)
+        .arg("--calibration")
+        .arg(&cal)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r["outcome"], "held", "{r}");
+    assert_eq!(r["explore_time_s"], 0.0, "{r}");
+    assert_eq!(r["area_cells"]["chest"], 14, "{r}");
+    assert_eq!(r["area_cells"]["wrists"], 20, "{r}");
+    damage_ok(&r);
+
+    let text = std::fs::read_to_string(&body).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let mut other = v.clone();
+    other["robot"] = "sara".into();
+    let mut foreign = v.clone();
+    let ids = foreign["activity"]["cell_ids"].as_array_mut().unwrap();
+    *ids.last_mut().unwrap() = 9999.into();
+    let bad = [
+        ("bare.json", v["map"].to_string(), "bare sensory-motor map"),
+        (
+            "other.json",
+            other.to_string(),
+            "robot: the file is of `sara`",
+        ),
+        (
+            "foreign.json",
+            foreign.to_string(),
+            "cell 9999 is not in the skin calibration",
+        ),
+    ];
+    // `grasp --object SCENARIO --explored BODY`, expected to refuse: its stderr
+    let refused = |scenario: &Path, body: &Path| {
+        let out = hexskin()
+            .args(["grasp", "--object"])
+            .arg(scenario)
+            .arg("--explored")
+            .arg(body)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        err
+    };
+    for (name, contents, want) in bad {
+        let p = dir.join(name);
+        std::fs::write(&p, contents).unwrap();
+        let err = refused(&scenario, &p);
+        assert_eq!(err.trim().lines().count(), 1, "{name}: {err}");
+        assert!(err.contains(&p.display().to_string()), "{name}: {err}");
+        assert!(err.contains(want), "{name}: {err}");
+    }
+    // a cell on no body part: the areas are checked against the file before anything runs
+    let unknown = std::fs::read_to_string(&scenario).unwrap().replacen(
+        "body_part_of = [",
+        "body_part_of = [9999, ",
+        1,
+    );
+    let p = dir.join("unknown-part.toml");
+    std::fs::write(&p, unknown).unwrap();
+    let err = refused(&p, &body);
+    assert!(err.contains(&format!("{}:", p.display())), "{err}");
+    assert!(err.contains("body_part_of"), "{err}");
+    assert!(
+        err.contains("cell 9999 is on no explored body part"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

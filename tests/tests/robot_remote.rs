@@ -358,6 +358,83 @@ const TWO_LINK_ARM: &str = r#"<?xml version="1.0"?>
 /// `explore --world`: the robot side of the exploration against a world in another process
 /// finds what the in-process run finds (activity matrix, tree, times) for the same seed, on a
 /// robot of our own; the world counts the commands.
+/// Teaching in two processes: the robot side of `hexskin teach-poses --world`, the person who
+/// teaches in the served world (a `[teach]` scenario's world holds the teacher). The robot stores
+/// the same poses, to the byte, as in one process; the teacher begins only when the robot says
+/// it is ready, and the world reports what it saw (no contact on the arms, one pat per pose).
+#[test]
+fn teaching_in_two_processes_matches_one_process() {
+    let dir = std::env::temp_dir().join(format!("hexskin-teach-world-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = "scenarios/configs/grasp/teach/teach_poses.toml";
+    let (one, two) = (dir.join("one.toml"), dir.join("two.toml"));
+    let port = free_port();
+    let server = serve(file, port, &[]);
+    let client = hexskin()
+        .args([
+            "teach-poses",
+            file,
+            "--world",
+            &endpoint(port),
+            // the world sets its teacher up before it listens: time for a loaded machine
+            "--world-timeout",
+            "120",
+            "--json",
+            "--out",
+        ])
+        .arg(&two)
+        .output()
+        .unwrap();
+    let server = finish(server, Duration::from_secs(60));
+    assert!(
+        client.status.success(),
+        "{}",
+        String::from_utf8_lossy(&client.stderr)
+    );
+    assert!(
+        server.status.success(),
+        "{}",
+        String::from_utf8_lossy(&server.stderr)
+    );
+    let local = hexskin()
+        .args(["teach-poses", file, "--json", "--out"])
+        .arg(&one)
+        .output()
+        .unwrap();
+    assert!(
+        local.status.success(),
+        "{}",
+        String::from_utf8_lossy(&local.stderr)
+    );
+    assert_eq!(
+        std::fs::read_to_string(&two).unwrap(),
+        std::fs::read_to_string(&one).unwrap()
+    );
+    let (remote, local, world) = (json_of(&client), json_of(&local), json_of(&server));
+    for (r, l) in remote["poses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(local["poses"].as_array().unwrap())
+    {
+        assert_eq!(r["stored_at_s"], l["stored_at_s"], "{r} {l}");
+    }
+    assert_eq!(remote["teach_time_s"], local["teach_time_s"]);
+    let teacher = &world["teacher"];
+    assert_eq!(teacher["pats"], 4, "{world}");
+    assert_eq!(
+        teacher["max_arm_force_n"], local["max_arm_force_n"],
+        "{world}"
+    );
+    assert_eq!(
+        world["served"]["starts"], 2,
+        "the robot alone, then the scene"
+    );
+    // the robot's report has no ground truth
+    assert!(remote.get("max_arm_force_n").is_none(), "{remote}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn explore_in_two_processes_matches_one_process() {
     let dir = std::env::temp_dir().join(format!("hexskin-explore-world-{}", std::process::id()));

@@ -57,9 +57,16 @@ pub struct Args {
     /// Orientation(s) of the static base for the structural exploration.
     #[arg(long, value_enum, default_value_t = Orientation::Auto)]
     pub orientation: Orientation,
-    /// Save the sensory-motor map (raw weights, eq. 12) as JSON (written atomically).
-    #[arg(long, value_name = "MAP")]
+    /// Save what the robot learnt — activity matrix, tree, raw sensory-motor map (eq. 12),
+    /// baselines — as an explored body file (JSON, written atomically; `grasp --explored` reads
+    /// it).
+    #[arg(long, value_name = "BODY.json")]
     pub save: Option<PathBuf>,
+    /// Explore the map in these postures (a `[key_poses]` table in DoF order, as `hexskin
+    /// teach-poses --out` writes it) instead of the robot's own (`home`, and for hrp2-upper
+    /// `open`, `closed`, `pulled`).
+    #[arg(long, value_name = "POSES.toml", conflicts_with = "no_smm")]
+    pub poses: Option<PathBuf>,
     /// Skip the sensory-motor map (structure only).
     #[arg(long)]
     pub no_smm: bool,
@@ -109,7 +116,7 @@ const SCORE_MIN_TRUE: f64 = 0.2;
 pub use apps::explore::key_poses;
 
 /// Load `--robot`: a URDF file when the name ends in `.urdf`, else a built-in.
-fn robot_from_arg(arg: &str) -> Result<Robot, CliError> {
+pub fn robot_from_arg(arg: &str) -> Result<Robot, CliError> {
     load_robot(&robot_section(arg), Path::new("."), "--robot")
 }
 
@@ -309,15 +316,15 @@ fn truth_of(cosim: &CoSim, x: &Exploration) -> Result<Truth, CliError> {
     })
 }
 
-/// The scenario `explore` runs: the robot, its skin (own, default or sparse) and its network at
-/// `--rate`, in an empty world.
-fn scenario_of(args: &Args, robot: &Robot) -> Loaded {
+/// The scenario `explore` runs: the robot (`--robot` as given), its skin (own, default or
+/// sparse) and its network streaming at `rate_hz`, in an empty world.
+pub fn scenario_of(robot_arg: &str, rate_hz: f64, sparse: bool, robot: &Robot) -> Loaded {
     let file = ScenarioFile {
-        name: Some(format!("explore {}", args.robot)),
+        name: Some(format!("explore {robot_arg}")),
         description: None,
-        network: Some(network_config(args.rate)),
-        robot: Some(robot_section(&args.robot)),
-        skin: args.sparse_skin.then(|| sparse_skin(robot)),
+        network: Some(network_config(rate_hz)),
+        robot: Some(robot_section(robot_arg)),
+        skin: sparse.then(|| sparse_skin(robot)),
         world: None,
         run: None,
         grasp: None,
@@ -369,6 +376,32 @@ fn check_args(args: &Args, robot: &Robot) -> Result<(), CliError> {
     Ok(())
 }
 
+/// After a stop from outside while the map was explored: write what was learnt (the structure
+/// and the tree, no map) to `--save`, name it in the exit line, and end with the stop's error.
+fn keep_interrupted(args: &Args, robot: &Robot, x: &Exploration, stop: &CliError) -> CliError {
+    if let Some(path) = &args.save {
+        let body = apps::explored::ExploredBody::of(x, &robot.name, robot.dof());
+        if let Err(e) = config::write_atomic(path, body.to_json().as_bytes()) {
+            return e;
+        }
+        files::interrupt::note_kept(format!(
+            "{} (the structure and the tree; the map was not finished)",
+            path.display()
+        ));
+    }
+    stop.clone()
+}
+
+/// The postures of a key poses file, checked for the robot's DoF count and finite values.
+fn poses_of_file(path: &std::path::Path, dof: usize) -> Result<Vec<NamedPose>, CliError> {
+    let f = apps::grasp::load_poses_file(path)?;
+    f.check(dof)?;
+    Ok(f.poses
+        .into_iter()
+        .map(|(name, joints_rad)| NamedPose { name, joints_rad })
+        .collect())
+}
+
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let wall = std::time::Instant::now();
     let robot = robot_from_arg(&args.robot)?;
@@ -379,7 +412,10 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         explorer.relative_threshold = Some(RelativeThreshold::default());
     }
     let pattern = PatternConfig::default();
-    let poses: Vec<NamedPose> = key_poses(&robot);
+    let poses: Vec<NamedPose> = match &args.poses {
+        Some(p) => poses_of_file(p, dof)?,
+        None => key_poses(&robot),
+    };
     let cfg = ExploreConfig {
         orientation: args.orientation.into(),
         explorer: explorer.clone(),
@@ -400,7 +436,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     };
     let plan_s = runs * explorer.schedule_duration_s(dof) + smm_s;
     let bar = progress::bar((plan_s * 10.0) as u64, "exploring", common.json);
-    let loaded = scenario_of(args, &robot);
+    let loaded = scenario_of(&args.robot, args.rate, args.sparse_skin, &robot);
     // what the skin design leaves without a cell (its DoFs may go unseen)
     let uncovered = engine::cosim::load_skin(&robot, loaded.file.skin.as_ref())
         .map(|s| s.uncovered(&robot))
@@ -414,6 +450,9 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             // the world hears `end` whatever happened here, so it does not wait for a robot gone
             let served = link.end();
             let x = x?;
+            if let Some(e) = &x.interrupted {
+                return Err(keep_interrupted(args, &robot, &x, e));
+            }
             served.map_err(|e| CliError::runtime(format!("robot link: {e}")))?;
             (x, None, None)
         }
@@ -426,6 +465,11 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             let mut world = EngineWorld::new(&loaded, common.seed, serve, &mut outputs);
             let x = explore_over(&mut world, &cfg, &bar)
                 .map_err(|e| world.take_error().unwrap_or(e))?;
+            if let Some(e) = &x.interrupted {
+                drop(world);
+                outputs.finish()?;
+                return Err(keep_interrupted(args, &robot, &x, e));
+            }
             let cosim = world.cosim().expect("the scene was started");
             let truth = truth_of(cosim, &x)?;
             let cells = cosim.world.skin().cell_count();
@@ -435,8 +479,9 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         }
     };
     bar.finish_and_clear();
-    if let (Some(path), Some((r, _))) = (&args.save, &x.smm) {
-        config::write_atomic(path, r.map.to_json().as_bytes())?;
+    if let Some(path) = &args.save {
+        let body = apps::explored::ExploredBody::of(&x, &robot.name, robot.dof());
+        config::write_atomic(path, body.to_json().as_bytes())?;
     }
     let mut out = report(args, common, &robot, &x, truth.as_ref(), cells, wall);
     out.json["uncovered_links"] = serde_json::json!(uncovered);

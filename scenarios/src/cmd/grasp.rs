@@ -44,6 +44,10 @@ pub struct Args {
     /// `hexskin teach-poses --out`); poses the file does not name keep the machine file's.
     #[arg(long, value_name = "POSES.toml")]
     pub poses: Option<PathBuf>,
+    /// Start from what the robot learnt in an earlier exploration (`hexskin explore --save
+    /// BODY.json`: activity matrix, tree, map, baselines) instead of exploring alone first.
+    #[arg(long, value_name = "BODY.json")]
+    pub explored: Option<PathBuf>,
     /// Record every raw packet, event, state change and the world's ground truth to MCAP.
     #[arg(long, value_name = "OUT.mcap")]
     pub record: Option<PathBuf>,
@@ -88,7 +92,13 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let mut fan = Outputs::open(args.record.as_deref(), &args.bus, &robot)?;
     let wall = std::time::Instant::now();
     let cal = crate::cmd::calibrate::load_opt(args.robot_side.calibration.as_deref())?;
-    let r = run_grasp(&loaded, common.seed, &mut fan, cal.as_ref())?;
+    let r = run_grasp(
+        &loaded,
+        common.seed,
+        &mut fan,
+        cal.as_ref(),
+        args.explored.as_deref(),
+    )?;
     fan.finish()?;
     drop(fan);
     let name = loaded
@@ -121,6 +131,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         "wall_time_s": wall.elapsed().as_secs_f64(),
         "recorded": args.record.as_ref().map(|p| p.display().to_string()),
         "poses_file": args.poses.as_ref().map(|p| p.display().to_string()),
+        "explored": args.explored.as_ref().map(|p| p.display().to_string()),
         "seed": common.seed,
     });
     let mut human = format!(
@@ -172,7 +183,7 @@ fn run_remote(
     )?;
     let run = |link: &mut remote::ZenohLink| {
         let cal = crate::cmd::calibrate::load_opt(args.robot_side.calibration.as_deref())?;
-        let setup = grasp_setup(loaded, common.seed, cal.as_ref())?;
+        let setup = grasp_setup(loaded, common.seed, cal.as_ref(), args.explored.as_deref())?;
         grasp_robot(link, setup)
     };
     // the world hears `end` whatever happened here, so it does not wait for a controller gone

@@ -17,6 +17,7 @@ use crate::{CliError, Common, Output};
 use adapters::outputs::Outputs;
 use adapters::remote::{self, RobotKeys};
 use engine::cosim::CoSim;
+use engine::keypose_teach::{load_teach, serve_config, teach_setup};
 use engine::link::{EngineWorld, ServeConfig};
 use engine::observe::ObservationSink;
 
@@ -27,8 +28,23 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             "--robot-timeout: seconds in (0, 3600], got {t}"
         )));
     }
-    let l = engine::scenario::load(&args.file)?;
-    let config = ServeConfig::of(&l)?;
+    // a teaching scenario's world holds the person who teaches (engine::keypose_teach::Teacher)
+    let teach = match engine::scenario::load(&args.file)? {
+        l if l.file.teach.is_some() => Some(load_teach(&args.file)?),
+        _ => None,
+    };
+    let l = match &teach {
+        Some(lt) => lt.control.clone(),
+        None => engine::scenario::load(&args.file)?,
+    };
+    let mut teacher = match &teach {
+        Some(lt) => Some(teach_setup(lt, common.seed, None)?.teacher),
+        None => None,
+    };
+    let config = match &teach {
+        Some(lt) => serve_config(lt),
+        None => ServeConfig::of(&l)?,
+    };
     let robot = engine::grasp::robot_model(&l)?.name;
     let keys = RobotKeys::new(&robot)?;
     let mut truth = match &l.file.grasp {
@@ -65,6 +81,9 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         };
         let mut world =
             EngineWorld::new(&l, common.seed, config, &mut outputs).with_probe(&mut probe);
+        if let Some(t) = teacher.as_mut() {
+            world = world.with_agent(t);
+        }
         let pacing = if args.realtime {
             remote::Pacing::Realtime
         } else {
@@ -97,6 +116,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         "robot": robot,
         "served": r,
         "truth": truth_json,
+        "teacher": teacher.as_ref().map(|t| t.truth()),
     });
     let human = format!(
         "{}: served {} commands in {} stages to the controller ({} outputs, {} garbage, {} refused{})\n",
