@@ -6,8 +6,9 @@
 //! writes or the robot learnt (the robot's model, the skin calibration, touch areas, key poses);
 //! this crate depends neither on the world nor on the emulated network, so it cannot read their
 //! truth (`tests/tests/boundary.rs`). Modules, lowest first: `host` (the skin as the host decodes
-//! it, the tick counter), `explore` (the body map), `explored` (its file), `areas`, then the apps `grasp`, `buttons` and
-//! `teach_poses`.
+//! it, the tick counter), `explore` (the body map), `explored` (its file), `areas`, then the apps `grasp`, `buttons`,
+//! `teach_poses` and `localize` (the intrinsic sense of touch and the skin of `sara`) and `symbols` (reading
+//! what is written on it).
 
 pub mod areas;
 pub mod buttons;
@@ -15,4 +16,6 @@ pub mod explore;
 pub mod explored;
 pub mod grasp;
 pub mod host;
+pub mod localize;
+pub mod symbols;
 pub mod teach_poses;

@@ -7,7 +7,8 @@
 //! Modules, lowest first — each uses only those before it (`tests/tests/layers.rs`): `observe`
 //! (what a run emits), `teach_config` and `scenario` (the file), `cosim`, `torque_sensor`,
 //! `link` (the co-simulation as a `RobotLink`), `calibrate`, then the apps' engine sides:
-//! `grasp`, `buttons`, and the simulated teacher (`teacher_geometry`, `keypose_plan`,
+//! `grasp`, `buttons`, `localize` (the touch experiment of `hexskin localize`), `writer` (the writer of the
+//! recognition demo), and the simulated teacher (`teacher_geometry`, `keypose_plan`,
 //! `keypose_teach`).
 
 pub mod buttons;
@@ -17,10 +18,12 @@ pub mod grasp;
 pub mod keypose_plan;
 pub mod keypose_teach;
 pub mod link;
+pub mod localize;
 pub mod observe;
 pub mod scenario;
 pub mod teach_config;
 pub mod teacher_geometry;
 pub mod torque_sensor;
+pub mod writer;
 
 pub use files::CliError;

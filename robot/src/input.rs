@@ -84,6 +84,15 @@ pub struct Encoders {
     pub q_motor_rad: Option<Vec<f64>>,
 }
 
+/// One reading of the link-side joint encoders, taken with the force sensors (for an estimator
+/// that needs positions and velocities in step with a stream faster than the control tick).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EncoderSample {
+    pub t_ns: u64,
+    pub q_rad: Vec<f64>,
+    pub qd_rad_s: Vec<f64>,
+}
+
 /// One reading of the joint-torque sensors the robot has (`joints`: their DoF indices).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TorqueSample {
@@ -114,6 +123,10 @@ pub struct RobotInput {
     pub joint_torques: Vec<TorqueSample>,
     /// Force-torque sensor readings during the tick (empty for a robot without one).
     pub wrenches: Vec<WrenchSample>,
+    /// The link-side encoders at every force sensor reading of the tick (empty when the force
+    /// sensors are no faster than the tick, or the robot has none).
+    #[serde(default)]
+    pub encoder_samples: Vec<EncoderSample>,
 }
 
 impl RobotInput {
@@ -139,6 +152,7 @@ impl RobotInput {
         self.encoders = later.encoders;
         self.joint_torques.extend(later.joint_torques);
         self.wrenches.extend(later.wrenches);
+        self.encoder_samples.extend(later.encoder_samples);
     }
 }
 

@@ -46,8 +46,8 @@ pub mod output;
 pub use calibration::{CalibrationError, CellCalibration, SkinCalibration};
 pub use command::{JointTarget, OperatorRequest, RobotCommand};
 pub use input::{
-    CellNeighbors, CellSample, Encoders, HostStatus, RobotInput, SkinInput, StateChange,
-    TactileEvent, TopologySnapshot, TorqueSample, WrenchSample,
+    CellNeighbors, CellSample, EncoderSample, Encoders, HostStatus, RobotInput, SkinInput,
+    StateChange, TactileEvent, TopologySnapshot, TorqueSample, WrenchSample,
 };
 pub use link::{LinkError, RobotInfo, RobotLink, Stage};
 pub use output::RobotOutput;

@@ -26,6 +26,9 @@ pub enum LinkError {
     /// The world failed or could not be reached.
     #[error("{0}")]
     World(String),
+    /// The stage has run its course (a scripted experiment is over): the controller stops here.
+    #[error("the stage has ended")]
+    Ended,
 }
 
 /// Which world a stage runs in. A robot first learns its body alone, then meets the scene: the

@@ -21,10 +21,11 @@ use serde::{Deserialize, Serialize};
 use super::IntrinsicError;
 use super::geometry::{area, contains, sample_surface};
 use super::localize::ContactEstimate;
-use super::pipeline::{IntrinsicConfig, IntrinsicTouch};
-use super::sensors::{IntrinsicSensors, SensorConfig, SensorLayout};
+use super::pipeline::IntrinsicConfig;
+use super::sensing::TouchSensing;
+use super::sensors::{IntrinsicSensors, Measurement, SensorConfig, SensorLayout};
 use super::skin::{SkinEstimate, SkinModel, SkinSensing, project_on_link};
-use super::trajectory::{ContactTracker, TrackerConfig};
+use super::trajectory::TrackerConfig;
 use crate::touch::TouchFile;
 
 /// One touch (the `--touches-file` format): link, point and force in the base frame at `t0`
@@ -180,7 +181,8 @@ pub const MAX_OFF_LINK_M: f64 = 0.05;
 
 /// Time before which no touch may start (the tare window ends at 0.3 s).
 pub const FIRST_TOUCH_S: f64 = 0.35;
-const TARE_S: [f64; 2] = [0.1, 0.3];
+/// The tare window at rest (s): the robot tares its intrinsic sensors here.
+pub const TARE_S: [f64; 2] = [0.1, 0.3];
 /// After a touch ends, reports within this long still count as that touch (not as false reports).
 const TAIL_S: f64 = 0.1;
 
@@ -715,20 +717,13 @@ impl Tally {
     }
 }
 
-/// An estimate of either method, reduced to what scoring needs.
-struct Est<'a> {
-    link: &'a str,
-    point: Vector3<f64>,
-    force: Vector3<f64>,
-}
-
 /// Match estimates to the active touches (at most two: try every assignment), then tally.
 #[allow(clippy::too_many_arguments)]
 fn score(
     t: f64,
     robot: &Robot,
     active: &[(usize, Vector3<f64>, Vector3<f64>)],
-    ests: &[Est],
+    ests: &[Reported],
     bound: &[Bound],
     tallies: &mut [Tally],
     settle_s: f64,
@@ -741,7 +736,7 @@ fn score(
     let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
     for (ai, (_, p, _)) in active.iter().enumerate() {
         for (ei, e) in ests.iter().enumerate() {
-            pairs.push(((e.point - p).norm(), ai, ei));
+            pairs.push(((e.point_m - p).norm(), ai, ei));
         }
     }
     pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -769,11 +764,11 @@ fn score(
             let e = &ests[ei];
             let right_link = e.link == robot.links[b.link].name;
             tally.right_link += usize::from(right_link);
-            let err = (e.point - p).norm();
+            let err = (e.point_m - p).norm();
             if right_link && err <= GATE_M {
                 tally.hits += 1;
                 tally.loc_sum += err;
-                tally.force_sum += (e.force - f).norm();
+                tally.force_sum += (e.force_n - f).norm();
             } else {
                 tally.wrong += 1;
             }
@@ -848,7 +843,9 @@ pub struct StepView<'a> {
     pub skin: Option<&'a [SkinEstimate]>,
 }
 
-/// [`run_experiment_with_progress`], also handing every sensor step (8 kHz) to `on_step`.
+/// [`run_experiment_with_progress`], also handing every sensor step (8 kHz) to `on_step`: the
+/// world ([`TouchWorld`]) and the robot's sensing ([`TouchSensing`]) in one loop, with no line
+/// between them (the `hexskin localize` command runs the same two across the robot's line).
 #[allow(clippy::too_many_arguments)]
 pub fn run_experiment_observed(
     robot: &Robot,
@@ -861,78 +858,246 @@ pub fn run_experiment_observed(
     progress: &mut dyn FnMut(usize, usize),
     on_step: &mut dyn FnMut(&StepView<'_>),
 ) -> Result<ExperimentResult, IntrinsicError> {
-    motion.validate(robot.dof())?;
-    if !(config.skin_rate_hz > 0.0 && config.ramp_s > 0.0 && config.settle_s >= config.ramp_s) {
-        return Err(IntrinsicError::BadParameter(
-            "experiment: skin_rate_hz > 0 and settle_s ≥ ramp_s > 0".into(),
-        ));
+    let mut world = TouchWorld::new(robot, frames, skin_layout, touches, motion, config, seed)?;
+    let mut sensing = TouchSensing::new(world.robot_model(), skin_layout, config)?;
+    let steps = world.steps();
+    let progress_every = ((0.1 / world.dt_s()) as usize).max(1);
+    for k in 0..steps {
+        if k % progress_every == 0 {
+            progress(k, steps);
+        }
+        let s = world.step()?;
+        let est = sensing.intrinsic(&s.measurement);
+        let sk = s
+            .skin_readings
+            .as_ref()
+            .map(|r| sensing.skin(&s.measurement.q_rad, r));
+        on_step(&StepView {
+            t_s: s.t_s,
+            q_rad: &s.q_rad,
+            encoders_rad: &s.measurement.q_rad,
+            model: &world.robot_model().robot,
+            qd_rad_s: &s.qd_rad_s,
+            contacts: &s.contacts,
+            intrinsic: &est,
+            skin: sk.as_deref(),
+        });
+        world.score(
+            &s.truth,
+            &reported(&est),
+            sk.as_deref().map(reported_skin).as_deref(),
+        );
     }
-    let bound = bind(robot, motion, touches)?;
-    let layout = SensorLayout::new(robot, frames)?
-        .with_joint_sensors(&config.joint_sensors)?
-        .with_motor_currents(config.motor_currents);
-    let (layout_name, measurements) = (layout.name.clone(), layout.measurements());
-    let separable = layout.separable();
-    // the robot as it is (the sensors) and as the estimator models it
-    let profile = super::model_error::ModelError::profile(&config.model_error)?;
-    let drawn = profile.draw(robot, seed);
-    let model_layout = SensorLayout {
-        robot: drawn.model.clone(),
-        ..layout.clone()
-    };
-    let mut intrinsic =
-        IntrinsicTouch::with_layout(&model_layout, config.intrinsic, config.sensors.rate_hz)?;
-    let mut sensor_config = config.sensors.clone();
-    if let Some(noise) = profile.noise {
-        sensor_config.noise = noise;
+    let mut result = world.finish();
+    result.trajectories = sensing.finish();
+    Ok(result)
+}
+
+/// What scoring needs of the intrinsic estimates.
+pub fn reported(est: &[ContactEstimate]) -> Vec<Reported> {
+    est.iter()
+        .map(|e| Reported {
+            link: e.link.clone(),
+            point_m: e.point_m,
+            force_n: e.force_n,
+        })
+        .collect()
+}
+
+/// What scoring needs of the skin's estimates.
+pub fn reported_skin(est: &[SkinEstimate]) -> Vec<Reported> {
+    est.iter()
+        .map(|e| Reported {
+            link: e.link.clone(),
+            point_m: e.point_m,
+            force_n: e.force_n,
+        })
+        .collect()
+}
+
+/// One contact a method reported, as scoring takes it (world frame).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reported {
+    pub link: String,
+    pub point_m: Vector3<f64>,
+    pub force_n: Vector3<f64>,
+}
+
+/// The truth of one sensor step, kept by whoever scores it later (the touches in progress).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepTruth {
+    pub t_s: f64,
+    /// (touch index, world point, force) of the touches in progress (and in their tail).
+    active: Vec<(usize, Vector3<f64>, Vector3<f64>)>,
+    /// The skin was sampled at this step.
+    pub skin_sampled: bool,
+}
+
+/// One sensor step of the world: what the robot's sensors read, and the truth behind it.
+#[derive(Debug, Clone)]
+pub struct WorldStep {
+    pub t_s: f64,
+    /// Every intrinsic sensor and the link-side encoders (what the robot receives).
+    pub measurement: Measurement,
+    /// The motor-side positions (SARA has both; equal to the link side on a rigid arm).
+    pub q_motor_rad: Vec<f64>,
+    /// Every skin cell's three force readings, on the steps the skin is sampled.
+    pub skin_readings: Option<Vec<[f64; 3]>>,
+    /// Ground truth, for recordings and scoring only.
+    pub q_rad: Vec<f64>,
+    pub qd_rad_s: Vec<f64>,
+    pub contacts: Vec<PointForce>,
+    pub truth: StepTruth,
+}
+
+/// The world of the touch experiment: the arm as it is (with the drawn errors), its motion, the
+/// touches on it, its intrinsic sensors and its skin, one sensor step (8 kHz) at a time; and the
+/// scoring of what a robot reported against the touches. The robot's side is [`TouchSensing`],
+/// which sees only the [`WorldStep`]'s measurement and skin readings.
+pub struct TouchWorld {
+    robot: Robot,
+    motion: Motion,
+    bound: Vec<Bound>,
+    config: ExperimentConfig,
+    sensors: IntrinsicSensors,
+    elastic: Option<super::model_error::Elastic>,
+    skin: SkinModel,
+    skin_rng: ChaCha8Rng,
+    model_layout: SensorLayout,
+    layout_name: String,
+    measurements: usize,
+    separable: super::sensors::Separable,
+    dt: f64,
+    skin_every: usize,
+    steps: usize,
+    k: usize,
+    tally_i: Vec<Tally>,
+    tally_s: Vec<Tally>,
+    false_i: usize,
+    false_s: usize,
+    idle_i: Idle,
+    idle_s: Idle,
+}
+
+impl TouchWorld {
+    pub fn new(
+        robot: &Robot,
+        frames: &FtSensorFrames,
+        skin_layout: &SkinLayout,
+        touches: &[Touch],
+        motion: &Motion,
+        config: &ExperimentConfig,
+        seed: u64,
+    ) -> Result<Self, IntrinsicError> {
+        motion.validate(robot.dof())?;
+        if !(config.skin_rate_hz > 0.0 && config.ramp_s > 0.0 && config.settle_s >= config.ramp_s) {
+            return Err(IntrinsicError::BadParameter(
+                "experiment: skin_rate_hz > 0 and settle_s ≥ ramp_s > 0".into(),
+            ));
+        }
+        let bound = bind(robot, motion, touches)?;
+        let layout = SensorLayout::new(robot, frames)?
+            .with_joint_sensors(&config.joint_sensors)?
+            .with_motor_currents(config.motor_currents);
+        let (layout_name, measurements) = (layout.name.clone(), layout.measurements());
+        let separable = layout.separable();
+        // the robot as it is (the sensors) and as the estimator models it
+        let profile = super::model_error::ModelError::profile(&config.model_error)?;
+        let drawn = profile.draw(robot, seed);
+        let model_layout = SensorLayout {
+            robot: drawn.model.clone(),
+            ..layout.clone()
+        };
+        let mut sensor_config = config.sensors.clone();
+        if let Some(noise) = profile.noise {
+            sensor_config.noise = noise;
+        }
+        let elastic = profile
+            .joint_stiffness_nm_per_rad
+            .map(|k| super::model_error::Elastic::new(k, robot.dof(), config.sensors.dt_s()));
+        let mut sensors = IntrinsicSensors::new(layout, sensor_config, seed)?;
+        if !profile.is_none() || config.motor_currents {
+            sensors = sensors.with_errors(drawn);
+        }
+        let skin = SkinModel::new(robot, skin_layout, config.skin)?;
+        let dt = config.sensors.dt_s();
+        let end_s = bound
+            .iter()
+            .map(|b| b.t0 + b.duration_s)
+            .fold(TARE_S[1], f64::max)
+            + TAIL_S
+            + config.idle_s.max(0.0);
+        Ok(Self {
+            robot: robot.clone(),
+            motion: motion.clone(),
+            tally_i: vec![Tally::default(); bound.len()],
+            tally_s: vec![Tally::default(); bound.len()],
+            bound,
+            config: config.clone(),
+            sensors,
+            elastic,
+            skin,
+            skin_rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5_c1e),
+            model_layout,
+            layout_name,
+            measurements,
+            separable,
+            dt,
+            skin_every: skin_every(config),
+            steps: (end_s / dt).ceil() as usize,
+            k: 0,
+            false_i: 0,
+            false_s: 0,
+            idle_i: Idle::default(),
+            idle_s: Idle::default(),
+        })
     }
-    let mut elastic = profile
-        .joint_stiffness_nm_per_rad
-        .map(|k| super::model_error::Elastic::new(k, robot.dof(), config.sensors.dt_s()));
-    let mut sensors = IntrinsicSensors::new(layout, sensor_config, seed)?;
-    if !profile.is_none() || config.motor_currents {
-        sensors = sensors.with_errors(drawn);
+
+    /// The robot as its own model describes it (the drawn model errors in it) and the sensors it
+    /// has: what a robot knows of itself from its files, handed to its side once.
+    pub fn robot_model(&self) -> &SensorLayout {
+        &self.model_layout
     }
-    let skin = SkinModel::new(robot, skin_layout, config.skin)?;
-    let mut skin_rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5_c1e);
-    let mut tracker = ContactTracker::new(config.tracker);
-    let dt = config.sensors.dt_s();
-    let skin_every = ((config.sensors.rate_hz / config.skin_rate_hz).round() as usize).max(1);
-    let end_s = bound
-        .iter()
-        .map(|b| b.t0 + b.duration_s)
-        .fold(TARE_S[1], f64::max)
-        + TAIL_S
-        + config.idle_s.max(0.0);
-    let steps = (end_s / dt).ceil() as usize;
-    let mut tally_i = vec![Tally::default(); bound.len()];
-    let mut tally_s = vec![Tally::default(); bound.len()];
-    let (mut false_i, mut false_s) = (0, 0);
-    let (mut idle_i, mut idle_s) = (Idle::default(), Idle::default());
-    let ramp = |b: &Bound, t: f64| -> f64 {
+
+    /// Sensor steps of the whole experiment.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// Steps run so far.
+    pub fn steps_done(&self) -> usize {
+        self.k
+    }
+
+    /// The sensor period (s).
+    pub fn dt_s(&self) -> f64 {
+        self.dt
+    }
+
+    fn ramp(&self, b: &Bound, t: f64) -> f64 {
         let (a, e) = (t - b.t0, b.t0 + b.duration_s - t);
         if a < 0.0 || e < 0.0 {
             0.0
         } else {
-            let s = a.min(e).min(config.ramp_s) / config.ramp_s;
+            let s = a.min(e).min(self.config.ramp_s) / self.config.ramp_s;
             0.5 * (1.0 - (std::f64::consts::PI * s).cos())
         }
-    };
-    let progress_every = ((0.1 / dt) as usize).max(1);
-    for k in 0..steps {
-        let t = k as f64 * dt;
-        if k % progress_every == 0 {
-            progress(k, steps);
+    }
+
+    /// Run the next sensor step (after the last one, an error).
+    pub fn step(&mut self) -> Result<WorldStep, IntrinsicError> {
+        if self.k >= self.steps {
+            return Err(IntrinsicError::BadParameter(format!(
+                "the experiment ended after {} sensor steps",
+                self.steps
+            )));
         }
-        if (t - TARE_S[0]).abs() < 0.5 * dt {
-            intrinsic.observer.begin_tare();
-        }
-        if (t - TARE_S[1]).abs() < 0.5 * dt {
-            intrinsic.observer.end_tare();
-        }
-        let (q_cmd, qd_cmd, qdd_cmd) = motion.state(t);
+        let k = self.k;
+        self.k += 1;
+        let t = k as f64 * self.dt;
+        let (q_cmd, qd_cmd, qdd_cmd) = self.motion.state(t);
         // where the arm is: the motion, and with elastic joints the last step's deflection
-        let q = match &elastic {
+        let q = match &self.elastic {
             Some(e) => q_cmd
                 .iter()
                 .zip(e.deflection())
@@ -940,12 +1105,11 @@ pub fn run_experiment_observed(
                 .collect(),
             None => q_cmd.clone(),
         };
-        let poses = robot.link_poses(&q);
+        let poses = self.robot.link_poses(&q);
         let mut contacts: Vec<PointForce> = Vec::new();
-        // (touch index, world point, full force) of touches in progress.
         let mut active: Vec<(usize, Vector3<f64>, Vector3<f64>)> = Vec::new();
-        for (ti, b) in bound.iter().enumerate() {
-            let s = ramp(b, t);
+        for (ti, b) in self.bound.iter().enumerate() {
+            let s = self.ramp(b, t);
             // A touch stays matchable for a short tail after it ends (the observer's filter decays).
             if t >= b.t0 && t <= b.t0 + b.duration_s + TAIL_S {
                 let pose = poses[b.link];
@@ -961,109 +1125,106 @@ pub fn run_experiment_observed(
                 }
             }
         }
-        let (q, qd, qdd) = match elastic.as_mut() {
-            Some(e) => e.apply(robot, (&q_cmd, &qd_cmd, &qdd_cmd), &contacts),
+        let q_motor_rad = q_cmd.clone();
+        let (q, qd, qdd) = match self.elastic.as_mut() {
+            Some(e) => e.apply(&self.robot, (&q_cmd, &qd_cmd, &qdd_cmd), &contacts),
             None => (q_cmd, qd_cmd, qdd_cmd),
         };
-        let m = sensors.sample(t, &q, &qd, &qdd, &contacts)?;
-        let est = intrinsic.step(&m);
-        if config.record_trajectories {
-            tracker.push(t, &est);
-        }
-        if t > TARE_S[1] {
-            let e: Vec<Est> = est
-                .iter()
-                .map(|e| Est {
-                    link: &e.link,
-                    point: e.point_m,
-                    force: e.force_n,
-                })
-                .collect();
-            let falsely = score(
-                t,
-                robot,
-                &active,
-                &e,
-                &bound,
-                &mut tally_i,
-                config.settle_s,
-                config.ramp_s,
-            );
-            false_i += falsely;
-            idle_i.sample(!active.is_empty(), falsely > 0);
-        }
-        let sk = (k % skin_every == 0).then(|| {
-            let readings = skin.readings(&poses, &contacts, &mut skin_rng);
-            skin.localize(&poses, &readings)
-        });
-        on_step(&StepView {
+        let measurement = self.sensors.sample(t, &q, &qd, &qdd, &contacts)?;
+        let skin_sampled = k % self.skin_every == 0;
+        let skin_readings =
+            skin_sampled.then(|| self.skin.readings(&poses, &contacts, &mut self.skin_rng));
+        Ok(WorldStep {
             t_s: t,
-            q_rad: &q,
-            encoders_rad: &m.q_rad,
-            model: &model_layout.robot,
-            qd_rad_s: &qd,
-            contacts: &contacts,
-            intrinsic: &est,
-            skin: sk.as_deref(),
-        });
-        if let Some(sk) = &sk {
-            let e: Vec<Est> = sk
-                .iter()
-                .map(|e| Est {
-                    link: &e.link,
-                    point: e.point_m,
-                    force: e.force_n,
-                })
-                .collect();
+            measurement,
+            q_motor_rad,
+            skin_readings,
+            q_rad: q,
+            qd_rad_s: qd,
+            contacts,
+            truth: StepTruth {
+                t_s: t,
+                active,
+                skin_sampled,
+            },
+        })
+    }
+
+    /// Score what the robot reported for one step: its intrinsic contacts, and on a step the skin
+    /// was sampled, its skin contacts (`None` there: the robot said nothing, no contact).
+    pub fn score(&mut self, truth: &StepTruth, intrinsic: &[Reported], skin: Option<&[Reported]>) {
+        let (t, settle, ramp) = (truth.t_s, self.config.settle_s, self.config.ramp_s);
+        if t > TARE_S[1] {
             let falsely = score(
                 t,
-                robot,
-                &active,
-                &e,
-                &bound,
-                &mut tally_s,
-                config.settle_s,
-                config.ramp_s,
+                &self.robot,
+                &truth.active,
+                intrinsic,
+                &self.bound,
+                &mut self.tally_i,
+                settle,
+                ramp,
             );
-            false_s += falsely;
-            idle_s.sample(!active.is_empty(), falsely > 0);
+            self.false_i += falsely;
+            self.idle_i.sample(!truth.active.is_empty(), falsely > 0);
+        }
+        if truth.skin_sampled {
+            let skin = skin.unwrap_or(&[]);
+            let falsely = score(
+                t,
+                &self.robot,
+                &truth.active,
+                skin,
+                &self.bound,
+                &mut self.tally_s,
+                settle,
+                ramp,
+            );
+            self.false_s += falsely;
+            self.idle_s.sample(!truth.active.is_empty(), falsely > 0);
         }
     }
-    let outcomes: Vec<TouchOutcome> = bound
-        .iter()
-        .enumerate()
-        .map(|(i, b)| TouchOutcome {
-            link: robot.links[b.link].name.clone(),
-            force_n: b.magnitude_n,
-            contacts: b.simultaneous,
-            skin: tally_s[i].outcome(),
-            intrinsic: tally_i[i].outcome(),
-        })
-        .collect();
-    let mut report = Report {
-        touches: outcomes.len(),
-        sensors: layout_name,
-        measurements,
-        separable,
-        model_error: config.model_error.clone(),
-        motor_currents: config.motor_currents,
-        methods: Methods {
-            skin: summarize(&outcomes, |o| &o.skin),
-            intrinsic: summarize(&outcomes, |o| &o.intrinsic),
-        },
-    };
-    idle_i.fill(&mut report.methods.intrinsic, dt);
-    idle_s.fill(&mut report.methods.skin, dt * skin_every as f64);
-    let trajectories = if config.record_trajectories {
-        tracker.finish()
-    } else {
-        Vec::new()
-    };
-    Ok(ExperimentResult {
-        outcomes,
-        report,
-        trajectories,
-        intrinsic_false_reports: false_i,
-        skin_false_reports: false_s,
-    })
+
+    /// The outcomes and the summary (without trajectories: those are the robot's).
+    pub fn finish(self) -> ExperimentResult {
+        let outcomes: Vec<TouchOutcome> = self
+            .bound
+            .iter()
+            .enumerate()
+            .map(|(i, b)| TouchOutcome {
+                link: self.robot.links[b.link].name.clone(),
+                force_n: b.magnitude_n,
+                contacts: b.simultaneous,
+                skin: self.tally_s[i].outcome(),
+                intrinsic: self.tally_i[i].outcome(),
+            })
+            .collect();
+        let mut report = Report {
+            touches: outcomes.len(),
+            sensors: self.layout_name,
+            measurements: self.measurements,
+            separable: self.separable,
+            model_error: self.config.model_error.clone(),
+            motor_currents: self.config.motor_currents,
+            methods: Methods {
+                skin: summarize(&outcomes, |o| &o.skin),
+                intrinsic: summarize(&outcomes, |o| &o.intrinsic),
+            },
+        };
+        self.idle_i.fill(&mut report.methods.intrinsic, self.dt);
+        self.idle_s
+            .fill(&mut report.methods.skin, self.dt * self.skin_every as f64);
+        ExperimentResult {
+            outcomes,
+            report,
+            trajectories: Vec::new(),
+            intrinsic_false_reports: self.false_i,
+            skin_false_reports: self.false_s,
+        }
+    }
+}
+
+/// Sensor steps per skin sample.
+pub fn skin_every(config: &ExperimentConfig) -> usize {
+    ((config.sensors.rate_hz / config.skin_rate_hz).round() as usize).max(1)
 }

@@ -10,6 +10,7 @@ pub mod localize;
 pub mod model_error;
 pub mod observer;
 pub mod pipeline;
+pub mod sensing;
 pub mod sensors;
 pub mod skin;
 pub mod trajectory;
@@ -20,6 +21,7 @@ pub use localize::{ContactEstimate, ContactRegion, Localizer, LocalizerConfig};
 pub use model_error::{ModelError, PROFILES as MODEL_ERROR_PROFILES};
 pub use observer::{MomentumObserver, ObserverGain, Residual};
 pub use pipeline::{IntrinsicConfig, IntrinsicTouch};
+pub use sensing::{TareCalendar, TouchSensing};
 pub use sensors::{
     ContactSource, IntrinsicSensors, Measurement, SARA_TORQUE_JOINTS, SensorConfig, SensorLayout,
     Separable, Wrench,

@@ -23,17 +23,17 @@ use std::path::{Path, PathBuf};
 use body::builtin::sara::{FtSensorFrames, sara};
 use body::skin::default_skin;
 use estimator::intrinsic::SensorLayout;
+use estimator::intrinsic::TouchSensing;
 use estimator::intrinsic::experiment::{
-    ExperimentConfig, MethodReport, Motion, RandomTouches, Report, StepView, Touch, random_touches,
-    run_experiment_observed,
+    ExperimentConfig, MethodReport, Motion, RandomTouches, Report, Touch, TouchWorld,
+    random_touches,
 };
 use serde_json::json;
 
 use crate::{CliError, Common, Output, progress};
 use adapters::outputs::Outputs;
-use engine::observe::{
-    ContactEstimate, ContactEstimates, ContactState, Observation, ObservationSink, Pose, WorldState,
-};
+use engine::localize::LocalizeWorld;
+use engine::observe::ObservationSink;
 use files::config;
 
 #[derive(Debug, Clone, clap::Args)]
@@ -277,36 +277,31 @@ pub fn run_with_sink(
         .as_ref()
         .map(|p| format!("{}: ", p.display()))
         .unwrap_or_default();
-    let mut publisher = sink.map(|s| Decimator::new(&robot, s, args.publish_rate));
-    // the panel at 1 kHz (every 8th sensor step)
-    let mut panel = match &presses {
-        Some(_) => Some(crate::cmd::localize_buttons::Driver::new(
-            crate::cmd::localize_buttons::panel()?,
-            8,
-        )),
-        None => None,
-    };
-    let result = run_experiment_observed(
-        &robot,
-        &frames,
-        &skin,
-        &touches,
-        &motion,
-        &cfg,
-        common.seed,
-        &mut |d, n| bar.set_position((100 * d / n.max(1)) as u64),
-        &mut |v| {
-            if let Some(p) = publisher.as_mut() {
-                p.step(v)
-            }
-            if let Some(d) = panel.as_mut() {
-                d.step(v)
-            }
+    let bad = |e: estimator::intrinsic::IntrinsicError| CliError::input(format!("{origin}{e}"));
+    let world = TouchWorld::new(&robot, &frames, &skin, &touches, &motion, &cfg, common.seed)
+        .map_err(bad)?;
+    // what the robot knows of itself: its model and sensors, its skin's layout
+    let sensing = TouchSensing::new(world.robot_model(), &skin, &cfg).map_err(bad)?;
+    let mut line = LocalizeWorld::new(world, &robot, sink.map(|s| (s, args.publish_rate)))?
+        .with_progress({
+            let bar = bar.clone();
+            move |d, n| bar.set_position((100 * d / n.max(1)) as u64)
+        });
+    let plan = apps::localize::LocalizePlan {
+        sensing,
+        skin_every: estimator::intrinsic::experiment::skin_every(&cfg),
+        panel: match &presses {
+            Some(_) => Some(crate::cmd::localize_buttons::panel()?),
+            None => None,
         },
-    )
-    .map_err(|e| CliError::input(format!("{origin}{e}")))?;
+        ticks: line.ticks(),
+    };
+    let run = apps::localize::run(&mut line, plan).map_err(|e| CliError::runtime(e.to_string()))?;
+    let outcome = line.finish()?;
+    let mut result = outcome.result;
+    result.trajectories = run.trajectories;
+    let published = outcome.published;
     bar.finish_and_clear();
-    let published = publisher.map(Decimator::finish).transpose()?;
     if let Some(dir) = &args.trajectories {
         std::fs::create_dir_all(dir).map_err(|e| {
             CliError::runtime(format!("{}: cannot create directory: {e}", dir.display()))
@@ -321,8 +316,8 @@ pub fn run_with_sink(
     let mut json =
         serde_json::to_value(&result.report).map_err(|e| CliError::runtime(e.to_string()))?;
     let mut human_text = human(&result.report, args, result.trajectories.len());
-    if let (Some(p), Some(d)) = (&presses, &panel) {
-        let b = crate::cmd::localize_buttons::score(p, &d.events);
+    if let Some(p) = &presses {
+        let b = crate::cmd::localize_buttons::score(p, &run.button_events);
         human_text.push_str(&format!(
             "\nbuttons: {} of {} presses on the right button ({} on another, {} missed); \
              slider level errors {:?}; {} of {} presses where no button is pressed one\n",
@@ -350,141 +345,6 @@ pub fn run_with_sink(
         json,
         human: human_text,
     })
-}
-
-/// Messages handed to the sink.
-#[derive(Debug, Clone, Copy, Default)]
-struct Published {
-    /// Contact estimate messages: intrinsic, skin.
-    contacts: [u64; 2],
-    world: u64,
-}
-
-/// Simulated time between two world states (50 Hz, the recorder's default).
-const WORLD_PERIOD_NS: u64 = 20_000_000;
-const METHODS: [&str; 2] = ["intrinsic", "skin"];
-
-/// Thins the experiment's steps into observations: per method, a [`ContactEstimates`] at most
-/// every `period_ns` while contacts are seen, and one whenever the touched links change; a
-/// [`WorldState`] every [`WORLD_PERIOD_NS`]. The first sink error stops the publishing and is
-/// reported by [`Decimator::finish`].
-struct Decimator<'a> {
-    robot: &'a body::Robot,
-    sink: &'a mut dyn ObservationSink,
-    period_ns: u64,
-    /// Per method: time of the last message and the links it named.
-    last: [(Option<u64>, Vec<String>); 2],
-    last_world: Option<u64>,
-    joint_names: Vec<String>,
-    link_names: Vec<String>,
-    published: Published,
-    error: Option<CliError>,
-}
-
-impl<'a> Decimator<'a> {
-    fn new(robot: &'a body::Robot, sink: &'a mut dyn ObservationSink, rate_hz: f64) -> Self {
-        Self {
-            robot,
-            sink,
-            period_ns: (1e9 / rate_hz).round() as u64,
-            last: [(None, Vec::new()), (None, Vec::new())],
-            last_world: None,
-            joint_names: robot.dof_names().iter().map(|s| s.to_string()).collect(),
-            link_names: robot.links.iter().map(|l| l.name.clone()).collect(),
-            published: Published::default(),
-            error: None,
-        }
-    }
-
-    fn emit(&mut self, o: Observation) {
-        if self.error.is_none()
-            && let Err(e) = self.sink.observe(&o)
-        {
-            self.error = Some(e);
-        }
-    }
-
-    fn contacts(&mut self, method: usize, t_ns: u64, contacts: Vec<ContactEstimate>) {
-        let mut links: Vec<String> = contacts.iter().map(|c| c.link.clone()).collect();
-        links.sort();
-        let (last_t, last_links) = &self.last[method];
-        let changed = &links != last_links;
-        let due = !links.is_empty() && last_t.is_none_or(|l| t_ns >= l + self.period_ns);
-        if !(changed || due) {
-            return;
-        }
-        self.last[method] = (Some(t_ns), links);
-        self.published.contacts[method] += 1;
-        self.emit(Observation::Contacts(ContactEstimates {
-            t_ns,
-            method: METHODS[method].into(),
-            contacts,
-        }));
-    }
-
-    fn step(&mut self, v: &StepView<'_>) {
-        if self.error.is_some() {
-            return;
-        }
-        let t_ns = (v.t_s * 1e9).round() as u64;
-        let v3 = |x: &nalgebra::Vector3<f64>| [x.x, x.y, x.z];
-        let intrinsic = v
-            .intrinsic
-            .iter()
-            .map(|e| ContactEstimate {
-                link: e.link.clone(),
-                point_m: v3(&e.point_m),
-                force_n: v3(&e.force_n),
-            })
-            .collect();
-        self.contacts(0, t_ns, intrinsic);
-        if let Some(skin) = v.skin {
-            let skin = skin
-                .iter()
-                .map(|e| ContactEstimate {
-                    link: e.link.clone(),
-                    point_m: v3(&e.point_m),
-                    force_n: v3(&e.force_n),
-                })
-                .collect();
-            self.contacts(1, t_ns, skin);
-        }
-        if self.last_world.is_none_or(|l| t_ns >= l + WORLD_PERIOD_NS) {
-            self.last_world = Some(t_ns);
-            self.published.world += 1;
-            let poses = self.robot.link_poses(v.q_rad);
-            let world = WorldState {
-                t_ns,
-                robot: self.robot.name.clone(),
-                joint_names: self.joint_names.clone(),
-                q_rad: v.q_rad.to_vec(),
-                qd_rad_s: v.qd_rad_s.to_vec(),
-                link_names: self.link_names.clone(),
-                link_poses: poses.iter().map(Pose::from_isometry).collect(),
-                cell_poses: Vec::new(),
-                cell_force_n: Vec::new(),
-                cell_proximity_m: Vec::new(),
-                objects: Vec::new(),
-                contacts: v
-                    .contacts
-                    .iter()
-                    .map(|c| ContactState {
-                        link: self.link_names[c.link].clone(),
-                        point_m: v3(&c.point_m),
-                        force_n: v3(&c.force_n),
-                    })
-                    .collect(),
-            };
-            self.emit(Observation::World(world));
-        }
-    }
-
-    fn finish(self) -> Result<Published, CliError> {
-        match self.error {
-            Some(e) => Err(e),
-            None => Ok(self.published),
-        }
-    }
 }
 
 fn mm(v: Option<f64>) -> String {

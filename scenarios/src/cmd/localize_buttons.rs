@@ -12,10 +12,8 @@
 //! one, and presses where no button is that pressed one anyway.
 
 use body::builtin::sara::HOME_Q_RAD;
-use control::buttons::{
-    ButtonEvent, ButtonKind, ButtonPanel, ButtonSpec, DragConfig, Shape, SurfaceContact,
-};
-use estimator::intrinsic::experiment::{StepView, Touch};
+use control::buttons::{ButtonEvent, ButtonKind, ButtonPanel, ButtonSpec, DragConfig, Shape};
+use estimator::intrinsic::experiment::Touch;
 use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -143,55 +141,6 @@ pub fn presses(robot: &body::Robot, seed: u64) -> Result<Vec<(Target, Touch)>, C
         ));
     }
     Ok(out)
-}
-
-/// The panel fed by the intrinsic estimates of the run, one update per `every` sensor steps: the
-/// robot's side, so the estimates go into link frames by the robot's own model at its encoders'
-/// reading, never the arm's true pose.
-pub struct Driver {
-    pub panel: ButtonPanel,
-    every: usize,
-    k: usize,
-    /// (time, event) of every panel event.
-    pub events: Vec<(f64, ButtonEvent)>,
-}
-
-impl Driver {
-    pub fn new(panel: ButtonPanel, every: usize) -> Self {
-        Self {
-            panel,
-            every: every.max(1),
-            k: 0,
-            events: Vec::new(),
-        }
-    }
-
-    /// One sensor step: every `every`-th, the estimates as surface contacts into the panel.
-    pub fn step(&mut self, v: &StepView<'_>) {
-        self.k += 1;
-        if self.k % self.every != 0 {
-            return;
-        }
-        let poses = v.model.link_poses(v.encoders_rad);
-        let contacts: Vec<SurfaceContact> = v
-            .intrinsic
-            .iter()
-            .filter_map(|e| {
-                let li = v.model.link_index(&e.link)?;
-                let p = poses[li].inverse_transform_point(&Point3::from(e.point_m));
-                let radial = Vector3::new(p.x, p.y, 0.0);
-                Some(SurfaceContact {
-                    point_m: p,
-                    normal: radial.try_normalize(1e-9).unwrap_or(Vector3::x()),
-                    force_n: e.force_n.norm(),
-                    link: e.link.clone(),
-                })
-            })
-            .collect();
-        for ev in self.panel.update(v.t_s, &contacts) {
-            self.events.push((v.t_s, ev));
-        }
-    }
 }
 
 /// What the presses did.

@@ -258,42 +258,19 @@ pub mod demo {
     use std::collections::BTreeMap;
     use std::path::Path;
 
-    use body::Robot;
-    use body::builtin::sara::{FtSensorFrames, HOME_Q_RAD, sara};
-    use body::dynamics::PointForce;
-    use body::robot::Shape;
-    use control::trajectory::{KeyPoses, MoveSpec, TrajectoryEvent, TrajectoryGenerator};
-    use estimator::intrinsic::{
-        ContactEstimate, ContactRegion, IntrinsicConfig, IntrinsicSensors, IntrinsicTouch,
-        SensorConfig, SensorLayout,
-    };
-    use estimator::recognize::synth::{Part, TouchNoise, Variation, design, touch_trajectory};
+    use apps::symbols::{KeyPoseMoves, SymbolRead, SymbolsPlan};
+    use body::builtin::sara::sara;
+    use control::trajectory::KeyPoses;
+    use engine::writer::{WritingWorld, Written};
     use estimator::recognize::{Charset, font};
-    use estimator::touch::{NoBuiltinLinks, SurfaceMesh, TouchFile, TouchSample};
-    use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector2, Vector3};
-    use rand::{Rng, SeedableRng};
-    use rand_chacha::ChaCha8Rng;
     use serde::{Deserialize, Serialize};
     use serde_json::json;
 
     use super::Args;
 
     use crate::{CliError, Common, Output};
-    use engine::observe::{LabelScore, Observation, ObservationSink, RecognizedSymbol};
+    use engine::observe::{LabelScore, ObservationSink};
     use files::config;
-
-    /// The links written on: the three middle capsules of the arm (radius 65, 65 and 55 mm).
-    pub const LINKS: [&str; 3] = ["sara/link3", "sara/link4", "sara/link5"];
-    /// The intrinsic sensors are tared over this window while nothing touches the arm.
-    const TARE_S: [f64; 2] = [0.1, 0.3];
-    /// Writing starts after the tare.
-    const FIRST_SYMBOL_S: f64 = 0.4;
-    /// Quiet time after a symbol (longer than the recognizer's 0.8 s end-of-symbol pause).
-    const PAUSE_S: f64 = 1.0;
-    /// The touch file keeps one sample per this many seconds (as the contact tracker does).
-    const SAMPLE_PERIOD_S: f64 = 0.001;
-    /// A move to a key pose gives up after this long.
-    const MOVE_TIMEOUT_S: f64 = 15.0;
 
     /// The key-pose file: joint-space targets named by the digit that sends the arm there.
     #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -322,9 +299,10 @@ pub mod demo {
         pub read_link: Option<String>,
         pub rotation_deg: f64,
         pub height_mm: f64,
-        /// When writing started and the symbol was read (simulated time).
+        /// When writing started and when the robot read it (simulated time; `None`: the robot
+        /// read nothing for this symbol).
         pub t_start_s: f64,
-        pub t_read_s: f64,
+        pub t_read_s: Option<f64>,
         /// Samples in the touch trajectory built from the intrinsic contact estimates, and how
         /// many of them carried a contact estimate.
         pub samples: usize,
@@ -340,157 +318,40 @@ pub mod demo {
         CliError::runtime(e.to_string())
     }
 
-    /// The simulated arm with its intrinsic sensors and estimator, stepped at the sensor rate.
-    struct Sim {
-        sensors: IntrinsicSensors,
-        intrinsic: IntrinsicTouch,
-        q: Vec<f64>,
-        qd: Vec<f64>,
-        qdd: Vec<f64>,
-        k: u64,
-        dt: f64,
-    }
-
-    impl Sim {
-        fn t(&self) -> f64 {
-            self.k as f64 * self.dt
-        }
-
-        fn step(&mut self, contacts: &[PointForce]) -> Result<Vec<ContactEstimate>, CliError> {
-            let t = self.t();
-            if (t - TARE_S[0]).abs() < 0.5 * self.dt {
-                self.intrinsic.observer.begin_tare();
-            }
-            if (t - TARE_S[1]).abs() < 0.5 * self.dt {
-                self.intrinsic.observer.end_tare();
-            }
-            let m = self
-                .sensors
-                .sample(t, &self.q, &self.qd, &self.qdd, contacts)
-                .map_err(rt)?;
-            let est = self.intrinsic.step(&m);
-            self.k += 1;
-            Ok(est)
-        }
-
-        /// Stand still (no contact) for `seconds`.
-        fn rest(&mut self, seconds: f64) -> Result<(), CliError> {
-            self.qd.iter_mut().for_each(|v| *v = 0.0);
-            self.qdd.iter_mut().for_each(|v| *v = 0.0);
-            let end = self.t() + seconds;
-            while self.t() < end {
-                self.step(&[])?;
-            }
-            Ok(())
-        }
-
-        /// Move to a key pose with the trajectory generator (joint velocities integrated at the
-        /// sensor rate); true when the pose was reached.
-        fn move_to(
-            &mut self,
-            traj: &mut TrajectoryGenerator,
-            spec: MoveSpec,
-        ) -> Result<bool, CliError> {
-            traj.start(spec).map_err(rt)?;
-            let end = self.t() + MOVE_TIMEOUT_S;
-            let mut reached = false;
-            while self.t() < end && !reached {
-                let st = traj.step(&self.q).map_err(rt)?;
-                reached = matches!(st.event, Some(TrajectoryEvent::Reached { .. }));
-                for i in 0..self.q.len() {
-                    let w = st.omega_rad_s[i];
-                    self.qdd[i] = (w - self.qd[i]) / self.dt;
-                    self.qd[i] = w;
-                    self.q[i] += w * self.dt;
+    /// Each written symbol with the robot's first read that began while it was being written or
+    /// before the next one began.
+    fn pair(written: &[Written], reads: &[SymbolRead]) -> Vec<DemoSymbol> {
+        written
+            .iter()
+            .enumerate()
+            .map(|(i, w)| {
+                let next = written.get(i + 1).map_or(f64::INFINITY, |n| n.t_start_s);
+                let r = reads
+                    .iter()
+                    .find(|r| r.t_first_s >= w.t_start_s && r.t_first_s < next);
+                DemoSymbol {
+                    truth: w.truth.clone(),
+                    read: r.and_then(|r| r.read.clone()),
+                    confidence: r.map_or(0.0, |r| r.confidence),
+                    top3: r.map(|r| r.top3.clone()).unwrap_or_default(),
+                    error: match r {
+                        Some(r) => r.error.clone(),
+                        None => Some("the robot read nothing while it was written".into()),
+                    },
+                    link: w.link.clone(),
+                    read_link: r.and_then(|r| r.read_link.clone()),
+                    rotation_deg: w.rotation_deg,
+                    height_mm: w.height_mm,
+                    t_start_s: w.t_start_s,
+                    t_read_s: r.map(|r| r.t_read_s),
+                    samples: r.map_or(0, |r| r.samples),
+                    estimated: r.map_or(0, |r| r.estimated),
+                    loc_err_mm: w.loc_err_mm,
+                    moved_to: r.and_then(|r| r.moved_to.clone()),
+                    arrived: r.and_then(|r| r.arrived),
                 }
-                self.step(&[])?;
-            }
-            traj.cancel();
-            Ok(reached)
-        }
-    }
-
-    /// Where a flat symbol coordinate lands on a link: the link's capsule, its cylinder part
-    /// unrolled (u around, v along the axis), turned to azimuth `azimuth` and centred on the
-    /// capsule's middle. Returns the frame (link → geometry → azimuth) and the radius.
-    fn writing_frame(
-        robot: &Robot,
-        li: usize,
-        azimuth: f64,
-    ) -> Result<(Isometry3<f64>, f64), CliError> {
-        let g = robot.links[li]
-            .collision
-            .first()
-            .ok_or_else(|| rt(format!("{} has no surface", robot.links[li].name)))?;
-        let radius = match g.shape {
-            Shape::Capsule { radius_m, .. } | Shape::Cylinder { radius_m, .. } => radius_m,
-            _ => return Err(rt(format!("{} is not a cylinder", robot.links[li].name))),
-        };
-        let turn = Isometry3::from_parts(
-            Translation3::identity(),
-            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), azimuth),
-        );
-        Ok((g.origin * turn, radius))
-    }
-
-    /// The robot's own model of where it was written on: the surface of link `name` (its capsule
-    /// in the robot's model) around the estimated contact points `points` (base frame), at joint
-    /// positions `q` from the encoders. The writer's choice of where on the link is not used.
-    fn surface_around(
-        robot: &Robot,
-        q: &[f64],
-        name: &str,
-        points: &[[f64; 3]],
-    ) -> Result<SurfaceMesh, String> {
-        let li = robot
-            .link_index(name)
-            .ok_or_else(|| format!("the estimates name `{name}`, which the model lacks"))?;
-        let (frame, radius) = writing_frame(robot, li, 0.0).map_err(|e| e.msg)?;
-        let to_geom = robot.link_poses(q)[li] * frame;
-        let local: Vec<Point3<f64>> = points
-            .iter()
-            .map(|p| to_geom.inverse_transform_point(&Point3::from(*p)))
-            .collect();
-        if local.is_empty() {
-            return Err("no contact was located on the structure".into());
-        }
-        // centred on the estimates' mean direction around the axis, so the unrolled strip
-        // does not wrap
-        let (sx, sy) = local
-            .iter()
-            .fold((0.0, 0.0), |(x, y), p| (x + p.x, y + p.y));
-        let (frame, _) = writing_frame(robot, li, sy.atan2(sx)).map_err(|e| e.msg)?;
-        let to_world = robot.link_poses(q)[li] * frame;
-        let (mut lo, mut hi) = (Vector2::repeat(f64::MAX), Vector2::repeat(f64::MIN));
-        for p in points {
-            let l = to_world.inverse_transform_point(&Point3::from(*p));
-            let flat = Vector2::new(radius * l.y.atan2(l.x), l.z);
-            lo = lo.inf(&flat);
-            hi = hi.sup(&flat);
-        }
-        let margin = Vector2::repeat(0.012);
-        let mesh = Part::Cylinder { radius_m: radius }.mesh(lo - margin, hi + margin, 0.003);
-        Ok(SurfaceMesh {
-            vertices: mesh
-                .vertices
-                .iter()
-                .map(|v| {
-                    let p = to_world * Point3::from(*v);
-                    [p.x, p.y, p.z]
-                })
-                .collect(),
-            triangles: mesh.triangles,
-        })
-    }
-
-    fn sink_observe(
-        sink: &mut Option<&mut dyn ObservationSink>,
-        o: &Observation,
-    ) -> Result<(), CliError> {
-        match sink {
-            Some(s) => s.observe(o),
-            None => Ok(()),
-        }
+            })
+            .collect()
     }
 
     pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
@@ -526,10 +387,9 @@ pub mod demo {
     pub fn run_with_sink(
         args: &Args,
         common: &Common,
-        mut sink: Option<&mut dyn ObservationSink>,
+        sink: Option<&mut dyn ObservationSink>,
     ) -> Result<Output, CliError> {
         let robot = sara().map_err(rt)?;
-        let frames = FtSensorFrames::sara();
         let keyposes = match &args.keyposes {
             Some(p) => Some(load_keyposes(p, robot.dof())?),
             None => None,
@@ -546,216 +406,22 @@ pub mod demo {
                 }
             })
             .collect();
-        let sensor_cfg = SensorConfig::default();
-        // 000's 16 measurements, as `hexskin localize` has them by default
-        let layout = SensorLayout::new(&robot, &frames)
-            .and_then(|l| l.with_joint_sensors("sara"))
-            .map_err(rt)?;
-        let mut sim = Sim {
-            intrinsic: IntrinsicTouch::with_layout(
-                &layout,
-                IntrinsicConfig::default(),
-                sensor_cfg.rate_hz,
-            )
-            .map_err(rt)?,
-            sensors: IntrinsicSensors::new(layout, sensor_cfg.clone(), common.seed).map_err(rt)?,
-            q: HOME_Q_RAD.to_vec(),
-            qd: vec![0.0; robot.dof()],
-            qdd: vec![0.0; robot.dof()],
-            k: 0,
-            dt: sensor_cfg.dt_s(),
+        let mut world = WritingWorld::new(&robot, args.symbols, classes, common.seed, sink)?;
+        // what the robot knows of itself: its model (here exact) and its sixteen sensors
+        let plan = SymbolsPlan {
+            model: WritingWorld::layout(&robot).map_err(rt)?,
+            rate_hz: world.rate_hz(),
+            recognizer: &rec,
+            charset,
+            keyposes: keyposes.map(|(poses, omega, acc)| KeyPoseMoves {
+                poses,
+                omega_max_rad_s: omega,
+                accuracy_rad: acc,
+            }),
         };
-        let mut traj = keyposes
-            .as_ref()
-            .map(|(p, _, _)| TrajectoryGenerator::new(p.clone()));
-        let mut rng = ChaCha8Rng::seed_from_u64(common.seed ^ 0xde30_5a7a);
-        // the touch of the writer: no sensor noise in the path itself (the noise is in the
-        // intrinsic sensors), sampled at the sensor rate
-        let noise = TouchNoise {
-            rate_hz: sensor_cfg.rate_hz,
-            localization_m: 0.0,
-            bias_m: 0.0,
-            force_n: 0.0,
-            ..TouchNoise::default()
-        };
-        let var = Variation {
-            height_m: (0.04, 0.06),
-            ..Variation::default()
-        };
-        let thin = ((SAMPLE_PERIOD_S / sim.dt).round() as u64).max(1);
-        sim.rest(FIRST_SYMBOL_S)?;
-        let mut out = Vec::new();
-        for _ in 0..args.symbols {
-            let class = classes[rng.random_range(0..classes.len())];
-            let link = LINKS[rng.random_range(0..LINKS.len())];
-            let li = robot
-                .link_index(link)
-                .ok_or_else(|| rt(format!("sara has no {link}")))?;
-            let azimuth = rng.random_range(0.0..std::f64::consts::TAU);
-            let rotation = rng.random_range(0.0..std::f64::consts::TAU);
-            let (frame, radius) = writing_frame(&robot, li, azimuth)?;
-            let part = Part::Cylinder { radius_m: radius };
-            let d = design(class, &var, &mut rng);
-            let path = touch_trajectory(&d, part, rotation, &noise, &mut rng);
-            // the writer's finger: the path on the link (it moves with the link), pushing along
-            // the inward normal with the path's force
-            let poses = robot.link_poses(&sim.q);
-            let to_world = poses[li] * frame;
-            let t_start = sim.t();
-            let (mut samples, mut estimated, mut err_sum) = (Vec::new(), 0usize, 0.0);
-            let mut named_links: BTreeMap<String, usize> = BTreeMap::new();
-            let mut last_p = [0.0; 3];
-            for (sample, q) in path.file.samples.iter().zip(&path.intended) {
-                let (p, n) = part.map(*q);
-                let mag = Vector3::from(sample.f).norm();
-                let pw = to_world * p;
-                let nw = to_world.rotation * n;
-                let contact = PointForce {
-                    link: li,
-                    point_m: pw.coords,
-                    force_n: -nw * mag,
-                };
-                let thinned = sim.k % thin == 0;
-                let t = sim.t();
-                let est = sim.step(if mag > 0.0 {
-                    std::slice::from_ref(&contact)
-                } else {
-                    &[]
-                })?;
-                if !thinned {
-                    continue;
-                }
-                // the intrinsic estimate on the structure becomes a touch sample; no estimate,
-                // no force (the pen is up)
-                match est.iter().find(|e| e.region == ContactRegion::Structure) {
-                    Some(e) => {
-                        *named_links.entry(e.link.clone()).or_default() += 1;
-                        last_p = [e.point_m.x, e.point_m.y, e.point_m.z];
-                        samples.push(TouchSample {
-                            t,
-                            p: last_p,
-                            f: [e.force_n.x, e.force_n.y, e.force_n.z],
-                        });
-                        estimated += 1;
-                        err_sum += (e.point_m - pw.coords).norm();
-                    }
-                    None => samples.push(TouchSample {
-                        t,
-                        p: last_p,
-                        f: [0.0; 3],
-                    }),
-                }
-            }
-            // samples before the first estimate have no position yet: drop them
-            let first = samples
-                .iter()
-                .position(|s| s.f != [0.0; 3])
-                .unwrap_or(samples.len());
-            samples.drain(..first);
-            // the quiet pause ends the symbol; the robot knows its own link surface
-            let end = sim.t() + PAUSE_S;
-            while sim.t() < end {
-                let t = sim.t();
-                let thinned = sim.k % thin == 0;
-                let est = sim.step(&[])?;
-                if thinned && !samples.is_empty() && t < end - PAUSE_S + 0.05 {
-                    let f = est
-                        .iter()
-                        .find(|e| e.region == ContactRegion::Structure)
-                        .map_or([0.0; 3], |e| [e.force_n.x, e.force_n.y, e.force_n.z]);
-                    samples.push(TouchSample { t, p: last_p, f });
-                }
-            }
-            // the symbol's size, for the report (the writer's truth)
-            let (mut lo, mut hi) = (Vector2::repeat(f64::MAX), Vector2::repeat(f64::MIN));
-            for q in &path.intended {
-                lo = lo.inf(q);
-                hi = hi.sup(q);
-            }
-            // what the robot reads from: its estimates, on the link they name most often, whose
-            // surface it knows from its own model; which set was written it does not know
-            // unless --charset says so
-            let read_link = named_links
-                .iter()
-                .max_by_key(|(_, n)| **n)
-                .map(|(l, _)| l.clone());
-            let read_charset = charset;
-            let t_read = sim.t();
-            let points: Vec<[f64; 3]> = samples
-                .iter()
-                .filter(|s| s.f != [0.0; 3])
-                .map(|s| s.p)
-                .collect();
-            let result = match &read_link {
-                None => Err("no contact was located on the structure".to_string()),
-                Some(l) => surface_around(&robot, &sim.q, l, &points).map(|surface| {
-                    let file = TouchFile {
-                        frame: "base".into(),
-                        samples,
-                        surface: Some(surface),
-                        link: Some(l.clone()),
-                    };
-                    let n = file.samples.len();
-                    (rec.recognize(&file, &NoBuiltinLinks, read_charset), n)
-                }),
-            };
-            let mut item = DemoSymbol {
-                truth: font::CLASSES[class].to_string(),
-                read: None,
-                confidence: 0.0,
-                top3: Vec::new(),
-                error: None,
-                link: link.to_string(),
-                read_link: read_link.clone(),
-                rotation_deg: rotation.to_degrees(),
-                height_mm: 1e3 * (hi.y - lo.y).max(hi.x - lo.x),
-                t_start_s: t_start,
-                t_read_s: t_read,
-                samples: result.as_ref().map_or(0, |(_, n)| *n),
-                estimated,
-                loc_err_mm: (estimated > 0).then(|| 1e3 * err_sum / estimated as f64),
-                moved_to: None,
-                arrived: None,
-            };
-            match result.map(|(r, _)| r.map_err(|e| e.to_string())) {
-                Ok(Ok(found)) if !found.is_empty() => {
-                    // a symbol split by a long pause: the longest part is the symbol
-                    let r = &found[0];
-                    item.read = Some(r.label.clone());
-                    item.confidence = r.confidence as f64;
-                    item.top3 = r
-                        .top3
-                        .iter()
-                        .map(|c| LabelScore {
-                            label: c.label.clone(),
-                            confidence: c.confidence as f64,
-                        })
-                        .collect();
-                    sink_observe(
-                        &mut sink,
-                        &Observation::Symbol(RecognizedSymbol {
-                            t_ns: (t_read * 1e9).round() as u64,
-                            label: r.label.clone(),
-                            confidence: r.confidence as f64,
-                            top3: item.top3.clone(),
-                            charset: format!("{read_charset:?}").to_lowercase(),
-                        }),
-                    )?;
-                }
-                Ok(Ok(_)) => item.error = Some("no symbol found".into()),
-                Ok(Err(e)) | Err(e) => item.error = Some(e),
-            }
-            if let (Some(g), Some((poses, omega, acc)), Some(label)) =
-                (traj.as_mut(), keyposes.as_ref(), item.read.as_ref())
-                && poses.poses.contains_key(label)
-            {
-                let reached = sim.move_to(g, MoveSpec::new(label, *omega, *acc))?;
-                item.moved_to = Some(label.clone());
-                item.arrived = Some(reached);
-                sim.rest(0.3)?;
-            }
-            out.push(item);
-        }
+        let run = apps::symbols::run(&mut world, plan).map_err(rt)?;
+        let (written, final_q, simulated_s) = world.finish()?;
+        let out = pair(&written, &run.reads);
         let correct = out
             .iter()
             .filter(|s| s.read.as_deref() == Some(s.truth.as_str()))
@@ -795,13 +461,14 @@ pub mod demo {
             }
             human.push('\n');
         }
-        let final_q = sim.q.clone();
         Ok(Output {
             json: json!({
                 "symbols": out,
                 "correct": correct,
                 "final_q_rad": final_q,
-                "simulated_s": sim.t(),
+                "simulated_s": simulated_s,
+                "reads_without_a_symbol": run.reads.len().saturating_sub(
+                    out.iter().filter(|s| s.t_read_s.is_some()).count()),
             }),
             human,
         })
