@@ -25,6 +25,7 @@
 //! observations (the estimates, decimated, and the arm's true state) to the run's sink then, in
 //! time order.
 
+use estimator::intrinsic::Measurement;
 use estimator::intrinsic::experiment::{ExperimentResult, Reported, StepTruth, TouchWorld};
 use robot::link::check_command;
 use robot::output::{ContactEstimate, ContactEstimates};
@@ -188,29 +189,7 @@ impl<'a> LocalizeWorld<'a> {
             .step()
             .map_err(|e| LinkError::World(e.to_string()))?;
         let t_ns = (s.t_s * 1e9).round() as u64;
-        let m = &s.measurement;
-        input.joint_torques.push(TorqueSample {
-            t_ns,
-            joints: self.observed_joints.clone(),
-            tau_nm: self
-                .observed_joints
-                .iter()
-                .map(|&d| m.tau_nm[d as usize])
-                .collect(),
-        });
-        for (sensor, w) in [("base", &m.base), ("wrist", &m.wrist)] {
-            input.wrenches.push(WrenchSample {
-                t_ns,
-                sensor: sensor.into(),
-                force_n: w.force_n.into(),
-                torque_nm: w.torque_nm.into(),
-            });
-        }
-        input.encoder_samples.push(EncoderSample {
-            t_ns,
-            q_rad: m.q_rad.clone(),
-            qd_rad_s: m.qd_rad_s.clone(),
-        });
+        push_sensors(input, t_ns, &s.measurement, &self.observed_joints);
         if let Some(readings) = &s.skin_readings {
             for (i, r) in readings.iter().enumerate() {
                 if r.iter().any(|&f| f > CELL_REPORT_N) {
@@ -226,6 +205,7 @@ impl<'a> LocalizeWorld<'a> {
                 }
             }
         }
+        let m = &s.measurement;
         input.encoders = Encoders {
             q_rad: m.q_rad.clone(),
             qd_rad_s: m.qd_rad_s.clone(),
@@ -244,12 +224,31 @@ impl<'a> LocalizeWorld<'a> {
 
 fn reported(c: &[ContactEstimate]) -> Vec<Reported> {
     c.iter()
-        .map(|e| Reported {
-            link: e.link.clone(),
-            point_m: e.point_m.into(),
-            force_n: e.force_n.into(),
-        })
+        .map(|e| Reported::new(&e.link, e.point_m.into(), e.force_n.into()))
         .collect()
+}
+
+/// One sensor step of an arm with joint-torque and base/wrist F/T sensors into `input`: the
+/// torques of the joints that measure one (`joints`), both wrenches, and the encoders beside them.
+pub fn push_sensors(input: &mut RobotInput, t_ns: u64, m: &Measurement, joints: &[u16]) {
+    input.joint_torques.push(TorqueSample {
+        t_ns,
+        joints: joints.to_vec(),
+        tau_nm: joints.iter().map(|&d| m.tau_nm[d as usize]).collect(),
+    });
+    for (sensor, w) in [("base", &m.base), ("wrist", &m.wrist)] {
+        input.wrenches.push(WrenchSample {
+            t_ns,
+            sensor: sensor.into(),
+            force_n: w.force_n.into(),
+            torque_nm: w.torque_nm.into(),
+        });
+    }
+    input.encoder_samples.push(EncoderSample {
+        t_ns,
+        q_rad: m.q_rad.clone(),
+        qd_rad_s: m.qd_rad_s.clone(),
+    });
 }
 
 impl RobotLink for LocalizeWorld<'_> {

@@ -26,8 +26,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use robot::link::check_command;
 use robot::{
-    EncoderSample, Encoders, JointTarget, LinkError, RobotCommand, RobotInfo, RobotInput,
-    RobotLink, RobotOutput, Stage, TorqueSample, WrenchSample,
+    Encoders, JointTarget, LinkError, RobotCommand, RobotInfo, RobotInput, RobotLink, RobotOutput,
+    Stage,
 };
 
 use crate::CliError;
@@ -297,24 +297,7 @@ impl<'a> WritingWorld<'a> {
             .iter()
             .map(|&d| d as u16)
             .collect();
-        input.joint_torques.push(TorqueSample {
-            t_ns,
-            tau_nm: joints.iter().map(|&d| m.tau_nm[d as usize]).collect(),
-            joints,
-        });
-        for (sensor, w) in [("base", &m.base), ("wrist", &m.wrist)] {
-            input.wrenches.push(WrenchSample {
-                t_ns,
-                sensor: sensor.into(),
-                force_n: w.force_n.into(),
-                torque_nm: w.torque_nm.into(),
-            });
-        }
-        input.encoder_samples.push(EncoderSample {
-            t_ns,
-            q_rad: m.q_rad.clone(),
-            qd_rad_s: m.qd_rad_s.clone(),
-        });
+        crate::localize::push_sensors(input, t_ns, &m, &joints);
         input.encoders = Encoders {
             q_rad: m.q_rad,
             qd_rad_s: m.qd_rad_s,

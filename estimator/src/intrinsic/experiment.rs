@@ -896,22 +896,14 @@ pub fn run_experiment_observed(
 /// What scoring needs of the intrinsic estimates.
 pub fn reported(est: &[ContactEstimate]) -> Vec<Reported> {
     est.iter()
-        .map(|e| Reported {
-            link: e.link.clone(),
-            point_m: e.point_m,
-            force_n: e.force_n,
-        })
+        .map(|e| Reported::new(&e.link, e.point_m, e.force_n))
         .collect()
 }
 
 /// What scoring needs of the skin's estimates.
 pub fn reported_skin(est: &[SkinEstimate]) -> Vec<Reported> {
     est.iter()
-        .map(|e| Reported {
-            link: e.link.clone(),
-            point_m: e.point_m,
-            force_n: e.force_n,
-        })
+        .map(|e| Reported::new(&e.link, e.point_m, e.force_n))
         .collect()
 }
 
@@ -921,6 +913,16 @@ pub struct Reported {
     pub link: String,
     pub point_m: Vector3<f64>,
     pub force_n: Vector3<f64>,
+}
+
+impl Reported {
+    pub fn new(link: &str, point_m: Vector3<f64>, force_n: Vector3<f64>) -> Self {
+        Self {
+            link: link.into(),
+            point_m,
+            force_n,
+        }
+    }
 }
 
 /// The truth of one sensor step, kept by whoever scores it later (the touches in progress).
