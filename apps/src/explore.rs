@@ -640,17 +640,29 @@ mod tests {
         assert_eq!(view.silent, vec![2, 4]);
     }
 
-    /// A calibrated ID the host's map does not have is bad input (the file is not this skin's),
-    /// not a degraded run; so is a whole calibration of another skin.
+    /// A calibrated ID the host's map lacks is a cell the host cannot reach (a dead patch): left
+    /// out and named. A cell of the map the calibration lacks, or a map without half the
+    /// calibrated cells, is bad input (the file is not this skin's).
     #[test]
-    fn a_calibration_that_is_not_this_skins_is_an_error() {
+    fn calibrated_cells_the_map_lacks_are_unreachable_and_foreign_files_are_errors() {
+        let view = with_calibration(&[1, 2, 3, 4], &[1, 2, 3], &[1, 2, 3]).unwrap();
+        assert_eq!(view.unreachable, vec![4]);
+        assert_eq!(view.silent, vec![4]);
+        let view = with_calibration(&[1, 2, 3, 4, 5], &[1, 2, 4], &[1, 4]).unwrap();
+        assert_eq!(view.unreachable, vec![3, 5]);
+        assert_eq!(view.silent, vec![2, 3, 5]);
         for (cal, map) in [
-            (&[1, 2, 3, 4][..], &[1, 2, 3][..]),
+            (&[1, 2, 3, 4][..], &[1, 2][..]),
+            (&[1, 2, 3], &[1, 2, 3, 7]),
             (&[10, 11, 12], &[1, 2, 3]),
         ] {
             let e = with_calibration(cal, map, map).unwrap_err();
             assert_eq!(e.code, 2, "{}", e.msg);
-            assert!(e.msg.contains("not a cell of this skin"), "{}", e.msg);
+            assert!(
+                e.msg.contains("not a cell of this skin") || e.msg.contains("not calibrated"),
+                "{}",
+                e.msg
+            );
         }
     }
 }

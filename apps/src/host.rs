@@ -42,6 +42,9 @@ pub struct HostView {
     /// Calibrated cells that never streamed when the network came up (left out, see
     /// [`wait_for_network`]).
     pub silent: Vec<u16>,
+    /// Calibrated cells the host's map lacks (left out, see [`wait_for_network`]); also in
+    /// `silent`.
+    pub unreachable: Vec<u16>,
     trackers: BTreeMap<u16, (LevelTracker, LevelTracker)>,
 }
 
@@ -216,11 +219,13 @@ pub fn publish_knowledge(
 
 /// Tick at rest until the host's view is complete and every cell the calibration lists has sent
 /// a sample (at most 5 s of the robot's clock). Once the host's neighbour map is complete the
-/// calibration is checked against it: a calibrated ID the map does not have, or a cell of the map
-/// the calibration lacks, is a one-line error naming the calibration's line (the file is not this
-/// skin's). Degrade, don't die: calibrated cells of the map that never streamed are left out and
-/// named in [`HostView::silent`], with a warning; the robot goes on with the others. No
-/// calibrated cell heard at all is an error.
+/// calibration is checked against it ([`SkinCalibration::check_map`]): a cell of the map the
+/// calibration lacks, or a map that lacks half the calibrated cells or more, is a one-line error
+/// naming the calibration's line (the file is not this skin's). Degrade, don't die: calibrated
+/// cells the map lacks (a dead patch, or one cut off from every interface: the host cannot tell
+/// which) are named in [`HostView::unreachable`], and calibrated cells of the map that never
+/// streamed in [`HostView::silent`] (which lists both), each with a warning; the robot goes on
+/// with the others. No calibrated cell heard at all is an error.
 pub fn wait_for_network(
     t: &mut Ticker,
     view: &mut HostView,
@@ -229,6 +234,7 @@ pub fn wait_for_network(
     let zero = vec![0.0; t.dof()];
     let mut known: Vec<u16> = Vec::new();
     let mut checked = false;
+    let mut unreachable: Vec<u16> = Vec::new();
     loop {
         let input = t.velocity(&zero)?;
         view.take(&input);
@@ -236,21 +242,31 @@ pub fn wait_for_network(
             known = topo.cells.iter().map(|c| c.cell_id).collect();
         }
         if input.skin.host.organized && !checked && !known.is_empty() {
-            cal.check_ids(&known).map_err(|e| CliError::input(e.0))?;
+            unreachable = cal.check_map(&known).map_err(|e| CliError::input(e.0))?;
+            if !unreachable.is_empty() {
+                tracing::warn!(
+                    target: "hexskin::skin",
+                    "{} of {} calibrated cells are not in the host's map (a dead patch, or one \
+                     without a path to an interface); going on without them: {unreachable:?}",
+                    unreachable.len(),
+                    cal.len()
+                );
+            }
             checked = true;
         }
         let silent: Vec<u16> = cal
             .cells()
             .iter()
             .map(|c| c.id)
-            .filter(|id| !view.readings.contains_key(id))
+            .filter(|id| !view.readings.contains_key(id) && !unreachable.contains(id))
             .collect();
+        view.unreachable = unreachable.clone();
         if checked && silent.is_empty() {
-            view.silent.clear();
+            view.silent = unreachable;
             return Ok(input);
         }
         if input.time_s() > 5.0 {
-            let heard = cal.len() - silent.len();
+            let heard = cal.len() - silent.len() - unreachable.len();
             if !checked || heard == 0 {
                 return Err(CliError::runtime(format!(
                     "the skin network did not organize within 5 s: {heard} of {} cells streamed",
@@ -263,7 +279,10 @@ pub fn wait_for_network(
                 silent.len(),
                 cal.len()
             );
-            view.silent = silent;
+            let mut left_out = silent;
+            left_out.extend(&unreachable);
+            left_out.sort_unstable();
+            view.silent = left_out;
             return Ok(input);
         }
     }

@@ -161,6 +161,6 @@ mod tests {
         let back = SkinCalibration::parse(&noisy.to_toml(), "cal.toml").unwrap();
         assert_eq!(back.to_toml(), noisy.to_toml());
         // the mounting's IDs are the ones the skin streams with
-        noisy.check_ids(&ids).unwrap();
+        assert!(noisy.check_map(&ids).unwrap().is_empty());
     }
 }

@@ -271,28 +271,40 @@ impl SkinCalibration {
         Ok(())
     }
 
-    /// The first calibrated ID that is not in `ids` (the cells the skin network reported), or
-    /// the first ID of `ids` that the calibration lacks, as an error naming the line.
-    pub fn check_ids(&self, ids: &[u16]) -> Result<(), CalibrationError> {
-        for (i, c) in self.cells.iter().enumerate() {
-            if !ids.contains(&c.id) {
-                return Err(self.cell_error(
-                    i,
-                    "id",
-                    &format!(
-                        "cell ID {} is not a cell of this skin (its network has no such ID)",
-                        c.id
-                    ),
-                ));
+    /// Check the calibration against `ids`, the cells the host's neighbour map holds, and hand
+    /// back the calibrated IDs the map lacks: cells the host cannot reach (a dead patch, a patch
+    /// cut off from every interface). The file is not this skin's — an error naming its line —
+    /// when a cell of the map is not calibrated (the first calibrated ID the map lacks is named,
+    /// or else the uncalibrated one), or when the map lacks half of the calibrated IDs or more.
+    pub fn check_map(&self, ids: &[u16]) -> Result<Vec<u16>, CalibrationError> {
+        let absent: Vec<usize> = (0..self.cells.len())
+            .filter(|&i| !ids.contains(&self.cells[i].id))
+            .collect();
+        let uncalibrated = ids.iter().find(|id| self.get(**id).is_none());
+        let not_this_skin = |i: usize| {
+            self.cell_error(
+                i,
+                "id",
+                &format!(
+                    "cell ID {} is not a cell of this skin (its network has no such ID)",
+                    self.cells[i].id
+                ),
+            )
+        };
+        match (uncalibrated, absent.first()) {
+            (Some(_), Some(&i)) => return Err(not_this_skin(i)),
+            (Some(missing), None) => {
+                return Err(CalibrationError(format!(
+                    "{}: cell ID {missing} streams on the skin but is not calibrated",
+                    self.origin_or_default()
+                )));
             }
+            (None, Some(&i)) if 2 * absent.len() >= self.cells.len() => {
+                return Err(not_this_skin(i));
+            }
+            _ => {}
         }
-        if let Some(missing) = ids.iter().find(|id| self.get(**id).is_none()) {
-            return Err(CalibrationError(format!(
-                "{}: cell ID {missing} streams on the skin but is not calibrated",
-                self.origin_or_default()
-            )));
-        }
-        Ok(())
+        Ok(absent.iter().map(|&i| self.cells[i].id).collect())
     }
 
     fn cell_error(&self, i: usize, field: &str, msg: &str) -> CalibrationError {
@@ -383,13 +395,14 @@ mod tests {
             e,
             "c.toml:10: cell[1].link: link \"b\" does not exist on robot `r`"
         );
-        assert!(c.check_ids(&[1, 2]).is_ok());
-        let e = c.check_ids(&[1]).unwrap_err().0;
+        assert_eq!(c.check_map(&[1, 2]).unwrap(), Vec::<u16>::new());
+        // half of them missing is more than a dead patch: the file is not this skin's
+        let e = c.check_map(&[1]).unwrap_err().0;
         assert!(
             e.starts_with("c.toml:4: cell[0].id: cell ID 2 is not a cell of this skin"),
             "{e}"
         );
-        let e = c.check_ids(&[1, 2, 3]).unwrap_err().0;
+        let e = c.check_map(&[1, 2, 3]).unwrap_err().0;
         assert!(
             e.contains("cell ID 3 streams on the skin but is not calibrated"),
             "{e}"
