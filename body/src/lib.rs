@@ -9,9 +9,11 @@ pub mod builtin;
 pub mod dynamics;
 pub mod error;
 pub mod humanoid;
+pub mod mesh;
 pub mod robot;
 pub mod skin;
 pub mod urdf;
+pub mod urdf_text;
 
 pub use error::BodyError;
 pub use robot::{

@@ -138,8 +138,17 @@ pub fn robot_from_urdf_with_meshes(
             inertia_kgm2: r * local * r.transpose(),
         };
         let mut collision = Vec::new();
-        for c in &l.collision {
-            let shape = match &c.geometry {
+        // a link without collision geometry is touched where it is drawn
+        let sources: Vec<(&urdf_rs::Geometry, &urdf_rs::Pose)> = if l.collision.is_empty() {
+            l.visual.iter().map(|v| (&v.geometry, &v.origin)).collect()
+        } else {
+            l.collision
+                .iter()
+                .map(|c| (&c.geometry, &c.origin))
+                .collect()
+        };
+        for (geometry, origin) in sources {
+            let shape = match geometry {
                 urdf_rs::Geometry::Box { size } => Some(Shape::Box {
                     half_extents_m: Vector3::new(size[0], size[1], size[2]) / 2.0,
                 }),
@@ -164,7 +173,7 @@ pub fn robot_from_urdf_with_meshes(
                 check_shape(&shape)
                     .map_err(|m| bad(format!("link `{}`: collision {m}", l.name)))?;
                 collision.push(Geometry {
-                    origin: pose(&c.origin),
+                    origin: pose(origin),
                     shape,
                 });
             }

@@ -5,7 +5,7 @@
 //! Sampling is sample-and-hold: a cell sampling at time t ∈ (tₖ₋₁, tₖ] sees the world as stepped to
 //! tₖ (the world step is 1 ms by default, so a sample is at most one step stale).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use body::skin::{SkinConfig, SkinLayout};
 use body::{BodyError, Robot};
@@ -25,7 +25,6 @@ use world::physics::{StimulusCache, World};
 use crate::CliError;
 use crate::observe::*;
 use crate::scenario::{Loaded, RobotSection};
-use files::config;
 
 /// The longest run of simulated time a scenario or `--duration` may ask for (s): a day.
 pub const MAX_DURATION_S: f64 = 86_400.0;
@@ -45,9 +44,19 @@ pub fn load_robot(
             } else {
                 base_dir.join(path)
             };
-            let text = config::read_text(&p)?;
-            body::urdf::robot_from_urdf(&text)
-                .map_err(|e| CliError::input(format!("{}: {e}", p.display())))
+            let mut search: Vec<PathBuf> = section
+                .package_path
+                .iter()
+                .map(|d| {
+                    if d.is_absolute() {
+                        d.clone()
+                    } else {
+                        base_dir.join(d)
+                    }
+                })
+                .collect();
+            search.extend(crate::urdf_files::ros_package_path());
+            crate::urdf_files::load_urdf(&p, &search)
         }
         _ => Err(CliError::input(format!(
             "{origin}: robot: give exactly one of `builtin` or `urdf`"

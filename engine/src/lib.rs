@@ -24,6 +24,7 @@ pub mod scenario;
 pub mod teach_config;
 pub mod teacher_geometry;
 pub mod torque_sensor;
+pub mod urdf_files;
 pub mod writer;
 
 pub use files::CliError;

@@ -44,6 +44,10 @@ pub struct ScenarioFile {
 pub struct RobotSection {
     pub builtin: Option<String>,
     pub urdf: Option<PathBuf>,
+    /// Folders to look for `package://` meshes in (relative to the scenario file), before
+    /// `ROS_PACKAGE_PATH` (`engine::urdf_files`).
+    #[serde(default)]
+    pub package_path: Vec<PathBuf>,
 }
 
 /// `[run]`: how long, and how often to sample the world's ground truth for observers.

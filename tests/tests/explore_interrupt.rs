@@ -46,8 +46,8 @@ fn a_stop_while_mapping_keeps_the_structure_and_the_tree() {
     let urdf = tests::workspace().join("scenarios/configs/urdf/branching_torso.urdf");
     let urdf = urdf.to_str().unwrap();
     // as `hexskin explore --robot branching_torso.urdf --sparse-skin` runs it
-    let model = scenarios::cmd::explore::robot_from_arg(urdf).unwrap();
-    let loaded = scenarios::cmd::explore::scenario_of(urdf, 250.0, true, &model);
+    let model = scenarios::cmd::explore::robot_from_arg(urdf, &[]).unwrap();
+    let loaded = scenarios::cmd::explore::scenario_of(urdf, &[], 250.0, true, &model);
     let whole = run(&loaded, None);
     assert!(whole.interrupted.is_none() && whole.smm.is_some());
     // stopped one second into the map

@@ -142,7 +142,8 @@ proptest! {
     #[test]
     fn mutated_urdfs_load_or_say_why(edits in edits()) {
         let text = mutate(&shipped("urdf/branching_torso.urdf"), &edits);
-        let robot = body::urdf::robot_from_urdf(&text);
+        // as hexskin reads a URDF: the leniencies first (engine::urdf_files)
+        let robot = body::urdf::robot_from_urdf(&body::urdf_text::lenient(&text).0);
         tally("urdf", robot.is_ok());
         if let Ok(robot) = robot {
             // and its default skin mounts, or says why
@@ -257,7 +258,8 @@ fn answer(target: &str, path: &Path, text: &str) -> Result<(), String> {
     match target {
         "scenario" => load_scenario(text, path).map_err(|e| e.msg),
         "urdf" => {
-            let robot = body::urdf::robot_from_urdf(text).map_err(|e| e.to_string())?;
+            let robot = body::urdf::robot_from_urdf(&body::urdf_text::lenient(text).0)
+                .map_err(|e| e.to_string())?;
             engine::cosim::load_skin(&robot, None)
                 .map(|_| ())
                 .map_err(|e| e.to_string())

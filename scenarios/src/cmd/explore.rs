@@ -70,6 +70,10 @@ pub struct Args {
     /// Skip the sensory-motor map (structure only).
     #[arg(long)]
     pub no_smm: bool,
+    /// A folder to look for a URDF's `package://` meshes in (repeatable; searched before
+    /// `ROS_PACKAGE_PATH`, as `DIR/PKG/…` or, for a folder named PKG, `DIR/…`).
+    #[arg(long = "package-path", value_name = "DIR")]
+    pub package_path: Vec<PathBuf>,
     /// Use the per-move relative threshold (10 % of the move's largest change, floor 0.05 m/s²)
     /// instead of the fixed lth = 0.1 m/s² of 001 §4.2.5.
     #[arg(long)]
@@ -116,20 +120,22 @@ const SCORE_MIN_TRUE: f64 = 0.2;
 pub use apps::explore::key_poses;
 
 /// Load `--robot`: a URDF file when the name ends in `.urdf`, else a built-in.
-pub fn robot_from_arg(arg: &str) -> Result<Robot, CliError> {
-    load_robot(&robot_section(arg), Path::new("."), "--robot")
+pub fn robot_from_arg(arg: &str, package_path: &[PathBuf]) -> Result<Robot, CliError> {
+    load_robot(&robot_section(arg, package_path), Path::new("."), "--robot")
 }
 
-fn robot_section(arg: &str) -> RobotSection {
+fn robot_section(arg: &str, package_path: &[PathBuf]) -> RobotSection {
     if arg.to_ascii_lowercase().ends_with(".urdf") {
         RobotSection {
             builtin: None,
             urdf: Some(PathBuf::from(arg)),
+            package_path: package_path.to_vec(),
         }
     } else {
         RobotSection {
             builtin: Some(arg.to_string()),
             urdf: None,
+            package_path: Vec::new(),
         }
     }
 }
@@ -318,12 +324,18 @@ fn truth_of(cosim: &CoSim, x: &Exploration) -> Result<Truth, CliError> {
 
 /// The scenario `explore` runs: the robot (`--robot` as given), its skin (own, default or
 /// sparse) and its network streaming at `rate_hz`, in an empty world.
-pub fn scenario_of(robot_arg: &str, rate_hz: f64, sparse: bool, robot: &Robot) -> Loaded {
+pub fn scenario_of(
+    robot_arg: &str,
+    package_path: &[PathBuf],
+    rate_hz: f64,
+    sparse: bool,
+    robot: &Robot,
+) -> Loaded {
     let file = ScenarioFile {
         name: Some(format!("explore {robot_arg}")),
         description: None,
         network: Some(network_config(rate_hz)),
-        robot: Some(robot_section(robot_arg)),
+        robot: Some(robot_section(robot_arg, package_path)),
         skin: sparse.then(|| sparse_skin(robot)),
         world: None,
         run: None,
@@ -404,7 +416,7 @@ fn poses_of_file(path: &std::path::Path, dof: usize) -> Result<Vec<NamedPose>, C
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let wall = std::time::Instant::now();
-    let robot = robot_from_arg(&args.robot)?;
+    let robot = robot_from_arg(&args.robot, &args.package_path)?;
     check_args(args, &robot)?;
     let dof = robot.dof();
     let mut explorer = ExplorerConfig::default();
@@ -436,7 +448,13 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     };
     let plan_s = runs * explorer.schedule_duration_s(dof) + smm_s;
     let bar = progress::bar((plan_s * 10.0) as u64, "exploring", common.json);
-    let loaded = scenario_of(&args.robot, args.rate, args.sparse_skin, &robot);
+    let loaded = scenario_of(
+        &args.robot,
+        &args.package_path,
+        args.rate,
+        args.sparse_skin,
+        &robot,
+    );
     // what the skin design leaves without a cell (its DoFs may go unseen)
     let uncovered = engine::cosim::load_skin(&robot, loaded.file.skin.as_ref())
         .map(|s| s.uncovered(&robot))

@@ -1,0 +1,215 @@
+//! URDFs as real packages have them (issue 25): collision meshes in STL and OBJ under
+//! `package://` paths, a visual mesh on a link without collision geometry, an empty `<texture/>`,
+//! unknown tags. The robot of this test is written here, in a package layout of its own
+//! (`PKG/urdf/robot.urdf` beside `PKG/meshes/…`), unlike the shipped robots; it explores with the
+//! skin its meshes get. A mesh that is missing, truncated, huge or not a mesh, and a package that
+//! resolves nowhere, are one-line errors naming the URDF's line, exit 2.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_hexskin-e2e"))
+}
+
+/// A closed box of `x × y × z` metres as a binary STL in millimetres (12 triangles, outward).
+fn box_stl_mm(x: f32, y: f32, z: f32) -> Vec<u8> {
+    let (x, y, z) = (x * 500.0, y * 500.0, z * 500.0);
+    let v = |i: usize| {
+        [
+            if i & 1 == 0 { -x } else { x },
+            if i & 2 == 0 { -y } else { y },
+            if i & 4 == 0 { -z } else { z },
+        ]
+    };
+    // each face as two triangles, counter-clockwise seen from outside
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let mut tris = Vec::new();
+    for q in quads {
+        tris.push([v(q[0]), v(q[1]), v(q[2])]);
+        tris.push([v(q[0]), v(q[2]), v(q[3])]);
+    }
+    let mut b = vec![0u8; 80];
+    b.extend((tris.len() as u32).to_le_bytes());
+    for t in tris {
+        b.extend([0u8; 12]);
+        for p in t {
+            for c in p {
+                b.extend(c.to_le_bytes());
+            }
+        }
+        b.extend([0u8; 2]);
+    }
+    b
+}
+
+/// The same box as an OBJ in metres.
+fn box_obj(x: f64, y: f64, z: f64) -> String {
+    let mut s = String::new();
+    for i in 0..8 {
+        let c = |bit: usize, h: f64| if i & bit == 0 { -h / 2.0 } else { h / 2.0 };
+        s += &format!("v {} {} {}\n", c(1, x), c(2, y), c(4, z));
+    }
+    for q in [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ] {
+        s += &format!("f {} {} {}\n", q[0] + 1, q[1] + 1, q[2] + 1);
+        s += &format!("f {} {} {}\n", q[0] + 1, q[2] + 1, q[3] + 1);
+    }
+    s
+}
+
+const URDF: &str = r#"<?xml version="1.0"?>
+<robot name="meshbot">
+  <material name="grey"><color rgba="0.5 0.5 0.5 1"/><texture/></material>
+  <link name="base">
+    <inertial><mass value="5"/><inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><geometry><mesh filename="package://meshbot_description/meshes/base.stl" scale="0.001 0.001 0.001"/></geometry></collision>
+  </link>
+  <link name="upper">
+    <inertial><origin xyz="0 0 0.2"/><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.002" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><origin xyz="0 0 0.2"/><geometry><mesh filename="package://meshbot_description/meshes/upper.stl" scale="0.001 0.001 0.001"/></geometry></collision>
+  </link>
+  <link name="lower">
+    <inertial><origin xyz="0 0 0.15"/><mass value="0.5"/><inertia ixx="0.005" iyy="0.005" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><origin xyz="0 0 0.15"/><geometry><mesh filename="../meshes/lower.obj"/></geometry><material name="grey"/></visual>
+  </link>
+  <joint name="shoulder" type="revolute">
+    <parent link="base"/><child link="upper"/><origin xyz="0 0 0.2"/><axis xyz="0 1 0"/>
+    <limit lower="-1.5" upper="1.5" effort="50" velocity="1.0"/>
+  </joint>
+  <joint name="elbow" type="revolute">
+    <parent link="upper"/><child link="lower"/><origin xyz="0 0 0.4"/><axis xyz="1 0 0"/>
+    <limit lower="-1.5" upper="1.5" effort="20" velocity="1.0"/>
+  </joint>
+  <gazebo reference="lower"><mu1>0.9</mu1></gazebo>
+  <transmission name="t"><type>transmission_interface/SimpleTransmission</type></transmission>
+</robot>
+"#;
+
+/// The package in a fresh folder; the URDF's path.
+fn package(name: &str) -> (PathBuf, PathBuf) {
+    let root = std::env::temp_dir().join(format!("hexskin-meshes-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let pkg = root.join("meshbot_description");
+    std::fs::create_dir_all(pkg.join("urdf")).unwrap();
+    std::fs::create_dir_all(pkg.join("meshes")).unwrap();
+    std::fs::write(pkg.join("meshes/base.stl"), box_stl_mm(0.3, 0.3, 0.3)).unwrap();
+    std::fs::write(pkg.join("meshes/upper.stl"), box_stl_mm(0.12, 0.12, 0.4)).unwrap();
+    std::fs::write(pkg.join("meshes/lower.obj"), box_obj(0.1, 0.1, 0.3)).unwrap();
+    let urdf = pkg.join("urdf/robot.urdf");
+    std::fs::write(&urdf, URDF).unwrap();
+    (root, urdf)
+}
+
+/// The lines of stderr that are not the leniency warnings.
+fn errors(err: &str) -> usize {
+    err.lines().filter(|l| !l.contains(" WARN ")).count()
+}
+
+fn run(args: &[&str], urdf: &Path) -> (i32, String, String) {
+    let out = bin()
+        .args(args)
+        .arg(urdf)
+        .arg("--json")
+        .output()
+        .expect("runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_packaged_mesh_robot_loads_gets_a_skin_and_is_explored() {
+    let (root, urdf) = package("ok");
+    let (code, out, err) = run(&["explore", "--robot"], &urdf);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("<texture> element(s) without a filename ignored"),
+        "{err}"
+    );
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["dof"], 2, "{v}");
+    // every link, the visual-only one too, has cells on its mesh
+    assert!(v["cells"].as_u64().unwrap() >= 3, "{v}");
+    let uncovered = v["uncovered_links"].as_array().cloned().unwrap_or_default();
+    assert!(uncovered.is_empty(), "{v}");
+    assert_eq!(v["tree_correct"], true, "{v}");
+    std::fs::remove_dir_all(root).unwrap();
+}
+
+#[test]
+fn the_package_is_found_on_the_package_path_too() {
+    let (root, urdf) = package("path");
+    // the URDF moved out of its package: only --package-path can find the meshes
+    let alone = root.join("robot.urdf");
+    std::fs::write(
+        &alone,
+        URDF.replace(
+            "../meshes/lower.obj",
+            "package://meshbot_description/meshes/lower.obj",
+        ),
+    )
+    .unwrap();
+    let (code, _, err) = run(&["explore", "--robot"], &alone);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(errors(&err), 1, "{err}");
+    assert!(
+        err.contains("robot.urdf:6") && err.contains("resolves nowhere"),
+        "{err}"
+    );
+    assert!(err.contains("searched"), "{err}");
+    let pp = root.display().to_string();
+    let (code, out, err) = run(&["explore", "--package-path", &pp, "--robot"], &alone);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["tree_correct"], true, "{v}");
+    drop(urdf);
+    std::fs::remove_dir_all(root).unwrap();
+}
+
+#[test]
+fn broken_meshes_are_one_line_errors_naming_the_urdf_line() {
+    let (root, urdf) = package("bad");
+    let meshes = root.join("meshbot_description/meshes");
+    let mut cut = box_stl_mm(0.3, 0.3, 0.3);
+    cut.truncate(300);
+    let mut huge = box_stl_mm(0.3, 0.3, 0.3);
+    huge[80..84].copy_from_slice(&1_000_000_000u32.to_le_bytes());
+    for (what, bytes, want) in [
+        ("truncated", cut, "truncated"),
+        ("huge", huge, "1000000000 triangles"),
+        ("not a mesh", b"GIF89a this is a picture".to_vec(), "mesh"),
+    ] {
+        std::fs::write(meshes.join("base.stl"), &bytes).unwrap();
+        let (code, _, err) = run(&["explore", "--robot"], &urdf);
+        assert_eq!(code, 2, "{what}: {err}");
+        assert_eq!(errors(&err), 1, "{what}: {err}");
+        assert!(
+            err.contains("robot.urdf:6") && err.contains(want),
+            "{what}: {err}"
+        );
+    }
+    std::fs::remove_file(meshes.join("base.stl")).unwrap();
+    let (code, _, err) = run(&["explore", "--robot"], &urdf);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("robot.urdf:6") && err.contains("resolves nowhere"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(root).unwrap();
+}
