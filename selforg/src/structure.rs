@@ -5,7 +5,8 @@
 //!    joints that move them, each body part bringing exactly one new joint (§4.2.3).
 //! 3. Read the connectivity along the secondary diagonal l_(n+1)(n): body part n+1 hangs on
 //!    joint n from the body part whose row equals row n+1 without joint n (§4.2.3).
-//! 4. Root = the null row, leaves = body parts on a single joint, inner nodes = body parts on more
+//! 4. Root = the null row (or, when no cell stays still, a body part without cells: the unskinned
+//!    base), leaves = body parts on a single joint, inner nodes = body parts on more
 //!    than two joints, limbs = chains from a reference (root or inner node) to a leaf or inner node
 //!    (§4.2.4).
 
@@ -28,11 +29,6 @@ pub enum StructureError {
         "structure: DoF(s) {dofs:?} moved no cell (axis aligned with gravity? explore a second orientation; or no cell behind the DoF)"
     )]
     EmptyColumns { dofs: Vec<usize> },
-    /// No null row: the static reference body part carries no cell.
-    #[error(
-        "structure: no cell stays still for every DoF, so the static root body part has no cell"
-    )]
-    NoRoot,
     /// A body part brings two or more new joints at once: a body part without cells lies between them.
     #[error(
         "structure: body part with cells {cells:?} is moved by joints {joints:?} that no body part separates: a body part between them has no cell"
@@ -105,7 +101,8 @@ pub struct Limb {
 pub struct KinematicTree {
     pub body_parts: Vec<BodyPart>,
     pub joints: Vec<Joint>,
-    /// The static reference body part (the null row).
+    /// The static reference body part (the null row; a body part without cells when no cell
+    /// stays still for every DoF: the base carries no skin, [`KinematicTree::root_has_cells`]).
     pub root: usize,
     /// End-effector body parts: connected to exactly one joint.
     pub leaves: Vec<usize>,
@@ -218,7 +215,7 @@ pub fn extract_tree(am: &ActivityMatrix) -> Result<KinematicTree, StructureError
         joint_dof_lists[j].push(dof);
     }
     // Merged rows as joint sets.
-    let part_joints: Vec<Vec<usize>> = part_rows
+    let mut part_joints: Vec<Vec<usize>> = part_rows
         .iter()
         .map(|r| {
             (0..joint_dof_lists.len())
@@ -227,11 +224,17 @@ pub fn extract_tree(am: &ActivityMatrix) -> Result<KinematicTree, StructureError
         })
         .collect();
 
-    // Root: the null row.
-    let root_part = part_joints
-        .iter()
-        .position(|js| js.is_empty())
-        .ok_or(StructureError::NoRoot)?;
+    // Root: the null row. Without one no cell stays still for every DoF: the static base
+    // carries no skin (a robot's pedestal, a bare torso), so the root is a body part without
+    // cells and the tree is learned below it.
+    let root_part = match part_joints.iter().position(|js| js.is_empty()) {
+        Some(p) => p,
+        None => {
+            part_cells.push(Vec::new());
+            part_joints.push(Vec::new());
+            part_cells.len() - 1
+        }
+    };
 
     // §4.2.3 sort: by number of joints, ties by smallest cell ID (the merge order).
     let mut order: Vec<usize> = (0..part_cells.len()).collect();
@@ -451,6 +454,12 @@ pub struct TreeRow {
 }
 
 impl KinematicTree {
+    /// Whether the root body part carries cells (false: the base has no skin, and the tree was
+    /// learned below it).
+    pub fn root_has_cells(&self) -> bool {
+        !self.body_parts[self.root].cells.is_empty()
+    }
+
     /// The joints as report rows, in joint order.
     pub fn rows(&self) -> Vec<TreeRow> {
         self.joints

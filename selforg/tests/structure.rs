@@ -181,14 +181,12 @@ fn a_missing_parent_is_named() {
 }
 
 #[test]
-fn empty_columns_no_root_and_empty_matrix_are_errors() {
+fn empty_columns_and_empty_matrix_are_errors() {
     let am = ActivityMatrix::from_strings(3, &[(1, "000"), (2, "100"), (3, "101")]).unwrap();
     assert_eq!(
         extract_tree(&am).unwrap_err(),
         StructureError::EmptyColumns { dofs: vec![1] }
     );
-    let am = ActivityMatrix::from_strings(2, &[(2, "10"), (3, "11")]).unwrap();
-    assert_eq!(extract_tree(&am).unwrap_err(), StructureError::NoRoot);
     let am = ActivityMatrix::zeros(&[], 2).unwrap();
     assert_eq!(
         extract_tree(&am).unwrap_err(),
@@ -283,4 +281,28 @@ proptest! {
             Err(e) => prop_assert!(false, "unexpected error {}", e),
         }
     }
+}
+
+/// No cell stays still for every DoF: the base carries no skin. The root is a body part without
+/// cells, and the tree below it is the one the cells show (cell 2 on joint 0 from the base, cell
+/// 3 on joint 1 from cell 2's part).
+#[test]
+fn a_base_without_cells_becomes_a_root_without_cells() {
+    let am = ActivityMatrix::from_strings(2, &[(2, "10"), (3, "11")]).unwrap();
+    let tree = extract_tree(&am).unwrap();
+    assert!(!tree.root_has_cells());
+    assert_eq!(tree.body_parts.len(), 3);
+    assert!(tree.body_parts[tree.root].cells.is_empty());
+    let rows = tree.rows();
+    assert_eq!(rows.len(), 2);
+    assert_eq!((rows[0].dofs.clone(), rows[0].parent), (vec![0], tree.root));
+    assert_eq!(tree.body_parts[rows[0].child].cells, vec![2]);
+    assert_eq!(rows[1].dofs, vec![1]);
+    assert_eq!(rows[1].parent, rows[0].child);
+    assert_eq!(tree.body_parts[rows[1].child].cells, vec![3]);
+    // a skinned base gives the same joints, with its cells on the root
+    let skinned = ActivityMatrix::from_strings(2, &[(1, "00"), (2, "10"), (3, "11")]).unwrap();
+    let t2 = extract_tree(&skinned).unwrap();
+    assert!(t2.root_has_cells());
+    assert_eq!(t2.rows(), rows);
 }

@@ -213,3 +213,23 @@ fn broken_meshes_are_one_line_errors_naming_the_urdf_line() {
     );
     std::fs::remove_dir_all(root).unwrap();
 }
+
+/// A base without skin (issue 25: "no cell stays still for every DoF" stopped the exploration):
+/// the root is a body part without cells, the tree below it is exact, and the report says so.
+#[test]
+fn a_base_without_skin_is_the_root_and_the_tree_is_learned_below_it() {
+    let (root, urdf) = package("bare");
+    let bare = URDF.replace(
+        r#"<collision><geometry><mesh filename="package://meshbot_description/meshes/base.stl" scale="0.001 0.001 0.001"/></geometry></collision>"#,
+        "",
+    );
+    assert_ne!(bare, URDF);
+    std::fs::write(&urdf, bare).unwrap();
+    let (code, out, err) = run(&["explore", "--robot"], &urdf);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["root_has_cells"], false, "{v}");
+    assert_eq!(v["tree_correct"], true, "{v}");
+    assert_eq!(v["joints"], 2, "{v}");
+    std::fs::remove_dir_all(root).unwrap();
+}

@@ -567,6 +567,7 @@ fn report(
         "true_body_parts": truth.map(|t| t.tree.body_parts.len()),
         "true_joints": truth.map(|t| t.tree.joints.len()),
         "leaves": tree.as_ref().ok().map(|t| t.leaves.len()),
+        "root_has_cells": tree.as_ref().ok().map(|t| t.root_has_cells()),
         "limbs": tree.as_ref().ok().map(|t| t.limbs.len()),
         "exploration_time_s": x.structure_time_s,
         "smm": smm_json,
@@ -668,6 +669,12 @@ fn human_report(report: &serde_json::Value, x: &Exploration, with_truth: bool) -
                 t.body_parts.len(),
                 t.joints.len()
             ));
+            if !t.root_has_cells() {
+                human.push_str(
+                    "no cell stays still for every DoF: the base carries no skin, so the root is \
+                     a body part without cells and the tree is learned below it\n",
+                );
+            }
             human.push_str(&t.to_text());
             if !human.ends_with('\n') {
                 human.push('\n');
