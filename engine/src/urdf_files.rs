@@ -6,7 +6,9 @@
 //! directory given — `[robot] package_path` of the scenario, `--package-path DIR` of the command,
 //! then `ROS_PACKAGE_PATH` — as `DIR/PKG/REST`, or `DIR/REST` when `DIR` is itself named `PKG`;
 //! then in the folders above the URDF that are named `PKG` (the usual `PKG/urdf/robot.urdf`
-//! beside `PKG/meshes/…`). `file://ABS` is that path; anything else is relative to the URDF's
+//! beside `PKG/meshes/…`) or that hold a folder `PKG` (the URDF's own folder included: exported
+//! models often ship `robot.urdf` beside `PKG/meshes/…`; a ROS workspace's `src/` holds the
+//! packages side by side). `file://ABS` is that path; anything else is relative to the URDF's
 //! folder. A mesh that is missing, too large, truncated or not a mesh is a one-line error naming
 //! the URDF's line and, for a path that resolves nowhere, every place searched.
 
@@ -113,14 +115,15 @@ pub fn resolve(filename: &str, dir: &Path, package_paths: &[PathBuf]) -> Result<
         if a.file_name().is_some_and(|n| n == pkg) {
             tried.push(a.join(rel));
         }
+        // the package beside the URDF or in a folder above it (a workspace's `src/`)
+        tried.push(a.join(pkg).join(rel));
     }
     if let Some(found) = tried.iter().find(|p| p.is_file()) {
         return Ok(found.clone());
     }
     let searched: Vec<String> = tried.iter().map(|p| p.display().to_string()).collect();
     let searched = if searched.is_empty() {
-        "searched nothing: no package path is given and no folder above the URDF is named so"
-            .to_string()
+        "searched nothing".to_string()
     } else {
         format!("searched {}", searched.join(", "))
     };

@@ -155,8 +155,16 @@ fn a_packaged_mesh_robot_loads_gets_a_skin_and_is_explored() {
 #[test]
 fn the_package_is_found_on_the_package_path_too() {
     let (root, urdf) = package("path");
-    // the URDF moved out of its package: only --package-path can find the meshes
-    let alone = root.join("robot.urdf");
+    // the package under share/, the URDF moved to a folder of its own: no folder above the URDF
+    // holds the package, so only --package-path can find the meshes
+    std::fs::create_dir_all(root.join("share")).unwrap();
+    std::fs::rename(
+        root.join("meshbot_description"),
+        root.join("share/meshbot_description"),
+    )
+    .unwrap();
+    std::fs::create_dir_all(root.join("elsewhere")).unwrap();
+    let alone = root.join("elsewhere/robot.urdf");
     std::fs::write(
         &alone,
         URDF.replace(
@@ -173,7 +181,7 @@ fn the_package_is_found_on_the_package_path_too() {
         "{err}"
     );
     assert!(err.contains("searched"), "{err}");
-    let pp = root.display().to_string();
+    let pp = root.join("share").display().to_string();
     let (code, out, err) = run(&["explore", "--package-path", &pp, "--robot"], &alone);
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();

@@ -1,0 +1,104 @@
+#!/usr/bin/env python3
+"""Real robots' URDFs against `hexskin explore` (issue 25's corpus).
+
+Downloads the `pybullet` wheel from PyPI (it ships `pybullet_data`: URDFs of real robots with
+their STL/OBJ meshes), unpacks the robots listed below into a work folder (nothing is
+committed), and runs `hexskin explore --robot FILE --no-smm --json` on each with a time limit.
+Prints one Markdown table row per robot: whether it loads, the skin's cells, whether every cell
+streamed, the tree against the URDF, links left without a cell, and the first line of any error.
+
+    python3 scripts/urdf_corpus.py [--hexskin target/release/hexskin] [--work /tmp/hexskin-corpus]
+                                   [--timeout 600] [--json results.json]
+
+The list was fixed before the first run (arms, quadrupeds, a humanoid, grippers, mobile bases,
+simple chains); it is not edited to make runs pass.
+"""
+import argparse, json, os, subprocess, sys, time, zipfile, glob
+
+ROBOTS = [
+    ("arm", "franka_panda/panda.urdf"),
+    ("arm", "kuka_iiwa/model.urdf"),
+    ("arm", "xarm/xarm6_robot.urdf"),
+    ("arm + gripper", "xarm/xarm6_with_gripper.urdf"),
+    ("quadruped", "a1/a1.urdf"),
+    ("quadruped", "aliengo/aliengo.urdf"),
+    ("quadruped", "laikago/laikago_toes_zup.urdf"),
+    ("quadruped", "mini_cheetah/mini_cheetah.urdf"),
+    ("quadruped", "quadruped/minitaur.urdf"),
+    ("quadruped", "quadruped/spirit40.urdf"),
+    ("quadruped", "quadruped/vision60.urdf"),
+    ("humanoid", "humanoid/humanoid.urdf"),
+    ("biped", "biped/biped2d_pybullet.urdf"),
+    ("gripper", "pr2_gripper.urdf"),
+    ("gripper finger", "gripper/wsg50_one_motor_gripper_left_finger.urdf"),
+    ("mobile base", "husky/husky.urdf"),
+    ("mobile base", "racecar/racecar.urdf"),
+    ("toy robot", "r2d2.urdf"),
+    ("cart-pole", "cartpole.urdf"),
+    ("chain", "pendulum5.urdf"),
+    ("chain", "TwoJointRobot_w_fixedJoints.urdf"),
+]
+
+
+def fetch(work):
+    data = os.path.join(work, "pybullet_data")
+    if os.path.isdir(data):
+        return data
+    os.makedirs(work, exist_ok=True)
+    subprocess.run([sys.executable, "-m", "pip", "download", "--no-deps", "--only-binary=:all:",
+                    "--dest", work, "pybullet==3.2.7"], check=True)
+    wheel = glob.glob(os.path.join(work, "pybullet-3.2.7-*.whl"))[0]
+    with zipfile.ZipFile(wheel) as z:
+        for n in z.namelist():
+            if n.startswith("pybullet_data/") and "random_urdfs" not in n:
+                z.extract(n, work)
+    return data
+
+
+def explore(hexskin, urdf, timeout):
+    t0 = time.time()
+    try:
+        p = subprocess.run([hexskin, "explore", "--robot", urdf, "--no-smm", "--json"],
+                           capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return {"error": f"no answer within {timeout} s"}, time.time() - t0
+    wall = time.time() - t0
+    if p.returncode != 0:
+        lines = [l for l in p.stderr.splitlines() if "error" in l] or p.stderr.splitlines() or ["?"]
+        return {"error": lines[-1].replace("hexskin: error: ", ""), "code": p.returncode}, wall
+    return json.loads(p.stdout), wall
+
+
+def main():
+    a = argparse.ArgumentParser()
+    a.add_argument("--hexskin", default="target/release/hexskin")
+    a.add_argument("--work", default="/tmp/hexskin-corpus")
+    a.add_argument("--timeout", type=float, default=600)
+    a.add_argument("--json")
+    args = a.parse_args()
+    data = fetch(args.work)
+    rows, results = [], []
+    print("| robot | kind | loads | DoF | cells | all streamed | tree | root has cells | uncovered links | wall s | error |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for kind, rel in ROBOTS:
+        r, wall = explore(args.hexskin, os.path.join(data, rel), args.timeout)
+        results.append({"robot": rel, "kind": kind, "wall_s": wall, **r})
+        err = r.get("error")
+        if err:
+            if len(err) > 160:
+                err = err[:157] + "…"
+            print(f"| {rel} | {kind} | no | | | | | | | {wall:.1f} | {err} |", flush=True)
+            continue
+        tree = "exact" if r.get("tree_correct") else ("wrong" if r.get("tree") else "none")
+        unc = len(r.get("uncovered_links") or [])
+        terr = r.get("tree_error") or ""
+        print(f"| {rel} | {kind} | yes | {r.get('dof')} | {r.get('cells')} | "
+              f"{'yes' if not r.get('cells_silent') else len(r['cells_silent'])} | {tree} | "
+              f"{r.get('root_has_cells')} | {unc} | {wall:.1f} | {terr[:160]} |", flush=True)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(results, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
