@@ -31,12 +31,27 @@ pub fn robot_from_urdf(text: &str) -> Result<Robot, BodyError> {
     robot_from_urdf_with_meshes(text, |_, _| Ok(None))
 }
 
+/// The velocity limit of a joint whose URDF gives none (no `<limit>`, as continuous joints may
+/// have, or `velocity="0"`, an exporter's "unspecified"): rad/s, slow enough for any robot's
+/// exploration moves.
+pub const UNSPECIFIED_VELOCITY_RAD_S: f64 = 1.0;
+
 /// A robot from URDF text. `mesh(filename, scale)` supplies the shape of a collision mesh (e.g.
 /// read by the caller), or None to leave it out.
 pub fn robot_from_urdf_with_meshes(
     text: &str,
-    mut mesh: impl FnMut(&str, Vector3<f64>) -> Result<Option<Shape>, BodyError>,
+    mesh: impl FnMut(&str, Vector3<f64>) -> Result<Option<Shape>, BodyError>,
 ) -> Result<Robot, BodyError> {
+    robot_from_urdf_noted(text, mesh).map(|(r, _)| r)
+}
+
+/// [`robot_from_urdf_with_meshes`], and the leniencies the import applied, one note each
+/// (joints without a velocity limit, taken as [`UNSPECIFIED_VELOCITY_RAD_S`]).
+pub fn robot_from_urdf_noted(
+    text: &str,
+    mut mesh: impl FnMut(&str, Vector3<f64>) -> Result<Option<Shape>, BodyError>,
+) -> Result<(Robot, Vec<String>), BodyError> {
+    let mut unspecified_velocity: Vec<&str> = Vec::new();
     let u = urdf_rs::read_from_string(text).map_err(|e| {
         let msg = e.to_string();
         let msg = first_line(&msg).trim_start_matches("custom: ");
@@ -207,7 +222,13 @@ pub fn robot_from_urdf_with_meshes(
                         j.name
                     )));
                 }
-                if !lim.velocity.is_finite() || lim.velocity <= 0.0 {
+                let velocity = if lim.velocity == 0.0 {
+                    unspecified_velocity.push(&j.name);
+                    UNSPECIFIED_VELOCITY_RAD_S
+                } else {
+                    lim.velocity
+                };
+                if !velocity.is_finite() || velocity < 0.0 {
                     return Err(bad(format!(
                         "joint `{}`: velocity limit must be > 0 (got {})",
                         j.name, lim.velocity
@@ -218,7 +239,7 @@ pub fn robot_from_urdf_with_meshes(
                     limits: JointLimits {
                         lower_rad,
                         upper_rad,
-                        max_velocity_rad_s: lim.velocity,
+                        max_velocity_rad_s: velocity,
                         max_effort_nm: lim.effort,
                     },
                 }
@@ -239,7 +260,17 @@ pub fn robot_from_urdf_with_meshes(
             dof: None,
         });
     }
-    Robot::new(u.name.clone(), links, joints).map_err(|e| bad(e.to_string()))
+    let robot = Robot::new(u.name.clone(), links, joints).map_err(|e| bad(e.to_string()))?;
+    let mut notes = Vec::new();
+    if !unspecified_velocity.is_empty() {
+        notes.push(format!(
+            "URDF: {} joint(s) without a velocity limit (no <limit>, or velocity=\"0\") taken as \
+             {UNSPECIFIED_VELOCITY_RAD_S} rad/s: {}",
+            unspecified_velocity.len(),
+            unspecified_velocity.join(", ")
+        ));
+    }
+    Ok((robot, notes))
 }
 
 /// The largest size (m) a link's geometry may have: a robot, not a building.

@@ -43,7 +43,7 @@ pub fn load_urdf(path: &Path, package_paths: &[PathBuf]) -> Result<Robot, CliErr
         Some(l) => format!("{}:{l}", path.display()),
         None => path.display().to_string(),
     };
-    let robot = body::urdf::robot_from_urdf_with_meshes(&text, |filename, scale| {
+    let robot = body::urdf::robot_from_urdf_noted(&text, |filename, scale| {
         let file = resolve(filename, &dir, package_paths)
             .map_err(|e| BodyError::Urdf(format!("{}: {e}", at(filename))))?;
         let bytes =
@@ -53,11 +53,15 @@ pub fn load_urdf(path: &Path, package_paths: &[PathBuf]) -> Result<Robot, CliErr
             .map(Some)
             .map_err(|e| BodyError::Urdf(format!("{}: {e}", at(filename))))
     });
-    robot.map_err(|e| match e {
+    let (robot, notes) = robot.map_err(|e| match e {
         // a mesh's error already names the file and line
         BodyError::Urdf(m) if m.starts_with(&path.display().to_string()) => CliError::input(m),
         e => CliError::input(format!("{}: {e}", path.display())),
-    })
+    })?;
+    for n in &notes {
+        warn_once(path, n);
+    }
+    Ok(robot)
 }
 
 /// Log `warning` about URDF `path` unless this process has already: a run loads its robot more

@@ -128,8 +128,25 @@ fn urdf_errors_are_one_line_and_name_the_problem() {
     assert!(one_line(&robot_from_urdf(&prismatic).unwrap_err()).contains("elbow"));
     let missing = ARM.replace("<child link=\"tool\"/>", "<child link=\"gripper\"/>");
     assert!(one_line(&robot_from_urdf(&missing).unwrap_err()).contains("gripper"));
-    let no_velocity = ARM.replace("velocity=\"1.5\"", "velocity=\"0\"");
-    assert!(one_line(&robot_from_urdf(&no_velocity).unwrap_err()).contains("shoulder"));
+    // a negative velocity limit is an error; 0 is an exporter's "unspecified" (issue 25): the
+    // default, with a note naming the joint
+    let negative = ARM.replace("velocity=\"1.5\"", "velocity=\"-1\"");
+    assert!(one_line(&robot_from_urdf(&negative).unwrap_err()).contains("shoulder"));
+    let unspecified = ARM.replace("velocity=\"1.5\"", "velocity=\"0\"");
+    let (robot, notes) = body::urdf::robot_from_urdf_noted(&unspecified, |_, _| Ok(None)).unwrap();
+    assert!(
+        notes.len() == 1 && notes[0].contains("shoulder"),
+        "{notes:?}"
+    );
+    let d = robot
+        .dof_names()
+        .iter()
+        .position(|n| *n == "shoulder")
+        .unwrap();
+    assert_eq!(
+        robot.limits(d).max_velocity_rad_s,
+        body::urdf::UNSPECIFIED_VELOCITY_RAD_S
+    );
     let two_roots = ARM.replace(
         "<link name=\"tool\"/>",
         "<link name=\"tool\"/><link name=\"stray\"/>",
