@@ -63,6 +63,75 @@ pub struct ExploreConfig {
     pub pattern: PatternConfig,
     /// The key poses of the sensory-motor map; `None`: the structure only.
     pub poses: Option<Vec<NamedPose>>,
+    /// The robot's joint limits (lower, upper; rad) from its own model, per DoF; empty: not
+    /// known. A DoF that stands within a step of a limit is moved inside before the structural
+    /// exploration ([`off_limits_pose`]): at a limit one of its two runs is blocked and the other
+    /// only returns to it, so the DoF would move nothing.
+    pub joint_limits_rad: Vec<(f64, f64)>,
+}
+
+/// Where each DoF should stand for the structural exploration: `q_rad` itself, unless it lies
+/// within `step_rad` (plus 0.05 rad) of a limit; then as near as it can be with that margin, or
+/// mid-range for a range too narrow for it. `None` when every DoF may stay.
+pub fn off_limits_pose(q_rad: &[f64], limits: &[(f64, f64)], step_rad: f64) -> Option<Vec<f64>> {
+    if limits.len() != q_rad.len() {
+        return None;
+    }
+    let margin = step_rad.abs() + 0.05;
+    let target: Vec<f64> = q_rad
+        .iter()
+        .zip(limits)
+        .map(|(&q, &(lo, hi))| {
+            if !(lo.is_finite() && hi.is_finite()) {
+                q
+            } else if hi - lo >= 2.0 * margin {
+                q.clamp(lo + margin, hi - margin)
+            } else {
+                0.5 * (lo + hi)
+            }
+        })
+        .collect();
+    target
+        .iter()
+        .zip(q_rad)
+        .any(|(t, q)| (t - q).abs() > 1e-6)
+        .then_some(target)
+}
+
+/// Move to [`off_limits_pose`] (joint velocities at most the explorer's, proportional to the
+/// error), at most 20 s; the input of the last tick.
+fn move_off_limits(
+    t: &mut Ticker,
+    cfg: &ExploreConfig,
+    mut input: RobotInput,
+    view: &mut HostView,
+) -> Result<RobotInput, CliError> {
+    let e = &cfg.explorer;
+    let Some(target) = off_limits_pose(&input.encoders.q_rad, &cfg.joint_limits_rad, e.step_rad)
+    else {
+        return Ok(input);
+    };
+    let moved: Vec<usize> = (0..target.len())
+        .filter(|&d| (target[d] - input.encoders.q_rad[d]).abs() > 1e-6)
+        .collect();
+    publish(t, input.t_ns, "off_limits", format!("{moved:?}"))?;
+    let end_s = input.time_s() + 20.0;
+    loop {
+        let q = &input.encoders.q_rad;
+        let err: Vec<f64> = target.iter().zip(q).map(|(a, b)| a - b).collect();
+        if err.iter().all(|x| x.abs() < 1e-3) || input.time_s() > end_s {
+            break;
+        }
+        let v: Vec<f64> = err
+            .iter()
+            .map(|x| (x * e.position_gain_per_s).clamp(-e.max_velocity_rad_s, e.max_velocity_rad_s))
+            .collect();
+        input = t.velocity(&v)?;
+        view.take(&input);
+    }
+    input = t.velocity(&vec![0.0; target.len()])?;
+    view.take(&input);
+    Ok(input)
 }
 
 /// What the skin network gave before the exploration started.
@@ -252,6 +321,7 @@ pub fn explore(
         Orientation::Lying => vec!["lying"],
         Orientation::Both => vec!["standing", "lying"],
     };
+    input = move_off_limits(t, cfg, input, &mut view)?;
     let mut orientations: Vec<(String, ExplorationResult)> = Vec::new();
     let mut lying = false;
     let mut i = 0;
@@ -435,6 +505,8 @@ pub fn explore_map(
         explorer: ExplorerConfig::default(),
         pattern: PatternConfig::default(),
         poses: Some(named),
+        // the grasp explores from the robot's home, inside its limits
+        joint_limits_rad: Vec::new(),
     };
     let x = explore(t, &cfg, (ready, input), &mut |_| {})?;
     if let Some(e) = x.interrupted {
@@ -638,6 +710,29 @@ mod tests {
         assert!(view.silent.is_empty());
         let view = with_calibration(&[1, 2, 3, 4], &[1, 2, 3, 4], &[1, 3]).unwrap();
         assert_eq!(view.silent, vec![2, 4]);
+    }
+
+    /// A DoF at or near a limit is moved inside by the step and a margin; one well inside, an
+    /// unbounded one and a range too narrow for the margin (mid-range) are handled; nothing to
+    /// move gives `None`.
+    #[test]
+    fn the_exploration_starts_a_step_away_from_every_limit() {
+        let limits = [
+            (-1.0, 1.0),
+            (-2.7, -0.92),
+            (f64::NEG_INFINITY, f64::INFINITY),
+            (0.0, 0.1),
+        ];
+        let t = off_limits_pose(&[0.0, -0.92, 5.0, 0.1], &limits, 0.1).unwrap();
+        assert_eq!(t[0], 0.0);
+        assert!((t[1] - (-0.92 - 0.15)).abs() < 1e-12, "{t:?}");
+        assert_eq!(t[2], 5.0);
+        assert!((t[3] - 0.05).abs() < 1e-12, "{t:?}");
+        assert!(off_limits_pose(&[0.0, -1.5], &limits[..2], 0.1).is_none());
+        assert!(
+            off_limits_pose(&[0.0], &[], 0.1).is_none(),
+            "limits not known"
+        );
     }
 
     /// A calibrated ID the host's map lacks is a cell the host cannot reach (a dead patch): left

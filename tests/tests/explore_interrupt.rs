@@ -17,6 +17,7 @@ fn config(robot: &body::Robot) -> ExploreConfig {
         explorer: Default::default(),
         pattern: Default::default(),
         poses: Some(key_poses(robot)),
+        joint_limits_rad: Vec::new(),
     }
 }
 

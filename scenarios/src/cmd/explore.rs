@@ -433,6 +433,12 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         explorer: explorer.clone(),
         pattern: pattern.clone(),
         poses: (!args.no_smm).then(|| poses.clone()),
+        joint_limits_rad: (0..dof)
+            .map(|d| {
+                let l = robot.limits(d);
+                (l.lower_rad, l.upper_rad)
+            })
+            .collect(),
     };
     // progress bar in tenths of simulated seconds over the plan (a second orientation may
     // extend it past the end)
