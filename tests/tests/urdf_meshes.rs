@@ -12,6 +12,17 @@ fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_hexskin-e2e"))
 }
 
+/// A box's faces by corner (corner `i` has bit 0 for +x, 1 for +y, 2 for +z), each as a quad
+/// counter-clockwise seen from outside, split into two triangles by the writers below.
+const BOX_FACES: [[usize; 4]; 6] = [
+    [0, 2, 3, 1],
+    [4, 5, 7, 6],
+    [0, 1, 5, 4],
+    [2, 6, 7, 3],
+    [0, 4, 6, 2],
+    [1, 3, 7, 5],
+];
+
 /// A closed box of `x × y × z` metres as a binary STL in millimetres (12 triangles, outward).
 fn box_stl_mm(x: f32, y: f32, z: f32) -> Vec<u8> {
     let (x, y, z) = (x * 500.0, y * 500.0, z * 500.0);
@@ -22,17 +33,8 @@ fn box_stl_mm(x: f32, y: f32, z: f32) -> Vec<u8> {
             if i & 4 == 0 { -z } else { z },
         ]
     };
-    // each face as two triangles, counter-clockwise seen from outside
-    let quads = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
     let mut tris = Vec::new();
-    for q in quads {
+    for q in BOX_FACES {
         tris.push([v(q[0]), v(q[1]), v(q[2])]);
         tris.push([v(q[0]), v(q[2]), v(q[3])]);
     }
@@ -57,14 +59,7 @@ fn box_obj(x: f64, y: f64, z: f64) -> String {
         let c = |bit: usize, h: f64| if i & bit == 0 { -h / 2.0 } else { h / 2.0 };
         s += &format!("v {} {} {}\n", c(1, x), c(2, y), c(4, z));
     }
-    for q in [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ] {
+    for q in BOX_FACES {
         s += &format!("f {} {} {}\n", q[0] + 1, q[1] + 1, q[2] + 1);
         s += &format!("f {} {} {}\n", q[0] + 1, q[2] + 1, q[3] + 1);
     }
