@@ -48,7 +48,9 @@ pub fn run(link: &mut dyn RobotLink, mut plan: LocalizePlan) -> Result<LocalizeR
     for tick in 0..plan.ticks {
         let input = link.exchange(&RobotCommand::hold(tick, info.dof))?;
         let mut last: Option<(f64, Vec<Estimate>, Vec<f64>)> = None;
-        for m in measurements(&input, info.dof, &mut run) {
+        let (steps, incomplete) = measurements(&input, info.dof);
+        run.incomplete_steps += incomplete;
+        for m in steps {
             let t_ns = (m.t_s * 1e9).round() as u64;
             let est = plan.sensing.intrinsic(&m);
             link.publish(&contacts(t_ns, "intrinsic", est.iter().map(intrinsic)))?;
@@ -78,12 +80,9 @@ pub fn run(link: &mut dyn RobotLink, mut plan: LocalizePlan) -> Result<LocalizeR
 
 /// The tick's sensor steps in time order: each encoder sample with the torque and wrench
 /// readings of the same instant. A step missing one of them is counted and left out.
-pub(crate) fn measurements(
-    input: &RobotInput,
-    dof: usize,
-    run: &mut LocalizeRun,
-) -> Vec<Measurement> {
+pub(crate) fn measurements(input: &RobotInput, dof: usize) -> (Vec<Measurement>, u64) {
     let mut out = Vec::with_capacity(input.encoder_samples.len());
+    let mut incomplete = 0;
     for e in &input.encoder_samples {
         let torque = input.joint_torques.iter().find(|s| s.t_ns == e.t_ns);
         let wrench = |name: &str| {
@@ -98,7 +97,7 @@ pub(crate) fn measurements(
         };
         let (Some(torque), Some(base), Some(wrist)) = (torque, wrench("base"), wrench("wrist"))
         else {
-            run.incomplete_steps += 1;
+            incomplete += 1;
             continue;
         };
         let mut tau_nm = vec![0.0; dof];
@@ -108,7 +107,7 @@ pub(crate) fn measurements(
             }
         }
         if e.q_rad.len() != dof || e.qd_rad_s.len() != dof {
-            run.incomplete_steps += 1;
+            incomplete += 1;
             continue;
         }
         out.push(Measurement {
@@ -120,7 +119,7 @@ pub(crate) fn measurements(
             wrist,
         });
     }
-    out
+    (out, incomplete)
 }
 
 fn contacts(t_ns: u64, method: &str, c: impl Iterator<Item = ContactEstimate>) -> RobotOutput {

@@ -125,8 +125,9 @@ pub fn run(link: &mut dyn RobotLink, plan: SymbolsPlan<'_>) -> Result<SymbolsRun
             Err(LinkError::Ended) => break,
             Err(e) => return Err(e),
         };
-        let mut steps = crate::localize::LocalizeRun::default();
-        for m in crate::localize::measurements(&input, info.dof, &mut steps) {
+        let (steps, incomplete) = crate::localize::measurements(&input, info.dof);
+        run.incomplete_steps += incomplete;
+        for m in steps {
             tare.apply(&mut intrinsic, m.t_s);
             let est = intrinsic.step(&m);
             let listening = moving.is_none() && m.t_s >= listening_from_s;
@@ -136,7 +137,6 @@ pub fn run(link: &mut dyn RobotLink, plan: SymbolsPlan<'_>) -> Result<SymbolsRun
             }
             k += 1;
         }
-        run.incomplete_steps += steps.incomplete_steps;
         let t = input.time_s();
         let q = input.encoders.q_rad.clone();
         if open

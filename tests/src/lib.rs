@@ -25,6 +25,16 @@ pub fn free_port() -> u16 {
         .port()
 }
 
+/// The output of a command that had to succeed; its stderr is the panic message otherwise.
+pub fn succeeded(out: std::process::Output) -> std::process::Output {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 /// A `Command` running the `hexskin` binary (`hexskin-e2e`) in the workspace root. A macro, not
 /// a function: `CARGO_BIN_EXE_hexskin-e2e` exists only while an integration test compiles.
 #[macro_export]

@@ -43,14 +43,11 @@ fn buttons_unknown_field_names_line_and_field() {
 fn demo() -> serde_json::Value {
     let p = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios"))
         .join("configs/buttons/demo.toml");
-    let out = Command::new(env!("CARGO_BIN_EXE_hexskin-e2e"))
-        .args(["buttons", p.to_str().unwrap(), "--json", "--seed", "1"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = tests::succeeded(
+        Command::new(env!("CARGO_BIN_EXE_hexskin-e2e"))
+            .args(["buttons", p.to_str().unwrap(), "--json", "--seed", "1"])
+            .output()
+            .unwrap(),
     );
     serde_json::from_slice(&out.stdout).unwrap()
 }
@@ -133,22 +130,19 @@ fn buttons_demo_events_are_recorded_on_buttons_topic() {
     let rec = dir.join("b.mcap");
     let p = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios"))
         .join("configs/buttons/demo.toml");
-    let out = Command::new(env!("CARGO_BIN_EXE_hexskin-e2e"))
-        .args([
-            "buttons",
-            p.to_str().unwrap(),
-            "--json",
-            "--seed",
-            "1",
-            "--record",
-        ])
-        .arg(&rec)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = tests::succeeded(
+        Command::new(env!("CARGO_BIN_EXE_hexskin-e2e"))
+            .args([
+                "buttons",
+                p.to_str().unwrap(),
+                "--json",
+                "--seed",
+                "1",
+                "--record",
+            ])
+            .arg(&rec)
+            .output()
+            .unwrap(),
     );
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let bytes = std::fs::read(&rec).unwrap();

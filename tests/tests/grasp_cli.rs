@@ -121,21 +121,18 @@ fn grasp_joint_torque_keeps_bare_link_forces_under_the_bound() {
             off
         },
     );
-    let out = hexskin()
-        .args([
-            "grasp",
-            "--object",
-            p.to_str().unwrap(),
-            "--json",
-            "--seed",
-            "1",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = tests::succeeded(
+        hexskin()
+            .args([
+                "grasp",
+                "--object",
+                p.to_str().unwrap(),
+                "--json",
+                "--seed",
+                "1",
+            ])
+            .output()
+            .unwrap(),
     );
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let bound = r["damage_bound_n"].as_f64().unwrap();
@@ -380,20 +377,17 @@ fn grasp_bad_calibration_file_is_an_error() {
     let dir = std::env::temp_dir().join(format!("hexskin-badcal-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let good = dir.join("good.toml");
-    let out = hexskin()
-        .arg("calibrate")
-        .arg(
-            Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios"))
-                .join("configs/grasp/none.toml"),
-        )
-        .arg("--out")
-        .arg(&good)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    tests::succeeded(
+        hexskin()
+            .arg("calibrate")
+            .arg(
+                Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios"))
+                    .join("configs/grasp/none.toml"),
+            )
+            .arg("--out")
+            .arg(&good)
+            .output()
+            .unwrap(),
     );
     let text = std::fs::read_to_string(&good).unwrap();
     let cases = [
@@ -450,17 +444,14 @@ fn explored_body(dir: &Path) -> PathBuf {
     let poses_file = dir.join("poses.toml");
     std::fs::write(&poses_file, toml::to_string(&poses).unwrap()).unwrap();
     let body = dir.join("body.json");
-    let out = hexskin()
-        .args(["explore", "--robot", "hrp2-upper", "--poses"])
-        .arg(&poses_file)
-        .arg("--save")
-        .arg(&body)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    tests::succeeded(
+        hexskin()
+            .args(["explore", "--robot", "hrp2-upper", "--poses"])
+            .arg(&poses_file)
+            .arg("--save")
+            .arg(&body)
+            .output()
+            .unwrap(),
     );
     body
 }
@@ -471,17 +462,14 @@ fn explored_body(dir: &Path) -> PathBuf {
 fn body_part_scenario(dir: &Path) -> (PathBuf, PathBuf) {
     let cal = dir.join("cal.toml");
     let src = tests::workspace().join("scenarios/configs/grasp/sponge-rock.toml");
-    let out = hexskin()
-        .arg("calibrate")
-        .arg(&src)
-        .arg("--out")
-        .arg(&cal)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    tests::succeeded(
+        hexskin()
+            .arg("calibrate")
+            .arg(&src)
+            .arg("--out")
+            .arg(&cal)
+            .output()
+            .unwrap(),
     );
     let cal_text: toml::Table = toml::from_str(&std::fs::read_to_string(&cal).unwrap()).unwrap();
     let first_on = |link: &str| {
@@ -529,19 +517,16 @@ fn grasp_starts_from_an_explored_body_and_names_areas_by_body_part() {
     let dir = scratch("explored");
     let body = explored_body(&dir);
     let (scenario, cal) = body_part_scenario(&dir);
-    let out = hexskin()
-        .args(["grasp", "--json", "--object"])
-        .arg(&scenario)
-        .arg("--explored")
-        .arg(&body)
-        .arg("--calibration")
-        .arg(&cal)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = tests::succeeded(
+        hexskin()
+            .args(["grasp", "--json", "--object"])
+            .arg(&scenario)
+            .arg("--explored")
+            .arg(&body)
+            .arg("--calibration")
+            .arg(&cal)
+            .output()
+            .unwrap(),
     );
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(r["outcome"], "held", "{r}");

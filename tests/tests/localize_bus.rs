@@ -170,17 +170,14 @@ fn both_methods_publish_decimated_estimates_that_match_the_touches() {
 fn record_writes_the_contacts_channel() {
     let file = touches_file();
     let mcap = file.with_file_name("localize.mcap");
-    let out = Command::new(env!("CARGO_BIN_EXE_hexskin-e2e"))
-        .args(["localize", "--json", "--touches-file"])
-        .arg(&file)
-        .arg("--record")
-        .arg(&mcap)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = tests::succeeded(
+        Command::new(env!("CARGO_BIN_EXE_hexskin-e2e"))
+            .args(["localize", "--json", "--touches-file"])
+            .arg(&file)
+            .arg("--record")
+            .arg(&mcap)
+            .output()
+            .unwrap(),
     );
     let report: Value = serde_json::from_slice(&out.stdout).unwrap();
     let bytes = std::fs::read(&mcap).unwrap();
@@ -227,18 +224,15 @@ fn zenoh_subscriber_gets_every_contact_message() {
         })
         .wait()
         .unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_hexskin-e2e"))
-        .args(["localize", "--json", "--touches-file"])
-        .arg(&file)
-        .args(["--zenoh", "--connect", &format!("tcp/127.0.0.1:{port}")])
-        .args(["--zenoh-wait", "60"])
-        .stderr(Stdio::piped())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = tests::succeeded(
+        Command::new(env!("CARGO_BIN_EXE_hexskin-e2e"))
+            .args(["localize", "--json", "--touches-file"])
+            .arg(&file)
+            .args(["--zenoh", "--connect", &format!("tcp/127.0.0.1:{port}")])
+            .args(["--zenoh-wait", "60"])
+            .stderr(Stdio::piped())
+            .output()
+            .unwrap(),
     );
     let report: Value = serde_json::from_slice(&out.stdout).unwrap();
     let p = &report["published"];

@@ -147,23 +147,20 @@ fn faults_on_the_actors_runtime_are_refused() {
 /// host can reach.
 #[test]
 fn a_skin_with_unreachable_patches_is_not_organized() {
-    let out = hexskin()
-        .args([
-            "--json",
-            "topology",
-            "--cells",
-            "1000",
-            "--interfaces",
-            "13",
-            "--duration",
-            "0.05",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = tests::succeeded(
+        hexskin()
+            .args([
+                "--json",
+                "topology",
+                "--cells",
+                "1000",
+                "--interfaces",
+                "13",
+                "--duration",
+                "0.05",
+            ])
+            .output()
+            .unwrap(),
     );
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let unreachable = r["unreachable_cells"].as_u64().unwrap();

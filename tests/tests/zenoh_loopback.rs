@@ -278,21 +278,18 @@ fn watch_human_output_is_one_line_per_sample() {
 #[test]
 fn watch_times_out_cleanly_with_nothing_to_see() {
     let port = free_port();
-    let out = hexskin()
-        .args([
-            "watch",
-            "--listen",
-            &format!("tcp/127.0.0.1:{port}"),
-            "--timeout",
-            "0.5",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = tests::succeeded(
+        hexskin()
+            .args([
+                "watch",
+                "--listen",
+                &format!("tcp/127.0.0.1:{port}"),
+                "--timeout",
+                "0.5",
+                "--json",
+            ])
+            .output()
+            .unwrap(),
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["count"], 0);
