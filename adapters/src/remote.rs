@@ -525,17 +525,17 @@ fn serve_realtime(
                 r.commands
             )));
         }
-        if let Some(p) = paced.as_mut() {
-            if p.next.is_some_and(|d| Instant::now() >= d) {
-                if last_query.elapsed() >= timeout {
-                    return Err(CliError::runtime(format!(
-                        "the controller fell silent on {all} for {:.1} s (after {} commands)",
-                        timeout.as_secs_f64(),
-                        r.commands
-                    )));
-                }
-                paced_tick(world, p, &mut r, &publisher)?;
+        if let Some(p) = paced.as_mut()
+            && p.next.is_some_and(|d| Instant::now() >= d)
+        {
+            if last_query.elapsed() >= timeout {
+                return Err(CliError::runtime(format!(
+                    "the controller fell silent on {all} for {:.1} s (after {} commands)",
+                    timeout.as_secs_f64(),
+                    r.commands
+                )));
             }
+            paced_tick(world, p, &mut r, &publisher)?;
         }
     }
 }

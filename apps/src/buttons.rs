@@ -256,13 +256,13 @@ pub fn buttons_robot(
     let mut specs = Vec::new();
     for (i, c) in b.buttons.iter().enumerate() {
         let at = format!("buttons.buttons[{i}]");
-        if let Some(link) = &c.link {
-            if robot.link_index(link).is_none() {
-                return Err(src.field_error(
-                    &format!("{at}.link"),
-                    &format!("link \"{link}\" does not exist on robot `{}`", robot.name),
-                ));
-            }
+        if let Some(link) = &c.link
+            && robot.link_index(link).is_none()
+        {
+            return Err(src.field_error(
+                &format!("{at}.link"),
+                &format!("link \"{link}\" does not exist on robot `{}`", robot.name),
+            ));
         }
         let spec = match (&c.shape, c.width_m, &c.kind) {
             (Some(shape), _, _) => Some(ButtonSpec {
@@ -426,10 +426,10 @@ pub fn buttons_robot(
                 }
                 if matches!(event, "direction") {
                     // reported once per press, not every update
-                    if arrow_start.as_ref().is_none_or(|a| a.0 != name) {
-                        if let Some(p) = ee_pos(&q) {
-                            arrow_start = Some((name.clone(), t, p));
-                        }
+                    if arrow_start.as_ref().is_none_or(|a| a.0 != name)
+                        && let Some(p) = ee_pos(&q)
+                    {
+                        arrow_start = Some((name.clone(), t, p));
                     }
                 }
                 if event == "level" || event == "force" || event == "direction" {

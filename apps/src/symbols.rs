@@ -131,7 +131,7 @@ pub fn run(link: &mut dyn RobotLink, plan: SymbolsPlan<'_>) -> Result<SymbolsRun
             tare.apply(&mut intrinsic, m.t_s);
             let est = intrinsic.step(&m);
             let listening = moving.is_none() && m.t_s >= listening_from_s;
-            if k % THIN == 0 && (listening || open.is_some()) {
+            if k.is_multiple_of(THIN) && (listening || open.is_some()) {
                 let on = est.iter().find(|e| e.region == ContactRegion::Structure);
                 sample(link, &mut open, m.t_s, on)?;
             }

@@ -253,15 +253,15 @@ impl SkinLayout {
                     if let Some(cols) = patch.wrap_columns {
                         q = wrap_q(q, r, cols);
                     }
-                    if let Some(&b) = index.get(&(q, r)) {
-                        if a < b {
-                            wires.push(Wire {
-                                a,
-                                port_a: p as u8,
-                                b,
-                                port_b: opposite_port(p as u8),
-                            });
-                        }
+                    if let Some(&b) = index.get(&(q, r))
+                        && a < b
+                    {
+                        wires.push(Wire {
+                            a,
+                            port_a: p as u8,
+                            b,
+                            port_b: opposite_port(p as u8),
+                        });
                     }
                 }
             }
@@ -963,31 +963,29 @@ pub fn default_skin(robot: &Robot) -> Result<SkinLayout, BodyError> {
             }
         }
         // Boxes too small for a whole cell on any face still get one cell on their largest face.
-        if layout.cell_count() == before {
-            if let Some((gi, g)) = link
+        if layout.cell_count() == before
+            && let Some((gi, g)) = link
                 .collision
                 .iter()
                 .enumerate()
                 .find(|(_, g)| matches!(g.shape, Shape::Box { .. }))
-            {
-                if let Shape::Box { half_extents_m } = &g.shape {
-                    let f = largest_face(half_extents_m);
-                    let (n, u) = f.axes();
-                    let origin = n * (n.abs().dot(half_extents_m) + MOUNT_HEIGHT_M);
-                    let pc = PatchCells {
-                        wrap_columns: None,
-                        cells: vec![((0, 0), g.origin * frame(origin, n, u))],
-                    };
-                    push_patch(
-                        &mut layout,
-                        format!("{}/{gi}/{}", link.name, f.label()),
-                        li,
-                        gi,
-                        pc,
-                        &[],
-                    )?;
-                }
-            }
+            && let Shape::Box { half_extents_m } = &g.shape
+        {
+            let f = largest_face(half_extents_m);
+            let (n, u) = f.axes();
+            let origin = n * (n.abs().dot(half_extents_m) + MOUNT_HEIGHT_M);
+            let pc = PatchCells {
+                wrap_columns: None,
+                cells: vec![((0, 0), g.origin * frame(origin, n, u))],
+            };
+            push_patch(
+                &mut layout,
+                format!("{}/{gi}/{}", link.name, f.label()),
+                li,
+                gi,
+                pc,
+                &[],
+            )?;
         }
     }
     Ok(layout)

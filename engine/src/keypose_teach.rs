@@ -1018,10 +1018,13 @@ impl WorldAgent for Teacher {
         }
         let now = cosim.world.time_s();
         let teaching = self.pose_index < self.t.poses.len();
-        if self.k % self.teach_every == 0 && teaching && self.pat_until.is_none_or(|u| now > u) {
+        if self.k.is_multiple_of(self.teach_every)
+            && teaching
+            && self.pat_until.is_none_or(|u| now > u)
+        {
             self.plan(cosim)?;
         }
-        if self.k % self.every == 0 {
+        if self.k.is_multiple_of(self.every) {
             self.measure(cosim);
         }
         self.k += 1;

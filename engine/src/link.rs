@@ -360,10 +360,8 @@ impl RobotLink for EngineWorld<'_> {
         match link.exchange_with(cmd, sink, agent) {
             Ok(input) => {
                 self.commands += 1;
-                if scene {
-                    if let Some(p) = self.probe.as_mut() {
-                        p(link.cosim());
-                    }
+                if scene && let Some(p) = self.probe.as_mut() {
+                    p(link.cosim());
                 }
                 Ok(input)
             }

@@ -97,7 +97,7 @@ impl<'a> LocalizeWorld<'a> {
         sink: Option<(&'a mut dyn ObservationSink, f64)>,
     ) -> Result<Self, CliError> {
         let dt_ns = (world.dt_s() * 1e9).round() as u64;
-        if dt_ns == 0 || TICK_NS % dt_ns != 0 {
+        if dt_ns == 0 || !TICK_NS.is_multiple_of(dt_ns) {
             return Err(CliError::input(format!(
                 "the sensor period ({dt_ns} ns) must divide the control tick ({TICK_NS} ns)"
             )));
@@ -287,7 +287,7 @@ impl RobotLink for LocalizeWorld<'_> {
         let every = ((0.1 / self.world.dt_s()) as usize).max(1);
         for _ in 0..left.min(self.steps_per_tick) {
             let k = self.world.steps_done();
-            if k % every == 0
+            if k.is_multiple_of(every)
                 && let Some(p) = self.progress.as_mut()
             {
                 p(k, self.world.steps());

@@ -99,12 +99,10 @@ impl Loaded {
     /// itself in).
     pub fn scenario(&self, bare: bool) -> Loaded {
         let mut l = self.clone();
-        if bare {
-            if let Some(w) = l.file.world.as_mut() {
-                w.objects.clear();
-                w.humans.clear();
-                w.touches.clear();
-            }
+        if bare && let Some(w) = l.file.world.as_mut() {
+            w.objects.clear();
+            w.humans.clear();
+            w.touches.clear();
         }
         l
     }

@@ -47,10 +47,10 @@ fn resolve(env: Option<PathBuf>, tree: &Path, user: Option<PathBuf>) -> Result<P
             CliError::runtime(format!("{}: cannot create folder: {e}", dir.display()))
         })?;
         // another hexskin unpacking at the same time wins the rename; its copy is as good
-        if let Err(e) = extract(&dir) {
-            if !dir.join("configs").is_dir() {
-                return Err(e);
-            }
+        if let Err(e) = extract(&dir)
+            && !dir.join("configs").is_dir()
+        {
+            return Err(e);
         }
     }
     Ok(dir)

@@ -111,24 +111,24 @@ pub fn evaluate_pattern(
         .filter(|s| s.0 >= timing.start_s && s.0 < span_end)
         .collect();
     let mut r = evaluate_series(&span, bandwidth_hz, min_samples)?;
-    if sign_method == SignMethod::EdgeJump {
-        if let Some(jump) = edge_jump(samples, timing) {
-            r.edge_jump_mps2 = Some(jump);
-            // In phase along +z: positive jump, s = −1 as in eq. 11.
-            r.sign_z = if jump.z > 0.0 {
-                -1.0
-            } else if jump.z < 0.0 {
-                1.0
-            } else {
-                0.0
-            };
-            let total = r.amplitude_mps2.sum();
-            r.weight_z = if total > 0.0 {
-                r.sign_z * r.amplitude_mps2.z / total
-            } else {
-                0.0
-            };
-        }
+    if sign_method == SignMethod::EdgeJump
+        && let Some(jump) = edge_jump(samples, timing)
+    {
+        r.edge_jump_mps2 = Some(jump);
+        // In phase along +z: positive jump, s = −1 as in eq. 11.
+        r.sign_z = if jump.z > 0.0 {
+            -1.0
+        } else if jump.z < 0.0 {
+            1.0
+        } else {
+            0.0
+        };
+        let total = r.amplitude_mps2.sum();
+        r.weight_z = if total > 0.0 {
+            r.sign_z * r.amplitude_mps2.z / total
+        } else {
+            0.0
+        };
     }
     Some(r)
 }

@@ -139,10 +139,9 @@ impl SensoryMotorMap {
         if let MapStage::Decoupled {
             suppression_threshold,
         } = self.stage
+            && !(suppression_threshold.is_finite() && suppression_threshold >= 0.0)
         {
-            if !(suppression_threshold.is_finite() && suppression_threshold >= 0.0) {
-                return Err(SmmError::BadThreshold(suppression_threshold));
-            }
+            return Err(SmmError::BadThreshold(suppression_threshold));
         }
         for (i, tile) in self.tiles.iter().enumerate() {
             if self.tiles[..i].iter().any(|t| t.name == tile.name) {

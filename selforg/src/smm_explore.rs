@@ -262,10 +262,10 @@ impl SmmExplorer {
         joint_positions_rad: &[f64],
     ) -> Result<Option<JointVelocityCommand>, ExploreError> {
         check_positions(joint_positions_rad, self.dof_count)?;
-        if let Some(previous_s) = self.last_poll_s {
-            if now_s < previous_s {
-                return Err(ExploreError::TimeWentBack { now_s, previous_s });
-            }
+        if let Some(previous_s) = self.last_poll_s
+            && now_s < previous_s
+        {
+            return Err(ExploreError::TimeWentBack { now_s, previous_s });
         }
         self.last_poll_s = Some(now_s);
         if self.plans.is_empty() {

@@ -94,7 +94,7 @@ fn tally(what: &str, ok: bool) {
     let e = c.entry(what.to_string()).or_default();
     e.0 += u64::from(ok);
     e.1 += 1;
-    if e.1 % u64::from(cases()) == 0 {
+    if e.1.is_multiple_of(u64::from(cases())) {
         eprintln!("fuzz {what}: {} of {} accepted", e.0, e.1);
     }
 }
@@ -167,12 +167,11 @@ proptest! {
         let text = mutate(&touch_text(), &edits);
         let file = serde_json::from_str::<estimator::touch::TouchFile>(&text);
         tally("touch", file.is_ok());
-        if let Ok(file) = file {
-            if file.validate().is_ok() {
+        if let Ok(file) = file
+            && file.validate().is_ok() {
                 let rec = estimator::recognize::Recognizer::builtin().unwrap();
                 let _ = rec.recognize(&file, &estimator::touch::NoBuiltinLinks, estimator::recognize::Charset::All);
             }
-        }
     }
 }
 

@@ -512,13 +512,13 @@ impl ShapeTeacher {
         source: &dyn ContactSource,
     ) -> Result<Option<(String, Shape)>, ButtonError> {
         if let Some(tap) = self.tapper.update(source) {
-            if let Some(first) = self.points.first() {
-                if first.link != tap.link {
-                    return Err(ButtonError::MixedLinks {
-                        first: first.link.clone(),
-                        second: tap.link,
-                    });
-                }
+            if let Some(first) = self.points.first()
+                && first.link != tap.link
+            {
+                return Err(ButtonError::MixedLinks {
+                    first: first.link.clone(),
+                    second: tap.link,
+                });
             }
             self.points.push(tap);
         }

@@ -272,21 +272,21 @@ impl GraspConfig {
                     level,
                 });
             }
-            if let Trigger::Timeout { after_s } = t.on {
-                if !(after_s.is_finite() && after_s > 0.0) {
-                    return Err(GraspError::BadTimeout {
-                        state: from.into(),
-                        value: after_s,
-                    });
-                }
+            if let Trigger::Timeout { after_s } = t.on
+                && !(after_s.is_finite() && after_s > 0.0)
+            {
+                return Err(GraspError::BadTimeout {
+                    state: from.into(),
+                    value: after_s,
+                });
             }
-            if let Trigger::ExternalTorqueAtLeast { torque_nm } = t.on {
-                if !(torque_nm.is_finite() && torque_nm > 0.0) {
-                    return Err(GraspError::BadTorque {
-                        state: from.into(),
-                        value: torque_nm,
-                    });
-                }
+            if let Trigger::ExternalTorqueAtLeast { torque_nm } = t.on
+                && !(torque_nm.is_finite() && torque_nm > 0.0)
+            {
+                return Err(GraspError::BadTorque {
+                    state: from.into(),
+                    value: torque_nm,
+                });
             }
             Ok(())
         };

@@ -1133,7 +1133,7 @@ impl TouchWorld {
             None => (q_cmd, qd_cmd, qdd_cmd),
         };
         let measurement = self.sensors.sample(t, &q, &qd, &qdd, &contacts)?;
-        let skin_sampled = k % self.skin_every == 0;
+        let skin_sampled = k.is_multiple_of(self.skin_every);
         let skin_readings =
             skin_sampled.then(|| self.skin.readings(&poses, &contacts, &mut self.skin_rng));
         Ok(WorldStep {

@@ -80,7 +80,8 @@ impl Arch {
                 self.theta_support, self.n_theta
             ));
         }
-        if self.lift_kernel % 2 == 0 || self.group_layers.iter().any(|&(_, k)| k % 2 == 0) {
+        if self.lift_kernel.is_multiple_of(2) || self.group_layers.iter().any(|&(_, k)| k % 2 == 0)
+        {
             return Err("kernel sides must be odd".into());
         }
         if self.group_layers.is_empty()

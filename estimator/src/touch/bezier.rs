@@ -98,11 +98,11 @@ fn fit_one(pts: &[Point3<f64>]) -> (CubicBezier, Vec<f64>, f64, usize) {
             r2 += b2 * target;
         }
         a[(1, 0)] = a[(0, 1)];
-        if a.determinant().abs() > 1e-12 {
-            if let Some(inv) = a.try_inverse() {
-                curve.ctrl[1] = Point3::from(inv[(0, 0)] * r1 + inv[(0, 1)] * r2);
-                curve.ctrl[2] = Point3::from(inv[(1, 0)] * r1 + inv[(1, 1)] * r2);
-            }
+        if a.determinant().abs() > 1e-12
+            && let Some(inv) = a.try_inverse()
+        {
+            curve.ctrl[1] = Point3::from(inv[(0, 0)] * r1 + inv[(0, 1)] * r2);
+            curve.ctrl[2] = Point3::from(inv[(1, 0)] * r1 + inv[(1, 1)] * r2);
         }
         if iter < 19 {
             // Newton step on each parameter: minimize |B(u) − p|²

@@ -377,13 +377,13 @@ fn check_args(args: &Args, robot: &Robot) -> Result<(), CliError> {
             args.rate
         )));
     }
-    if let Some(p) = &args.save {
-        if p.file_name().is_none() {
-            return Err(CliError::input(format!(
-                "--save {}: not a file path",
-                p.display()
-            )));
-        }
+    if let Some(p) = &args.save
+        && p.file_name().is_none()
+    {
+        return Err(CliError::input(format!(
+            "--save {}: not a file path",
+            p.display()
+        )));
     }
     Ok(())
 }

@@ -352,14 +352,14 @@ pub fn run(robot: &Robot, q0: &[f64], host: &mut dyn Host, s: &SimSettings) -> (
     let mut step: u64 = 0;
     loop {
         let t = step as f64 * s.world_dt_s;
-        if step % steps_per_control == 0 {
+        if step.is_multiple_of(steps_per_control) {
             match host.poll(t, &q) {
                 Some(c) => cmd = c.velocities_rad_s,
                 None => break,
             }
         }
         let qdd: Vec<f64> = (0..n).map(|i| (cmd[i] - qd[i]) / s.servo_lag_s).collect();
-        if step % steps_per_sample == 0 {
+        if step.is_multiple_of(steps_per_sample) {
             let acc = robot.accelerations(&q, &qd, &qdd);
             for (cell, a) in robot.cells.iter().zip(acc) {
                 if rng.random::<f64>() < s.loss {

@@ -1271,10 +1271,10 @@ impl World {
         let d = cw.rotation * Vector3::z();
         let mut best: Option<f64> = None;
         let mut consider = |t: Option<f64>| {
-            if let Some(t) = t {
-                if best.is_none_or(|b| t < b) {
-                    best = Some(t);
-                }
+            if let Some(t) = t
+                && best.is_none_or(|b| t < b)
+            {
+                best = Some(t);
             }
         };
         for part in parts {
