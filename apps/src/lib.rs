@@ -7,7 +7,7 @@
 //! this crate depends neither on the world nor on the emulated network, so it cannot read their
 //! truth (`tests/tests/boundary.rs`). Modules, lowest first: `host` (the skin as the host decodes
 //! it, the tick counter), `explore` (the body map), `explored` (its file), `areas`, then the apps `grasp`, `buttons`,
-//! `teach_poses` and `localize` (the intrinsic sense of touch and the skin of `sara`) and `symbols` (reading
+//! `teach_poses`, `teach` (teaching by touching, one logic for every front end) and `localize` (the intrinsic sense of touch and the skin of `sara`) and `symbols` (reading
 //! what is written on it).
 
 pub mod areas;
@@ -18,4 +18,5 @@ pub mod grasp;
 pub mod host;
 pub mod localize;
 pub mod symbols;
+pub mod teach;
 pub mod teach_poses;

@@ -246,6 +246,22 @@ impl Session {
         Ok(example)
     }
 
+    /// Accept the last guess as it is (003 §2.1: the robot understood): its keyframe stays, nothing
+    /// is learned, and there is no touch left to correct. Returns the touched instant.
+    pub fn accept(&mut self) -> Result<f64, TeachError> {
+        let p = self
+            .pending
+            .take()
+            .ok_or_else(|| TeachError::State("no touch to accept".into()))?;
+        Ok(p.time_s)
+    }
+
+    /// Learn an example taught elsewhere (another session on the same robot's example set); the
+    /// pending touch, the motion and the counters are unchanged.
+    pub fn learn(&mut self, example: Example) -> Result<(), TeachError> {
+        self.interpreter.add_example(example)
+    }
+
     /// Correct the last guess by setting named joints to angles (rad); the other joints keep the
     /// guessed posture. An unknown joint name is an error naming it, and nothing is learned.
     pub fn correct_named(&mut self, joints: &[(String, f64)]) -> Result<Example, TeachError> {
