@@ -1,8 +1,10 @@
 //! `adapters` — I/O at the edges of a run: the zenoh bus (`bus`: observations out, requests in;
-//! `remote`: the robot/world line between two processes), the MCAP recorder (`record`), and
-//! `outputs`, which fans a run's observations out to whichever of them are open.
+//! `remote`: the robot/world line between two processes), the MCAP recorder (`record`),
+//! `outputs`, which fans a run's observations out to whichever of them are open, and `web`, the
+//! loopback page server of `hexskin teach --web`.
 
 pub mod bus;
 pub mod outputs;
 pub mod record;
 pub mod remote;
+pub mod web;

@@ -198,5 +198,8 @@ fn corrupt_example_file_is_an_error_and_stays_untouched() {
 
     let (code, _, err) = hexskin(&["teach"], "");
     assert_eq!(code, 2);
-    assert!(err.contains("--simulate, --script or --serve"), "{err}");
+    assert!(
+        err.contains("--simulate, --script, --serve, --web or --replay"),
+        "{err}"
+    );
 }

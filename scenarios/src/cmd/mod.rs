@@ -15,6 +15,7 @@ pub mod scenarios;
 pub mod serve_robot;
 pub mod teach;
 pub mod teach_poses;
+pub mod teach_web;
 pub mod topology;
 pub mod train;
 pub mod watch;

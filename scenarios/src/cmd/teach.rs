@@ -17,17 +17,14 @@
 //!   answer goes to `…/teach/motion` as JSON, tagged with the message number `n`. Bad messages
 //!   (not JSON, unknown sensor or joint, unknown stream) get an `{"error": …}` answer and the
 //!   session goes on. Loopback only with multicast scouting off unless `--zenoh-config`.
+//! - `--web ADDR`: the same session logic behind a page in the browser (`teach_web`), and
+//!   `--replay LOG`, which rebuilds what a logged web session taught.
 
-use std::collections::BTreeMap;
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 
-use body::humanoid::Humanoid;
-use control::teach::{
-    ExampleSet, InterpreterConfig, Motion, Session, SimulationConfig, SimulationReport, simulate,
-    targets,
-};
-use serde::Deserialize;
+use apps::teach::{self, Teaching, one_line};
+use control::teach::{ExampleSet, SimulationConfig, SimulationReport, simulate};
 use serde_json::{Value, json};
 
 use crate::{CliError, Common, Output};
@@ -94,6 +91,15 @@ pub struct Args {
     /// Stop after this many seconds without a message.
     #[arg(long, value_name = "S", requires = "serve")]
     pub idle_timeout: Option<f64>,
+    /// Serve the teaching page on this loopback address (e.g. 127.0.0.1:8080; port 0 picks a
+    /// free one): draw the robot, touch its faces, accept or correct. With `--examples FILE` the
+    /// sessions are logged in `FILE.log` and continue after a restart.
+    #[arg(long, value_name = "ADDR", conflicts_with_all = ["simulate", "script", "serve"])]
+    pub web: Option<String>,
+    /// Rebuild what a session log (`FILE.log` of `--web`) taught; `--examples OUT` receives the
+    /// example set.
+    #[arg(long, value_name = "LOG", conflicts_with_all = ["simulate", "script", "serve", "web"])]
+    pub replay: Option<PathBuf>,
 }
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
@@ -115,9 +121,22 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             human: serde_json::to_string(&summary).unwrap_or_default(),
             json: summary,
         })
+    } else if let Some(addr) = &args.web {
+        let summary =
+            super::teach_web::run_web(addr, args.examples.as_deref(), start_motion(args.motion))?;
+        Ok(Output {
+            human: serde_json::to_string(&summary).unwrap_or_default(),
+            json: summary,
+        })
+    } else if let Some(log) = &args.replay {
+        let summary = super::teach_web::run_replay(log, args.examples.as_deref())?;
+        Ok(Output {
+            human: serde_json::to_string(&summary).unwrap_or_default(),
+            json: summary,
+        })
     } else {
         Err(CliError::input(
-            "teach: choose --simulate, --script or --serve",
+            "teach: choose --simulate, --script, --serve, --web or --replay",
         ))
     }
 }
@@ -187,172 +206,87 @@ fn human_report(r: &SimulationReport) -> String {
     s
 }
 
-/// One line of the interaction API.
-#[derive(Debug, Deserialize)]
-#[serde(rename_all = "snake_case", deny_unknown_fields)]
-enum Command {
-    Touch(TouchCmd),
-    Correct(CorrectCmd),
-    Motion(Empty),
-    Context(TimeCmd),
-}
-
-/// A touch: push durations (ms) by sensor name, at `time_s` on the motion's timeline.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct TouchCmd {
-    time_s: f64,
-    push_ms: BTreeMap<String, f64>,
-}
-
-/// A correction of the last guess: joint angles (rad) by joint name; the others keep the guess.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct CorrectCmd {
-    joints_rad: BTreeMap<String, f64>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Empty {}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct TimeCmd {
-    time_s: f64,
-}
-
-fn named(names: &[String], values: &[f64]) -> Value {
-    Value::Object(
-        names
-            .iter()
-            .zip(values)
-            .map(|(n, v)| (n.clone(), json!(v)))
-            .collect(),
-    )
-}
-
-fn load_examples(path: &Path, h: &Humanoid) -> Result<ExampleSet, CliError> {
-    let joints: Vec<String> = h.robot.dof_names().iter().map(|s| s.to_string()).collect();
+fn load_examples(path: &Path) -> Result<Option<ExampleSet>, CliError> {
     if !path.exists() {
-        return Ok(ExampleSet::empty(&h.robot.name, h.sensor_names(), joints));
+        return Ok(None);
     }
     let text = config::read_text(path)?;
     let set = ExampleSet::from_json(&text)
         .map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
-    set.check_matches(&h.robot.name, &h.sensor_names(), &joints)
-        .map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
-    Ok(set)
+    Ok(Some(set))
 }
 
-/// One teaching session behind the interaction API, shared by `--script` (JSON lines) and
-/// `--serve` (zenoh): each command in, one JSON answer out (`guess`, `learned`, `motion`,
-/// `context`), or an error message.
+/// The start motion of `args` as the session logic names it.
+fn start_motion(m: StartMotion) -> teach::StartMotion {
+    match m {
+        StartMotion::Still => teach::StartMotion::Still,
+        StartMotion::Walk => teach::StartMotion::Walk,
+        StartMotion::Kick => teach::StartMotion::Kick,
+    }
+}
+
+/// The single session of `--script` and `--serve` over [`Teaching`] (the logic `--web` serves
+/// too): each command in, its answers out, the example set saved atomically after a correction.
 pub struct Interaction {
-    session: Session,
-    set: ExampleSet,
-    names: Vec<String>,
+    teaching: Teaching,
     examples_path: Option<PathBuf>,
 }
 
 impl Interaction {
     /// The session of `args` (`--examples`, `--motion`) on `vision4g`.
     pub fn new(args: &Args) -> Result<Self, CliError> {
-        let h = Humanoid::vision4g().map_err(|e| CliError::runtime(format!("teach: {e}")))?;
-        let names: Vec<String> = h.robot.dof_names().iter().map(|s| s.to_string()).collect();
         let set = match &args.examples {
-            Some(p) => load_examples(p, &h)?,
-            None => ExampleSet::empty(&h.robot.name, h.sensor_names(), names.clone()),
+            Some(p) => load_examples(p)?,
+            None => None,
         };
-        let interp = set
-            .interpreter(InterpreterConfig::default())
-            .map_err(|e| CliError::input(format!("teach: {e}")))?;
-        let name_refs: Vec<&str> = names.iter().map(String::as_str).collect();
-        let motion = match args.motion {
-            StartMotion::Still => Motion::hold(&vec![0.0; h.robot.dof()], &[0.0, 2.0]),
-            StartMotion::Walk => targets::walk(&name_refs),
-            StartMotion::Kick => targets::kick(&name_refs),
-        }
-        .map_err(|e| CliError::runtime(format!("teach: {e}")))?;
-        let label = format!("{:?}", args.motion).to_lowercase();
-        let session = Session::new(h, motion, interp, &label)
+        let mut teaching = Teaching::new(start_motion(args.motion), set).map_err(|e| {
+            let file = args.examples.as_ref().map(|p| p.display().to_string());
+            CliError::input(format!("{}: {e}", file.unwrap_or_else(|| "teach".into())))
+        })?;
+        teaching
+            .open(Some(teach::MAIN_SESSION))
             .map_err(|e| CliError::runtime(format!("teach: {e}")))?;
         Ok(Self {
-            session,
-            set,
-            names,
+            teaching,
             examples_path: args.examples.clone(),
         })
     }
 
-    /// A touch → `{"guess": {time_s, modification_rad, posture_rad, considered}}`.
-    fn touch(&mut self, t: TouchCmd) -> Result<Value, String> {
-        let pushes: Vec<(String, f64)> = t.push_ms.into_iter().collect();
-        let g = self
-            .session
-            .touch_named(t.time_s, &pushes)
-            .map_err(|e| e.to_string())?;
-        Ok(json!({"guess": {
-            "time_s": g.time_s,
-            "modification_rad": named(&self.names, &g.modification_rad),
-            "posture_rad": named(&self.names, &g.posture_rad),
-            "considered": g.considered,
-        }}))
-    }
-
-    /// A correction → `{"learned": {examples, saved}}`; the example set is saved atomically.
-    fn correct(&mut self, c: CorrectCmd) -> Result<Value, String> {
-        let joints: Vec<(String, f64)> = c.joints_rad.into_iter().collect();
-        let ex = self
-            .session
-            .correct_named(&joints)
-            .map_err(|e| e.to_string())?;
-        self.set.examples.push(ex);
-        let saved = match &self.examples_path {
-            Some(p) => {
-                config::write_atomic(p, self.set.to_json().as_bytes())
-                    .map_err(|e| e.to_string())?;
-                Some(p.display().to_string())
-            }
-            None => None,
-        };
-        Ok(json!({"learned": {"examples": self.set.examples.len(), "saved": saved}}))
-    }
-
-    fn context(&self, t: TimeCmd) -> Result<Value, String> {
-        let c = self
-            .session
-            .context_at(t.time_s)
-            .map_err(|e| e.to_string())?;
-        Ok(json!({"context": {
-            "time_s": t.time_s,
-            "joints_rad": named(&self.names, &c.joints_rad),
-            "orientation_rad": c.orientation_rad.as_slice(),
-            "cog_velocity_m_s": c.cog_velocity_m_s.as_slice(),
-        }}))
-    }
-
-    fn command(&mut self, cmd: Command) -> Result<Value, String> {
-        match cmd {
-            Command::Touch(t) => self.touch(t),
-            Command::Correct(c) => self.correct(c),
-            Command::Motion(_) => Ok(self.motion_json()),
-            Command::Context(t) => self.context(t),
+    /// The answers to one command (a guess, a `learned` with `saved`, …, each followed by the
+    /// motion where the command changed it), or the error message.
+    fn command(&mut self, cmd: teach::Command) -> Result<Vec<Value>, String> {
+        let mut reply = self.teaching.command(teach::MAIN_SESSION, cmd);
+        if let Some(e) = reply.error_text() {
+            return Err(e.to_string());
         }
+        if reply.examples_changed {
+            let saved = match &self.examples_path {
+                Some(p) => {
+                    config::write_atomic(p, self.teaching.examples_json().as_bytes())
+                        .map_err(|e| e.to_string())?;
+                    Some(p.display().to_string())
+                }
+                None => None,
+            };
+            for a in &mut reply.answers {
+                if let Some(l) = a.get_mut("learned") {
+                    l["saved"] = json!(saved);
+                }
+            }
+        }
+        Ok(reply.answers)
     }
 
     /// `{"motion": {"keyframes": [{time_s, joints_rad: {name: rad}}, …]}}`.
-    pub fn motion_json(&self) -> Value {
-        motion_json(self.session.motion(), &self.names)
+    pub fn motion_json(&mut self) -> Value {
+        self.teaching
+            .motion_json(teach::MAIN_SESSION)
+            .unwrap_or_else(|e| json!({ "error": e }))
     }
 
     /// `{"done": {touches, corrections, examples}}`.
     pub fn summary(&self) -> Value {
-        json!({"done": {
-            "touches": self.session.touches(),
-            "corrections": self.session.corrections(),
-            "examples": self.set.examples.len(),
-        }})
+        self.teaching.summary(Some(teach::MAIN_SESSION))
     }
 }
 
@@ -375,9 +309,10 @@ pub fn run_script(
         if line.trim().is_empty() {
             continue;
         }
-        let answer = serde_json::from_str::<Command>(&line)
+        let answer = serde_json::from_str::<teach::Command>(&line)
             .map_err(|e| e.to_string())
-            .and_then(|cmd| it.command(cmd));
+            .and_then(|cmd| it.command(cmd))
+            .map(|answers| answers.into_iter().next().unwrap_or(Value::Null));
         let v = match answer {
             Ok(v) => v,
             Err(msg) => {
@@ -401,24 +336,11 @@ pub fn run_script(
     Ok(it.summary())
 }
 
-fn one_line(msg: &str) -> String {
-    msg.split_whitespace().collect::<Vec<_>>().join(" ")
-}
-
-fn motion_json(m: &Motion, names: &[String]) -> Value {
-    let frames: Vec<Value> = m
-        .keyframes()
-        .iter()
-        .map(|k| json!({"time_s": k.time_s, "joints_rad": named(names, &k.joints_rad)}))
-        .collect();
-    json!({ "motion": { "keyframes": frames } })
-}
-
 // ---------------------------------------------------------------------------------------------
 // The interaction API over zenoh (`--serve`)
 
 /// Payloads larger than this are refused with an error answer (network input).
-pub const MAX_MESSAGE_BYTES: usize = 1 << 20;
+pub use teach::MAX_MESSAGE_BYTES;
 
 /// What a message on the teach keys asks for, by the last segment of its key.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -477,12 +399,12 @@ impl Interaction {
         let parse_err = |e: serde_json::Error| format!("not a valid message: {e}");
         match kind {
             Inbound::Touch => {
-                let t: TouchCmd = serde_json::from_str(text()?).map_err(parse_err)?;
-                Ok(vec![self.touch(t)?, self.motion_json()])
+                let t: teach::TouchCmd = serde_json::from_str(text()?).map_err(parse_err)?;
+                self.command(teach::Command::Touch(t))
             }
             Inbound::Correct => {
-                let c: CorrectCmd = serde_json::from_str(text()?).map_err(parse_err)?;
-                Ok(vec![self.correct(c)?, self.motion_json()])
+                let c: teach::CorrectCmd = serde_json::from_str(text()?).map_err(parse_err)?;
+                self.command(teach::Command::Correct(c))
             }
             Inbound::Stop => Ok(vec![self.summary()]),
             Inbound::Motion => Ok(Vec::new()),
