@@ -8,7 +8,7 @@
 
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Matrix6, Point3, Vector3, Vector6};
 
-use crate::robot::{Inertial, JointKind};
+use crate::robot::Inertial;
 use crate::{BodyError, Robot};
 
 /// Skew-symmetric matrix S(a) with S(a) b = a × b.
@@ -55,6 +55,20 @@ pub fn cross_force_matrix(v: &Vector6<f64>) -> Matrix6<f64> {
 /// Twist of a unit rotation about the world axis `axis` through `point`.
 pub fn revolute_twist(axis: &Vector3<f64>, point: &Vector3<f64>) -> Vector6<f64> {
     stack(axis, &point.cross(axis))
+}
+
+/// The unit twist of joint `joint` (world coordinates, at the world origin) when its child frame
+/// is at `frame`: the rotation about the joint's axis through the frame's origin, or the
+/// translation along it for a prismatic joint; None for a fixed joint.
+pub fn joint_twist(robot: &Robot, joint: usize, frame: &Isometry3<f64>) -> Option<Vector6<f64>> {
+    let j = &robot.joints[joint];
+    let (axis, _) = j.kind.moving()?;
+    let z = frame.rotation * axis.into_inner();
+    Some(if j.kind.is_prismatic() {
+        stack(&Vector3::zeros(), &z)
+    } else {
+        revolute_twist(&z, &frame.translation.vector)
+    })
 }
 
 /// Wrench at the world origin of a force `force_n` applied at `point_m`.
@@ -106,12 +120,7 @@ impl Kinematics {
         let mut velocities = vec![Vector6::zeros(); robot.links.len()];
         for (ji, j) in robot.joints.iter().enumerate() {
             let mut v = velocities[j.parent];
-            if let (JointKind::Revolute { axis, .. }, Some(d)) = (&j.kind, j.dof) {
-                let frame = poses[j.child];
-                let s = revolute_twist(
-                    &(frame.rotation * axis.into_inner()),
-                    &frame.translation.vector,
-                );
+            if let (Some(s), Some(d)) = (joint_twist(robot, ji, &poses[j.child]), j.dof) {
                 joint_twists[ji] = s;
                 v += s * qd[d];
             }
@@ -371,7 +380,7 @@ mod tests {
     use super::*;
     use crate::Joint;
     use crate::builtin::sara::sara;
-    use crate::robot::{Geometry, JointLimits, Link, Shape};
+    use crate::robot::{Geometry, JointKind, JointLimits, Link, Shape};
     use nalgebra::{Translation3, UnitQuaternion};
 
     /// A branching tree: a torso with two 2-DoF arms (exercises the tree, not only a chain).

@@ -17,7 +17,7 @@ pub mod urdf_text;
 
 pub use error::BodyError;
 pub use robot::{
-    Geometry, Inertial, Joint, JointKind, JointLimits, Link, LinkMotion, Robot, Shape,
+    DofAxis, Geometry, Inertial, Joint, JointKind, JointLimits, Link, LinkMotion, Robot, Shape,
 };
 pub use skin::{
     InterfacePort, MountedCell, PatchConfig, Region, SkinConfig, SkinLayout, SkinPatch, Wire,

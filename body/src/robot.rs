@@ -1,11 +1,12 @@
-//! Kinematic trees of revolute (and fixed) joints: links, joints, inertials, collision geometry,
-//! and forward kinematics.
+//! Kinematic trees of revolute, prismatic and fixed joints: links, joints, inertials, collision
+//! geometry, and forward kinematics.
 //!
 //! Conventions (URDF-like): `links[0]` is the root (the static reference body part: torso or base);
 //! every other link has exactly one parent joint; joints are stored in topological order (a joint's
 //! parent link is the root or the child of an earlier joint). A joint's `origin` is the pose of the
 //! joint frame in the parent link frame at q = 0; the child link frame coincides with the joint frame
-//! rotated by `q` about `axis`. Revolute joints are numbered 0..dof in joint order (`Joint::dof`).
+//! rotated by `q` (rad) about `axis`, or for a prismatic joint moved by `q` (m) along it. Revolute
+//! and prismatic joints are numbered 0..dof in joint order (`Joint::dof`).
 
 use nalgebra::{Isometry3, Matrix3, Point3, Translation3, Unit, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
@@ -98,7 +99,8 @@ pub struct Link {
     pub collision: Vec<Geometry>,
 }
 
-/// Motion limits of a revolute joint.
+/// Motion limits of a joint. The field names carry the revolute units; for a prismatic joint
+/// the same fields hold metres, m/s and newtons (the joint's own position unit, as in URDF).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct JointLimits {
     pub lower_rad: f64,
@@ -115,8 +117,66 @@ pub enum JointKind {
         axis: Unit<Vector3<f64>>,
         limits: JointLimits,
     },
+    /// Translation by q (m) along `axis` (in the joint frame).
+    Prismatic {
+        axis: Unit<Vector3<f64>>,
+        limits: JointLimits,
+    },
     /// A rigid connection.
     Fixed,
+}
+
+impl JointKind {
+    /// The axis and limits of a moving joint (None for a fixed one).
+    pub fn moving(&self) -> Option<(Unit<Vector3<f64>>, JointLimits)> {
+        match self {
+            JointKind::Revolute { axis, limits } | JointKind::Prismatic { axis, limits } => {
+                Some((*axis, *limits))
+            }
+            JointKind::Fixed => None,
+        }
+    }
+
+    pub fn is_prismatic(&self) -> bool {
+        matches!(self, JointKind::Prismatic { .. })
+    }
+}
+
+/// A DoF's joint axis in world coordinates, and what moving it does to a point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DofAxis {
+    /// The unit axis.
+    pub axis: Unit<Vector3<f64>>,
+    /// A point on the axis (the joint frame's origin).
+    pub point: Point3<f64>,
+    /// Translation along the axis (a prismatic joint) instead of rotation about it.
+    pub prismatic: bool,
+}
+
+impl DofAxis {
+    /// Velocity of a point moved by this DoF at unit rate: the DoF's column of the point's
+    /// linear Jacobian (axis × (p − point), or the axis itself for a translation).
+    pub fn velocity_at(&self, p: &Point3<f64>) -> Vector3<f64> {
+        if self.prismatic {
+            self.axis.into_inner()
+        } else {
+            self.axis.cross(&(p - self.point))
+        }
+    }
+
+    /// Angular velocity at unit rate (zero for a translation).
+    pub fn angular(&self) -> Vector3<f64> {
+        if self.prismatic {
+            Vector3::zeros()
+        } else {
+            self.axis.into_inner()
+        }
+    }
+
+    /// The generalized force (N·m, or N for a translation) of a force `force_n` at `p`: J_dᵀ f.
+    pub fn generalized_force(&self, p: &Point3<f64>, force_n: &Vector3<f64>) -> f64 {
+        self.velocity_at(p).dot(force_n)
+    }
 }
 
 /// A joint between a parent and a child link.
@@ -184,7 +244,7 @@ impl Robot {
             parent_joint[j.child] = Some(ji);
             reached[j.child] = true;
             j.dof = match j.kind {
-                JointKind::Revolute { .. } => {
+                JointKind::Revolute { .. } | JointKind::Prismatic { .. } => {
                     dof_joint.push(ji);
                     Some(dof_joint.len() - 1)
                 }
@@ -208,7 +268,7 @@ impl Robot {
         })
     }
 
-    /// Number of revolute degrees of freedom.
+    /// Number of degrees of freedom (revolute and prismatic joints).
     pub fn dof(&self) -> usize {
         self.dof_joint.len()
     }
@@ -239,12 +299,17 @@ impl Robot {
             .collect()
     }
 
-    /// Limits of DoF `d`.
+    /// Limits of DoF `d` (rad, or m for a prismatic DoF).
     pub fn limits(&self, d: usize) -> JointLimits {
-        match self.dof_joint(d).kind {
-            JointKind::Revolute { limits, .. } => limits,
-            JointKind::Fixed => unreachable!("dof joints are revolute"),
+        match self.dof_joint(d).kind.moving() {
+            Some((_, limits)) => limits,
+            None => unreachable!("DoF joints move"),
         }
+    }
+
+    /// Is DoF `d` a translation (prismatic joint)?
+    pub fn is_prismatic(&self, d: usize) -> bool {
+        self.dof_joint(d).kind.is_prismatic()
     }
 
     /// Is link `ancestor` on the path from the root to `link` (inclusive)?
@@ -265,7 +330,8 @@ impl Robot {
         self.is_ancestor(self.dof_joint(d).child, link)
     }
 
-    /// The transform a joint applies at position `q_rad` (joint origin then rotation about the axis).
+    /// The transform a joint applies at position `q` (joint origin, then the rotation about the
+    /// axis or the translation along it).
     pub fn joint_transform(&self, joint: usize, q: &[f64]) -> Isometry3<f64> {
         let j = &self.joints[joint];
         match (&j.kind, j.dof) {
@@ -275,6 +341,9 @@ impl Robot {
                         Translation3::identity(),
                         UnitQuaternion::from_axis_angle(axis, q[d]),
                     )
+            }
+            (JointKind::Prismatic { axis, .. }, Some(d)) => {
+                j.origin * Translation3::from(axis.into_inner() * q[d])
             }
             _ => j.origin,
         }
@@ -297,24 +366,20 @@ impl Robot {
         poses
     }
 
-    /// World axis and a point on it for every DoF, from link poses computed by `link_poses`.
-    pub fn dof_axes_world(
-        &self,
-        poses: &[Isometry3<f64>],
-    ) -> Vec<(Unit<Vector3<f64>>, Point3<f64>)> {
+    /// World axis, a point on it and the kind of motion of every DoF, from link poses computed
+    /// by `link_poses`.
+    pub fn dof_axes_world(&self, poses: &[Isometry3<f64>]) -> Vec<DofAxis> {
         self.dof_joint
             .iter()
             .map(|&ji| {
                 let j = &self.joints[ji];
                 let frame = poses[j.child];
-                let axis = match &j.kind {
-                    JointKind::Revolute { axis, .. } => *axis,
-                    JointKind::Fixed => Vector3::z_axis(),
-                };
-                (
-                    Unit::new_normalize(frame.rotation * axis.into_inner()),
-                    Point3::from(frame.translation.vector),
-                )
+                let axis = j.kind.moving().map_or(Vector3::z_axis(), |(a, _)| a);
+                DofAxis {
+                    axis: Unit::new_normalize(frame.rotation * axis.into_inner()),
+                    point: Point3::from(frame.translation.vector),
+                    prismatic: j.kind.is_prismatic(),
+                }
             })
             .collect()
     }
@@ -330,10 +395,9 @@ impl Robot {
         let poses = self.link_poses(q);
         let axes = self.dof_axes_world(&poses);
         let mut jac = nalgebra::DMatrix::zeros(3, self.dof());
-        for (d, (axis, origin)) in axes.iter().enumerate() {
+        for (d, axis) in axes.iter().enumerate() {
             if self.dof_moves_link(d, link) {
-                let col = axis.cross(&(point_world_m - origin));
-                jac.set_column(d, &col);
+                jac.set_column(d, &axis.velocity_at(point_world_m));
             }
         }
         jac
@@ -397,10 +461,9 @@ impl Robot {
     /// World axis of joint `joint` given link poses (the joint frame is the child link frame).
     fn joint_axis_world(&self, joint: usize, poses: &[Isometry3<f64>]) -> Option<Vector3<f64>> {
         let j = &self.joints[joint];
-        match &j.kind {
-            JointKind::Revolute { axis, .. } => Some(poses[j.child].rotation * axis.into_inner()),
-            JointKind::Fixed => None,
-        }
+        j.kind
+            .moving()
+            .map(|(axis, _)| poses[j.child].rotation * axis.into_inner())
     }
 
     /// Link motions from joint positions, velocities and accelerations, propagated outward from the
@@ -409,6 +472,7 @@ impl Robot {
     /// For a revolute joint with world axis z between parent p and child c, r = o_c − o_p:
     /// ω_c = ω_p + z q̇, α_c = α_p + z q̈ + ω_p × z q̇, v_c = v_p + ω_p × r,
     /// a_c = a_p + α_p × r + ω_p × (ω_p × r). For one moving joint this reduces to 001 eq. 1–2.
+    /// A prismatic joint adds z q̇ to v_c and z q̈ + 2 ω_p × z q̇ (Coriolis) to a_c instead.
     pub fn link_motions_into(
         &self,
         poses: &[Isometry3<f64>],
@@ -442,9 +506,14 @@ impl Robot {
                 accel_mps2: p.point_acceleration(&r),
             };
             if let (Some(z), Some(d)) = (self.joint_axis_world(ji, poses), j.dof) {
-                let w_rel = z * qd[d];
-                c.omega_rad_s += w_rel;
-                c.alpha_rad_s2 += z * qdd[d] + p.omega_rad_s.cross(&w_rel);
+                let rel = z * qd[d];
+                if j.kind.is_prismatic() {
+                    c.vel_mps += rel;
+                    c.accel_mps2 += z * qdd[d] + 2.0 * p.omega_rad_s.cross(&rel);
+                } else {
+                    c.omega_rad_s += rel;
+                    c.alpha_rad_s2 += z * qdd[d] + p.omega_rad_s.cross(&rel);
+                }
             }
             out[j.child] = c;
         }

@@ -45,8 +45,8 @@ fn hrp2_default_pose_has_no_dof_axis_along_gravity() {
     let robot = builtin("hrp2-upper").unwrap();
     let poses = robot.link_poses(&vec![0.0; robot.dof()]);
     let g = robot.gravity_mps2.normalize();
-    for (d, (axis, _)) in robot.dof_axes_world(&poses).iter().enumerate() {
-        let c = axis.dot(&g).abs();
+    for (d, a) in robot.dof_axes_world(&poses).iter().enumerate() {
+        let c = a.axis.dot(&g).abs();
         assert!(
             c < 0.99,
             "DoF {} is aligned with gravity (|cos| = {c})",
@@ -56,7 +56,7 @@ fn hrp2_default_pose_has_no_dof_axis_along_gravity() {
     // The first DoF of each arm is far from vertical.
     for name in ["r_shoulder_pitch", "l_shoulder_pitch"] {
         let d = robot.dof_names().iter().position(|n| *n == name).unwrap();
-        assert!(robot.dof_axes_world(&poses)[d].0.dot(&g).abs() < 0.1);
+        assert!(robot.dof_axes_world(&poses)[d].axis.dot(&g).abs() < 0.1);
     }
 }
 

@@ -19,7 +19,7 @@
 //! `keypose_teach` cannot either.
 
 use body::Robot;
-use nalgebra::{Isometry3, Point3, Unit, Vector3};
+use nalgebra::{Isometry3, Point3, Vector3};
 use world::scene::primitive::Primitive;
 
 /// A cell the teacher may hover over.
@@ -76,7 +76,7 @@ impl ArmModel<'_> {
     pub fn evasion(
         &self,
         poses: &[Isometry3<f64>],
-        axes: &[(Unit<Vector3<f64>>, Point3<f64>)],
+        axes: &[body::robot::DofAxis],
         k: usize,
         hover_m: f64,
     ) -> Option<(Vec<f64>, Point3<f64>)> {

@@ -4,7 +4,7 @@
 
 use body::Robot;
 use control::reaction::ModalityGain;
-use nalgebra::{DVector, Isometry3, Point3, Unit, Vector3};
+use nalgebra::{DVector, Isometry3, Point3, Vector3};
 use world::physics::{World, vcnl4010_signal};
 use world::scene::primitive::Primitive;
 
@@ -85,17 +85,17 @@ pub fn evasion_direction(world: &World, ci: usize, q: &[f64]) -> DVector<f64> {
 /// (`Robot::dof_axes_world`): w_d = −n·J_d / Σ|R^T J_d|, normalized over all DoFs (001 eq. 12–13).
 pub fn evasion_weights(
     robot: &Robot,
-    axes: &[(Unit<Vector3<f64>>, Point3<f64>)],
+    axes: &[body::robot::DofAxis],
     link: usize,
     pose: &Isometry3<f64>,
 ) -> DVector<f64> {
     let p = Point3::from(pose.translation.vector);
     let mut w = DVector::zeros(robot.dof());
-    for (d, (axis, origin)) in axes.iter().enumerate() {
+    for (d, axis) in axes.iter().enumerate() {
         if !robot.dof_moves_link(d, link) {
             continue;
         }
-        let v: Vector3<f64> = pose.rotation.inverse() * axis.cross(&(p - origin));
+        let v: Vector3<f64> = pose.rotation.inverse() * axis.velocity_at(&p);
         let sum = v.x.abs() + v.y.abs() + v.z.abs();
         if sum > 1e-9 {
             w[d] = -v.z / sum;

@@ -30,9 +30,9 @@ impl JointTorqueSensor {
         let axes = robot.dof_axes_world(world.link_poses());
         let mut tau = vec![0.0; robot.dof()];
         for c in world.contacts() {
-            for (d, (axis, origin)) in axes.iter().enumerate() {
+            for (d, axis) in axes.iter().enumerate() {
                 if robot.dof_moves_link(d, c.link) {
-                    tau[d] += axis.dot(&(c.point_m - origin).cross(&c.force_n));
+                    tau[d] += axis.generalized_force(&c.point_m, &c.force_n);
                 }
             }
         }

@@ -15,8 +15,8 @@
 //! with twist v_λ and whose subtree has momentum h and gravity wrench G, p = s·h,
 //! ∂T/∂q = (v_λ × s)·h and g = −s·G. No joint accelerations and no inverse of M.
 
-use body::dynamics::{cross_motion, revolute_twist};
-use body::{JointKind, Robot};
+use body::Robot;
+use body::dynamics::{cross_motion, joint_twist, revolute_twist};
 use nalgebra::{DVector, Isometry3, Matrix3, Point3, Vector3, Vector6};
 use serde::{Deserialize, Serialize};
 
@@ -221,11 +221,7 @@ impl MomentumObserver {
             let pose = self.poses[j.parent] * robot.joint_transform(ji, &m.q_rad);
             self.poses[j.child] = pose;
             let mut v = self.velocities[j.parent];
-            if let (JointKind::Revolute { axis, .. }, Some(d)) = (&j.kind, j.dof) {
-                let s = revolute_twist(
-                    &(pose.rotation * axis.into_inner()),
-                    &pose.translation.vector,
-                );
+            if let (Some(s), Some(d)) = (joint_twist(robot, ji, &pose), j.dof) {
                 self.twists[ji] = s;
                 v += s * m.qd_rad_s[d];
             }
