@@ -35,6 +35,8 @@ pub fn robot_from_urdf(text: &str) -> Result<Robot, BodyError> {
 /// have, or `velocity="0"`, an exporter's "unspecified"): rad/s, slow enough for any robot's
 /// exploration moves.
 pub const UNSPECIFIED_VELOCITY_RAD_S: f64 = 1.0;
+/// The same for a prismatic joint (m/s): a gripper finger's pace.
+pub const UNSPECIFIED_VELOCITY_M_S: f64 = 0.1;
 
 /// A robot from URDF text. `mesh(filename, scale)` supplies the shape of a collision mesh (e.g.
 /// read by the caller), or None to leave it out.
@@ -52,6 +54,7 @@ pub fn robot_from_urdf_noted(
     mut mesh: impl FnMut(&str, Vector3<f64>) -> Result<Option<Shape>, BodyError>,
 ) -> Result<(Robot, Vec<String>), BodyError> {
     let mut unspecified_velocity: Vec<&str> = Vec::new();
+    let mut empty_range: Vec<&str> = Vec::new();
     let u = urdf_rs::read_from_string(text).map_err(|e| {
         let msg = e.to_string();
         let msg = first_line(&msg).trim_start_matches("custom: ");
@@ -205,13 +208,55 @@ pub fn robot_from_urdf_noted(
         let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
         let kind = match j.joint_type {
             urdf_rs::JointType::Fixed => JointKind::Fixed,
+            urdf_rs::JointType::Prismatic => {
+                if axis.norm() < 1e-9 {
+                    return Err(bad(format!("joint `{}` has a zero axis", j.name)));
+                }
+                let lim = &j.limit;
+                // URDF requires the limits of a prismatic joint; a missing one reads as 0, so
+                // an empty range is refused rather than taken as a joint that cannot move.
+                if !(lim.lower.is_finite() && lim.upper.is_finite()) || lim.lower >= lim.upper {
+                    return Err(bad(format!(
+                        "prismatic joint `{}`: limits {} m to {} m are not a range (give <limit lower upper>)",
+                        j.name, lim.lower, lim.upper
+                    )));
+                }
+                let velocity = if lim.velocity == 0.0 {
+                    unspecified_velocity.push(&j.name);
+                    UNSPECIFIED_VELOCITY_M_S
+                } else {
+                    lim.velocity
+                };
+                if !velocity.is_finite() || velocity < 0.0 {
+                    return Err(bad(format!(
+                        "joint `{}`: velocity limit must be > 0 (got {})",
+                        j.name, lim.velocity
+                    )));
+                }
+                JointKind::Prismatic {
+                    axis: Unit::new_normalize(axis),
+                    limits: JointLimits {
+                        lower_rad: lim.lower,
+                        upper_rad: lim.upper,
+                        max_velocity_rad_s: velocity,
+                        max_effort_nm: lim.effort,
+                    },
+                }
+            }
             urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
                 if axis.norm() < 1e-9 {
                     return Err(bad(format!("joint `{}` has a zero axis", j.name)));
                 }
                 let lim = &j.limit;
                 let continuous = j.joint_type == urdf_rs::JointType::Continuous;
-                let (lower_rad, upper_rad) = if continuous {
+                // A revolute joint whose <limit> gives no lower and upper reads as [0, 0]: a joint
+                // that cannot move, which no one means (simulators that read such files let it
+                // turn freely); it is taken as unlimited, with a note.
+                let empty = !continuous && lim.lower == lim.upper;
+                if empty {
+                    empty_range.push(&j.name);
+                }
+                let (lower_rad, upper_rad) = if continuous || empty {
                     (f64::NEG_INFINITY, f64::INFINITY)
                 } else {
                     (lim.lower, lim.upper)
@@ -246,7 +291,7 @@ pub fn robot_from_urdf_noted(
             }
             ref other => {
                 return Err(bad(format!(
-                    "joint `{}` is {other:?}, which is not supported (revolute, continuous, fixed)",
+                    "joint `{}` is {other:?}, which is not supported (revolute, continuous, prismatic, fixed)",
                     j.name
                 )));
             }
@@ -262,10 +307,18 @@ pub fn robot_from_urdf_noted(
     }
     let robot = Robot::new(u.name.clone(), links, joints).map_err(|e| bad(e.to_string()))?;
     let mut notes = Vec::new();
+    if !empty_range.is_empty() {
+        notes.push(format!(
+            "URDF: {} revolute joint(s) with an empty range (lower = upper, as when <limit> gives \
+             neither) taken as unlimited: {}",
+            empty_range.len(),
+            empty_range.join(", ")
+        ));
+    }
     if !unspecified_velocity.is_empty() {
         notes.push(format!(
             "URDF: {} joint(s) without a velocity limit (no <limit>, or velocity=\"0\") taken as \
-             {UNSPECIFIED_VELOCITY_RAD_S} rad/s: {}",
+             {UNSPECIFIED_VELOCITY_RAD_S} rad/s ({UNSPECIFIED_VELOCITY_M_S} m/s if prismatic): {}",
             unspecified_velocity.len(),
             unspecified_velocity.join(", ")
         ));

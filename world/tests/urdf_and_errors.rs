@@ -124,6 +124,7 @@ fn one_line(e: &BodyError) -> String {
 fn urdf_errors_are_one_line_and_name_the_problem() {
     let e = robot_from_urdf("<robot name=\"x\"><link name=\"a\"></robot").unwrap_err();
     assert!(one_line(&e).contains("URDF does not parse"), "{e}");
+    // a prismatic joint without its lower and upper limits (URDF requires them)
     let prismatic = ARM.replace("type=\"continuous\"", "type=\"prismatic\"");
     assert!(one_line(&robot_from_urdf(&prismatic).unwrap_err()).contains("elbow"));
     let missing = ARM.replace("<child link=\"tool\"/>", "<child link=\"gripper\"/>");
@@ -147,6 +148,15 @@ fn urdf_errors_are_one_line_and_name_the_problem() {
         robot.limits(d).max_velocity_rad_s,
         body::urdf::UNSPECIFIED_VELOCITY_RAD_S
     );
+    // a revolute joint whose <limit> gives no range reads as [0, 0]: taken as unlimited, noted
+    let no_range = ARM.replace("lower=\"-1.5\" upper=\"1.2\" ", "");
+    assert_ne!(no_range, ARM);
+    let (robot, notes) = body::urdf::robot_from_urdf_noted(&no_range, |_, _| Ok(None)).unwrap();
+    assert!(
+        notes.len() == 1 && notes[0].contains("empty range") && notes[0].contains("shoulder"),
+        "{notes:?}"
+    );
+    assert!(robot.limits(d).upper_rad.is_infinite() && robot.limits(d).lower_rad.is_infinite());
     let two_roots = ARM.replace(
         "<link name=\"tool\"/>",
         "<link name=\"tool\"/><link name=\"stray\"/>",
