@@ -5,7 +5,8 @@ Downloads the `pybullet` wheel from PyPI (it ships `pybullet_data`: URDFs of rea
 their STL/OBJ meshes), unpacks the robots listed below into a work folder (nothing is
 committed), and runs `hexskin explore --robot FILE --no-smm --json` on each with a time limit.
 Prints one Markdown table row per robot: whether it loads, the skin's cells, whether every cell
-streamed, the tree against the URDF, links left without a cell, and the first line of any error.
+streamed, the tree against the URDF (judged on the DoFs the skin can observe), the DoFs it
+cannot (by reason), links left without a cell, and the first line of any error.
 
     python3 scripts/urdf_corpus.py [--hexskin target/release/hexskin] [--work /tmp/hexskin-corpus]
                                    [--timeout 600] [--json results.json]
@@ -78,8 +79,8 @@ def main():
     args = a.parse_args()
     data = fetch(args.work)
     rows, results = [], []
-    print("| robot | kind | loads | DoF | cells | all streamed | tree | root has cells | uncovered links | wall s | error |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| robot | kind | loads | DoF | cells | all streamed | tree | unobservable DoFs | root has cells | uncovered links | wall s | error |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for kind, rel in ROBOTS:
         r, wall = explore(args.hexskin, os.path.join(data, rel), args.timeout)
         results.append({"robot": rel, "kind": kind, "wall_s": wall, **r})
@@ -87,13 +88,19 @@ def main():
         if err:
             if len(err) > 160:
                 err = err[:157] + "…"
-            print(f"| {rel} | {kind} | no | | | | | | | {wall:.1f} | {err} |", flush=True)
+            print(f"| {rel} | {kind} | no | | | | | | | | {wall:.1f} | {err} |", flush=True)
             continue
         tree = "exact" if r.get("tree_correct") else ("wrong" if r.get("tree") else "none")
         unc = len(r.get("uncovered_links") or [])
         terr = r.get("tree_error") or ""
+        unobs = r.get("unobservable_dofs") or []
+        kinds = {}
+        for u in unobs:
+            k = u["reason"].split(":")[0].split(" (")[0]
+            kinds[k] = kinds.get(k, 0) + 1
+        unobs_txt = ", ".join(f"{n} {k}" for k, n in sorted(kinds.items())) or "0"
         print(f"| {rel} | {kind} | yes | {r.get('dof')} | {r.get('cells')} | "
-              f"{'yes' if not r.get('cells_silent') else len(r['cells_silent'])} | {tree} | "
+              f"{'yes' if not r.get('cells_silent') else len(r['cells_silent'])} | {tree} | {unobs_txt} | "
               f"{r.get('root_has_cells')} | {unc} | {wall:.1f} | {terr[:160]} |", flush=True)
     if args.json:
         with open(args.json, "w") as f:

@@ -3,7 +3,8 @@
 //! 1. the structural exploration ([`selforg::StructuralExplorer`], ±Δφ runs, eq. 4) standing; when
 //!    a DoF column stays empty (an axis aligned with gravity) it asks the operator to lay the
 //!    robot down and explores again, OR-ing the two matrices (001 §4.2.1);
-//! 2. the tree ([`selforg::extract_tree`], §4.2.2–4.2.4);
+//! 2. the tree ([`selforg::extract_tree_observable`], §4.2.2–4.2.4), over the DoFs some cell
+//!    noticed; the others are listed as unobservable;
 //! 3. the sensory-motor map ([`selforg::SmmExplorer`], eq. 5–12) over key poses, standing, while
 //!    the host learns what each cell reads of the robot itself in each pose (its baseline).
 //!
@@ -19,7 +20,7 @@ use robot::{OperatorRequest, RobotInput, SkinCalibration, StateChange};
 use selforg::{
     ActivityMatrix, ExplorationResult, ExplorerConfig, KinematicTree, NamedPose, PatternConfig,
     Progress, SensoryMotorMap, SmmExplorer, SmmResult, StructuralExplorer, StructureError,
-    extract_tree,
+    extract_tree_observable,
 };
 
 use crate::host::{HostView, Ticker, wait_for_network};
@@ -155,6 +156,9 @@ pub struct Exploration {
     /// The activity matrix, OR-ed over the orientations.
     pub activity: ActivityMatrix,
     pub tree: Result<KinematicTree, StructureError>,
+    /// DoFs no cell noticed in any orientation (empty columns of `activity`): the tree is
+    /// learned without them ([`selforg::extract_tree_observable`]).
+    pub unobservable_dofs: Vec<usize>,
     /// The raw map (eq. 12) and the time it took (s).
     pub smm: Option<(SmmResult, f64)>,
     /// Structural exploration time (s), all orientations.
@@ -370,7 +374,10 @@ pub fn explore(
         })?;
     }
     // 2. The tree.
-    let tree = extract_tree(&activity);
+    let (tree, unobservable_dofs) = match extract_tree_observable(&activity) {
+        Ok((tree, unobservable)) => (Ok(tree), unobservable),
+        Err(e) => (Err(e), activity.empty_dofs()),
+    };
     match &tree {
         Ok(tr) => publish(t, input.t_ns, "tree", tr.to_text())?,
         Err(e) => publish(t, input.t_ns, "tree", format!("no tree: {e}"))?,
@@ -405,6 +412,7 @@ pub fn explore(
                     orientations,
                     activity,
                     tree,
+                    unobservable_dofs,
                     smm: None,
                     structure_time_s,
                     view,
@@ -431,6 +439,7 @@ pub fn explore(
         orientations,
         activity,
         tree,
+        unobservable_dofs,
         smm,
         structure_time_s,
         view,

@@ -5,7 +5,8 @@
 //! Everything is sans-IO: drivers take the time and the samples as arguments and hand back commands.
 //!
 //! - [`StructuralExplorer`]: ±Δφ moves, settle, averaging → [`ActivityMatrix`] (eq. 4).
-//! - [`extract_tree`]: merge, sort, connect → [`KinematicTree`] (§4.2.2–4.2.4).
+//! - [`extract_tree`]: merge, sort, connect → [`KinematicTree`] (§4.2.2–4.2.4);
+//!   [`extract_tree_observable`] learns it over the DoFs the skin observed and lists the others.
 //! - [`SmmExplorer`]: sine velocity patterns per pose → [`SensoryMotorMap`] (eq. 5–12).
 //! - [`SensoryMotorMap::decoupled`]: AM ∘ W, suppression, normalization (eq. 13); JSON save/load.
 //!
@@ -53,5 +54,5 @@ pub use smm::{MapStage, SMM_FORMAT_VERSION, SensoryMotorMap, SmmError, SmmScores
 pub use smm_explore::{NamedPose, PatternConfig, SmmExplorer, SmmResult};
 pub use structure::{
     BodyPart, CanonicalJoint, Joint, KinematicTree, Limb, StructureError, TreeRow, extract_tree,
-    is_strictly_lower_triangular,
+    extract_tree_observable, is_strictly_lower_triangular,
 };

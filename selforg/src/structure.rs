@@ -179,7 +179,8 @@ fn joint_dofs(columns: &[Vec<usize>], joints: &[usize]) -> Vec<Vec<usize>> {
     joints.iter().map(|&j| columns[j].clone()).collect()
 }
 
-/// Extract the kinematic tree from an activity matrix (001 §4.2.2–4.2.4).
+/// Extract the kinematic tree from an activity matrix (001 §4.2.2–4.2.4). Every DoF column must
+/// hold a `1` ([`StructureError::EmptyColumns`] otherwise; see [`extract_tree_observable`]).
 pub fn extract_tree(am: &ActivityMatrix) -> Result<KinematicTree, StructureError> {
     let (u, d) = (am.cell_count(), am.dof_count());
     if u == 0 || d == 0 {
@@ -189,6 +190,31 @@ pub fn extract_tree(am: &ActivityMatrix) -> Result<KinematicTree, StructureError
     if !empty.is_empty() {
         return Err(StructureError::EmptyColumns { dofs: empty });
     }
+    extract(am, &[])
+}
+
+/// The kinematic tree of the DoFs the skin observed, and the DoFs it did not: a DoF column
+/// without any `1` (a DoF that moves no cell, one whose axis stayed along gravity, or a
+/// translation, which turns no gravity vector) brings no joint; the tree is learned over the
+/// others, and the empty columns are returned beside it (in DoF order). Only a matrix without
+/// any observed DoF is an error.
+pub fn extract_tree_observable(
+    am: &ActivityMatrix,
+) -> Result<(KinematicTree, Vec<usize>), StructureError> {
+    let (u, d) = (am.cell_count(), am.dof_count());
+    if u == 0 || d == 0 {
+        return Err(StructureError::EmptyMatrix { cells: u, dofs: d });
+    }
+    let empty = am.empty_dofs();
+    if empty.len() == d {
+        return Err(StructureError::EmptyColumns { dofs: empty });
+    }
+    extract(am, &empty).map(|t| (t, empty))
+}
+
+/// The tree over every DoF column but those in `skip` (which must be empty columns).
+fn extract(am: &ActivityMatrix, skip: &[usize]) -> Result<KinematicTree, StructureError> {
+    let d = am.dof_count();
 
     // §4.2.2 merge identical rows (in order of the smallest cell ID) ...
     let mut part_of_row: BTreeMap<&[bool], usize> = BTreeMap::new();
@@ -206,7 +232,7 @@ pub fn extract_tree(am: &ActivityMatrix) -> Result<KinematicTree, StructureError
     // ... and identical columns (over the merged rows, in order of the smallest DoF).
     let mut joint_of_column: BTreeMap<Vec<bool>, usize> = BTreeMap::new();
     let mut joint_dof_lists: Vec<Vec<usize>> = Vec::new();
-    for dof in 0..d {
+    for dof in (0..d).filter(|dof| !skip.contains(dof)) {
         let column: Vec<bool> = part_rows.iter().map(|r| r[dof]).collect();
         let j = *joint_of_column.entry(column).or_insert_with(|| {
             joint_dof_lists.push(Vec::new());

@@ -5,7 +5,10 @@ mod common;
 
 use common::{TreeSpec, hrp2_like};
 use proptest::prelude::*;
-use selforg::{ActivityMatrix, StructureError, extract_tree, is_strictly_lower_triangular};
+use selforg::{
+    ActivityMatrix, StructureError, extract_tree, extract_tree_observable,
+    is_strictly_lower_triangular,
+};
 
 #[test]
 fn hrp2_like_two_arms_give_nine_body_parts_and_eight_joints() {
@@ -191,6 +194,30 @@ fn empty_columns_and_empty_matrix_are_errors() {
     assert_eq!(
         extract_tree(&am).unwrap_err(),
         StructureError::EmptyMatrix { cells: 0, dofs: 2 }
+    );
+}
+
+#[test]
+fn the_observable_tree_leaves_empty_columns_out_and_lists_them() {
+    // DoF 1 moved no cell: the tree is the chain of DoFs 0 and 2, as without the column.
+    let am = ActivityMatrix::from_strings(3, &[(1, "000"), (2, "100"), (3, "101")]).unwrap();
+    let (tree, unobservable) = extract_tree_observable(&am).unwrap();
+    assert_eq!(unobservable, vec![1]);
+    let without = ActivityMatrix::from_strings(2, &[(1, "00"), (2, "10"), (3, "11")]).unwrap();
+    let reference = extract_tree(&without).unwrap();
+    assert_eq!(tree.joints.len(), reference.joints.len());
+    let dofs: Vec<Vec<usize>> = tree.joints.iter().map(|j| j.dofs.clone()).collect();
+    assert_eq!(
+        dofs,
+        vec![vec![0], vec![2]],
+        "DoF indices are the original ones"
+    );
+    assert!(is_strictly_lower_triangular(&tree.merged));
+    // Nothing observed at all is still an error.
+    let none = ActivityMatrix::from_strings(2, &[(1, "00"), (2, "00")]).unwrap();
+    assert_eq!(
+        extract_tree_observable(&none).unwrap_err(),
+        StructureError::EmptyColumns { dofs: vec![0, 1] }
     );
 }
 

@@ -236,3 +236,57 @@ fn a_base_without_skin_is_the_root_and_the_tree_is_learned_below_it() {
     assert_eq!(v["joints"], 2, "{v}");
     std::fs::remove_dir_all(root).unwrap();
 }
+
+/// A prismatic finger and a link too small for any cell: both are listed as DoFs the skin cannot
+/// observe, each with its reason, and the tree of the rest is exact.
+#[test]
+fn a_prismatic_finger_and_a_bare_link_are_unobservable_and_the_rest_is_exact() {
+    let (root, urdf) = package("prismatic");
+    std::fs::write(
+        urdf.parent().unwrap().join("../meshes/finger.stl"),
+        box_stl_mm(0.08, 0.08, 0.12),
+    )
+    .unwrap();
+    let extra = r#"
+  <link name="finger">
+    <inertial><origin xyz="0 0 0.06"/><mass value="0.2"/><inertia ixx="0.001" iyy="0.001" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><origin xyz="0 0 0.06"/><geometry><mesh filename="package://meshbot_description/meshes/finger.stl" scale="0.001 0.001 0.001"/></geometry></collision>
+  </link>
+  <joint name="slide" type="prismatic">
+    <parent link="lower"/><child link="finger"/><origin xyz="0 0 0.3"/><axis xyz="0 0 1"/>
+    <limit lower="0" upper="0.04" effort="20" velocity="0.05"/>
+  </joint>
+  <link name="sensor_mount"/>
+  <joint name="tilt" type="revolute">
+    <parent link="upper"/><child link="sensor_mount"/><origin xyz="0.06 0 0.2"/><axis xyz="0 1 0"/>
+    <limit lower="-0.5" upper="0.5" effort="1" velocity="1.0"/>
+  </joint>
+</robot>"#;
+    std::fs::write(&urdf, URDF.replace("</robot>", extra)).unwrap();
+    let (code, out, err) = run(&["explore", "--robot"], &urdf);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["dof"], 4, "{v}");
+    let unobservable = v["unobservable_dofs"].as_array().unwrap();
+    let mut named: Vec<(&str, &str)> = unobservable
+        .iter()
+        .map(|u| (u["dof"].as_str().unwrap(), u["reason"].as_str().unwrap()))
+        .collect();
+    named.sort();
+    assert_eq!(named.len(), 2, "{v}");
+    assert_eq!(named[0].0, "slide");
+    assert!(named[0].1.starts_with("prismatic"), "{named:?}");
+    assert_eq!(named[1].0, "tilt");
+    assert!(named[1].1.starts_with("moves no cell"), "{named:?}");
+    let mut truth: Vec<&str> = v["true_unobservable_dofs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| d.as_str().unwrap())
+        .collect();
+    truth.sort();
+    assert_eq!(truth, ["slide", "tilt"], "{v}");
+    assert_eq!(v["joints"], 2, "{v}");
+    assert_eq!(v["tree_correct"], true, "{v}");
+    std::fs::remove_dir_all(root).unwrap();
+}

@@ -29,7 +29,7 @@ use network::NetworkConfig;
 use robot::{RobotLink, Stage};
 use selforg::{
     ActivityMatrix, ExplorerConfig, KinematicTree, NamedPose, PatternConfig, RelativeThreshold,
-    SensoryMotorMap, extract_tree,
+    SensoryMotorMap, extract_tree_observable,
 };
 use serde_json::json;
 use world::physics::World;
@@ -280,6 +280,23 @@ fn matrix_errors(found: &ActivityMatrix, truth: &ActivityMatrix) -> usize {
             .count()
 }
 
+/// The first wrong entries of `found` against `truth` (cell ID, DoF, found), for a report.
+fn matrix_error_entries(found: &ActivityMatrix, truth: &ActivityMatrix) -> Vec<(u16, usize, bool)> {
+    let mut out = Vec::new();
+    for &id in truth.cell_ids() {
+        for d in 0..truth.dof_count() {
+            let f = found.get(id, d).unwrap_or(false);
+            if truth.get(id, d).unwrap_or(false) != f && out.len() < MAX_LISTED_ERRORS {
+                out.push((id, d, f));
+            }
+        }
+    }
+    out
+}
+
+/// Wrong activity entries listed in the report at most.
+const MAX_LISTED_ERRORS: usize = 20;
+
 fn tree_json(tree: &KinematicTree, dof_names: &[&str]) -> serde_json::Value {
     json!(
         tree.rows()
@@ -297,16 +314,30 @@ fn tree_json(tree: &KinematicTree, dof_names: &[&str]) -> serde_json::Value {
 
 /// What the simulated world says the exploration should have found (reports only).
 struct Truth {
+    /// What the skin can observe: which DoFs move which cells, translations left out.
     activity: ActivityMatrix,
+    /// The tree over the observable DoFs.
     tree: KinematicTree,
+    /// The DoFs left out of it: they move no cell, or only translate (prismatic).
+    unobservable: Vec<usize>,
     /// Per map tile, the true weights of the map's cells.
     weights: Option<Vec<Vec<Vec<f64>>>>,
 }
 
 fn truth_of(cosim: &CoSim, x: &Exploration) -> Result<Truth, CliError> {
     let ids = id_to_index(cosim);
-    let activity = true_activity(&cosim.world, &ids)?;
-    let tree = extract_tree(&activity)
+    let mut activity = true_activity(&cosim.world, &ids)?;
+    // 001's structural exploration sees a DoF by the turn of gravity vectors; a translation
+    // turns none, so the skin cannot observe a prismatic DoF however many cells it moves.
+    let robot = cosim.world.robot();
+    for d in (0..robot.dof()).filter(|&d| robot.is_prismatic(d)) {
+        for id in activity.cell_ids().to_vec() {
+            activity
+                .set(id, d, false)
+                .map_err(|e| CliError::runtime(format!("ground truth: {e}")))?;
+        }
+    }
+    let (tree, unobservable) = extract_tree_observable(&activity)
         .map_err(|e| CliError::runtime(format!("ground truth tree: {e}")))?;
     let weights = x.smm.as_ref().map(|(r, _)| {
         r.map
@@ -318,6 +349,7 @@ fn truth_of(cosim: &CoSim, x: &Exploration) -> Result<Truth, CliError> {
     Ok(Truth {
         activity,
         tree,
+        unobservable,
         weights,
     })
 }
@@ -367,7 +399,7 @@ fn explore_over(
 fn check_args(args: &Args, robot: &Robot) -> Result<(), CliError> {
     if robot.dof() == 0 {
         return Err(CliError::input(format!(
-            "--robot {}: the robot has no revolute DoF to explore",
+            "--robot {}: the robot has no revolute or prismatic DoF to explore",
             args.robot
         )));
     }
@@ -509,6 +541,36 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     }
     let mut out = report(args, common, &robot, &x, truth.as_ref(), cells, wall);
     out.json["uncovered_links"] = serde_json::json!(uncovered);
+    let covered_by = |d: usize| {
+        robot.links.iter().enumerate().any(|(li, l)| {
+            robot.dof_moves_link(d, li) && !uncovered.iter().any(|u| u.link == l.name)
+        })
+    };
+    let unobservable: Vec<serde_json::Value> = x
+        .unobservable_dofs
+        .iter()
+        .map(|&d| {
+            let reason = unobservable_reason(robot.is_prismatic(d), covered_by(d));
+            serde_json::json!({"dof": robot.dof_names()[d], "reason": reason})
+        })
+        .collect();
+    if !unobservable.is_empty() {
+        let list: Vec<String> = unobservable
+            .iter()
+            .map(|u| {
+                format!(
+                    "{} ({})",
+                    u["dof"].as_str().unwrap_or("?"),
+                    u["reason"].as_str().unwrap_or("?")
+                )
+            })
+            .collect();
+        out.human.push_str(&format!(
+            "DoFs the skin cannot observe, left out of the tree: {}\n",
+            list.join("; ")
+        ));
+    }
+    out.json["unobservable_dofs"] = serde_json::json!(unobservable);
     if !uncovered.is_empty() {
         let names: Vec<String> = uncovered
             .iter()
@@ -518,6 +580,18 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             .push_str(&format!("links without cells: {}\n", names.join(", ")));
     }
     Ok(out)
+}
+
+/// Why no cell noticed a DoF: it translates, it moves no link with cells, or neither (its axis
+/// stayed along gravity in every orientation explored, or its cells stayed silent).
+fn unobservable_reason(prismatic: bool, moves_a_cell: bool) -> &'static str {
+    if prismatic {
+        "prismatic: a translation turns no cell's gravity vector, which the structural exploration measures"
+    } else if !moves_a_cell {
+        "moves no cell: no link it moves carries one"
+    } else {
+        "no cell noticed it in any orientation explored (axis along gravity, or its cells silent)"
+    }
 }
 
 fn report(
@@ -544,7 +618,11 @@ fn report(
         );
     }
     let tree = &x.tree;
-    let tree_correct = truth.map(|t| tree.as_ref().is_ok_and(|tr| tr.same_structure(&t.tree)));
+    let tree_correct = truth.map(|t| {
+        x.unobservable_dofs == t.unobservable
+            && tree.as_ref().is_ok_and(|tr| tr.same_structure(&t.tree))
+    });
+    let names = |ds: &[usize]| -> Vec<&str> { ds.iter().map(|&d| dof_names[d]).collect() };
     let smm_json = x
         .smm
         .as_ref()
@@ -565,11 +643,18 @@ fn report(
         "second_orientation_used": second,
         "orientations": orientation_json,
         "matrix_errors": errors(&x.activity),
+        "matrix_error_entries": truth.map(|t| {
+            matrix_error_entries(&x.activity, &t.activity)
+                .into_iter()
+                .map(|(id, d, found)| json!({"cell": id, "dof": dof_names[d], "found": found}))
+                .collect::<Vec<_>>()
+        }),
         "body_parts": tree.as_ref().ok().map(|t| t.body_parts.len()),
         "joints": tree.as_ref().ok().map(|t| t.joints.len()),
         "tree": tree.as_ref().ok().map(|t| tree_json(t, &dof_names)),
         "tree_error": tree.as_ref().err().map(|e| e.to_string()),
         "tree_correct": tree_correct,
+        "true_unobservable_dofs": truth.map(|t| names(&t.unobservable)),
         "true_body_parts": truth.map(|t| t.tree.body_parts.len()),
         "true_joints": truth.map(|t| t.tree.joints.len()),
         "leaves": tree.as_ref().ok().map(|t| t.leaves.len()),
