@@ -1,12 +1,146 @@
 //! What exported URDF files commonly get wrong that does not matter here, made right before the
 //! parser sees it, each reported once: an empty `<texture/>` in a material (the parser wants a
-//! `filename`). Unknown tags (`<gazebo>`, `<transmission>`, …) the parser already skips; missing
-//! inertials are taken as massless. Where it matters the import stays strict (a kinematic loop, a
-//! missing parent, a joint kind it cannot simulate: `urdf.rs`).
+//! `filename`), a `<material>` inside a `<geometry>` (a material belongs to the visual), and an
+//! unexpanded xacro `$(optenv NAME DEFAULT)`, taken at its default (never at the environment's
+//! value, so a file reads the same everywhere). Unknown tags (`<gazebo>`, `<transmission>`, …) the
+//! parser already skips; missing inertials are taken as massless. Where it matters the import stays
+//! strict (a kinematic loop, a missing parent, a joint kind it cannot simulate: `urdf.rs`), and a
+//! number the parser refuses is named with its line ([`first_bad_number`]).
 
-/// `text` with every `<texture>` element that names no file removed, and one warning per kind of
-/// leniency applied (empty when the file needed none).
+/// `text` made right as the module says, and one warning per kind of leniency applied (empty
+/// when the file needed none).
 pub fn lenient(text: &str) -> (String, Vec<String>) {
+    let (text, textures) = without_empty_textures(text);
+    let (text, materials) = without_materials_in_geometry(&text);
+    let (text, optenv) = optenv_defaults(&text);
+    let mut warnings = Vec::new();
+    if textures > 0 {
+        warnings.push(format!(
+            "URDF: {textures} <texture> element(s) without a filename ignored"
+        ));
+    }
+    if materials > 0 {
+        warnings.push(format!(
+            "URDF: {materials} <material> element(s) inside a <geometry> ignored"
+        ));
+    }
+    if optenv > 0 {
+        warnings.push(format!(
+            "URDF: {optenv} xacro $(optenv NAME DEFAULT) substitution(s) taken at their defaults"
+        ));
+    }
+    (text, warnings)
+}
+
+/// `<material …/>` or `<material …>…</material>` elements inside `<geometry>…</geometry>` removed.
+fn without_materials_in_geometry(text: &str) -> (String, usize) {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    let mut removed = 0;
+    while let Some(g) = rest.find("<geometry") {
+        let Some(end) = rest[g..].find("</geometry>").map(|e| g + e) else {
+            break;
+        };
+        out.push_str(&rest[..g]);
+        let mut inner = &rest[g..end];
+        while let Some(m) = inner.find("<material") {
+            let after = &inner[m..];
+            let Some(close) = after.find('>') else { break };
+            let stop = if after[..close].ends_with('/') {
+                close + 1
+            } else if let Some(e) = after.find("</material>") {
+                e + "</material>".len()
+            } else {
+                break;
+            };
+            out.push_str(&inner[..m]);
+            inner = &after[stop..];
+            removed += 1;
+        }
+        out.push_str(inner);
+        rest = &rest[end..];
+    }
+    out.push_str(rest);
+    (out, removed)
+}
+
+/// Every `$(optenv NAME DEFAULT…)` replaced by its DEFAULT (empty when it has none).
+fn optenv_defaults(text: &str) -> (String, usize) {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    let mut replaced = 0;
+    while let Some(at) = rest.find("$(optenv ") {
+        let Some(close) = rest[at..].find(')').map(|c| at + c) else {
+            break;
+        };
+        let inner = &rest[at + "$(optenv ".len()..close];
+        let default: Vec<&str> = inner.split_whitespace().skip(1).collect();
+        out.push_str(&rest[..at]);
+        out.push_str(&default.join(" "));
+        rest = &rest[close + 1..];
+        replaced += 1;
+    }
+    out.push_str(rest);
+    (out, replaced)
+}
+
+/// Attributes whose values are numbers (or lists of numbers) in URDF.
+const NUMERIC_ATTRIBUTES: &[&str] = &[
+    "xyz",
+    "rpy",
+    "lower",
+    "upper",
+    "effort",
+    "velocity",
+    "value",
+    "ixx",
+    "ixy",
+    "ixz",
+    "iyy",
+    "iyz",
+    "izz",
+    "scale",
+    "size",
+    "radius",
+    "length",
+    "rgba",
+    "damping",
+    "friction",
+    "multiplier",
+    "offset",
+];
+
+/// The first numeric attribute whose value is not a number, as `line L: attribute NAME="…" is
+/// not a number` (what the parser's own message, without a place, does not say).
+pub fn first_bad_number(text: &str) -> Option<String> {
+    for (i, line) in text.lines().enumerate() {
+        let mut rest = line;
+        while let Some(eq) = rest.find("=\"") {
+            let name_start = rest[..eq]
+                .rfind(|c: char| c.is_whitespace() || c == '<')
+                .map_or(0, |p| p + 1);
+            let name = &rest[name_start..eq];
+            let value_start = eq + 2;
+            let Some(len) = rest[value_start..].find('"') else {
+                break;
+            };
+            let value = &rest[value_start..value_start + len];
+            if NUMERIC_ATTRIBUTES.contains(&name)
+                && value.split_whitespace().any(|t| t.parse::<f64>().is_err())
+            {
+                return Some(format!(
+                    "line {}: attribute {name}=\"{value}\" is not a number",
+                    i + 1
+                ));
+            }
+            rest = &rest[value_start + len + 1..];
+        }
+    }
+    None
+}
+
+/// `text` with every `<texture>` element that names no file removed, and how many.
+fn without_empty_textures(text: &str) -> (String, usize) {
     let mut out = String::with_capacity(text.len());
     let mut rest = text;
     let mut removed = 0usize;
@@ -38,18 +172,31 @@ pub fn lenient(text: &str) -> (String, Vec<String>) {
         }
     }
     out.push_str(rest);
-    let mut warnings = Vec::new();
-    if removed > 0 {
-        warnings.push(format!(
-            "URDF: {removed} <texture> element(s) without a filename ignored"
-        ));
-    }
-    (out, warnings)
+    (out, removed)
 }
 
 #[cfg(test)]
 mod tests {
-    use super::lenient;
+    use super::{first_bad_number, lenient};
+
+    #[test]
+    fn materials_in_geometry_and_optenv_are_made_right_and_bad_numbers_named() {
+        let text = "<visual><geometry><mesh filename=\"a.obj\"/><material name=\"grey\"/></geometry>\n<material name=\"m\"><color rgba=\"1 1 1 1\"/></material></visual>\n<origin xyz=\"$(optenv IMU_XYZ 0.19 0 0.149)\"/>";
+        let (fixed, warnings) = lenient(text);
+        assert!(!fixed.contains("<material name=\"grey\"/>"), "{fixed}");
+        assert!(
+            fixed.contains("<material name=\"m\">"),
+            "the visual's own material stays: {fixed}"
+        );
+        assert!(fixed.contains("xyz=\"0.19 0 0.149\""), "{fixed}");
+        assert_eq!(warnings.len(), 2, "{warnings:?}");
+        assert_eq!(first_bad_number(&fixed), None);
+        let bad = "<robot>\n  <limit effort=\"10.0\" lower=\"-1.57.\" upper=\"1.57\"/>\n</robot>";
+        assert_eq!(
+            first_bad_number(bad).as_deref(),
+            Some("line 2: attribute lower=\"-1.57.\" is not a number")
+        );
+    }
 
     #[test]
     fn empty_textures_go_and_named_ones_stay() {
