@@ -63,7 +63,10 @@ pub fn robot_from_urdf_noted(
         } else {
             ""
         };
-        BodyError::Urdf(format!("URDF does not parse: {msg}{hint}"))
+        match crate::urdf_text::first_bad_number(text) {
+            Some(place) => BodyError::Urdf(format!("URDF does not parse: {place}")),
+            None => BodyError::Urdf(format!("URDF does not parse: {msg}{hint}")),
+        }
     })?;
     let bad = |m: String| BodyError::Urdf(format!("URDF robot `{}`: {m}", u.name));
     if u.links.is_empty() {
@@ -203,9 +206,24 @@ pub fn robot_from_urdf_noted(
         });
     }
     let mut joints = Vec::with_capacity(joint_order.len());
+    let mut spherical: Vec<&str> = Vec::new();
     for &ji in &joint_order {
         let j = &u.joints[ji];
         let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
+        if j.joint_type == urdf_rs::JointType::Spherical {
+            spherical.push(&j.name);
+            let parent = new_index[by_name[j.parent.link.as_str()]];
+            let child = new_index[by_name[j.child.link.as_str()]];
+            push_spherical(
+                &mut links,
+                &mut joints,
+                &j.name,
+                parent,
+                child,
+                pose(&j.origin),
+            );
+            continue;
+        }
         let kind = match j.joint_type {
             urdf_rs::JointType::Fixed => JointKind::Fixed,
             urdf_rs::JointType::Prismatic => {
@@ -291,7 +309,7 @@ pub fn robot_from_urdf_noted(
             }
             ref other => {
                 return Err(bad(format!(
-                    "joint `{}` is {other:?}, which is not supported (revolute, continuous, prismatic, fixed)",
+                    "joint `{}` is {other:?}, which is not supported (revolute, continuous, prismatic, spherical, fixed)",
                     j.name
                 )));
             }
@@ -307,6 +325,14 @@ pub fn robot_from_urdf_noted(
     }
     let robot = Robot::new(u.name.clone(), links, joints).map_err(|e| bad(e.to_string()))?;
     let mut notes = Vec::new();
+    if !spherical.is_empty() {
+        notes.push(format!(
+            "URDF: {} spherical joint(s) taken as three unlimited revolute joints about the \
+             joint frame's x, y and z (named NAME_x, NAME_y, NAME_z): {}",
+            spherical.len(),
+            spherical.join(", ")
+        ));
+    }
     if !empty_range.is_empty() {
         notes.push(format!(
             "URDF: {} revolute joint(s) with an empty range (lower = upper, as when <limit> gives \
@@ -324,6 +350,54 @@ pub fn robot_from_urdf_noted(
         ));
     }
     Ok((robot, notes))
+}
+
+/// A spherical joint as three revolute joints about the joint frame's x, y and z, through two
+/// massless links without geometry (`NAME_x`, `NAME_y`; the last joint is `NAME_z`).
+fn push_spherical(
+    links: &mut Vec<Link>,
+    joints: &mut Vec<Joint>,
+    name: &str,
+    parent: usize,
+    child: usize,
+    origin: Isometry3<f64>,
+) {
+    let unlimited = JointLimits {
+        lower_rad: f64::NEG_INFINITY,
+        upper_rad: f64::INFINITY,
+        max_velocity_rad_s: UNSPECIFIED_VELOCITY_RAD_S,
+        max_effort_nm: 0.0,
+    };
+    let axes = [Vector3::x_axis(), Vector3::y_axis(), Vector3::z_axis()];
+    let mut from = parent;
+    for (k, (axis, suffix)) in axes.into_iter().zip(["x", "y", "z"]).enumerate() {
+        let to = if k == 2 {
+            child
+        } else {
+            links.push(Link {
+                name: format!("{name}_{suffix}"),
+                inertial: Inertial::massless(),
+                collision: Vec::new(),
+            });
+            links.len() - 1
+        };
+        joints.push(Joint {
+            name: format!("{name}_{suffix}"),
+            parent: from,
+            child: to,
+            origin: if k == 0 {
+                origin
+            } else {
+                Isometry3::identity()
+            },
+            kind: JointKind::Revolute {
+                axis,
+                limits: unlimited,
+            },
+            dof: None,
+        });
+        from = to;
+    }
 }
 
 /// The largest size (m) a link's geometry may have: a robot, not a building.

@@ -157,6 +157,20 @@ fn urdf_errors_are_one_line_and_name_the_problem() {
         "{notes:?}"
     );
     assert!(robot.limits(d).upper_rad.is_infinite() && robot.limits(d).lower_rad.is_infinite());
+    // a spherical joint is three revolute joints about the joint frame's x, y, z
+    let ball = ARM.replace("type=\"continuous\"", "type=\"spherical\"");
+    let (robot, notes) = body::urdf::robot_from_urdf_noted(&ball, |_, _| Ok(None)).unwrap();
+    let names = robot.dof_names();
+    assert_eq!(names.len(), 4, "{names:?}");
+    for axis in ["elbow_x", "elbow_y", "elbow_z"] {
+        assert!(names.contains(&axis), "{names:?}");
+    }
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.contains("spherical") && n.contains("elbow")),
+        "{notes:?}"
+    );
     let two_roots = ARM.replace(
         "<link name=\"tool\"/>",
         "<link name=\"tool\"/><link name=\"stray\"/>",
