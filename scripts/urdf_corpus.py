@@ -4,7 +4,8 @@
 Downloads the `pybullet` wheel from PyPI (it ships `pybullet_data`: URDFs of real robots with
 their STL/OBJ meshes), unpacks the robots listed below into a work folder (nothing is
 committed), and runs `hexskin explore --robot FILE --no-smm --json` on each with a time limit.
-Prints one Markdown table row per robot: whether it loads, the skin's cells, whether every cell
+Then `hexskin run` of a scenario holding only the robot, 1 s simulated. Prints one Markdown table
+row per robot: whether it loads, the skin's cells, whether every cell
 streamed, the tree against the URDF (judged on the DoFs the skin can observe), the DoFs it
 cannot (by reason), links left without a cell, and the first line of any error.
 
@@ -70,6 +71,24 @@ def explore(hexskin, urdf, timeout):
     return json.loads(p.stdout), wall
 
 
+def run_one_second(hexskin, urdf, work, timeout):
+    """`hexskin run` of a scenario holding only the robot (its default skin), 1 s simulated."""
+    name = os.path.splitext(os.path.basename(urdf))[0]
+    scenario = os.path.join(work, "scenarios", name + ".toml")
+    os.makedirs(os.path.dirname(scenario), exist_ok=True)
+    with open(scenario, "w") as f:
+        f.write(f'name = "corpus {name}"\n\n[robot]\nurdf = {json.dumps(urdf)}\n')
+    try:
+        p = subprocess.run([hexskin, "run", scenario, "--duration", "1", "--json"],
+                           capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return f"no answer within {timeout} s"
+    if p.returncode != 0:
+        lines = p.stderr.splitlines() or ["?"]
+        return lines[-1].replace("hexskin: error: ", "")[:120]
+    return "ok"
+
+
 def main():
     a = argparse.ArgumentParser()
     a.add_argument("--hexskin", default="target/release/hexskin")
@@ -79,8 +98,8 @@ def main():
     args = a.parse_args()
     data = fetch(args.work)
     rows, results = [], []
-    print("| robot | kind | loads | DoF | cells | all streamed | tree | unobservable DoFs | root has cells | uncovered links | wall s | error |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| robot | kind | loads | DoF | cells | all streamed | tree | unobservable DoFs | root has cells | uncovered links | explore wall s | run 1 s | error |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for kind, rel in ROBOTS:
         r, wall = explore(args.hexskin, os.path.join(data, rel), args.timeout)
         results.append({"robot": rel, "kind": kind, "wall_s": wall, **r})
@@ -88,11 +107,13 @@ def main():
         if err:
             if len(err) > 160:
                 err = err[:157] + "…"
-            print(f"| {rel} | {kind} | no | | | | | | | | {wall:.1f} | {err} |", flush=True)
+            print(f"| {rel} | {kind} | no | | | | | | | | {wall:.1f} | | {err} |", flush=True)
             continue
         tree = "exact" if r.get("tree_correct") else ("wrong" if r.get("tree") else "none")
         unc = len(r.get("uncovered_links") or [])
         terr = r.get("tree_error") or ""
+        ran = run_one_second(args.hexskin, os.path.join(data, rel), args.work, args.timeout)
+        results[-1]["run_1s"] = ran
         unobs = r.get("unobservable_dofs") or []
         kinds = {}
         for u in unobs:
@@ -101,7 +122,7 @@ def main():
         unobs_txt = ", ".join(f"{n} {k}" for k, n in sorted(kinds.items())) or "0"
         print(f"| {rel} | {kind} | yes | {r.get('dof')} | {r.get('cells')} | "
               f"{'yes' if not r.get('cells_silent') else len(r['cells_silent'])} | {tree} | {unobs_txt} | "
-              f"{r.get('root_has_cells')} | {unc} | {wall:.1f} | {terr[:160]} |", flush=True)
+              f"{r.get('root_has_cells')} | {unc} | {wall:.1f} | {ran} | {terr[:160]} |", flush=True)
     if args.json:
         with open(args.json, "w") as f:
             json.dump(results, f, indent=1)

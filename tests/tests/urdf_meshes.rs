@@ -286,6 +286,9 @@ fn a_prismatic_finger_and_a_bare_link_are_unobservable_and_the_rest_is_exact() {
         .collect();
     truth.sort();
     assert_eq!(truth, ["slide", "tilt"], "{v}");
+    assert_eq!(v["cells_without_id"], 0, "{v}");
+    assert_eq!(v["true_tree"], v["tree"], "{v}");
+    assert_eq!(v["matrix_error_entries"], serde_json::json!([]), "{v}");
     assert_eq!(v["joints"], 2, "{v}");
     assert_eq!(v["tree_correct"], true, "{v}");
     std::fs::remove_dir_all(root).unwrap();

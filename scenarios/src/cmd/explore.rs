@@ -201,14 +201,27 @@ fn sparse_skin(robot: &Robot) -> body::skin::SkinConfig {
 }
 
 /// Cell ID → index of the cell in the skin (the co-simulation's order), as the network assigned.
+/// The world index of every cell by the ID self-organization gave it; cells that never got one
+/// (`ID_NONE`: cut off from every interface) are not part of the skin the robot knows.
 fn id_to_index(cosim: &CoSim) -> HashMap<u16, usize> {
     cosim
         .sim
         .cells
         .iter()
         .enumerate()
+        .filter(|(_, c)| c.id() != cells::packet::ID_NONE)
         .map(|(i, c)| (c.id(), i))
         .collect()
+}
+
+/// Cells that never got an ID.
+fn cells_without_id(cosim: &CoSim) -> usize {
+    cosim
+        .sim
+        .cells
+        .iter()
+        .filter(|c| c.id() == cells::packet::ID_NONE)
+        .count()
 }
 
 /// Ground truth: the activity matrix a perfect exploration finds, from the robot's kinematics.
@@ -320,6 +333,8 @@ struct Truth {
     tree: KinematicTree,
     /// The DoFs left out of it: they move no cell, or only translate (prismatic).
     unobservable: Vec<usize>,
+    /// Cells self-organization gave no ID (left out of the truth).
+    cells_without_id: usize,
     /// Per map tile, the true weights of the map's cells.
     weights: Option<Vec<Vec<Vec<f64>>>>,
 }
@@ -350,6 +365,7 @@ fn truth_of(cosim: &CoSim, x: &Exploration) -> Result<Truth, CliError> {
         activity,
         tree,
         unobservable,
+        cells_without_id: cells_without_id(cosim),
         weights,
     })
 }
@@ -529,6 +545,13 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             let cosim = world.cosim().expect("the scene was started");
             let truth = truth_of(cosim, &x)?;
             let cells = cosim.world.skin().cell_count();
+            if truth.cells_without_id > 0 {
+                tracing::warn!(
+                    "{} of {cells} cells never got an ID (cut off from every interface): the robot \
+                     cannot know them, and the ground truth leaves them out",
+                    truth.cells_without_id
+                );
+            }
             drop(world);
             outputs.finish()?;
             (x, Some(truth), Some(cells))
@@ -636,6 +659,7 @@ fn report(
         "cells": cells.unwrap_or(x.skin.known),
         "cells_known": x.skin.known,
         "cells_silent": x.skin.silent,
+        "cells_without_id": truth.map(|t| t.cells_without_id),
         "cells_seen": x.activity.cell_count(),
         "orientation": format!("{:?}", args.orientation).to_lowercase(),
         "empty_dofs": empty_first,
@@ -655,6 +679,7 @@ fn report(
         "tree_error": tree.as_ref().err().map(|e| e.to_string()),
         "tree_correct": tree_correct,
         "true_unobservable_dofs": truth.map(|t| names(&t.unobservable)),
+        "true_tree": truth.map(|t| tree_json(&t.tree, &dof_names)),
         "true_body_parts": truth.map(|t| t.tree.body_parts.len()),
         "true_joints": truth.map(|t| t.tree.joints.len()),
         "leaves": tree.as_ref().ok().map(|t| t.leaves.len()),
