@@ -711,7 +711,9 @@ pub const CELLS_PER_DEFAULT_INTERFACE: usize = 64;
 /// Interfaces for a patch that names none (cells `offset..offset + n` of the layout):
 /// ⌈n / [`CELLS_PER_DEFAULT_INTERFACE`]⌉ of them, the first on the first cell with a free port,
 /// each next one on the cell with a free port farthest (in hops within the patch) from those
-/// placed, so that trees stay shallow and no port serves too many cells. A patch whose cells are
+/// placed, so that trees stay shallow and no port serves too many cells. A patch whose cells fall
+/// apart into pieces that no wire joins (a region cut by its surface's edges) gets more, until
+/// every piece has one: a cell no interface can reach never gets an ID. A patch whose cells are
 /// all fully wired (impossible on a finite lattice) gets none.
 fn default_interfaces(
     neighbors: &[[Option<usize>; PORTS]],
@@ -728,7 +730,7 @@ fn default_interfaces(
         cell: first,
         port: free(first).expect("found") as u8,
     });
-    while placed.len() < want {
+    loop {
         // hops from the placed interfaces, within the patch
         let mut hops = vec![usize::MAX; n];
         let mut queue = std::collections::VecDeque::new();
@@ -747,6 +749,10 @@ fn default_interfaces(
         let next = (offset..offset + n)
             .filter(|&c| free(c).is_some() && !placed.iter().any(|i| i.cell == c))
             .max_by_key(|&c| (hops[c - offset], std::cmp::Reverse(c)));
+        let cut_off = next.is_some_and(|c| hops[c - offset] == usize::MAX);
+        if placed.len() >= want && !cut_off {
+            break;
+        }
         match next {
             Some(c) if hops[c - offset] > 0 => placed.push(InterfacePort {
                 cell: c,
@@ -1040,4 +1046,27 @@ fn mesh_cells(vertices: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<Isometry3
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two pieces of one patch that no wire joins: each gets an interface, though four cells
+    /// need only one by count; a connected patch keeps its one.
+    #[test]
+    fn every_piece_of_a_patch_gets_an_interface() {
+        fn wire(n: &mut [[Option<usize>; PORTS]], a: usize, pa: usize, b: usize, pb: usize) {
+            n[a][pa] = Some(b);
+            n[b][pb] = Some(a);
+        }
+        let mut neighbors = vec![[None; PORTS]; 4];
+        wire(&mut neighbors, 0, 0, 1, 2);
+        wire(&mut neighbors, 2, 0, 3, 2);
+        let placed = default_interfaces(&neighbors, 0, 4);
+        assert_eq!(placed.len(), 2, "{placed:?}");
+        assert!(placed.iter().any(|i| i.cell < 2) && placed.iter().any(|i| i.cell >= 2));
+        wire(&mut neighbors, 1, 1, 2, 3);
+        assert_eq!(default_interfaces(&neighbors, 0, 4).len(), 1);
+    }
 }
