@@ -239,18 +239,9 @@ pub fn robot_from_urdf_noted(
                         j.name, lim.lower, lim.upper
                     )));
                 }
-                let velocity = if lim.velocity == 0.0 {
-                    unspecified_velocity.push(&j.name);
-                    UNSPECIFIED_VELOCITY_M_S
-                } else {
-                    lim.velocity
-                };
-                if !velocity.is_finite() || velocity < 0.0 {
-                    return Err(bad(format!(
-                        "joint `{}`: velocity limit must be > 0 (got {})",
-                        j.name, lim.velocity
-                    )));
-                }
+                let velocity =
+                    velocity_limit(j, UNSPECIFIED_VELOCITY_M_S, &mut unspecified_velocity)
+                        .map_err(bad)?;
                 JointKind::Prismatic {
                     axis: Unit::new_normalize(axis),
                     limits: JointLimits {
@@ -285,18 +276,9 @@ pub fn robot_from_urdf_noted(
                         j.name
                     )));
                 }
-                let velocity = if lim.velocity == 0.0 {
-                    unspecified_velocity.push(&j.name);
-                    UNSPECIFIED_VELOCITY_RAD_S
-                } else {
-                    lim.velocity
-                };
-                if !velocity.is_finite() || velocity < 0.0 {
-                    return Err(bad(format!(
-                        "joint `{}`: velocity limit must be > 0 (got {})",
-                        j.name, lim.velocity
-                    )));
-                }
+                let velocity =
+                    velocity_limit(j, UNSPECIFIED_VELOCITY_RAD_S, &mut unspecified_velocity)
+                        .map_err(bad)?;
                 JointKind::Revolute {
                     axis: Unit::new_normalize(axis),
                     limits: JointLimits {
@@ -350,6 +332,27 @@ pub fn robot_from_urdf_noted(
         ));
     }
     Ok((robot, notes))
+}
+
+/// A joint's velocity limit: `default` (and the joint noted in `unspecified`) when the URDF gives
+/// 0, an exporter's "unspecified"; an error when it is negative or not a number.
+fn velocity_limit<'a>(
+    j: &'a urdf_rs::Joint,
+    default: f64,
+    unspecified: &mut Vec<&'a str>,
+) -> Result<f64, String> {
+    let v = j.limit.velocity;
+    if v == 0.0 {
+        unspecified.push(&j.name);
+        return Ok(default);
+    }
+    if !v.is_finite() || v < 0.0 {
+        return Err(format!(
+            "joint `{}`: velocity limit must be > 0 (got {v})",
+            j.name
+        ));
+    }
+    Ok(v)
 }
 
 /// A spherical joint as three revolute joints about the joint frame's x, y and z, through two
