@@ -206,7 +206,8 @@ fn human_report(r: &SimulationReport) -> String {
     s
 }
 
-fn load_examples(path: &Path) -> Result<Option<ExampleSet>, CliError> {
+/// The example set in `path`, or None when there is no such file; a bad file is an error naming it.
+pub(crate) fn load_examples(path: &Path) -> Result<Option<ExampleSet>, CliError> {
     if !path.exists() {
         return Ok(None);
     }

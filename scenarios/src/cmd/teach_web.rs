@@ -89,16 +89,6 @@ fn lock(examples: &Path) -> Result<File, CliError> {
     }
 }
 
-fn read_examples(path: &Path) -> Result<Option<control::teach::ExampleSet>, CliError> {
-    if !path.exists() {
-        return Ok(None);
-    }
-    let text = config::read_text(path)?;
-    control::teach::ExampleSet::from_json(&text)
-        .map(Some)
-        .map_err(|e| CliError::input(format!("{}: {e}", path.display())))
-}
-
 /// Replay `log` (a file); a last line cut short is reported and left out.
 pub fn replay_file(log: &Path) -> Result<(Teaching, Option<usize>), CliError> {
     let text = config::read_text(log)?;
@@ -146,7 +136,7 @@ fn open_store(
         }
         teaching
     } else {
-        let teaching = Teaching::new(start, read_examples(examples)?)
+        let teaching = Teaching::new(start, super::teach::load_examples(examples)?)
             .map_err(|e| CliError::input(format!("{}: {e}", examples.display())))?;
         config::write_atomic(&log_path, format!("{}\n", teaching.start_line()).as_bytes())?;
         teaching
