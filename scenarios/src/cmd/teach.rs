@@ -21,10 +21,10 @@
 //!   `--replay LOG`, which rebuilds what a logged web session taught.
 
 use std::io::{BufRead, Write};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use apps::teach::{self, Teaching, one_line};
-use control::teach::{ExampleSet, SimulationConfig, SimulationReport, simulate};
+use control::teach::{SimulationConfig, SimulationReport, simulate};
 use serde_json::{Value, json};
 
 use crate::{CliError, Common, Output};
@@ -206,17 +206,6 @@ fn human_report(r: &SimulationReport) -> String {
     s
 }
 
-/// The example set in `path`, or None when there is no such file; a bad file is an error naming it.
-pub(crate) fn load_examples(path: &Path) -> Result<Option<ExampleSet>, CliError> {
-    if !path.exists() {
-        return Ok(None);
-    }
-    let text = config::read_text(path)?;
-    let set = ExampleSet::from_json(&text)
-        .map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
-    Ok(Some(set))
-}
-
 /// The start motion of `args` as the session logic names it.
 fn start_motion(m: StartMotion) -> teach::StartMotion {
     match m {
@@ -237,7 +226,7 @@ impl Interaction {
     /// The session of `args` (`--examples`, `--motion`) on `vision4g`.
     pub fn new(args: &Args) -> Result<Self, CliError> {
         let set = match &args.examples {
-            Some(p) => load_examples(p)?,
+            Some(p) => super::teach_web::load_examples(p)?,
             None => None,
         };
         let mut teaching = Teaching::new(start_motion(args.motion), set).map_err(|e| {

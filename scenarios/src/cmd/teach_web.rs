@@ -89,6 +89,17 @@ fn lock(examples: &Path) -> Result<File, CliError> {
     }
 }
 
+/// The example set in `path`, or None when there is no such file; a bad file is an error naming it.
+pub(crate) fn load_examples(path: &Path) -> Result<Option<control::teach::ExampleSet>, CliError> {
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text = config::read_text(path)?;
+    let set = control::teach::ExampleSet::from_json(&text)
+        .map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
+    Ok(Some(set))
+}
+
 /// Replay `log` (a file); a last line cut short is reported and left out.
 pub fn replay_file(log: &Path) -> Result<(Teaching, Option<usize>), CliError> {
     let text = config::read_text(log)?;
@@ -136,7 +147,7 @@ fn open_store(
         }
         teaching
     } else {
-        let teaching = Teaching::new(start, super::teach::load_examples(examples)?)
+        let teaching = Teaching::new(start, load_examples(examples)?)
             .map_err(|e| CliError::input(format!("{}: {e}", examples.display())))?;
         config::write_atomic(&log_path, format!("{}\n", teaching.start_line()).as_bytes())?;
         teaching
