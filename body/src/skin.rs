@@ -21,6 +21,8 @@ use serde::{Deserialize, Serialize};
 use crate::BodyError;
 use crate::robot::{Robot, Shape};
 
+mod mesh_chart;
+
 /// Hexagon width across flats (001 Table 1: 665 mm² cell surface).
 pub const CELL_ACROSS_FLATS_M: f64 = 0.0277;
 /// Hexagon side length (= across flats / √3).
@@ -44,6 +46,11 @@ pub const NEIGHBOR_DIRS: [(i32, i32); 6] = [(1, 0), (0, 1), (-1, 1), (-1, 0), (0
 pub const PORT_DIRS: [usize; 4] = [0, 1, 3, 4];
 /// Number of ports per cell.
 pub const PORTS: usize = 4;
+
+/// Longest cable between two lattice neighbours: farther apart than 1.5 pitches (where a curved
+/// or tilted surface stretches the lattice, as on a mesh chart's flanks) they do not touch, and
+/// are not wired.
+pub const MAX_WIRE_M: f64 = 1.5 * CELL_PITCH_M;
 
 /// The port facing port `p` of the neighbour.
 pub fn opposite_port(p: u8) -> u8 {
@@ -177,7 +184,7 @@ impl SkinLayout {
                 reason: if l.collision.is_empty() {
                     "no collision geometry"
                 } else {
-                    "no cell on its geometry"
+                    "no cell fits on its geometry (too small or too thin)"
                 },
             })
             .collect()
@@ -235,7 +242,7 @@ impl SkinLayout {
     }
 
     /// Every cable of the skin, derived from the lattice: lattice neighbours across a port edge
-    /// (across the seam too on wrapped patches).
+    /// (across the seam too on wrapped patches) no farther apart than [`MAX_WIRE_M`].
     pub fn wires(&self) -> Vec<Wire> {
         let mut wires = Vec::new();
         for (patch, off) in self.patches.iter().zip(self.patch_offsets()) {
@@ -255,6 +262,7 @@ impl SkinLayout {
                     }
                     if let Some(&b) = index.get(&(q, r))
                         && a < b
+                        && close_enough(c, &patch.cells[b - off])
                     {
                         wires.push(Wire {
                             a,
@@ -273,6 +281,10 @@ impl SkinLayout {
     pub fn cell_links(&self) -> Vec<usize> {
         self.cells().map(|c| c.link).collect()
     }
+}
+
+fn close_enough(a: &MountedCell, b: &MountedCell) -> bool {
+    (a.pose_in_link.translation.vector - b.pose_in_link.translation.vector).norm() <= MAX_WIRE_M
 }
 
 /// Box faces (and pole directions of caps): `"+x"`, `"-x"`, `"+y"`, `"-y"`, `"+z"`, `"-z"`.
@@ -363,6 +375,19 @@ pub enum Region {
         rings: u32,
         #[serde(default = "default_pos_z")]
         pole: Face,
+    },
+    /// Cells on a triangle mesh as seen from `face` (a direction of the geometry frame): the
+    /// lattice lies in the plane across it, its origin at `center_m` (along the face's lattice +q
+    /// axis and across it), and each lattice point lands on the outermost surface below it that
+    /// faces that way more than any other of the six directions, if a cell fits there (see
+    /// `mesh_chart`). `cells` lists the lattice points kept, as `[q, r]`; none = every one that
+    /// lands.
+    Mesh {
+        face: Face,
+        #[serde(default)]
+        center_m: [f64; 2],
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        cells: Option<Vec<[i32; 2]>>,
     },
 }
 
@@ -586,6 +611,69 @@ fn cap(
     })
 }
 
+/// Cells of a mesh region: the lattice points of `cells` (each must land), or every point over
+/// the mesh's shadow that lands, row by row.
+fn mesh_patch(
+    what: &str,
+    vertices: &[Point3<f64>],
+    triangles: &[[u32; 3]],
+    face: Face,
+    center: [f64; 2],
+    cells: Option<&[[i32; 2]]>,
+) -> Result<PatchCells, BodyError> {
+    let chart = mesh_chart::Chart::new(vertices, triangles, face);
+    let (_, u, _) = chart.axes();
+    let place = |q: i32, r: i32| {
+        let (x, y) = axial_to_plane(q, r, CELL_PITCH_M);
+        chart.land(center[0] + x, center[1] + y).map(|l| {
+            let origin = l.surface + l.normal * MOUNT_HEIGHT_M;
+            ((q, r), frame(origin, l.normal, u))
+        })
+    };
+    let mut out = Vec::new();
+    if let Some(list) = cells {
+        let mut seen = std::collections::HashSet::new();
+        for &[q, r] in list {
+            if !seen.insert((q, r)) {
+                return Err(BodyError::Invalid(format!(
+                    "{what}: cell [{q}, {r}] is listed twice"
+                )));
+            }
+            out.push(place(q, r).ok_or_else(|| {
+                BodyError::Invalid(format!(
+                    "{what}: cell [{q}, {r}] does not land on the mesh's {} side (off the \
+                     surface, over an edge or a step, or where the surface faces another way)",
+                    face.label()
+                ))
+            })?);
+        }
+    } else {
+        let (min, max) = chart.bounds();
+        let row_h = CELL_PITCH_M * 3f64.sqrt() / 2.0;
+        let rows = ((max[1] - min[1]) / row_h).ceil() + 2.0;
+        let cols = ((max[0] - min[0]) / CELL_PITCH_M).ceil() + 2.0;
+        if !(rows * cols).is_finite() || rows * cols > 4.0 * MAX_SKIN_CELLS {
+            return Err(BodyError::Invalid(format!(
+                "{what}: the mesh spans about {:.0} lattice points; a skin holds at most \
+                 {MAX_SKIN_CELLS:.0} cells",
+                rows * cols
+            )));
+        }
+        let r0 = ((min[1] - center[1]) / row_h).floor() as i32;
+        let r1 = ((max[1] - center[1]) / row_h).ceil() as i32;
+        for r in r0..=r1 {
+            let shift = f64::from(r) / 2.0;
+            let q0 = ((min[0] - center[0]) / CELL_PITCH_M - shift).floor() as i32;
+            let q1 = ((max[0] - center[0]) / CELL_PITCH_M - shift).ceil() as i32;
+            out.extend((q0..=q1).filter_map(|q| place(q, r)));
+        }
+    }
+    Ok(PatchCells {
+        wrap_columns: None,
+        cells: out,
+    })
+}
+
 /// The most cells one skin may hold (the network's bound too): checked from a region's
 /// parameters before its cells are laid out, so an absurd geometry or patch is refused, not
 /// allocated.
@@ -604,6 +692,9 @@ fn check_region_size(region: &Region, shape: &Shape, what: &str) -> Result<(), B
             let r = f64::from(*rings);
             3.0 * r * (r + 1.0) + 1.0
         }
+        (Region::Mesh { cells: Some(c), .. }, _) => c.len() as f64,
+        // every lattice point over the mesh's shadow is tried: bounded in `mesh_patch`
+        (Region::Mesh { cells: None, .. }, _) => 0.0,
     };
     if n.is_finite() && n <= MAX_SKIN_CELLS {
         Ok(())
@@ -684,9 +775,28 @@ fn patch_cells(
             };
             cap(what, *radius_m, centre, *pole, *rings)?
         }
+        (
+            Region::Mesh {
+                face,
+                center_m,
+                cells,
+            },
+            Shape::Mesh {
+                vertices_m,
+                triangles,
+            },
+        ) => mesh_patch(
+            what,
+            vertices_m,
+            triangles,
+            *face,
+            *center_m,
+            cells.as_deref(),
+        )?,
         (Region::Band { .. }, _) => return Err(mismatch("band")),
         (Region::Face { .. }, _) => return Err(mismatch("face")),
         (Region::Cap { .. }, _) => return Err(mismatch("cap")),
+        (Region::Mesh { .. }, _) => return Err(mismatch("mesh")),
     };
     for c in &mut pc.cells {
         c.1 = geom.origin * c.1;
@@ -708,10 +818,21 @@ fn shape_name(s: &Shape) -> &'static str {
 /// (`scenarios/configs/port_80.toml` fits, `port_90.toml` overloads), so 64 leaves a margin.
 pub const CELLS_PER_DEFAULT_INTERFACE: usize = 64;
 
+/// Cells one default interface serves when every cell streams at `rate_hz`: a port's load grows
+/// with the rate, so [`CELLS_PER_DEFAULT_INTERFACE`] at 250 Hz scales by 250 / rate (at least 1).
+pub fn cells_per_interface(rate_hz: f64) -> usize {
+    if rate_hz.is_nan() || rate_hz <= 0.0 {
+        return CELLS_PER_DEFAULT_INTERFACE;
+    }
+    ((CELLS_PER_DEFAULT_INTERFACE as f64 * 250.0 / rate_hz).floor() as usize).max(1)
+}
+
 /// Interfaces for a patch that names none (cells `offset..offset + n` of the layout):
-/// ⌈n / [`CELLS_PER_DEFAULT_INTERFACE`]⌉ of them, the first on the first cell with a free port,
+/// ⌈n / `per_interface`⌉ of them ([`CELLS_PER_DEFAULT_INTERFACE`] at 250 Hz), the first on the first cell with a free port,
 /// each next one on the cell with a free port farthest (in hops within the patch) from those
-/// placed, so that trees stay shallow and no port serves too many cells. A patch whose cells fall
+/// placed, so that trees stay shallow; then more, while the cells nearest one interface (the
+/// tree it would grow) number more than `per_interface`: the next on the cell of that region
+/// farthest from it, so that no port serves too many cells. A patch whose cells fall
 /// apart into pieces that no wire joins (a region cut by its surface's edges) gets more, until
 /// every piece has one: a cell no interface can reach never gets an ID. A patch whose cells are
 /// all fully wired (impossible on a finite lattice) gets none.
@@ -719,9 +840,11 @@ fn default_interfaces(
     neighbors: &[[Option<usize>; PORTS]],
     offset: usize,
     n: usize,
+    per_interface: usize,
 ) -> Vec<InterfacePort> {
+    let per_interface = per_interface.max(1);
     let free = |c: usize| (0..PORTS).find(|&p| neighbors[c][p].is_none());
-    let want = n.div_ceil(CELLS_PER_DEFAULT_INTERFACE).max(1);
+    let want = n.div_ceil(per_interface).max(1);
     let mut placed: Vec<InterfacePort> = Vec::new();
     let Some(first) = (offset..offset + n).find(|&c| free(c).is_some()) else {
         return placed;
@@ -730,29 +853,34 @@ fn default_interfaces(
         cell: first,
         port: free(first).expect("found") as u8,
     });
-    loop {
-        // hops from the placed interfaces, within the patch
-        let mut hops = vec![usize::MAX; n];
-        let mut queue = std::collections::VecDeque::new();
-        for i in &placed {
-            hops[i.cell - offset] = 0;
-            queue.push_back(i.cell);
-        }
-        while let Some(c) = queue.pop_front() {
-            for &m in neighbors[c].iter().flatten() {
-                if (offset..offset + n).contains(&m) && hops[m - offset] == usize::MAX {
-                    hops[m - offset] = hops[c - offset] + 1;
-                    queue.push_back(m);
-                }
-            }
-        }
-        let next = (offset..offset + n)
+    let candidates = |placed: &[InterfacePort]| {
+        (offset..offset + n)
             .filter(|&c| free(c).is_some() && !placed.iter().any(|i| i.cell == c))
-            .max_by_key(|&c| (hops[c - offset], std::cmp::Reverse(c)));
-        let cut_off = next.is_some_and(|c| hops[c - offset] == usize::MAX);
-        if placed.len() >= want && !cut_off {
-            break;
+            .collect::<Vec<_>>()
+    };
+    loop {
+        let (hops, owner) = nearest_interface(neighbors, offset, n, &placed);
+        // the next: the farthest from every interface; once there are enough and every piece has
+        // one, the farthest in the region of the interface that serves the most, while one
+        // serves more than `per_interface`
+        let mut load = vec![0usize; placed.len()];
+        for o in owner.iter().flatten() {
+            load[*o] += 1;
         }
+        let cut_off = owner.iter().any(Option::is_none);
+        let busiest = (0..placed.len()).max_by_key(|&k| (load[k], std::cmp::Reverse(k)));
+        let region: Option<usize> = if placed.len() < want || cut_off {
+            None
+        } else {
+            match busiest {
+                Some(k) if load[k] > per_interface => Some(k),
+                _ => break,
+            }
+        };
+        let next = candidates(&placed)
+            .into_iter()
+            .filter(|&c| region.is_none_or(|k| owner[c - offset] == Some(k)))
+            .max_by_key(|&c| (hops[c - offset], std::cmp::Reverse(c)));
         match next {
             Some(c) if hops[c - offset] > 0 => placed.push(InterfacePort {
                 cell: c,
@@ -764,6 +892,36 @@ fn default_interfaces(
     placed
 }
 
+/// Hops from the nearest of `placed` for cells `offset..offset + n`, within them, and which
+/// interface that is (the first placed of equals); `usize::MAX` and `None` where none reaches.
+fn nearest_interface(
+    neighbors: &[[Option<usize>; PORTS]],
+    offset: usize,
+    n: usize,
+    placed: &[InterfacePort],
+) -> (Vec<usize>, Vec<Option<usize>>) {
+    let mut hops = vec![usize::MAX; n];
+    let mut owner = vec![None; n];
+    let mut queue = std::collections::VecDeque::new();
+    for (k, i) in placed.iter().enumerate() {
+        if owner[i.cell - offset].is_none() {
+            hops[i.cell - offset] = 0;
+            owner[i.cell - offset] = Some(k);
+            queue.push_back(i.cell);
+        }
+    }
+    while let Some(c) = queue.pop_front() {
+        for &m in neighbors[c].iter().flatten() {
+            if (offset..offset + n).contains(&m) && hops[m - offset] == usize::MAX {
+                hops[m - offset] = hops[c - offset] + 1;
+                owner[m - offset] = owner[c - offset];
+                queue.push_back(m);
+            }
+        }
+    }
+    (hops, owner)
+}
+
 /// Append a patch and its interfaces (given ones are checked; none = first free port of cell 0).
 fn push_patch(
     layout: &mut SkinLayout,
@@ -772,6 +930,7 @@ fn push_patch(
     geometry: usize,
     pc: PatchCells,
     interfaces: &[InterfaceConfig],
+    per_interface: usize,
 ) -> Result<(), BodyError> {
     let patch = layout.patches.len();
     let offset = layout.cell_count();
@@ -802,7 +961,7 @@ fn push_patch(
     });
     let neighbors = layout.neighbors();
     if interfaces.is_empty() {
-        let placed = default_interfaces(&neighbors, offset, n);
+        let placed = default_interfaces(&neighbors, offset, n, per_interface);
         layout.interfaces.extend(placed);
     }
     for i in interfaces {
@@ -826,8 +985,19 @@ fn push_patch(
     Ok(())
 }
 
-/// Mount patches described by config on a robot.
+/// Mount patches described by config on a robot (a patch naming no interfaces gets them by the
+/// default rule at 250 Hz).
 pub fn mount_patches(robot: &Robot, patches: &[PatchConfig]) -> Result<SkinLayout, BodyError> {
+    mount_patches_at(robot, patches, CELLS_PER_DEFAULT_INTERFACE)
+}
+
+/// [`mount_patches`], a patch naming no interfaces getting one per `per_interface` cells (see
+/// [`cells_per_interface`]).
+pub fn mount_patches_at(
+    robot: &Robot,
+    patches: &[PatchConfig],
+    per_interface: usize,
+) -> Result<SkinLayout, BodyError> {
     let mut layout = SkinLayout::default();
     for pcfg in patches {
         let what = format!("skin patch `{}`", pcfg.name);
@@ -856,120 +1026,86 @@ pub fn mount_patches(robot: &Robot, patches: &[PatchConfig]) -> Result<SkinLayou
             pcfg.geometry,
             pc,
             &pcfg.interfaces,
+            per_interface,
         )?;
     }
     Ok(layout)
 }
 
 /// The default skin: every link's collision geometry tiled with as many cells as fit (cylinders
-/// and capsules wrapped, boxes per face, spheres a cap, meshes a few single-cell patches on their
-/// largest triangles), and at least one cell on every link that has collision geometry.
+/// and capsules wrapped, boxes per face, spheres a cap, meshes per chart), and one cell on a box
+/// too small for a whole cell on any face. Mounted from [`default_skin_config`], so the layout
+/// and the config `hexskin skin --out` writes are the same skin.
 pub fn default_skin(robot: &Robot) -> Result<SkinLayout, BodyError> {
-    let mut layout = SkinLayout::default();
-    let row_h = CELL_PITCH_M * 3f64.sqrt() / 2.0;
+    mount_patches(robot, &default_skin_config(robot)?.patches)
+}
+
+/// A skin's config with every patch's interfaces written out as `layout` placed them, so that
+/// the file mounts the very layout (and its interfaces can be edited).
+pub fn config_with_interfaces(config: &SkinConfig, layout: &SkinLayout) -> SkinConfig {
+    let offsets = layout.patch_offsets();
+    let mut out = config.clone();
+    for p in &mut out.patches {
+        let Some(li) = layout.patches.iter().position(|lp| lp.name == p.name) else {
+            continue;
+        };
+        let (lo, n) = (offsets[li], layout.patches[li].cells.len());
+        p.interfaces = layout
+            .interfaces
+            .iter()
+            .filter(|i| (lo..lo + n).contains(&i.cell))
+            .map(|i| InterfaceConfig {
+                cell: i.cell - lo,
+                port: i.port,
+            })
+            .collect();
+    }
+    out
+}
+
+/// The patches of [`default_skin`], as config. A mesh gets one patch per chart (`Region::Mesh`,
+/// six directions) that lands any cell, its cells listed; a cell closer than a cell's width
+/// ([`CELL_ACROSS_FLATS_M`]) to one placed before on the same link (where two charts meet) is
+/// left out. Deterministic: links, geometries, faces and lattice rows in order.
+pub fn default_skin_config(robot: &Robot) -> Result<SkinConfig, BodyError> {
+    let mut patches = Vec::new();
     for (li, link) in robot.links.iter().enumerate() {
-        let before = layout.cell_count();
+        let first = patches.len();
+        let mut placed: Vec<Vector3<f64>> = Vec::new();
         for (gi, g) in link.collision.iter().enumerate() {
-            let name = |suffix: &str| format!("{}/{gi}{suffix}", link.name);
             let what = format!("default skin on link `{}`", link.name);
-            match &g.shape {
-                Shape::Cylinder { radius_m, length_m } | Shape::Capsule { radius_m, length_m } => {
-                    let rows = ((length_m / row_h).floor() as u32 + 1).max(1);
-                    let rows = if (rows - 1) as f64 * row_h > *length_m {
-                        1
-                    } else {
-                        rows
-                    };
-                    let circ = 2.0 * std::f64::consts::PI * (radius_m + MOUNT_HEIGHT_M);
-                    let cols = if circ / CELL_PITCH_M >= 3.0 {
-                        None
-                    } else {
-                        Some(1)
-                    };
-                    let region = Region::Band {
-                        rows,
-                        cols,
-                        center_m: 0.0,
-                        angle_center_rad: 0.0,
-                    };
-                    let pc = patch_cells(robot, li, gi, &region, &what)?;
-                    push_patch(&mut layout, name(""), li, gi, pc, &[])?;
-                }
-                Shape::Box { half_extents_m } => {
-                    for f in Face::ALL {
-                        let (n, u) = f.axes();
-                        let v = n.cross(&u);
-                        let (su, sv) = (
-                            2.0 * u.abs().dot(half_extents_m),
-                            2.0 * v.abs().dot(half_extents_m),
-                        );
-                        let rows = (sv / row_h).floor() as u32 + 1;
-                        let rows = if sv < row_h {
-                            1
-                        } else {
-                            rows.min((sv / row_h).floor() as u32 + 1)
-                        };
-                        // Odd rows are shifted by half a pitch: keep the widest row inside.
-                        let extra = if rows > 1 { 0.5 } else { 0.0 };
-                        let mut cols =
-                            ((su / CELL_PITCH_M - extra).floor() as i64 + 1).max(0) as u32;
-                        // the face patch centres the lattice on its cells' mean, so with an odd
-                        // number of rows the shifted rows reach a little further on one side:
-                        // check as the face patch will, one column fewer until it fits
-                        while cols > 0 && !face_lattice_fits(rows, cols, su, sv) {
-                            cols -= 1;
+            for (suffix, region) in default_regions(&g.shape) {
+                let (region, mut pc) = best_offset(robot, li, gi, region, &what)?;
+                let region = match region {
+                    Region::Mesh { face, center_m, .. } => {
+                        pc.cells.retain(|(_, pose)| {
+                            let p = pose.translation.vector;
+                            let free = placed.iter().all(|o| (o - p).norm() >= CELL_ACROSS_FLATS_M);
+                            if free {
+                                placed.push(p);
+                            }
+                            free
+                        });
+                        let cells = pc.cells.iter().map(|(a, _)| [a.0, a.1]).collect();
+                        Region::Mesh {
+                            face,
+                            center_m,
+                            cells: Some(cells),
                         }
-                        let fits = cols > 0;
-                        if cols == 0
-                            || !fits
-                            || su < CELL_ACROSS_FLATS_M
-                            || sv < CELL_ACROSS_FLATS_M
-                        {
-                            continue;
-                        }
-                        let region = Region::Face {
-                            face: f,
-                            rows,
-                            cols,
-                            center_m: [0.0, 0.0],
-                        };
-                        let pc = patch_cells(robot, li, gi, &region, &what)?;
-                        push_patch(
-                            &mut layout,
-                            name(&format!("/{}", f.label())),
-                            li,
-                            gi,
-                            pc,
-                            &[],
-                        )?;
                     }
-                }
-                Shape::Sphere { radius_m } => {
-                    let rings =
-                        ((std::f64::consts::FRAC_PI_2 * radius_m) / CELL_PITCH_M).floor() as u32;
-                    let region = Region::Cap {
-                        rings,
-                        pole: Face::PosZ,
-                    };
-                    let pc = patch_cells(robot, li, gi, &region, &what)?;
-                    push_patch(&mut layout, name(""), li, gi, pc, &[])?;
-                }
-                Shape::Mesh {
-                    vertices_m,
-                    triangles,
-                } => {
-                    for (k, pose) in mesh_cells(vertices_m, triangles).into_iter().enumerate() {
-                        let pc = PatchCells {
-                            wrap_columns: None,
-                            cells: vec![((0, 0), g.origin * pose)],
-                        };
-                        push_patch(&mut layout, name(&format!("/t{k}")), li, gi, pc, &[])?;
+                    other => {
+                        placed.extend(pc.cells.iter().map(|(_, pose)| pose.translation.vector));
+                        other
                     }
+                };
+                if pc.cells.is_empty() {
+                    continue;
                 }
+                patches.push(default_patch(link, gi, suffix, region));
             }
         }
         // Boxes too small for a whole cell on any face still get one cell on their largest face.
-        if layout.cell_count() == before
+        if patches.len() == first
             && let Some((gi, g)) = link
                 .collision
                 .iter()
@@ -978,23 +1114,165 @@ pub fn default_skin(robot: &Robot) -> Result<SkinLayout, BodyError> {
             && let Shape::Box { half_extents_m } = &g.shape
         {
             let f = largest_face(half_extents_m);
-            let (n, u) = f.axes();
-            let origin = n * (n.abs().dot(half_extents_m) + MOUNT_HEIGHT_M);
-            let pc = PatchCells {
-                wrap_columns: None,
-                cells: vec![((0, 0), g.origin * frame(origin, n, u))],
+            let region = Region::Face {
+                face: f,
+                rows: 1,
+                cols: 1,
+                center_m: [0.0, 0.0],
             };
-            push_patch(
-                &mut layout,
-                format!("{}/{gi}/{}", link.name, f.label()),
-                li,
-                gi,
-                pc,
-                &[],
-            )?;
+            patches.push(default_patch(link, gi, Some(f.label()), region));
         }
     }
-    Ok(layout)
+    Ok(SkinConfig { patches })
+}
+
+/// Lattice offsets a mesh chart tries, as fractions of the pitch along +q and of the row height
+/// across: a 3 × 3 grid over one lattice cell.
+const MESH_OFFSETS: [f64; 3] = [0.0, 1.0 / 3.0, 2.0 / 3.0];
+
+/// A mesh region at the lattice offset (of [`MESH_OFFSETS`]) that lands the most cells, the first
+/// of equals; any other region as it is.
+fn best_offset(
+    robot: &Robot,
+    link: usize,
+    geometry: usize,
+    region: Region,
+    what: &str,
+) -> Result<(Region, PatchCells), BodyError> {
+    let Region::Mesh { face, .. } = region else {
+        let pc = patch_cells(robot, link, geometry, &region, what)?;
+        return Ok((region, pc));
+    };
+    let row_h = CELL_PITCH_M * 3f64.sqrt() / 2.0;
+    let mut best: Option<(Region, PatchCells)> = None;
+    for fy in MESH_OFFSETS {
+        for fx in MESH_OFFSETS {
+            let r = Region::Mesh {
+                face,
+                center_m: [fx * CELL_PITCH_M, fy * row_h],
+                cells: None,
+            };
+            let pc = patch_cells(robot, link, geometry, &r, what)?;
+            if best
+                .as_ref()
+                .is_none_or(|(_, b)| pc.cells.len() > b.cells.len())
+            {
+                best = Some((r, pc));
+            }
+        }
+    }
+    Ok(best.expect("nine offsets"))
+}
+
+fn default_patch(
+    link: &crate::robot::Link,
+    geometry: usize,
+    suffix: Option<&str>,
+    region: Region,
+) -> PatchConfig {
+    PatchConfig {
+        name: match suffix {
+            Some(s) => format!("{}/{geometry}/{s}", link.name),
+            None => format!("{}/{geometry}", link.name),
+        },
+        link: link.name.clone(),
+        geometry,
+        region,
+        max_cells: None,
+        interfaces: Vec::new(),
+    }
+}
+
+/// The regions the default skin tries on a shape, each with its patch name's suffix.
+fn default_regions(shape: &Shape) -> Vec<(Option<&'static str>, Region)> {
+    let row_h = CELL_PITCH_M * 3f64.sqrt() / 2.0;
+    match shape {
+        Shape::Cylinder { radius_m, length_m } | Shape::Capsule { radius_m, length_m } => {
+            let rows = ((length_m / row_h).floor() as u32 + 1).max(1);
+            let rows = if (rows - 1) as f64 * row_h > *length_m {
+                1
+            } else {
+                rows
+            };
+            let circ = 2.0 * std::f64::consts::PI * (radius_m + MOUNT_HEIGHT_M);
+            let cols = if circ / CELL_PITCH_M >= 3.0 {
+                None
+            } else {
+                Some(1)
+            };
+            vec![(
+                None,
+                Region::Band {
+                    rows,
+                    cols,
+                    center_m: 0.0,
+                    angle_center_rad: 0.0,
+                },
+            )]
+        }
+        Shape::Box { half_extents_m } => Face::ALL
+            .iter()
+            .filter_map(|&f| box_face_region(half_extents_m, f).map(|r| (Some(f.label()), r)))
+            .collect(),
+        Shape::Sphere { radius_m } => {
+            let rings = ((std::f64::consts::FRAC_PI_2 * radius_m) / CELL_PITCH_M).floor() as u32;
+            vec![(
+                None,
+                Region::Cap {
+                    rings,
+                    pole: Face::PosZ,
+                },
+            )]
+        }
+        Shape::Mesh { .. } => Face::ALL
+            .iter()
+            .map(|&f| {
+                (
+                    Some(f.label()),
+                    Region::Mesh {
+                        face: f,
+                        center_m: [0.0, 0.0],
+                        cells: None,
+                    },
+                )
+            })
+            .collect(),
+    }
+}
+
+/// The largest lattice piece that fits on face `f` of a box, if a whole cell fits at all.
+fn box_face_region(half_extents_m: &Vector3<f64>, f: Face) -> Option<Region> {
+    let row_h = CELL_PITCH_M * 3f64.sqrt() / 2.0;
+    let (n, u) = f.axes();
+    let v = n.cross(&u);
+    let (su, sv) = (
+        2.0 * u.abs().dot(half_extents_m),
+        2.0 * v.abs().dot(half_extents_m),
+    );
+    let rows = (sv / row_h).floor() as u32 + 1;
+    let rows = if sv < row_h {
+        1
+    } else {
+        rows.min((sv / row_h).floor() as u32 + 1)
+    };
+    // Odd rows are shifted by half a pitch: keep the widest row inside.
+    let extra = if rows > 1 { 0.5 } else { 0.0 };
+    let mut cols = ((su / CELL_PITCH_M - extra).floor() as i64 + 1).max(0) as u32;
+    // the face patch centres the lattice on its cells' mean, so with an odd number of rows the
+    // shifted rows reach a little further on one side: check as the face patch will, one column
+    // fewer until it fits
+    while cols > 0 && !face_lattice_fits(rows, cols, su, sv) {
+        cols -= 1;
+    }
+    if cols == 0 || su < CELL_ACROSS_FLATS_M || sv < CELL_ACROSS_FLATS_M {
+        return None;
+    }
+    Some(Region::Face {
+        face: f,
+        rows,
+        cols,
+        center_m: [0.0, 0.0],
+    })
 }
 
 fn largest_face(half: &Vector3<f64>) -> Face {
@@ -1003,49 +1281,6 @@ fn largest_face(half: &Vector3<f64>) -> Face {
         .max_by(|&a, &b| areas[a].total_cmp(&areas[b]))
         .unwrap_or(0);
     [Face::PosX, Face::PosY, Face::PosZ][k]
-}
-
-/// Up to eight cells on a mesh: triangle centroids, largest triangles first, at least a pitch apart.
-fn mesh_cells(vertices: &[Point3<f64>], triangles: &[[u32; 3]]) -> Vec<Isometry3<f64>> {
-    let mut tris: Vec<(f64, Point3<f64>, Vector3<f64>)> = triangles
-        .iter()
-        .filter_map(|t| {
-            let [a, b, c] = [
-                vertices.get(t[0] as usize)?,
-                vertices.get(t[1] as usize)?,
-                vertices.get(t[2] as usize)?,
-            ];
-            let n = (b - a).cross(&(c - a));
-            let area = n.norm() / 2.0;
-            (area > 1e-12).then(|| {
-                (
-                    area,
-                    Point3::from((a.coords + b.coords + c.coords) / 3.0),
-                    n.normalize(),
-                )
-            })
-        })
-        .collect();
-    tris.sort_by(|a, b| b.0.total_cmp(&a.0));
-    let mut out: Vec<Isometry3<f64>> = Vec::new();
-    for (_, c, n) in tris {
-        if out.len() >= 8 {
-            break;
-        }
-        let p = c.coords + n * MOUNT_HEIGHT_M;
-        if out
-            .iter()
-            .all(|o| (o.translation.vector - p).norm() >= CELL_PITCH_M)
-        {
-            let helper = if n.x.abs() < 0.9 {
-                Vector3::x()
-            } else {
-                Vector3::y()
-            };
-            out.push(frame(p, n, helper));
-        }
-    }
-    out
 }
 
 #[cfg(test)]
@@ -1063,10 +1298,15 @@ mod tests {
         let mut neighbors = vec![[None; PORTS]; 4];
         wire(&mut neighbors, 0, 0, 1, 2);
         wire(&mut neighbors, 2, 0, 3, 2);
-        let placed = default_interfaces(&neighbors, 0, 4);
+        let placed = default_interfaces(&neighbors, 0, 4, CELLS_PER_DEFAULT_INTERFACE);
         assert_eq!(placed.len(), 2, "{placed:?}");
         assert!(placed.iter().any(|i| i.cell < 2) && placed.iter().any(|i| i.cell >= 2));
         wire(&mut neighbors, 1, 1, 2, 3);
-        assert_eq!(default_interfaces(&neighbors, 0, 4).len(), 1);
+        assert_eq!(
+            default_interfaces(&neighbors, 0, 4, CELLS_PER_DEFAULT_INTERFACE).len(),
+            1
+        );
+        // at a rate where a port serves two cells, the connected four get two
+        assert_eq!(default_interfaces(&neighbors, 0, 4, 2).len(), 2);
     }
 }

@@ -265,7 +265,8 @@ fn skin_config_reads_from_toml() {
 }
 
 /// The default skin spreads interfaces so no port serves too many cells: a patch of n cells
-/// gets ⌈n / 64⌉ interfaces on distinct cells with free ports; a small patch keeps exactly one.
+/// gets at least ⌈n / 64⌉ interfaces on distinct cells with free ports, none of them nearest to
+/// more than 64 cells; a small patch keeps exactly one.
 #[test]
 fn default_skin_patches_get_enough_interfaces() {
     let text = std::fs::read_to_string(concat!(
@@ -289,13 +290,39 @@ fn default_skin_patches_get_enough_interfaces() {
             .cells
             .len()
             .div_ceil(body::skin::CELLS_PER_DEFAULT_INTERFACE);
-        assert_eq!(
-            here.len(),
-            want.max(1),
-            "patch {} of {} cells",
+        assert!(
+            here.len() >= want.max(1),
+            "patch {} of {} cells: {} interfaces",
             p.name,
-            p.cells.len()
+            p.cells.len(),
+            here.len()
         );
+        if p.cells.len() <= body::skin::CELLS_PER_DEFAULT_INTERFACE {
+            assert_eq!(here.len(), 1, "a small patch keeps one: {}", p.name);
+        }
+        // no interface is nearest (in hops) to more cells than one port serves
+        let mut owner = vec![None; skin.cell_count()];
+        let mut queue: std::collections::VecDeque<usize> = Default::default();
+        for (k, i) in here.iter().enumerate() {
+            owner[i.cell].get_or_insert(k);
+            queue.push_back(i.cell);
+        }
+        while let Some(c) = queue.pop_front() {
+            for &m in neighbors[c].iter().flatten() {
+                if owner[m].is_none() {
+                    owner[m] = owner[c];
+                    queue.push_back(m);
+                }
+            }
+        }
+        for k in 0..here.len() {
+            let served = owner.iter().filter(|o| **o == Some(k)).count();
+            assert!(
+                served <= body::skin::CELLS_PER_DEFAULT_INTERFACE,
+                "{}: an interface nearest to {served} cells",
+                p.name
+            );
+        }
         for i in &here {
             assert!(
                 neighbors[i.cell][i.port as usize].is_none(),
