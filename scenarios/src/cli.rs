@@ -70,6 +70,9 @@ enum Command {
     Scenarios(cmd::scenarios::Args),
     /// Rewrite a recording cut off by a crash as a complete MCAP.
     Recover(cmd::recover::Args),
+    /// The skin a robot gets (its own, or the default tiling of its links' geometry, meshes
+    /// included), summarized and written out as a scenario file to edit.
+    Skin(cmd::skin::Args),
 }
 
 /// Log lines (`tracing`) go to stderr, filtered by `RUST_LOG` (default: warnings only), e.g.
@@ -171,6 +174,7 @@ fn dispatch(cli: &Cli) -> Result<Output, CliError> {
         Command::Calibrate(a) => cmd::calibrate::run(a, &cli.common),
         Command::Scenarios(a) => cmd::scenarios::run(a, &cli.common),
         Command::Recover(a) => cmd::recover::run(a, &cli.common),
+        Command::Skin(a) => cmd::skin::run(a, &cli.common),
     }
 }
 

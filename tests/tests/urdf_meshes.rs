@@ -293,3 +293,94 @@ fn a_prismatic_finger_and_a_bare_link_are_unobservable_and_the_rest_is_exact() {
     assert_eq!(v["tree_correct"], true, "{v}");
     std::fs::remove_dir_all(root).unwrap();
 }
+
+/// `hexskin skin` tiles the package's meshes at the cell pitch and writes a scenario file that
+/// runs as written (`organized`, the same cells) and as edited (a cell taken out); a cell listed
+/// where it cannot land is a one-line error naming the file and the cell.
+#[test]
+fn the_default_mesh_skin_is_written_out_runs_and_can_be_edited() {
+    let (root, urdf) = package("skinout");
+    let file = root.join("skin.toml");
+    let out = bin()
+        .args(["skin", "--robot"])
+        .arg(&urdf)
+        .arg("--out")
+        .arg(&file)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let cells = v["cells"].as_u64().unwrap();
+    // three boxes of 0.54, 0.22 and 0.14 m² at one cell per 0.87 dm²: far more than a few
+    assert!(cells > 400, "{v}");
+    assert_eq!(v["cut_off_cells"], 0, "{v}");
+    assert!(
+        v["max_cells_served"].as_u64() <= v["cells_per_interface"].as_u64(),
+        "{v}"
+    );
+    assert_eq!(v["uncovered_links"], serde_json::json!([]), "{v}");
+    let run_file = |path: &Path| {
+        let out = bin()
+            .arg("run")
+            .arg(path)
+            .args(["--duration", "0.3", "--json"])
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (code, stdout, err) = run_file(&file);
+    assert_eq!(code, Some(0), "{err}");
+    let r: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    assert_eq!(r["cells"].as_u64(), Some(cells), "{r}");
+    assert_eq!(r["organized"], true, "{r}");
+    // take the last cell out of the first mesh patch
+    let text = std::fs::read_to_string(&file).unwrap();
+    let mut doc: toml::Table = toml::from_str(&text).unwrap();
+    let patches = doc["skin"]["patches"].as_array().unwrap().clone();
+    let first = patches[0].as_table().unwrap();
+    let list = first["region"]["cells"].as_array().unwrap();
+    let (keep, gone) = list.split_at(list.len() - 1);
+    let mut edited = patches.clone();
+    edited[0]["region"]["cells"] = toml::Value::Array(keep.to_vec());
+    // the interfaces named by index may point past the shortened list: let them be placed again
+    edited[0].as_table_mut().unwrap().remove("interfaces");
+    doc["skin"]["patches"] = toml::Value::Array(edited.clone());
+    let fewer = root.join("fewer.toml");
+    std::fs::write(&fewer, toml::to_string(&doc).unwrap()).unwrap();
+    let (code, stdout, err) = run_file(&fewer);
+    assert_eq!(code, Some(0), "{err}");
+    let r: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    assert_eq!(r["cells"].as_u64(), Some(cells - 1), "{r}");
+    // a cell far off the mesh
+    let g = gone[0].as_array().unwrap();
+    let far = [g[0].as_integer().unwrap() + 500, g[1].as_integer().unwrap()];
+    let mut bad = edited;
+    bad[0]["region"]["cells"]
+        .as_array_mut()
+        .unwrap()
+        .push(toml::Value::Array(
+            far.iter().map(|&x| toml::Value::Integer(x)).collect(),
+        ));
+    doc["skin"]["patches"] = toml::Value::Array(bad);
+    let broken = root.join("broken.toml");
+    std::fs::write(&broken, toml::to_string(&doc).unwrap()).unwrap();
+    let (code, _, err) = run_file(&broken);
+    assert_eq!(code, Some(2), "{err}");
+    assert_eq!(errors(&err), 1, "{err}");
+    assert!(
+        err.contains("broken.toml")
+            && err.contains(&format!("[{}, {}]", far[0], far[1]))
+            && err.contains("does not land"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(root);
+}
