@@ -55,6 +55,7 @@ pub fn robot_from_urdf_noted(
 ) -> Result<(Robot, Vec<String>), BodyError> {
     let mut unspecified_velocity: Vec<&str> = Vec::new();
     let mut empty_range: Vec<&str> = Vec::new();
+    let mut reversed_range: Vec<&str> = Vec::new();
     let u = urdf_rs::read_from_string(text).map_err(|e| {
         let msg = e.to_string();
         let msg = first_line(&msg).trim_start_matches("custom: ");
@@ -233,20 +234,27 @@ pub fn robot_from_urdf_noted(
                 let lim = &j.limit;
                 // URDF requires the limits of a prismatic joint; a missing one reads as 0, so
                 // an empty range is refused rather than taken as a joint that cannot move.
-                if !(lim.lower.is_finite() && lim.upper.is_finite()) || lim.lower >= lim.upper {
+                // Lower above upper is Bullet's way to write a free joint: unlimited, noted.
+                if !(lim.lower.is_finite() && lim.upper.is_finite()) || lim.lower == lim.upper {
                     return Err(bad(format!(
                         "prismatic joint `{}`: limits {} m to {} m are not a range (give <limit lower upper>)",
                         j.name, lim.lower, lim.upper
                     )));
                 }
+                let (lower, upper) = if lim.lower > lim.upper {
+                    reversed_range.push(&j.name);
+                    (f64::NEG_INFINITY, f64::INFINITY)
+                } else {
+                    (lim.lower, lim.upper)
+                };
                 let velocity =
                     velocity_limit(j, UNSPECIFIED_VELOCITY_M_S, &mut unspecified_velocity)
                         .map_err(bad)?;
                 JointKind::Prismatic {
                     axis: Unit::new_normalize(axis),
                     limits: JointLimits {
-                        lower_rad: lim.lower,
-                        upper_rad: lim.upper,
+                        lower_rad: lower,
+                        upper_rad: upper,
                         max_velocity_rad_s: velocity,
                         max_effort_nm: lim.effort,
                     },
@@ -265,17 +273,15 @@ pub fn robot_from_urdf_noted(
                 if empty {
                     empty_range.push(&j.name);
                 }
-                let (lower_rad, upper_rad) = if continuous || empty {
+                let reversed = !continuous && lim.lower > lim.upper;
+                if reversed {
+                    reversed_range.push(&j.name);
+                }
+                let (lower_rad, upper_rad) = if continuous || empty || reversed {
                     (f64::NEG_INFINITY, f64::INFINITY)
                 } else {
                     (lim.lower, lim.upper)
                 };
-                if lower_rad > upper_rad {
-                    return Err(bad(format!(
-                        "joint `{}`: lower limit {lower_rad} > upper limit {upper_rad}",
-                        j.name
-                    )));
-                }
                 let velocity =
                     velocity_limit(j, UNSPECIFIED_VELOCITY_RAD_S, &mut unspecified_velocity)
                         .map_err(bad)?;
@@ -321,6 +327,14 @@ pub fn robot_from_urdf_noted(
              neither) taken as unlimited: {}",
             empty_range.len(),
             empty_range.join(", ")
+        ));
+    }
+    if !reversed_range.is_empty() {
+        notes.push(format!(
+            "URDF: {} joint(s) with lower > upper (Bullet's way to write a free joint) taken as \
+             unlimited: {}",
+            reversed_range.len(),
+            reversed_range.join(", ")
         ));
     }
     if !unspecified_velocity.is_empty() {

@@ -2,7 +2,8 @@
 //! parser sees it, each reported once: an empty `<texture/>` in a material (the parser wants a
 //! `filename`), a `<material>` inside a `<geometry>` (a material belongs to the visual), and an
 //! unexpanded xacro `$(optenv NAME DEFAULT)`, taken at its default (never at the environment's
-//! value, so a file reads the same everywhere). Unknown tags (`<gazebo>`, `<transmission>`, …) the
+//! value, so a file reads the same everywhere), and a number with a stray second dot after its
+//! decimals (`-1.57.`), read without it. Unknown tags (`<gazebo>`, `<transmission>`, …) the
 //! parser already skips; missing inertials are taken as massless. Where it matters the import stays
 //! strict (a kinematic loop, a missing parent, a joint kind it cannot simulate: `urdf.rs`), and a
 //! number the parser refuses is named with its line ([`first_bad_number`]).
@@ -13,6 +14,7 @@ pub fn lenient(text: &str) -> (String, Vec<String>) {
     let (text, textures) = without_empty_textures(text);
     let (text, materials) = without_materials_in_geometry(&text);
     let (text, optenv) = optenv_defaults(&text);
+    let (text, dots) = without_trailing_dots(&text);
     let mut warnings = Vec::new();
     if textures > 0 {
         warnings.push(format!(
@@ -29,7 +31,55 @@ pub fn lenient(text: &str) -> (String, Vec<String>) {
             "URDF: {optenv} xacro $(optenv NAME DEFAULT) substitution(s) taken at their defaults"
         ));
     }
+    if let Some(first) = dots.first() {
+        warnings.push(format!(
+            "URDF: {} number(s) ending in a second '.' read without it (first: {first})",
+            dots.len()
+        ));
+    }
     (text, warnings)
+}
+
+/// A number of a numeric attribute written with a stray trailing dot after its decimals
+/// (`lower="-1.57."`) read without the dot; the changed places, as `line L: NAME="…"`.
+fn without_trailing_dots(text: &str) -> (String, Vec<String>) {
+    let fix = |t: &str| -> Option<String> {
+        let stripped = t.strip_suffix('.')?;
+        (stripped.contains('.') && t.parse::<f64>().is_err() && stripped.parse::<f64>().is_ok())
+            .then(|| stripped.to_string())
+    };
+    let mut changed = Vec::new();
+    let mut out = String::with_capacity(text.len());
+    for (i, line) in text.split_inclusive('\n').enumerate() {
+        let mut rest = line;
+        while let Some(eq) = rest.find("=\"") {
+            let name_start = rest[..eq]
+                .rfind(|c: char| c.is_whitespace() || c == '<')
+                .map_or(0, |p| p + 1);
+            let name = &rest[name_start..eq];
+            let value_start = eq + 2;
+            let Some(len) = rest[value_start..].find('"') else {
+                break;
+            };
+            let value = &rest[value_start..value_start + len];
+            out.push_str(&rest[..value_start]);
+            if NUMERIC_ATTRIBUTES.contains(&name)
+                && value.split_whitespace().any(|t| fix(t).is_some())
+            {
+                let fixed: Vec<String> = value
+                    .split_whitespace()
+                    .map(|t| fix(t).unwrap_or_else(|| t.to_string()))
+                    .collect();
+                changed.push(format!("line {}: {name}=\"{value}\"", i + 1));
+                out.push_str(&fixed.join(" "));
+            } else {
+                out.push_str(value);
+            }
+            rest = &rest[value_start + len..];
+        }
+        out.push_str(rest);
+    }
+    (out, changed)
 }
 
 /// `<material …/>` or `<material …>…</material>` elements inside `<geometry>…</geometry>` removed.
@@ -191,11 +241,25 @@ mod tests {
         assert!(fixed.contains("xyz=\"0.19 0 0.149\""), "{fixed}");
         assert_eq!(warnings.len(), 2, "{warnings:?}");
         assert_eq!(first_bad_number(&fixed), None);
-        let bad = "<robot>\n  <limit effort=\"10.0\" lower=\"-1.57.\" upper=\"1.57\"/>\n</robot>";
+        let bad = "<robot>\n  <limit effort=\"10.0\" lower=\"-1.5x\" upper=\"1.57\"/>\n</robot>";
         assert_eq!(
             first_bad_number(bad).as_deref(),
-            Some("line 2: attribute lower=\"-1.57.\" is not a number")
+            Some("line 2: attribute lower=\"-1.5x\" is not a number")
         );
+        // a stray second dot is read without it, once reported with its line
+        let dotted = "<robot>\n  <limit effort=\"10.\" lower=\"-1.57.\" upper=\"1.57\"/>\n</robot>";
+        let (fixed, warnings) = lenient(dotted);
+        assert!(
+            fixed.contains("effort=\"10.\" lower=\"-1.57\" upper"),
+            "{fixed}"
+        );
+        assert_eq!(first_bad_number(&fixed), None);
+        assert_eq!(warnings.len(), 1, "{warnings:?}");
+        assert!(
+            warnings[0].contains("line 2: lower=\"-1.57.\""),
+            "{warnings:?}"
+        );
+        assert_eq!(lenient(&fixed).0, fixed, "nothing more to change");
     }
 
     #[test]

@@ -295,10 +295,9 @@ pub struct StructuralExplorer {
 impl StructuralExplorer {
     /// A new explorer for a robot with `dof_count` DoFs.
     pub fn new(config: ExplorerConfig, dof_count: usize) -> Result<Self, ExploreError> {
+        // a robot without DoFs (a single rigid link) gets the first window and no move: its
+        // activity matrix has no column, its tree one body part
         config.validate()?;
-        if dof_count == 0 {
-            return Err(ExploreError::NoDofs);
-        }
         Ok(Self {
             config,
             dof_count,
@@ -568,10 +567,6 @@ mod tests {
         };
         let e = StructuralExplorer::new(c, 3).unwrap_err();
         assert!(e.to_string().contains("step_rad"), "{e}");
-        assert_eq!(
-            StructuralExplorer::new(ExplorerConfig::default(), 0).unwrap_err(),
-            ExploreError::NoDofs
-        );
         let mut x = StructuralExplorer::new(ExplorerConfig::default(), 2).unwrap();
         assert_eq!(
             x.poll_command(0.0, &[0.0]).unwrap_err(),

@@ -196,19 +196,18 @@ pub fn extract_tree(am: &ActivityMatrix) -> Result<KinematicTree, StructureError
 /// The kinematic tree of the DoFs the skin observed, and the DoFs it did not: a DoF column
 /// without any `1` (a DoF that moves no cell, one whose axis stayed along gravity, or a
 /// translation, which turns no gravity vector) brings no joint; the tree is learned over the
-/// others, and the empty columns are returned beside it (in DoF order). Only a matrix without
-/// any observed DoF is an error.
+/// others, and the empty columns are returned beside it (in DoF order). With no DoF, or none
+/// observed, the tree is one body part holding every cell; only a matrix without cells is an
+/// error.
 pub fn extract_tree_observable(
     am: &ActivityMatrix,
 ) -> Result<(KinematicTree, Vec<usize>), StructureError> {
     let (u, d) = (am.cell_count(), am.dof_count());
-    if u == 0 || d == 0 {
+    if u == 0 {
         return Err(StructureError::EmptyMatrix { cells: u, dofs: d });
     }
+    // no DoF, or none that moved a cell: every cell on one rigid body part, no joint
     let empty = am.empty_dofs();
-    if empty.len() == d {
-        return Err(StructureError::EmptyColumns { dofs: empty });
-    }
     extract(am, &empty).map(|t| (t, empty))
 }
 

@@ -213,11 +213,20 @@ fn the_observable_tree_leaves_empty_columns_out_and_lists_them() {
         "DoF indices are the original ones"
     );
     assert!(is_strictly_lower_triangular(&tree.merged));
-    // Nothing observed at all is still an error.
+    // Nothing observed, or no DoF at all (a single rigid link): one body part with every cell.
     let none = ActivityMatrix::from_strings(2, &[(1, "00"), (2, "00")]).unwrap();
+    let rigid = ActivityMatrix::from_strings(0, &[(1, ""), (2, "")]).unwrap();
+    for (am, listed) in [(none, vec![0, 1]), (rigid, vec![])] {
+        let (tree, unobservable) = extract_tree_observable(&am).unwrap();
+        assert_eq!(unobservable, listed);
+        assert_eq!(tree.body_parts.len(), 1);
+        assert!(tree.joints.is_empty() && tree.root_has_cells());
+        assert_eq!(tree.body_parts[0].cells, vec![1, 2]);
+    }
+    let no_cells = ActivityMatrix::zeros(&[], 0).unwrap();
     assert_eq!(
-        extract_tree_observable(&none).unwrap_err(),
-        StructureError::EmptyColumns { dofs: vec![0, 1] }
+        extract_tree_observable(&no_cells).unwrap_err(),
+        StructureError::EmptyMatrix { cells: 0, dofs: 0 }
     );
 }
 

@@ -157,6 +157,23 @@ fn urdf_errors_are_one_line_and_name_the_problem() {
         "{notes:?}"
     );
     assert!(robot.limits(d).upper_rad.is_infinite() && robot.limits(d).lower_rad.is_infinite());
+    // lower above upper is Bullet's free joint: unlimited, noted (revolute and prismatic alike)
+    let reversed = ARM.replace("lower=\"-1.5\" upper=\"1.2\"", "lower=\"1\" upper=\"-1\"");
+    assert_ne!(reversed, ARM);
+    for text in [
+        reversed.clone(),
+        reversed.replace("type=\"revolute\"", "type=\"prismatic\""),
+    ] {
+        let (robot, notes) = body::urdf::robot_from_urdf_noted(&text, |_, _| Ok(None)).unwrap();
+        assert!(
+            notes.len() == 1 && notes[0].contains("lower > upper") && notes[0].contains("shoulder"),
+            "{notes:?}"
+        );
+        assert!(
+            robot.limits(d).lower_rad == f64::NEG_INFINITY
+                && robot.limits(d).upper_rad == f64::INFINITY
+        );
+    }
     // a spherical joint is three revolute joints about the joint frame's x, y, z
     let ball = ARM.replace("type=\"continuous\"", "type=\"spherical\"");
     let (robot, notes) = body::urdf::robot_from_urdf_noted(&ball, |_, _| Ok(None)).unwrap();

@@ -412,13 +412,7 @@ fn explore_over(
     })
 }
 
-fn check_args(args: &Args, robot: &Robot) -> Result<(), CliError> {
-    if robot.dof() == 0 {
-        return Err(CliError::input(format!(
-            "--robot {}: the robot has no revolute or prismatic DoF to explore",
-            args.robot
-        )));
-    }
+fn check_args(args: &Args) -> Result<(), CliError> {
     if !(args.rate.is_finite() && (20.0..=1000.0).contains(&args.rate)) {
         return Err(CliError::input(format!(
             "--rate {}: a streaming rate in [20, 1000] Hz",
@@ -465,7 +459,7 @@ fn poses_of_file(path: &std::path::Path, dof: usize) -> Result<Vec<NamedPose>, C
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let wall = std::time::Instant::now();
     let robot = robot_from_arg(&args.robot, &args.package_path)?;
-    check_args(args, &robot)?;
+    check_args(args)?;
     let dof = robot.dof();
     let mut explorer = ExplorerConfig::default();
     if args.relative_threshold {
@@ -480,7 +474,8 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         orientation: args.orientation.into(),
         explorer: explorer.clone(),
         pattern: pattern.clone(),
-        poses: (!args.no_smm).then(|| poses.clone()),
+        // a robot without DoFs has no map to learn: its structure (one rigid body part) only
+        poses: (!args.no_smm && dof > 0).then(|| poses.clone()),
         joint_limits_rad: (0..dof)
             .map(|d| {
                 let l = robot.limits(d);
@@ -495,7 +490,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     } else {
         1.0
     };
-    let smm_s = if args.no_smm {
+    let smm_s = if args.no_smm || dof == 0 {
         0.0
     } else {
         poses.len() as f64 * (pattern.per_pose_s(dof) + 2.0)
