@@ -360,6 +360,45 @@ fn the_default_mesh_skin_is_written_out_runs_and_can_be_edited() {
     assert_eq!(code, Some(0), "{err}");
     let r: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
     assert_eq!(r["cells"].as_u64(), Some(cells - 1), "{r}");
+    // a row taken out of the middle of the largest mesh patch, its one interface kept below:
+    // the cells above are cut off from every interface, get no ID, and the run says so
+    let biggest = (0..patches.len())
+        .max_by_key(|&k| patches[k]["region"]["cells"].as_array().map_or(0, Vec::len))
+        .unwrap();
+    let rows: Vec<i64> = patches[biggest]["region"]["cells"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c[1].as_integer().unwrap())
+        .collect();
+    let (lo, hi) = (*rows.iter().min().unwrap(), *rows.iter().max().unwrap());
+    assert!(hi - lo >= 2, "{rows:?}");
+    let mid = (lo + hi) / 2;
+    let mut cut = patches.clone();
+    let kept: Vec<toml::Value> = cut[biggest]["region"]["cells"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c[1].as_integer() != Some(mid))
+        .cloned()
+        .collect();
+    let above = kept
+        .iter()
+        .filter(|c| c[1].as_integer().unwrap() > mid)
+        .count();
+    cut[biggest]["region"]["cells"] = toml::Value::Array(kept);
+    let below_port = toml::toml! { cell = 0
+    port = 3 };
+    cut[biggest]["interfaces"] = toml::Value::Array(vec![toml::Value::Table(below_port)]);
+    let mut cut_doc = doc.clone();
+    cut_doc["skin"]["patches"] = toml::Value::Array(cut);
+    let cut_file = root.join("cut.toml");
+    std::fs::write(&cut_file, toml::to_string(&cut_doc).unwrap()).unwrap();
+    let (code, stdout, err) = run_file(&cut_file);
+    assert_eq!(code, Some(0), "{err}");
+    let r: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    assert_eq!(r["organized"], false, "{r}");
+    assert_eq!(r["cells_without_id"].as_u64(), Some(above as u64), "{r}");
     // a cell far off the mesh
     let g = gone[0].as_array().unwrap();
     let far = [g[0].as_integer().unwrap() + 500, g[1].as_integer().unwrap()];

@@ -140,7 +140,15 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     };
     let sim_s = cosim.world.time_s();
     let host = cosim.sim.host.stats();
-    let organized = cosim.sim.host.view_complete();
+    // the host's view is complete when every ID it handed out reported; a cell cut off from
+    // every interface never got one, so the report (ground truth) counts those too
+    let cells_without_id = cosim
+        .sim
+        .cells
+        .iter()
+        .filter(|c| c.id() == cells::packet::ID_NONE)
+        .count();
+    let organized = cosim.sim.host.view_complete() && cells_without_id == 0;
     let report = json!({
         "scenario": loaded.file.name.clone().unwrap_or_else(|| args.file.display().to_string()),
         "robot": cosim.robot,
@@ -149,6 +157,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         "uncovered_links": cosim.world.skin().uncovered(cosim.world.robot()),
         "interfaces": cosim.sim.topo.interfaces.len(),
         "organized": organized,
+        "cells_without_id": cells_without_id,
         "organize_time_us": cosim.sim.host.organized_ns().map(|t| t as f64 / 1000.0),
         "received": {
             "packets": cosim.received.packets,
