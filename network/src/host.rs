@@ -124,6 +124,10 @@ pub struct Host {
     outputs: Vec<HostOutput>,
     stats: HostStats,
     gave_up: bool,
+    /// Bumped whenever what [`Host::view_complete`] reads changes (an ID handed out, a report
+    /// stored, a new epoch): the check is O(cells), and robot links ask for it every step.
+    view_version: u64,
+    complete_cache: std::cell::Cell<Option<(u64, bool)>>,
 }
 
 impl Host {
@@ -152,6 +156,8 @@ impl Host {
             outputs: Vec::new(),
             stats: HostStats::default(),
             gave_up: false,
+            view_version: 0,
+            complete_cache: std::cell::Cell::new(None),
         }
     }
 
@@ -399,12 +405,14 @@ impl Host {
             };
         self.serial_to_id.insert(serial, id);
         self.id_to_serial.insert(id, serial);
+        self.view_version += 1;
         self.stats.ids_assigned += 1;
         Some(id)
     }
 
     fn on_report(&mut self, now_ns: u64, id: u16, r: Report) {
         let old = self.reports.insert(id, r);
+        self.view_version += 1;
         if old.map(|o| o.neighbors) != Some(r.neighbors) {
             self.last_view_change_ns = now_ns;
             self.complete_since_ns = None;
@@ -424,6 +432,17 @@ impl Host {
     /// Is the neighbour map complete: every ID handed out has reported, and every reported cell
     /// neighbour reports back?
     pub fn view_complete(&self) -> bool {
+        if let Some((v, complete)) = self.complete_cache.get()
+            && v == self.view_version
+        {
+            return complete;
+        }
+        let complete = self.check_view();
+        self.complete_cache.set(Some((self.view_version, complete)));
+        complete
+    }
+
+    fn check_view(&self) -> bool {
         if self.reports.is_empty() {
             return false;
         }
@@ -509,6 +528,7 @@ impl Host {
             self.reorg_due_ns = None;
             self.epoch = self.epoch.wrapping_add(1);
             self.reorganizations += 1;
+            self.view_version += 1;
             self.reorg_holdoff_until_ns = now_ns + 5_000_000;
             self.advertise_all(now_ns);
         }
