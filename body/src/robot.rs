@@ -192,6 +192,17 @@ pub struct Joint {
     pub dof: Option<usize>,
 }
 
+/// A DoF that follows another (URDF `<mimic>`: a linkage or a second finger on one motor):
+/// `q[dof] = multiplier · q[source] + offset`. The source is never itself a mimic (chains are
+/// resolved when the robot is built), and the world moves the DoF only with its source.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Mimic {
+    pub dof: usize,
+    pub source: usize,
+    pub multiplier: f64,
+    pub offset: f64,
+}
+
 /// A robot: a tree of links connected by joints, mounted at `base_pose` in the world.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Robot {
@@ -205,6 +216,9 @@ pub struct Robot {
     /// For each link, the index of its parent joint (None for the root).
     parent_joint: Vec<Option<usize>>,
     dof_joint: Vec<usize>,
+    /// The DoFs that follow others, in DoF order ([`Robot::set_mimics`]).
+    #[serde(default)]
+    mimics: Vec<Mimic>,
 }
 
 impl Robot {
@@ -265,7 +279,80 @@ impl Robot {
             gravity_mps2: Vector3::new(0.0, 0.0, -9.81),
             parent_joint,
             dof_joint,
+            mimics: Vec::new(),
         })
+    }
+
+    /// Make DoFs follow others, each given as `(dof, source, multiplier, offset)` with `source`
+    /// possibly a mimic itself: chains are resolved to a source that moves on its own. A DoF
+    /// that mimics itself, twice, or around a loop is an error naming it.
+    pub fn set_mimics(&mut self, given: &[(usize, usize, f64, f64)]) -> Result<(), BodyError> {
+        let n = self.dof();
+        let names = self
+            .dof_names()
+            .iter()
+            .map(|s| s.to_string())
+            .collect::<Vec<_>>();
+        let mut of: Vec<Option<(usize, f64, f64)>> = vec![None; n];
+        for &(d, src, k, o) in given {
+            if d >= n || src >= n || d == src || !(k.is_finite() && o.is_finite()) {
+                return Err(BodyError::Invalid(format!(
+                    "mimic joint `{}`: the joint it follows must be another moving joint, with a \
+                     finite multiplier and offset",
+                    names.get(d).map_or("?", |s| s.as_str())
+                )));
+            }
+            if of[d].replace((src, k, o)).is_some() {
+                return Err(BodyError::Invalid(format!(
+                    "joint `{}` mimics twice",
+                    names[d]
+                )));
+            }
+        }
+        let mut mimics = Vec::new();
+        for d in 0..n {
+            let Some((mut src, mut k, mut o)) = of[d] else {
+                continue;
+            };
+            let mut steps = 0;
+            while let Some((s2, k2, o2)) = of[src] {
+                // q_src = k2 q_s2 + o2, so q_d = k (k2 q_s2 + o2) + o
+                (src, k, o) = (s2, k * k2, k * o2 + o);
+                steps += 1;
+                if steps > n {
+                    return Err(BodyError::Invalid(format!(
+                        "mimic joint `{}`: the joints it follows mimic each other around a loop",
+                        names[d]
+                    )));
+                }
+            }
+            mimics.push(Mimic {
+                dof: d,
+                source: src,
+                multiplier: k,
+                offset: o,
+            });
+        }
+        self.mimics = mimics;
+        Ok(())
+    }
+
+    /// The DoFs that follow others.
+    pub fn mimics(&self) -> &[Mimic] {
+        &self.mimics
+    }
+
+    /// What DoF `d` follows, if it is a mimic.
+    pub fn mimic_of(&self, d: usize) -> Option<&Mimic> {
+        self.mimics.iter().find(|m| m.dof == d)
+    }
+
+    /// `q` with every mimic DoF set from its source (within its limits).
+    pub fn follow_mimics(&self, q: &mut [f64]) {
+        for m in &self.mimics {
+            let l = self.limits(m.dof);
+            q[m.dof] = (m.multiplier * q[m.source] + m.offset).clamp(l.lower_rad, l.upper_rad);
+        }
     }
 
     /// Number of degrees of freedom (revolute and prismatic joints).
@@ -325,9 +412,14 @@ impl Robot {
         }
     }
 
-    /// Does DoF `d` move link `link` (is its joint between the root and the link)?
+    /// Does DoF `d` move link `link` (is its joint, or the joint of a DoF that mimics it, between
+    /// the root and the link)?
     pub fn dof_moves_link(&self, d: usize, link: usize) -> bool {
         self.is_ancestor(self.dof_joint(d).child, link)
+            || self
+                .mimics
+                .iter()
+                .any(|m| m.source == d && self.is_ancestor(self.dof_joint(m.dof).child, link))
     }
 
     /// The transform a joint applies at position `q` (joint origin, then the rotation about the

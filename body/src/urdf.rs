@@ -311,8 +311,22 @@ pub fn robot_from_urdf_noted(
             dof: None,
         });
     }
-    let robot = Robot::new(u.name.clone(), links, joints).map_err(|e| bad(e.to_string()))?;
+    let mut robot = Robot::new(u.name.clone(), links, joints).map_err(|e| bad(e.to_string()))?;
     let mut notes = Vec::new();
+    let mimics = mimics_of(&u, &robot).map_err(bad)?;
+    if !mimics.is_empty() {
+        robot.set_mimics(&mimics).map_err(|e| bad(e.to_string()))?;
+        let names = robot.dof_names();
+        notes.push(format!(
+            "URDF: {} mimic joint(s) moved only with the joint they follow: {}",
+            mimics.len(),
+            mimics
+                .iter()
+                .map(|m| names[m.0])
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
     if !spherical.is_empty() {
         notes.push(format!(
             "URDF: {} spherical joint(s) taken as three unlimited revolute joints about the \
@@ -448,4 +462,26 @@ fn check_shape(s: &Shape) -> Result<(), String> {
             "geometry has a non-positive, invalid or larger than {MAX_SHAPE_M} m size"
         ))
     }
+}
+
+/// The `<mimic>` tags as `(dof, source dof, multiplier, offset)`; one naming a joint that does
+/// not exist or does not move, or sitting on a joint that does not move, is an error.
+fn mimics_of(u: &urdf_rs::Robot, robot: &Robot) -> Result<Vec<(usize, usize, f64, f64)>, String> {
+    let dof_of = |name: &str| robot.joint_index(name).and_then(|ji| robot.joints[ji].dof);
+    let mut out = Vec::new();
+    for j in &u.joints {
+        let Some(m) = &j.mimic else {
+            continue;
+        };
+        let d = dof_of(&j.name)
+            .ok_or_else(|| format!("joint `{}` mimics `{}` but does not move", j.name, m.joint))?;
+        let src = dof_of(&m.joint).ok_or_else(|| {
+            format!(
+                "joint `{}` mimics `{}`, which is not a moving joint of the robot",
+                j.name, m.joint
+            )
+        })?;
+        out.push((d, src, m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0)));
+    }
+    Ok(out)
 }

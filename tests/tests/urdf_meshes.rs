@@ -294,6 +294,68 @@ fn a_prismatic_finger_and_a_bare_link_are_unobservable_and_the_rest_is_exact() {
     std::fs::remove_dir_all(root).unwrap();
 }
 
+/// Two jaws on one motor: the second `<mimic>`s the first, mirrored. The world moves it only with
+/// the first, so explore finds both jaws on one body part behind the first jaw's joint, and lists
+/// the mimic as a DoF of its own that only follows.
+#[test]
+fn a_mimic_jaw_moves_with_its_joint_and_the_tree_is_exact() {
+    let (root, urdf) = package("mimic");
+    std::fs::write(
+        urdf.parent().unwrap().join("../meshes/jaw.stl"),
+        box_stl_mm(0.08, 0.08, 0.12),
+    )
+    .unwrap();
+    let jaw = |name: &str, y: f64, mimic: &str| {
+        format!(
+            r#"
+  <link name="{name}">
+    <inertial><origin xyz="0 0 0.06"/><mass value="0.2"/><inertia ixx="0.001" iyy="0.001" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><origin xyz="0 0 0.06"/><geometry><mesh filename="package://meshbot_description/meshes/jaw.stl" scale="0.001 0.001 0.001"/></geometry></collision>
+  </link>
+  <joint name="{name}_joint" type="revolute">
+    <parent link="lower"/><child link="{name}"/><origin xyz="0 {y} 0.3"/><axis xyz="1 0 0"/>
+    <limit lower="-0.8" upper="0.8" effort="20" velocity="1.0"/>{mimic}
+  </joint>"#
+        )
+    };
+    let extra = jaw("jaw_a", 0.05, "")
+        + &jaw(
+            "jaw_b",
+            -0.05,
+            r#"<mimic joint="jaw_a_joint" multiplier="-1" offset="0"/>"#,
+        )
+        + "\n</robot>";
+    std::fs::write(&urdf, URDF.replace("</robot>", &extra)).unwrap();
+    let (code, out, err) = run(&["explore", "--robot"], &urdf);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("mimic") && err.contains("jaw_b_joint"),
+        "the note: {err}"
+    );
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["dof"], 4, "{v}");
+    let unobservable = v["unobservable_dofs"].as_array().unwrap();
+    assert_eq!(unobservable.len(), 1, "{v}");
+    assert_eq!(unobservable[0]["dof"], "jaw_b_joint", "{v}");
+    assert!(
+        unobservable[0]["reason"]
+            .as_str()
+            .unwrap()
+            .contains("moves only with `jaw_a_joint`"),
+        "{v}"
+    );
+    assert_eq!(
+        v["true_unobservable_dofs"],
+        serde_json::json!(["jaw_b_joint"]),
+        "{v}"
+    );
+    assert_eq!(v["matrix_error_entries"], serde_json::json!([]), "{v}");
+    // shoulder, elbow, and the jaws' one joint: four body parts, both jaws on the last
+    assert_eq!(v["joints"], 3, "{v}");
+    assert_eq!(v["tree_correct"], true, "{v}");
+    std::fs::remove_dir_all(root).unwrap();
+}
+
 /// `hexskin skin` tiles the package's meshes at the cell pitch and writes a scenario file that
 /// runs as written (`organized`, the same cells) and as edited (a cell taken out); a cell listed
 /// where it cannot land is a one-line error naming the file and the cell.

@@ -332,3 +332,55 @@ fn bad_commands_are_errors_not_panics() {
     assert!((world.q()[3] - world.robot().limits(3).upper_rad).abs() < 1e-12);
     assert_eq!(world.qd()[3], 0.0);
 }
+
+/// A `<mimic>` joint follows its joint in the world whatever it is commanded: `elbow = −0.5 ·
+/// shoulder + 0.1`, within its limits; a mimic naming a joint that does not exist, or two
+/// joints mimicking each other, is a one-line error naming them.
+#[test]
+fn a_mimic_joint_follows_its_joint_and_bad_mimics_are_named() {
+    let mimic = ARM.replace(
+        "<limit effort=\"10\" velocity=\"2.0\"/>",
+        "<limit effort=\"10\" velocity=\"2.0\"/><mimic joint=\"shoulder\" multiplier=\"-0.5\" offset=\"0.1\"/>",
+    );
+    assert_ne!(mimic, ARM);
+    let (robot, notes) = body::urdf::robot_from_urdf_noted(&mimic, |_, _| Ok(None)).unwrap();
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.contains("mimic") && n.contains("elbow")),
+        "{notes:?}"
+    );
+    let (shoulder, elbow) = (0, 1);
+    assert_eq!(robot.mimic_of(elbow).map(|m| m.source), Some(shoulder));
+    let skin = default_skin(&robot).unwrap();
+    let mut w = World::new(robot, skin, WorldConfig::default(), 1).unwrap();
+    assert!(
+        (w.q()[elbow] - 0.1).abs() < 1e-12,
+        "the offset holds at rest"
+    );
+    for _ in 0..200 {
+        // the elbow is told to turn the other way: ignored
+        w.step(0.001, &[1.0, -2.0]).unwrap();
+    }
+    let q = w.q().to_vec();
+    assert!((q[shoulder] - 0.2).abs() < 1e-9, "{q:?}");
+    assert!(
+        (q[elbow] - (-0.5 * q[shoulder] + 0.1)).abs() < 1e-12,
+        "{q:?}"
+    );
+    assert!((w.qd()[elbow] + 0.5).abs() < 1e-9, "{:?}", w.qd());
+    w.set_joint_positions(&[-1.0, 3.0]).unwrap();
+    assert!((w.q()[elbow] - 0.6).abs() < 1e-12, "{:?}", w.q());
+    let nowhere = mimic.replace("mimic joint=\"shoulder\"", "mimic joint=\"wrist\"");
+    let e = robot_from_urdf(&nowhere).unwrap_err().to_string();
+    assert!(
+        !e.contains('\n') && e.contains("wrist") && e.contains("elbow"),
+        "{e}"
+    );
+    let looped = mimic.replace(
+        "<limit lower=\"-1.5\" upper=\"1.2\" effort=\"40\" velocity=\"1.5\"/>",
+        "<limit lower=\"-1.5\" upper=\"1.2\" effort=\"40\" velocity=\"1.5\"/><mimic joint=\"elbow\"/>",
+    );
+    let e = robot_from_urdf(&looped).unwrap_err().to_string();
+    assert!(!e.contains('\n') && e.contains("loop"), "{e}");
+}

@@ -331,7 +331,8 @@ struct Truth {
     activity: ActivityMatrix,
     /// The tree over the observable DoFs.
     tree: KinematicTree,
-    /// The DoFs left out of it: they move no cell, or only translate (prismatic).
+    /// The DoFs left out of it: they move no cell, only translate (prismatic), or only follow
+    /// another (mimic).
     unobservable: Vec<usize>,
     /// Cells self-organization gave no ID (left out of the truth).
     cells_without_id: usize,
@@ -344,8 +345,10 @@ fn truth_of(cosim: &CoSim, x: &Exploration) -> Result<Truth, CliError> {
     let mut activity = true_activity(&cosim.world, &ids)?;
     // 001's structural exploration sees a DoF by the turn of gravity vectors; a translation
     // turns none, so the skin cannot observe a prismatic DoF however many cells it moves.
+    // A mimic DoF moves only with its source: its cells are in the source's column
+    // (`Robot::dof_moves_link`), and its own stays empty.
     let robot = cosim.world.robot();
-    for d in (0..robot.dof()).filter(|&d| robot.is_prismatic(d)) {
+    for d in (0..robot.dof()).filter(|&d| robot.is_prismatic(d) || robot.mimic_of(d).is_some()) {
         for id in activity.cell_ids().to_vec() {
             activity
                 .set(id, d, false)
@@ -568,7 +571,13 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         .unobservable_dofs
         .iter()
         .map(|&d| {
-            let reason = unobservable_reason(robot.is_prismatic(d), covered_by(d));
+            let reason = match robot.mimic_of(d) {
+                Some(m) => format!(
+                    "mimic: moves only with `{}`, whose column holds its cells",
+                    robot.dof_names()[m.source]
+                ),
+                None => unobservable_reason(robot.is_prismatic(d), covered_by(d)).to_string(),
+            };
             serde_json::json!({"dof": robot.dof_names()[d], "reason": reason})
         })
         .collect();

@@ -2,7 +2,8 @@
 //! contact between the skin and objects, objects moved quasi-statically, scripted touches, and the
 //! stimuli every cell sees (three normal forces, proximity, acceleration, temperature).
 //!
-//! Robot: joint velocity commands are clamped to the velocity limits and integrated; positions
+//! Robot: joint velocity commands are clamped to the velocity limits and integrated (a mimic
+//! DoF ignores its command and follows its source, `Robot::follow_mimics`); positions
 //! stop at their limits (the velocity becomes what was actually travelled); joint accelerations
 //! are finite differences of the velocities, so the accelerometers see tangential terms.
 //!
@@ -340,6 +341,7 @@ impl World {
             None => vec![0.0; n],
         };
         robot.clamp_to_limits(&mut q);
+        robot.follow_mimics(&mut q);
         for c in skin.cells() {
             if c.link >= robot.links.len() {
                 return Err(BodyError::Invalid(format!(
@@ -693,14 +695,18 @@ impl World {
                 self.robot.dof_names()[d]
             )));
         }
+        let before = self.q.clone();
         for (d, &cmd) in joint_velocity_cmd_rad_s.iter().enumerate() {
             let l = self.robot.limits(d);
             let v = cmd.clamp(-l.max_velocity_rad_s, l.max_velocity_rad_s);
-            let q_new = (self.q[d] + v * dt_s).clamp(l.lower_rad, l.upper_rad);
-            let v_done = (q_new - self.q[d]) / dt_s;
+            self.q[d] = (self.q[d] + v * dt_s).clamp(l.lower_rad, l.upper_rad);
+        }
+        // a mimic DoF goes where its source takes it, whatever it was commanded
+        self.robot.follow_mimics(&mut self.q);
+        for d in 0..n {
+            let v_done = (self.q[d] - before[d]) / dt_s;
             self.qdd[d] = (v_done - self.qd[d]) / dt_s;
             self.qd[d] = v_done;
-            self.q[d] = q_new;
         }
         self.time_s += dt_s;
         self.update_kinematics();
@@ -1430,6 +1436,7 @@ impl World {
         }
         self.q.copy_from_slice(q);
         self.robot.clamp_to_limits(&mut self.q);
+        self.robot.follow_mimics(&mut self.q);
         self.qd.iter_mut().for_each(|v| *v = 0.0);
         self.qdd.iter_mut().for_each(|v| *v = 0.0);
         self.update_kinematics();
