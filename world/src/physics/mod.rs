@@ -703,8 +703,8 @@ impl World {
         }
         // a mimic DoF goes where its source takes it, whatever it was commanded
         self.robot.follow_mimics(&mut self.q);
-        for d in 0..n {
-            let v_done = (self.q[d] - before[d]) / dt_s;
+        for (d, q_before) in before.iter().enumerate() {
+            let v_done = (self.q[d] - q_before) / dt_s;
             self.qdd[d] = (v_done - self.qd[d]) / dt_s;
             self.qd[d] = v_done;
         }
