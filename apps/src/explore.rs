@@ -69,6 +69,9 @@ pub struct ExploreConfig {
     /// exploration ([`off_limits_pose`]): at a limit one of its two runs is blocked and the other
     /// only returns to it, so the DoF would move nothing.
     pub joint_limits_rad: Vec<(f64, f64)>,
+    /// The DoFs that translate (prismatic joints, from the robot's own model): judged by what
+    /// the cells feel while they move (`StructuralExplorer::set_translational`).
+    pub translational_dofs: Vec<usize>,
 }
 
 /// Where each DoF should stand for the structural exploration: `q_rad` itself, unless it lies
@@ -337,6 +340,7 @@ pub fn explore(
         publish(t, input.t_ns, "orientation", name.to_string())?;
         let mut x = StructuralExplorer::new(cfg.explorer.clone(), dof)
             .map_err(|e| CliError::runtime(e.to_string()))?;
+        x.set_translational(&cfg.translational_dofs);
         input = drive(
             t,
             &mut x,
@@ -516,6 +520,7 @@ pub fn explore_map(
         poses: Some(named),
         // the grasp explores from the robot's home, inside its limits
         joint_limits_rad: Vec::new(),
+        translational_dofs: Vec::new(),
     };
     let x = explore(t, &cfg, (ready, input), &mut |_| {})?;
     if let Some(e) = x.interrupted {

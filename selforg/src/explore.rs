@@ -10,6 +10,15 @@
 //! for every run (incremental, decremental, …) and every DoF in index order: move by ±Δφ with a
 //! raised-cosine velocity profile, settle, average. Each move is judged by comparing the averages
 //! just before and just after it; the runs are OR-ed (P = 2 in 001 §4.2.5).
+//!
+//! A translation (a prismatic DoF, [`StructuralExplorer::set_translational`]) turns no gravity
+//! vector, so eq. 4 cannot see it; its cells feel it while it moves instead. The raised cosine
+//! accelerates through the first half of the move and brakes through the second. Over the first
+//! quarter a moved cell's mean acceleration exceeds its mean at rest by v(T/4)/(T/4) = √2·Δ·π/T²
+//! along the axis (1.78 m/s² for the default Δ = 0.1 m, T = 0.5 s; the joint has then travelled
+//! 15 % of Δ, so a short slide is not yet at its limit), an unmoved cell's by nothing but noise.
+//! So a translational move is judged by that difference of means against the same lth, with the
+//! window before the move as the rest.
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -290,6 +299,12 @@ pub struct StructuralExplorer {
     windows: Vec<(f64, f64)>,
     sums: std::collections::BTreeMap<u16, Vec<WindowSum>>,
     end_s: f64,
+    /// Which DoFs translate (judged while they move, module doc).
+    translational: Vec<bool>,
+    /// The first quarter of every translational move, in time order, with the move's index.
+    motion_windows: Vec<(f64, f64)>,
+    motion_move: Vec<usize>,
+    motion_sums: std::collections::BTreeMap<u16, Vec<WindowSum>>,
 }
 
 impl StructuralExplorer {
@@ -308,7 +323,22 @@ impl StructuralExplorer {
             windows: Vec::new(),
             sums: Default::default(),
             end_s: f64::INFINITY,
+            translational: vec![false; dof_count],
+            motion_windows: Vec::new(),
+            motion_move: Vec::new(),
+            motion_sums: Default::default(),
         })
+    }
+
+    /// Mark the DoFs that translate (prismatic joints, from the robot's own model): their moves
+    /// are judged by the acceleration the cells feel while they move (module doc). Call before
+    /// the first poll; indices out of range are ignored.
+    pub fn set_translational(&mut self, dofs: &[usize]) {
+        for &d in dofs {
+            if let Some(t) = self.translational.get_mut(d) {
+                *t = true;
+            }
+        }
     }
 
     /// The configuration.
@@ -331,6 +361,10 @@ impl StructuralExplorer {
         let mut t = first_window + c.averaging_s;
         for run in &c.runs {
             for dof in 0..self.dof_count {
+                if self.translational[dof] {
+                    self.motion_windows.push((t, t + c.move_s / 4.0));
+                    self.motion_move.push(self.moves.len());
+                }
                 self.moves.push(PlannedMove {
                     dof,
                     delta_rad: run.sign() * c.step_rad,
@@ -401,6 +435,16 @@ impl StructuralExplorer {
     ) -> Result<bool, ExploreError> {
         if !time_s.is_finite() || !accel_cell_frame_mps2.iter().all(|v| v.is_finite()) {
             return Err(ExploreError::NonFiniteSample { cell_id, time_s });
+        }
+        if let Some(k) = window_index(&self.motion_windows, time_s) {
+            let n = self.motion_windows.len();
+            let sums = self
+                .motion_sums
+                .entry(cell_id)
+                .or_insert_with(|| vec![WindowSum::default(); n]);
+            sums[k].sum_mps2 += accel_cell_frame_mps2;
+            sums[k].count += 1;
+            return Ok(true);
         }
         let Some(k) = window_index(&self.windows, time_s) else {
             return Ok(false);
@@ -475,18 +519,30 @@ impl StructuralExplorer {
             }
             (w.sum_mps2 / w.count as f64).try_normalize(1e-9)
         };
+        let mean = |w: &WindowSum| (w.count >= min).then(|| w.sum_mps2 / w.count as f64);
+        let no_motion = vec![WindowSum::default(); self.motion_windows.len()];
         // 001 eq. 4: distance of the normalized gravity vectors before and after each move,
-        // scaled to standard gravity; `None` where a window lacks samples.
+        // scaled to standard gravity; for a translation, the mean acceleration while it speeds
+        // up against the mean before it (module doc). `None` where a window lacks samples.
         let changes: Vec<Vec<Option<f64>>> = self
             .sums
-            .values()
-            .map(|sums| {
+            .iter()
+            .map(|(id, sums)| {
+                let motion = self.motion_sums.get(id).unwrap_or(&no_motion);
                 (0..self.moves.len())
-                    .map(|m| match (direction(&sums[m]), direction(&sums[m + 1])) {
-                        (Some(before), Some(after)) => {
-                            Some((before - after).norm() * STANDARD_GRAVITY_MPS2)
+                    .map(|m| {
+                        if let Some(k) = self.motion_move.iter().position(|&mm| mm == m) {
+                            return match (mean(&sums[m]), mean(&motion[k])) {
+                                (Some(rest), Some(moving)) => Some((moving - rest).norm()),
+                                _ => None,
+                            };
                         }
-                        _ => None,
+                        match (direction(&sums[m]), direction(&sums[m + 1])) {
+                            (Some(before), Some(after)) => {
+                                Some((before - after).norm() * STANDARD_GRAVITY_MPS2)
+                            }
+                            _ => None,
+                        }
                     })
                     .collect()
             })

@@ -18,6 +18,7 @@ fn config(robot: &body::Robot) -> ExploreConfig {
         pattern: Default::default(),
         poses: Some(key_poses(robot)),
         joint_limits_rad: Vec::new(),
+        translational_dofs: Vec::new(),
     }
 }
 

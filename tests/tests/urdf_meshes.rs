@@ -237,10 +237,10 @@ fn a_base_without_skin_is_the_root_and_the_tree_is_learned_below_it() {
     std::fs::remove_dir_all(root).unwrap();
 }
 
-/// A prismatic finger and a link too small for any cell: both are listed as DoFs the skin cannot
-/// observe, each with its reason, and the tree of the rest is exact.
+/// A prismatic finger is felt while it slides and takes its place in the tree; a link too small
+/// for any cell is listed as a DoF the skin cannot observe, with its reason; the tree is exact.
 #[test]
-fn a_prismatic_finger_and_a_bare_link_are_unobservable_and_the_rest_is_exact() {
+fn a_prismatic_finger_is_felt_a_bare_link_is_unobservable_and_the_tree_is_exact() {
     let (root, urdf) = package("prismatic");
     std::fs::write(
         urdf.parent().unwrap().join("../meshes/finger.stl"),
@@ -268,28 +268,23 @@ fn a_prismatic_finger_and_a_bare_link_are_unobservable_and_the_rest_is_exact() {
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["dof"], 4, "{v}");
     let unobservable = v["unobservable_dofs"].as_array().unwrap();
-    let mut named: Vec<(&str, &str)> = unobservable
+    let named: Vec<(&str, &str)> = unobservable
         .iter()
         .map(|u| (u["dof"].as_str().unwrap(), u["reason"].as_str().unwrap()))
         .collect();
-    named.sort();
-    assert_eq!(named.len(), 2, "{v}");
-    assert_eq!(named[0].0, "slide");
-    assert!(named[0].1.starts_with("prismatic"), "{named:?}");
-    assert_eq!(named[1].0, "tilt");
-    assert!(named[1].1.starts_with("moves no cell"), "{named:?}");
-    let mut truth: Vec<&str> = v["true_unobservable_dofs"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|d| d.as_str().unwrap())
-        .collect();
-    truth.sort();
-    assert_eq!(truth, ["slide", "tilt"], "{v}");
+    assert_eq!(named.len(), 1, "{v}");
+    assert_eq!(named[0].0, "tilt");
+    assert!(named[0].1.starts_with("moves no cell"), "{named:?}");
+    assert_eq!(
+        v["true_unobservable_dofs"],
+        serde_json::json!(["tilt"]),
+        "{v}"
+    );
     assert_eq!(v["cells_without_id"], 0, "{v}");
     assert_eq!(v["true_tree"], v["tree"], "{v}");
     assert_eq!(v["matrix_error_entries"], serde_json::json!([]), "{v}");
-    assert_eq!(v["joints"], 2, "{v}");
+    // shoulder, elbow and the slide, felt while it moved: the finger is a body part of its own
+    assert_eq!(v["joints"], 3, "{v}");
     assert_eq!(v["tree_correct"], true, "{v}");
     std::fs::remove_dir_all(root).unwrap();
 }

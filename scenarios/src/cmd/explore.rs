@@ -331,8 +331,7 @@ struct Truth {
     activity: ActivityMatrix,
     /// The tree over the observable DoFs.
     tree: KinematicTree,
-    /// The DoFs left out of it: they move no cell, only translate (prismatic), or only follow
-    /// another (mimic).
+    /// The DoFs left out of it: they move no cell, or only follow another (mimic).
     unobservable: Vec<usize>,
     /// Cells self-organization gave no ID (left out of the truth).
     cells_without_id: usize,
@@ -343,12 +342,10 @@ struct Truth {
 fn truth_of(cosim: &CoSim, x: &Exploration) -> Result<Truth, CliError> {
     let ids = id_to_index(cosim);
     let mut activity = true_activity(&cosim.world, &ids)?;
-    // 001's structural exploration sees a DoF by the turn of gravity vectors; a translation
-    // turns none, so the skin cannot observe a prismatic DoF however many cells it moves.
     // A mimic DoF moves only with its source: its cells are in the source's column
     // (`Robot::dof_moves_link`), and its own stays empty.
     let robot = cosim.world.robot();
-    for d in (0..robot.dof()).filter(|&d| robot.is_prismatic(d) || robot.mimic_of(d).is_some()) {
+    for d in (0..robot.dof()).filter(|&d| robot.mimic_of(d).is_some()) {
         for id in activity.cell_ids().to_vec() {
             activity
                 .set(id, d, false)
@@ -485,6 +482,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
                 (l.lower_rad, l.upper_rad)
             })
             .collect(),
+        translational_dofs: (0..dof).filter(|&d| robot.is_prismatic(d)).collect(),
     };
     // progress bar in tenths of simulated seconds over the plan (a second orientation may
     // extend it past the end)
@@ -612,10 +610,10 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
 /// Why no cell noticed a DoF: it translates, it moves no link with cells, or neither (its axis
 /// stayed along gravity in every orientation explored, or its cells stayed silent).
 fn unobservable_reason(prismatic: bool, moves_a_cell: bool) -> &'static str {
-    if prismatic {
-        "prismatic: a translation turns no cell's gravity vector, which the structural exploration measures"
-    } else if !moves_a_cell {
+    if !moves_a_cell {
         "moves no cell: no link it moves carries one"
+    } else if prismatic {
+        "prismatic: no cell felt the translation while it moved (blocked at a limit, or its cells silent)"
     } else {
         "no cell noticed it in any orientation explored (axis along gravity, or its cells silent)"
     }
