@@ -4,8 +4,9 @@
 Downloads the `pybullet` wheel from PyPI (it ships `pybullet_data`: URDFs of real robots with
 their STL/OBJ meshes), unpacks the robots listed below into a work folder (nothing is
 committed), and runs `hexskin explore --robot FILE --no-smm --json` on each with a time limit.
-Then `hexskin run` of a scenario holding only the robot, 1 s simulated. Prints one Markdown table
-row per robot: whether it loads, the skin's cells, whether every cell
+Then `hexskin run` of a scenario holding only the robot, 1 s simulated (organized or not), and
+`hexskin skin --json` (patches, interfaces, the most cells nearest one interface). Prints one
+Markdown table row per robot: whether it loads, the skin's cells, whether every cell
 streamed, the tree against the URDF (judged on the DoFs the skin can observe), the DoFs it
 cannot (by reason), links left without a cell, and the first line of any error.
 
@@ -86,7 +87,20 @@ def run_one_second(hexskin, urdf, work, timeout):
     if p.returncode != 0:
         lines = p.stderr.splitlines() or ["?"]
         return lines[-1].replace("hexskin: error: ", "")[:120]
-    return "ok"
+    r = json.loads(p.stdout.splitlines()[-1])
+    if r.get("organized"):
+        return "ok, organized"
+    return f"ran, NOT organized ({r.get('cells_without_id')} cells without ID)"
+
+
+def skin(hexskin, urdf, timeout):
+    """`hexskin skin --json`: the default skin's patches, interfaces and port load."""
+    try:
+        p = subprocess.run([hexskin, "skin", "--robot", urdf, "--json"],
+                           capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return {}
+    return json.loads(p.stdout) if p.returncode == 0 else {}
 
 
 def main():
@@ -98,8 +112,8 @@ def main():
     args = a.parse_args()
     data = fetch(args.work)
     rows, results = [], []
-    print("| robot | kind | loads | DoF | cells | all streamed | tree | unobservable DoFs | root has cells | uncovered links | explore wall s | run 1 s | error |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| robot | kind | loads | DoF | cells | patches | interfaces | most cells on one | all streamed | tree | unobservable DoFs | root has cells | uncovered links | explore wall s | run 1 s | error |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for kind, rel in ROBOTS:
         r, wall = explore(args.hexskin, os.path.join(data, rel), args.timeout)
         results.append({"robot": rel, "kind": kind, "wall_s": wall, **r})
@@ -107,20 +121,23 @@ def main():
         if err:
             if len(err) > 160:
                 err = err[:157] + "…"
-            print(f"| {rel} | {kind} | no | | | | | | | | {wall:.1f} | | {err} |", flush=True)
+            print(f"| {rel} | {kind} | no | | | | | | | | | | | {wall:.1f} | | {err} |", flush=True)
             continue
         tree = "exact" if r.get("tree_correct") else ("wrong" if r.get("tree") else "none")
         unc = len(r.get("uncovered_links") or [])
         terr = r.get("tree_error") or ""
         ran = run_one_second(args.hexskin, os.path.join(data, rel), args.work, args.timeout)
         results[-1]["run_1s"] = ran
+        sk = skin(args.hexskin, os.path.join(data, rel), args.timeout)
+        results[-1]["skin"] = sk
         unobs = r.get("unobservable_dofs") or []
         kinds = {}
         for u in unobs:
             k = u["reason"].split(":")[0].split(" (")[0]
             kinds[k] = kinds.get(k, 0) + 1
         unobs_txt = ", ".join(f"{n} {k}" for k, n in sorted(kinds.items())) or "0"
-        print(f"| {rel} | {kind} | yes | {r.get('dof')} | {r.get('cells')} | "
+        print(f"| {rel} | {kind} | yes | {r.get('dof')} | {r.get('cells')} | {sk.get('patches')} | "
+              f"{sk.get('interfaces')} | {sk.get('max_cells_served')} | "
               f"{'yes' if not r.get('cells_silent') else len(r['cells_silent'])} | {tree} | {unobs_txt} | "
               f"{r.get('root_has_cells')} | {unc} | {wall:.1f} | {ran} | {terr[:160]} |", flush=True)
     if args.json:
