@@ -18,7 +18,8 @@
 //! along the axis (1.78 m/s² for the default Δ = 0.1 m, T = 0.5 s; the joint has then travelled
 //! 15 % of Δ, so a short slide is not yet at its limit), an unmoved cell's by nothing but noise.
 //! So a translational move is judged by that difference of means against the same lth, with the
-//! window before the move as the rest.
+//! window before the move as the rest (or by eq. 4, where that is larger: a joint driving a
+//! linkage of mimic joints may turn some cells and carry others without turning them).
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -330,9 +331,11 @@ impl StructuralExplorer {
         })
     }
 
-    /// Mark the DoFs that translate (prismatic joints, from the robot's own model): their moves
-    /// are judged by the acceleration the cells feel while they move (module doc). Call before
-    /// the first poll; indices out of range are ignored.
+    /// Mark the DoFs whose moves may reach cells as a translation (prismatic joints, and joints
+    /// that drive a parallel linkage of mimic joints, from the robot's own model): their moves
+    /// are judged by the acceleration the cells feel while they move as well as by the turn of
+    /// their gravity vectors, the larger of the two (module doc). Call before the first poll;
+    /// indices out of range are ignored.
     pub fn set_translational(&mut self, dofs: &[usize]) {
         for &d in dofs {
             if let Some(t) = self.translational.get_mut(d) {
@@ -531,17 +534,24 @@ impl StructuralExplorer {
                 let motion = self.motion_sums.get(id).unwrap_or(&no_motion);
                 (0..self.moves.len())
                     .map(|m| {
-                        if let Some(k) = self.motion_move.iter().position(|&mm| mm == m) {
-                            return match (mean(&sums[m]), mean(&motion[k])) {
-                                (Some(rest), Some(moving)) => Some((moving - rest).norm()),
-                                _ => None,
-                            };
-                        }
-                        match (direction(&sums[m]), direction(&sums[m + 1])) {
+                        let turned = match (direction(&sums[m]), direction(&sums[m + 1])) {
                             (Some(before), Some(after)) => {
                                 Some((before - after).norm() * STANDARD_GRAVITY_MPS2)
                             }
                             _ => None,
+                        };
+                        let Some(k) = self.motion_move.iter().position(|&mm| mm == m) else {
+                            return turned;
+                        };
+                        // a translational move: what the cell felt while it moved, or the turn
+                        // of its gravity vector, whichever is larger
+                        let felt = match (mean(&sums[m]), mean(&motion[k])) {
+                            (Some(rest), Some(moving)) => Some((moving - rest).norm()),
+                            _ => None,
+                        };
+                        match (turned, felt) {
+                            (Some(a), Some(b)) => Some(a.max(b)),
+                            (a, b) => a.or(b),
                         }
                     })
                     .collect()

@@ -482,7 +482,10 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
                 (l.lower_rad, l.upper_rad)
             })
             .collect(),
-        translational_dofs: (0..dof).filter(|&d| robot.is_prismatic(d)).collect(),
+        // slides, and joints driving mimics (a parallel gripper's fingers translate)
+        translational_dofs: (0..dof)
+            .filter(|&d| robot.is_prismatic(d) || robot.mimics().iter().any(|m| m.source == d))
+            .collect(),
     };
     // progress bar in tenths of simulated seconds over the plan (a second orientation may
     // extend it past the end)
