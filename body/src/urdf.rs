@@ -208,6 +208,7 @@ pub fn robot_from_urdf_noted(
     }
     let mut joints = Vec::with_capacity(joint_order.len());
     let mut spherical: Vec<&str> = Vec::new();
+    let mut floating: Vec<&str> = Vec::new();
     for &ji in &joint_order {
         let j = &u.joints[ji];
         let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
@@ -227,6 +228,12 @@ pub fn robot_from_urdf_noted(
         }
         let kind = match j.joint_type {
             urdf_rs::JointType::Fixed => JointKind::Fixed,
+            // a free-flying base (`world` to the trunk): the robot is explored and simulated with
+            // its base held still, so the joint is rigid, noted
+            urdf_rs::JointType::Floating => {
+                floating.push(&j.name);
+                JointKind::Fixed
+            }
             urdf_rs::JointType::Prismatic => {
                 if axis.norm() < 1e-9 {
                     return Err(bad(format!("joint `{}` has a zero axis", j.name)));
@@ -297,7 +304,7 @@ pub fn robot_from_urdf_noted(
             }
             ref other => {
                 return Err(bad(format!(
-                    "joint `{}` is {other:?}, which is not supported (revolute, continuous, prismatic, spherical, fixed)",
+                    "joint `{}` is {other:?}, which is not supported (revolute, continuous, prismatic, spherical, floating, fixed)",
                     j.name
                 )));
             }
@@ -325,6 +332,13 @@ pub fn robot_from_urdf_noted(
                 .map(|m| names[m.0])
                 .collect::<Vec<_>>()
                 .join(", ")
+        ));
+    }
+    if !floating.is_empty() {
+        notes.push(format!(
+            "URDF: {} floating joint(s) taken as fixed (the base is held still): {}",
+            floating.len(),
+            floating.join(", ")
         ));
     }
     if !spherical.is_empty() {

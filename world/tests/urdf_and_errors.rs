@@ -174,6 +174,19 @@ fn urdf_errors_are_one_line_and_name_the_problem() {
                 && robot.limits(d).upper_rad == f64::INFINITY
         );
     }
+    // a floating base joint holds the base still: rigid, noted
+    let floating = ARM.replace(
+        "<link name=\"base\">",
+        "<link name=\"world\"/><joint name=\"free\" type=\"floating\"><parent link=\"world\"/><child link=\"base\"/></joint><link name=\"base\">",
+    );
+    let (robot, notes) = body::urdf::robot_from_urdf_noted(&floating, |_, _| Ok(None)).unwrap();
+    assert_eq!(robot.dof(), 2);
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.contains("floating") && n.contains("free")),
+        "{notes:?}"
+    );
     // a spherical joint is three revolute joints about the joint frame's x, y, z
     let ball = ARM.replace("type=\"continuous\"", "type=\"spherical\"");
     let (robot, notes) = body::urdf::robot_from_urdf_noted(&ball, |_, _| Ok(None)).unwrap();
