@@ -819,9 +819,10 @@ fn shape_name(s: &Shape) -> &'static str {
 pub const CELLS_PER_DEFAULT_INTERFACE: usize = 64;
 
 /// Cells one default interface serves when every cell streams at `rate_hz`: a port's load grows
-/// with the rate, so [`CELLS_PER_DEFAULT_INTERFACE`] at 250 Hz scales by 250 / rate (at least 1).
+/// with the rate, so above 250 Hz [`CELLS_PER_DEFAULT_INTERFACE`] scales by 250 / rate (at least
+/// 1); at 250 Hz and below it stays 64, so slower skins keep the layout they had.
 pub fn cells_per_interface(rate_hz: f64) -> usize {
-    if rate_hz.is_nan() || rate_hz <= 0.0 {
+    if rate_hz.is_nan() || rate_hz <= 250.0 {
         return CELLS_PER_DEFAULT_INTERFACE;
     }
     ((CELLS_PER_DEFAULT_INTERFACE as f64 * 250.0 / rate_hz).floor() as usize).max(1)
@@ -1038,6 +1039,12 @@ pub fn mount_patches_at(
 /// and the config `hexskin skin --out` writes are the same skin.
 pub fn default_skin(robot: &Robot) -> Result<SkinLayout, BodyError> {
     mount_patches(robot, &default_skin_config(robot)?.patches)
+}
+
+/// [`default_skin`] with interfaces for cells streaming at `rate_hz` ([`cells_per_interface`]).
+pub fn default_skin_at(robot: &Robot, rate_hz: f64) -> Result<SkinLayout, BodyError> {
+    let per = cells_per_interface(rate_hz);
+    mount_patches_at(robot, &default_skin_config(robot)?.patches, per)
 }
 
 /// A skin's config with every patch's interfaces written out as `layout` placed them, so that

@@ -267,3 +267,23 @@ fn the_written_config_mounts_the_same_skin_and_can_be_edited() {
         "{e}"
     );
 }
+
+#[test]
+fn faster_streaming_gets_more_interfaces_slower_keeps_the_250_hz_layout() {
+    use body::skin::{cells_per_interface, default_skin_at};
+    assert_eq!(cells_per_interface(250.0), 64);
+    assert_eq!(cells_per_interface(50.0), 64);
+    assert_eq!(cells_per_interface(1000.0), 16);
+    let (v, t) = box_mesh([0.15, 0.15, 0.3]);
+    let r = robot(vec![mesh_link("torso", v, t)]);
+    let at_250 = default_skin(&r).unwrap();
+    assert_eq!(default_skin_at(&r, 50.0).unwrap(), at_250);
+    let at_1000 = default_skin_at(&r, 1000.0).unwrap();
+    assert_eq!(at_1000.cell_count(), at_250.cell_count());
+    assert!(
+        at_1000.interfaces.len() >= at_250.interfaces.len() * 2,
+        "{} vs {}",
+        at_1000.interfaces.len(),
+        at_250.interfaces.len()
+    );
+}

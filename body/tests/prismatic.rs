@@ -172,11 +172,16 @@ fn urdf_prismatic_joints_load_with_their_limits_and_bad_ones_are_named() {
     assert!(r.is_prismatic(0));
     assert_eq!((r.limits(0).lower_rad, r.limits(0).upper_rad), (0.0, 0.04));
     assert_eq!(r.limits(0).max_velocity_rad_s, 0.2);
-    let e = robot_from_urdf(&urdf(
+    // lower above upper is Bullet's free joint: unlimited
+    let free = robot_from_urdf(&urdf(
         r#"<limit lower="0.05" upper="0.01" effort="20" velocity="0.2"/>"#,
     ))
-    .unwrap_err()
-    .to_string();
+    .unwrap();
+    assert!(free.limits(0).lower_rad.is_infinite() && free.limits(0).upper_rad.is_infinite());
+    // no range at all (a <limit> without lower and upper reads as 0 to 0): refused
+    let e = robot_from_urdf(&urdf(r#"<limit effort="20" velocity="0.2"/>"#))
+        .unwrap_err()
+        .to_string();
     assert!(
         e.contains("finger_joint") && e.contains("not a range"),
         "{e}"

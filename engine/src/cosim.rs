@@ -66,12 +66,19 @@ pub fn load_robot(
 
 /// The skin of a robot: the scenario's patches, else the skin the built-in robot comes with
 /// (`body::builtin::builtin_skin`), else the default skin tiled over the links' collision geometry.
-pub fn load_skin(robot: &Robot, skin: Option<&SkinConfig>) -> Result<SkinLayout, BodyError> {
+/// A patch that names no interfaces gets enough for cells streaming at `rate_hz`
+/// (`body::skin::cells_per_interface`).
+pub fn load_skin(
+    robot: &Robot,
+    skin: Option<&SkinConfig>,
+    rate_hz: f64,
+) -> Result<SkinLayout, BodyError> {
+    let per = body::skin::cells_per_interface(rate_hz);
     match skin {
-        Some(s) if !s.patches.is_empty() => body::skin::mount_skin(robot, s),
+        Some(s) if !s.patches.is_empty() => body::skin::mount_patches_at(robot, &s.patches, per),
         _ => match body::builtin::builtin_skin(&robot.name) {
-            Some(cfg) => body::skin::mount_skin(robot, &cfg),
-            None => body::skin::default_skin(robot),
+            Some(cfg) => body::skin::mount_patches_at(robot, &cfg.patches, per),
+            None => body::skin::default_skin_at(robot, rate_hz),
         },
     }
 }
@@ -167,6 +174,15 @@ pub struct CoSim {
     packet_bytes: Vec<u8>,
 }
 
+/// The rate every cell streams at, for placing interfaces: the periodic stream's, or 250 Hz for
+/// events (a port's load is then the events', not a rate's).
+pub fn streaming_rate_hz(net: &NetworkConfig) -> f64 {
+    match net.stream.mode {
+        cells::Mode::Periodic => net.stream.rate_hz,
+        _ => 250.0,
+    }
+}
+
 impl CoSim {
     /// Build robot, skin, world and network from a loaded scenario file.
     pub fn from_scenario(l: &Loaded, seed: u64) -> Result<CoSim, CliError> {
@@ -177,9 +193,10 @@ impl CoSim {
             .ok_or_else(|| CliError::input(format!("{}: no [robot] section", l.origin)))?;
         let base_dir = Path::new(&l.origin).parent().unwrap_or(Path::new("."));
         let robot = load_robot(section, base_dir, &l.origin)?;
-        let skin = load_skin(&robot, f.skin.as_ref()).map_err(|e| l.body_error(&e))?;
-        let world_cfg = f.world.clone().unwrap_or_default();
         let net = f.network.clone().unwrap_or_else(empty_network);
+        let skin = load_skin(&robot, f.skin.as_ref(), streaming_rate_hz(&net))
+            .map_err(|e| l.body_error(&e))?;
+        let world_cfg = f.world.clone().unwrap_or_default();
         if !net.patches.is_empty() {
             return Err(l.field_error(
                 "network.patches",

@@ -509,7 +509,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         &robot,
     );
     // what the skin design leaves without a cell (its DoFs may go unseen)
-    let uncovered = engine::cosim::load_skin(&robot, loaded.file.skin.as_ref())
+    let uncovered = engine::cosim::load_skin(&robot, loaded.file.skin.as_ref(), args.rate)
         .map(|s| s.uncovered(&robot))
         .unwrap_or_default();
     let (x, truth, cells) = match &args.world {

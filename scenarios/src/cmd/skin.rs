@@ -28,8 +28,8 @@ pub struct Args {
     /// `ROS_PACKAGE_PATH`).
     #[arg(long = "package-path", value_name = "DIR")]
     pub package_path: Vec<PathBuf>,
-    /// The streaming rate the interfaces are placed for (Hz): one per
-    /// ⌊64 · 250 / rate⌋ cells of a patch.
+    /// The streaming rate the interfaces are placed for (Hz): one per 64 cells of a patch up to
+    /// 250 Hz, one per ⌊64 · 250 / rate⌋ above.
     #[arg(long, value_name = "HZ", default_value_t = 250.0)]
     pub rate: f64,
     /// Write the skin as a scenario file (`[robot]`, `[network.stream]` and `[[skin.patches]]`),
