@@ -147,7 +147,7 @@ proptest! {
         tally("urdf", robot.is_ok());
         if let Ok(robot) = robot {
             // and its default skin mounts, or says why
-            tally("urdf skin", engine::cosim::load_skin(&robot, None).is_ok());
+            tally("urdf skin", engine::cosim::load_skin(&robot, None, 250.0).is_ok());
         }
     }
 
@@ -259,7 +259,7 @@ fn answer(target: &str, path: &Path, text: &str) -> Result<(), String> {
         "urdf" => {
             let robot = body::urdf::robot_from_urdf(&body::urdf_text::lenient(text).0)
                 .map_err(|e| e.to_string())?;
-            engine::cosim::load_skin(&robot, None)
+            engine::cosim::load_skin(&robot, None, 250.0)
                 .map(|_| ())
                 .map_err(|e| e.to_string())
         }
