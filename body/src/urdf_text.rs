@@ -51,33 +51,24 @@ fn without_trailing_dots(text: &str) -> (String, Vec<String>) {
     let mut changed = Vec::new();
     let mut out = String::with_capacity(text.len());
     for (i, line) in text.split_inclusive('\n').enumerate() {
-        let mut rest = line;
-        while let Some(eq) = rest.find("=\"") {
-            let name_start = rest[..eq]
-                .rfind(|c: char| c.is_whitespace() || c == '<')
-                .map_or(0, |p| p + 1);
-            let name = &rest[name_start..eq];
-            let value_start = eq + 2;
-            let Some(len) = rest[value_start..].find('"') else {
-                break;
-            };
-            let value = &rest[value_start..value_start + len];
-            out.push_str(&rest[..value_start]);
-            if NUMERIC_ATTRIBUTES.contains(&name)
-                && value.split_whitespace().any(|t| fix(t).is_some())
+        let mut copied = 0;
+        for (name, range) in attributes(line) {
+            let value = &line[range.clone()];
+            if !(NUMERIC_ATTRIBUTES.contains(&name)
+                && value.split_whitespace().any(|t| fix(t).is_some()))
             {
-                let fixed: Vec<String> = value
-                    .split_whitespace()
-                    .map(|t| fix(t).unwrap_or_else(|| t.to_string()))
-                    .collect();
-                changed.push(format!("line {}: {name}=\"{value}\"", i + 1));
-                out.push_str(&fixed.join(" "));
-            } else {
-                out.push_str(value);
+                continue;
             }
-            rest = &rest[value_start + len..];
+            let fixed: Vec<String> = value
+                .split_whitespace()
+                .map(|t| fix(t).unwrap_or_else(|| t.to_string()))
+                .collect();
+            changed.push(format!("line {}: {name}=\"{value}\"", i + 1));
+            out.push_str(&line[copied..range.start]);
+            out.push_str(&fixed.join(" "));
+            copied = range.end;
         }
-        out.push_str(rest);
+        out.push_str(&line[copied..]);
     }
     (out, changed)
 }
@@ -163,30 +154,40 @@ const NUMERIC_ATTRIBUTES: &[&str] = &[
 /// The first numeric attribute whose value is not a number, as `line L: attribute NAME="…" is
 /// not a number` (what the parser's own message, without a place, does not say).
 pub fn first_bad_number(text: &str) -> Option<String> {
-    for (i, line) in text.lines().enumerate() {
-        let mut rest = line;
-        while let Some(eq) = rest.find("=\"") {
-            let name_start = rest[..eq]
-                .rfind(|c: char| c.is_whitespace() || c == '<')
-                .map_or(0, |p| p + 1);
-            let name = &rest[name_start..eq];
-            let value_start = eq + 2;
-            let Some(len) = rest[value_start..].find('"') else {
-                break;
-            };
-            let value = &rest[value_start..value_start + len];
-            if NUMERIC_ATTRIBUTES.contains(&name)
-                && value.split_whitespace().any(|t| t.parse::<f64>().is_err())
-            {
-                return Some(format!(
+    text.lines().enumerate().find_map(|(i, line)| {
+        attributes(line).into_iter().find_map(|(name, range)| {
+            let value = &line[range];
+            (NUMERIC_ATTRIBUTES.contains(&name)
+                && value.split_whitespace().any(|t| t.parse::<f64>().is_err()))
+            .then(|| {
+                format!(
                     "line {}: attribute {name}=\"{value}\" is not a number",
                     i + 1
-                ));
-            }
-            rest = &rest[value_start + len + 1..];
-        }
+                )
+            })
+        })
+    })
+}
+
+/// The `NAME="VALUE"` attributes of one line: each name, and where its value lies in the line.
+fn attributes(line: &str) -> Vec<(&str, std::ops::Range<usize>)> {
+    let mut out = Vec::new();
+    let mut at = 0;
+    while let Some(eq) = line[at..].find("=\"").map(|e| at + e) {
+        let name_start = line[..eq]
+            .rfind(|c: char| c.is_whitespace() || c == '<')
+            .map_or(0, |p| p + 1);
+        let value_start = eq + 2;
+        let Some(len) = line[value_start..].find('"') else {
+            break;
+        };
+        out.push((
+            &line[name_start.max(at)..eq],
+            value_start..value_start + len,
+        ));
+        at = value_start + len + 1;
     }
-    None
+    out
 }
 
 /// `text` with every `<texture>` element that names no file removed, and how many.

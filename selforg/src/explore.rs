@@ -439,27 +439,21 @@ impl StructuralExplorer {
         if !time_s.is_finite() || !accel_cell_frame_mps2.iter().all(|v| v.is_finite()) {
             return Err(ExploreError::NonFiniteSample { cell_id, time_s });
         }
-        if let Some(k) = window_index(&self.motion_windows, time_s) {
-            let n = self.motion_windows.len();
-            let sums = self
-                .motion_sums
-                .entry(cell_id)
-                .or_insert_with(|| vec![WindowSum::default(); n]);
-            sums[k].sum_mps2 += accel_cell_frame_mps2;
-            sums[k].count += 1;
-            return Ok(true);
+        for (windows, sums) in [
+            (&self.motion_windows, &mut self.motion_sums),
+            (&self.windows, &mut self.sums),
+        ] {
+            if let Some(k) = window_index(windows, time_s) {
+                let n = windows.len();
+                let w = &mut sums
+                    .entry(cell_id)
+                    .or_insert_with(|| vec![WindowSum::default(); n])[k];
+                w.sum_mps2 += accel_cell_frame_mps2;
+                w.count += 1;
+                return Ok(true);
+            }
         }
-        let Some(k) = window_index(&self.windows, time_s) else {
-            return Ok(false);
-        };
-        let n = self.windows.len();
-        let sums = self
-            .sums
-            .entry(cell_id)
-            .or_insert_with(|| vec![WindowSum::default(); n]);
-        sums[k].sum_mps2 += accel_cell_frame_mps2;
-        sums[k].count += 1;
-        Ok(true)
+        Ok(false)
     }
 
     /// True once the schedule (drain included) is over.
@@ -651,6 +645,48 @@ mod tests {
             Err(ExploreError::TimeWentBack { .. })
         ));
         assert!(matches!(x.finish(), Err(ExploreError::NotDone { .. })));
+    }
+
+    /// A slide turns no gravity vector: judged by eq. 4 alone its cell stays 0; marked
+    /// translational, the acceleration the cell feels while it speeds up makes it 1, and a cell
+    /// that does not move stays 0.
+    #[test]
+    fn a_translation_is_felt_while_it_moves() {
+        let c = ExplorerConfig {
+            runs: vec![RunDirection::Incremental],
+            ..Default::default()
+        };
+        let run = |translational: bool| {
+            let mut x = StructuralExplorer::new(c.clone(), 1).unwrap();
+            if translational {
+                x.set_translational(&[0]);
+            }
+            let (dt, mut t, mut q) = (0.001, 0.0, [0.0]);
+            let mut q_prev = [0.0, 0.0];
+            let gravity = Vector3::new(0.0, 0.0, 9.81);
+            while let Some(cmd) = x.poll_command(t, &q).unwrap() {
+                // the slide's cell (1) feels the joint's acceleration along x; cell 2 is still
+                let accel = (q[0] - 2.0 * q_prev[1] + q_prev[0]) / (dt * dt);
+                x.handle_sample(t, 1, gravity + Vector3::x() * accel)
+                    .unwrap();
+                x.handle_sample(t, 2, gravity).unwrap();
+                q_prev = [q_prev[1], q[0]];
+                q[0] += cmd.velocities_rad_s[0] * dt;
+                t += dt;
+            }
+            let r = x.finish().unwrap();
+            (
+                r.matrix.get(1, 0),
+                r.matrix.get(2, 0),
+                r.max_change_mps2[0][0],
+            )
+        };
+        let (moved, still, _) = run(false);
+        assert_eq!((moved, still), (Some(false), Some(false)), "eq. 4 alone");
+        let (moved, still, felt) = run(true);
+        assert_eq!((moved, still), (Some(true), Some(false)));
+        // √2·π·Δ/T² for Δ = 0.1 m, T = 0.5 s, within the tracking and the first samples
+        assert!((felt - 1.78).abs() < 0.3, "{felt}");
     }
 
     #[test]
