@@ -480,3 +480,49 @@ fn the_default_mesh_skin_is_written_out_runs_and_can_be_edited() {
     );
     let _ = std::fs::remove_dir_all(root);
 }
+
+/// `scripts/humanoid30.py` writes the 30-DoF humanoid of docs/EXPLORATION.md: it loads with 30
+/// DoFs (six spherical joints taken as three revolute each), and its default skin reaches every
+/// cell from an interface and organizes in a short run.
+#[test]
+fn the_humanoid_script_writes_a_30_dof_robot_whose_skin_organizes() {
+    let root = std::env::temp_dir().join(format!("hexskin-humanoid30-{}", std::process::id()));
+    std::fs::create_dir_all(&root).unwrap();
+    let urdf = root.join("humanoid30.urdf");
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../scripts/humanoid30.py");
+    let made = Command::new("python3")
+        .arg(script)
+        .arg(&urdf)
+        .status()
+        .unwrap();
+    assert!(made.success());
+    let (code, out, err) = run(&["skin", "--robot"], &urdf);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("6 spherical joint(s)"), "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(v["cells"].as_u64().unwrap() > 2000, "{v}");
+    assert_eq!(v["cut_off_cells"], 0, "{v}");
+    let scenario = root.join("scenario.toml");
+    std::fs::write(
+        &scenario,
+        format!("[robot]\nurdf = {:?}\n", urdf.display().to_string()),
+    )
+    .unwrap();
+    let out = bin()
+        .arg("run")
+        .arg(&scenario)
+        .args(["--duration", "0.1", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&out.stdout).lines().last().unwrap()).unwrap();
+    assert_eq!(r["dof"], 30, "{r}");
+    assert_eq!(r["organized"], true, "{r}");
+    assert_eq!(r["cells_without_id"], 0, "{r}");
+    let _ = std::fs::remove_dir_all(root);
+}
