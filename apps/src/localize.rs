@@ -45,6 +45,8 @@ pub fn run(link: &mut dyn RobotLink, mut plan: LocalizePlan) -> Result<LocalizeR
     let info = link.start(Stage::Scene)?;
     let mut run = LocalizeRun::default();
     let mut readings = vec![[0.0; 3]; plan.sensing.cell_count()];
+    // the encoders once a tick: where each trajectory's link stood, for its surface
+    let mut postures: Vec<(f64, Vec<f64>)> = Vec::new();
     for tick in 0..plan.ticks {
         let input = link.exchange(&RobotCommand::hold(tick, info.dof))?;
         let mut last: Option<(f64, Vec<Estimate>, Vec<f64>)> = None;
@@ -67,6 +69,9 @@ pub fn run(link: &mut dyn RobotLink, mut plan: LocalizePlan) -> Result<LocalizeR
             run.steps += 1;
             last = Some((m.t_s, est, m.q_rad));
         }
+        if let Some((t_s, _, q)) = &last {
+            postures.push((*t_s, q.clone()));
+        }
         if let (Some(panel), Some((t_s, est, q))) = (plan.panel.as_mut(), last) {
             for ev in press(panel, plan.sensing.model(), t_s, &q, &est) {
                 link.publish(&RobotOutput::Button(button_output(t_s, &ev)))?;
@@ -74,8 +79,32 @@ pub fn run(link: &mut dyn RobotLink, mut plan: LocalizePlan) -> Result<LocalizeR
             }
         }
     }
+    let model = plan.sensing.model().clone();
     run.trajectories = plan.sensing.finish();
+    for file in &mut run.trajectories {
+        with_link_surface(file, &model, &postures);
+    }
     Ok(run)
+}
+
+/// Give a trajectory the surface of the link it names, as the robot's own model has it at the
+/// encoders' posture nearest its first sample (`symbols::surface_around`), so that `hexskin
+/// recognize` can unfold it from the file alone. A link that is not a cylinder or capsule, or
+/// no posture, leaves the file without one (recognize then names the link).
+fn with_link_surface(file: &mut TouchFile, model: &body::Robot, postures: &[(f64, Vec<f64>)]) {
+    let (Some(link), Some(first)) = (file.link.clone(), file.samples.first()) else {
+        return;
+    };
+    let Some((_, q)) = postures
+        .iter()
+        .min_by(|a, b| (a.0 - first.t).abs().total_cmp(&(b.0 - first.t).abs()))
+    else {
+        return;
+    };
+    let points: Vec<[f64; 3]> = file.samples.iter().map(|s| s.p).collect();
+    if let Ok(surface) = crate::symbols::surface_around(model, q, &link, &points) {
+        file.surface = Some(surface);
+    }
 }
 
 /// The tick's sensor steps in time order: each encoder sample with the torque and wrench

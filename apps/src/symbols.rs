@@ -350,7 +350,7 @@ pub fn writing_frame(
 /// The robot's own model of where it was written on: the surface of link `name` (its capsule in
 /// the robot's model) around the estimated contact points `points` (base frame), at joint
 /// positions `q` from the encoders.
-fn surface_around(
+pub(crate) fn surface_around(
     robot: &Robot,
     q: &[f64],
     name: &str,

@@ -82,6 +82,35 @@ fn touches_file_with_two_simultaneous_contacts() {
             .unwrap();
     assert_eq!(first["frame"], "base");
     assert!(first["samples"].as_array().unwrap().len() > 100);
+    // the structure's trajectory carries its link's surface (the robot's model at the
+    // encoders), so recognize reads it end to end from the file alone
+    let mut names: Vec<std::path::PathBuf> =
+        files.iter().map(|f| f.as_ref().unwrap().path()).collect();
+    names.sort();
+    let link3 = names
+        .iter()
+        .find(|p| {
+            let v: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+            v["link"] == "sara/link3"
+        })
+        .expect("a trajectory on sara/link3");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(link3).unwrap()).unwrap();
+    let triangles = v["surface"]["triangles"].as_array().map_or(0, Vec::len);
+    assert!(
+        triangles > 10,
+        "{}: {triangles} surface triangles",
+        link3.display()
+    );
+    let read = hexskin(&["recognize", link3.to_str().unwrap(), "--json"]);
+    assert!(
+        read.status.success(),
+        "{}",
+        String::from_utf8_lossy(&read.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&read.stdout).unwrap();
+    assert!(r["label"].is_string() || r[0]["label"].is_string(), "{r}");
 }
 
 #[test]
