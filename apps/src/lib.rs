@@ -16,6 +16,7 @@ pub mod explore;
 pub mod explored;
 pub mod grasp;
 pub mod host;
+pub mod link_surface;
 pub mod localize;
 pub mod symbols;
 pub mod teach;

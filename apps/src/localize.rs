@@ -88,7 +88,7 @@ pub fn run(link: &mut dyn RobotLink, mut plan: LocalizePlan) -> Result<LocalizeR
 }
 
 /// Give a trajectory the surface of the link it names, as the robot's own model has it at the
-/// encoders' posture nearest its first sample (`symbols::surface_around`), so that `hexskin
+/// encoders' posture nearest its first sample (`link_surface::surface_around`), so that `hexskin
 /// recognize` can unfold it from the file alone. A link that is not a cylinder or capsule, or
 /// no posture, leaves the file without one (recognize then names the link).
 fn with_link_surface(file: &mut TouchFile, model: &body::Robot, postures: &[(f64, Vec<f64>)]) {
@@ -102,7 +102,7 @@ fn with_link_surface(file: &mut TouchFile, model: &body::Robot, postures: &[(f64
         return;
     };
     let points: Vec<[f64; 3]> = file.samples.iter().map(|s| s.p).collect();
-    if let Ok(surface) = crate::symbols::surface_around(model, q, &link, &points) {
+    if let Ok(surface) = crate::link_surface::surface_around(model, q, &link, &points) {
         file.surface = Some(surface);
     }
 }
