@@ -347,11 +347,16 @@ impl Robot {
         self.mimics.iter().find(|m| m.dof == d)
     }
 
-    /// `q` with every mimic DoF set from its source (within its limits).
+    /// Where mimic `m` stands when its source is at `q[m.source]` (within its limits).
+    pub fn mimic_position(&self, m: &Mimic, q: &[f64]) -> f64 {
+        let l = self.limits(m.dof);
+        (m.multiplier * q[m.source] + m.offset).clamp(l.lower_rad, l.upper_rad)
+    }
+
+    /// `q` with every mimic DoF set from its source.
     pub fn follow_mimics(&self, q: &mut [f64]) {
         for m in &self.mimics {
-            let l = self.limits(m.dof);
-            q[m.dof] = (m.multiplier * q[m.source] + m.offset).clamp(l.lower_rad, l.upper_rad);
+            q[m.dof] = self.mimic_position(m, q);
         }
     }
 

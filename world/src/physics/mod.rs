@@ -303,6 +303,15 @@ fn series(a: f64, b: f64) -> f64 {
     a * b / (a + b)
 }
 
+/// Move DoF `d` to `q_new` over `dt_s`: the velocity becomes what was actually travelled, the
+/// acceleration its change.
+fn travel(q: &mut [f64], qd: &mut [f64], qdd: &mut [f64], d: usize, q_new: f64, dt_s: f64) {
+    let v_done = (q_new - q[d]) / dt_s;
+    qdd[d] = (v_done - qd[d]) / dt_s;
+    qd[d] = v_done;
+    q[d] = q_new;
+}
+
 impl World {
     /// Build a world. Fails on bad config (naming the thing) and when a body overlaps a link.
     pub fn new(
@@ -695,18 +704,19 @@ impl World {
                 self.robot.dof_names()[d]
             )));
         }
-        let before = self.q.clone();
+        let mimics = self.robot.mimics();
         for (d, &cmd) in joint_velocity_cmd_rad_s.iter().enumerate() {
+            if mimics.iter().any(|m| m.dof == d) {
+                continue; // goes where its source takes it, whatever it was commanded
+            }
             let l = self.robot.limits(d);
             let v = cmd.clamp(-l.max_velocity_rad_s, l.max_velocity_rad_s);
-            self.q[d] = (self.q[d] + v * dt_s).clamp(l.lower_rad, l.upper_rad);
+            let q_new = (self.q[d] + v * dt_s).clamp(l.lower_rad, l.upper_rad);
+            travel(&mut self.q, &mut self.qd, &mut self.qdd, d, q_new, dt_s);
         }
-        // a mimic DoF goes where its source takes it, whatever it was commanded
-        self.robot.follow_mimics(&mut self.q);
-        for (d, q_before) in before.iter().enumerate() {
-            let v_done = (self.q[d] - q_before) / dt_s;
-            self.qdd[d] = (v_done - self.qd[d]) / dt_s;
-            self.qd[d] = v_done;
+        for m in mimics {
+            let q_new = self.robot.mimic_position(m, &self.q);
+            travel(&mut self.q, &mut self.qd, &mut self.qdd, m.dof, q_new, dt_s);
         }
         self.time_s += dt_s;
         self.update_kinematics();
