@@ -19,7 +19,7 @@ use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaterni
 use serde::{Deserialize, Serialize};
 
 use crate::BodyError;
-use crate::robot::{Robot, Shape};
+use crate::robot::{Geometry, Robot, Shape};
 
 mod mesh_chart;
 
@@ -275,6 +275,13 @@ impl SkinLayout {
             }
         }
         wires
+    }
+
+    /// For every cell, the interface (its index in `interfaces`) fewest hops away over wires, the
+    /// first placed of equals, or `None` where no interface reaches: the trees self-organization
+    /// grows are of this kind, so this is what each port will serve.
+    pub fn nearest_interfaces(&self) -> Vec<Option<usize>> {
+        nearest_interface(&self.neighbors(), 0, self.cell_count(), &self.interfaces).1
     }
 
     /// Which link carries each cell, in global order.
@@ -622,6 +629,17 @@ fn mesh_patch(
     cells: Option<&[[i32; 2]]>,
 ) -> Result<PatchCells, BodyError> {
     let chart = mesh_chart::Chart::new(vertices, triangles, face);
+    chart_cells(what, &chart, face, center, cells)
+}
+
+/// [`mesh_patch`] on a chart already built (the default skin tries several offsets on one).
+fn chart_cells(
+    what: &str,
+    chart: &mesh_chart::Chart,
+    face: Face,
+    center: [f64; 2],
+    cells: Option<&[[i32; 2]]>,
+) -> Result<PatchCells, BodyError> {
     let (_, u, _) = chart.axes();
     let place = |q: i32, r: i32| {
         let (x, y) = axial_to_plane(q, r, CELL_PITCH_M);
@@ -1146,29 +1164,47 @@ fn best_offset(
     region: Region,
     what: &str,
 ) -> Result<(Region, PatchCells), BodyError> {
-    let Region::Mesh { face, .. } = region else {
+    let geom = robot.links[link].collision.get(geometry);
+    let (
+        Region::Mesh { face, .. },
+        Some(Geometry {
+            origin,
+            shape:
+                Shape::Mesh {
+                    vertices_m,
+                    triangles,
+                },
+        }),
+    ) = (&region, geom)
+    else {
         let pc = patch_cells(robot, link, geometry, &region, what)?;
         return Ok((region, pc));
     };
+    let chart = mesh_chart::Chart::new(vertices_m, triangles, *face);
     let row_h = CELL_PITCH_M * 3f64.sqrt() / 2.0;
     let mut best: Option<(Region, PatchCells)> = None;
     for fy in MESH_OFFSETS {
         for fx in MESH_OFFSETS {
-            let r = Region::Mesh {
-                face,
-                center_m: [fx * CELL_PITCH_M, fy * row_h],
-                cells: None,
-            };
-            let pc = patch_cells(robot, link, geometry, &r, what)?;
+            let center_m = [fx * CELL_PITCH_M, fy * row_h];
+            let pc = chart_cells(what, &chart, *face, center_m, None)?;
             if best
                 .as_ref()
                 .is_none_or(|(_, b)| pc.cells.len() > b.cells.len())
             {
+                let r = Region::Mesh {
+                    face: *face,
+                    center_m,
+                    cells: None,
+                };
                 best = Some((r, pc));
             }
         }
     }
-    Ok(best.expect("nine offsets"))
+    let (r, mut pc) = best.expect("nine offsets");
+    for c in &mut pc.cells {
+        c.1 = origin * c.1;
+    }
+    Ok((r, pc))
 }
 
 fn default_patch(
