@@ -8,7 +8,6 @@
 //! (`body::skin::cells_per_interface`). Mounting the file gives the layout summarized here, cell
 //! for cell.
 
-use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 
 use body::robot::Robot;
@@ -75,7 +74,7 @@ pub fn run(args: &Args, _common: &Common) -> Result<Output, CliError> {
     let per = cells_per_interface(args.rate);
     let layout = body::skin::mount_patches_at(&robot, &config.patches, per).map_err(what)?;
     let config = config_with_interfaces(&config, &layout);
-    let served = cells_served(&layout);
+    let served = layout.nearest_interfaces();
     let summary = summarize(&robot, &layout, &served, per, args.rate);
     if let Some(out) = &args.out {
         write_file(args, &robot, &layout, config, out)?;
@@ -84,30 +83,6 @@ pub fn run(args: &Args, _common: &Common) -> Result<Output, CliError> {
     let mut json = summary;
     json["out"] = json!(args.out.as_ref().map(|p| p.display().to_string()));
     Ok(Output { json, human })
-}
-
-/// Cells per interface: each cell counted for the interface fewest hops away (the first of
-/// equals) — the trees self-organization grows are of this kind; `None` for a cell that no
-/// interface reaches.
-fn cells_served(layout: &SkinLayout) -> Vec<Option<usize>> {
-    let neighbors = layout.neighbors();
-    let mut owner = vec![None; layout.cell_count()];
-    let mut queue = VecDeque::new();
-    for (k, i) in layout.interfaces.iter().enumerate() {
-        if owner[i.cell].is_none() {
-            owner[i.cell] = Some(k);
-            queue.push_back(i.cell);
-        }
-    }
-    while let Some(c) = queue.pop_front() {
-        for &m in neighbors[c].iter().flatten() {
-            if owner[m].is_none() {
-                owner[m] = owner[c];
-                queue.push_back(m);
-            }
-        }
-    }
-    owner
 }
 
 fn summarize(
