@@ -302,9 +302,10 @@ pub struct StructuralExplorer {
     end_s: f64,
     /// Which DoFs translate (judged while they move, module doc).
     translational: Vec<bool>,
-    /// The first quarter of every translational move, in time order, with the move's index.
+    /// The first quarter of every translational move, in time order.
     motion_windows: Vec<(f64, f64)>,
-    motion_move: Vec<usize>,
+    /// Per move, its index in `motion_windows` if it translates.
+    motion_window_of_move: Vec<Option<usize>>,
     motion_sums: std::collections::BTreeMap<u16, Vec<WindowSum>>,
 }
 
@@ -326,7 +327,7 @@ impl StructuralExplorer {
             end_s: f64::INFINITY,
             translational: vec![false; dof_count],
             motion_windows: Vec::new(),
-            motion_move: Vec::new(),
+            motion_window_of_move: Vec::new(),
             motion_sums: Default::default(),
         })
     }
@@ -364,10 +365,11 @@ impl StructuralExplorer {
         let mut t = first_window + c.averaging_s;
         for run in &c.runs {
             for dof in 0..self.dof_count {
-                if self.translational[dof] {
+                let motion = self.translational[dof].then(|| {
                     self.motion_windows.push((t, t + c.move_s / 4.0));
-                    self.motion_move.push(self.moves.len());
-                }
+                    self.motion_windows.len() - 1
+                });
+                self.motion_window_of_move.push(motion);
                 self.moves.push(PlannedMove {
                     dof,
                     delta_rad: run.sign() * c.step_rad,
@@ -534,7 +536,7 @@ impl StructuralExplorer {
                             }
                             _ => None,
                         };
-                        let Some(k) = self.motion_move.iter().position(|&mm| mm == m) else {
+                        let Some(k) = self.motion_window_of_move[m] else {
                             return turned;
                         };
                         // a translational move: what the cell felt while it moved, or the turn
