@@ -237,16 +237,26 @@ fn a_base_without_skin_is_the_root_and_the_tree_is_learned_below_it() {
     std::fs::remove_dir_all(root).unwrap();
 }
 
+/// The test package with `extra` links and joints added to its URDF and an 80 × 80 × 120 mm box
+/// mesh written as `meshes/MESH` for them, explored: its folder, the JSON report and stderr.
+fn explore_extended(name: &str, mesh: &str, extra: &str) -> (PathBuf, serde_json::Value, String) {
+    let (root, urdf) = package(name);
+    let meshes = urdf.parent().unwrap().join("../meshes");
+    std::fs::write(meshes.join(mesh), box_stl_mm(0.08, 0.08, 0.12)).unwrap();
+    std::fs::write(
+        &urdf,
+        URDF.replace("</robot>", &format!("{extra}\n</robot>")),
+    )
+    .unwrap();
+    let (code, out, err) = run(&["explore", "--robot"], &urdf);
+    assert_eq!(code, 0, "{err}");
+    (root, serde_json::from_str(&out).unwrap(), err)
+}
+
 /// A prismatic finger is felt while it slides and takes its place in the tree; a link too small
 /// for any cell is listed as a DoF the skin cannot observe, with its reason; the tree is exact.
 #[test]
 fn a_prismatic_finger_is_felt_a_bare_link_is_unobservable_and_the_tree_is_exact() {
-    let (root, urdf) = package("prismatic");
-    std::fs::write(
-        urdf.parent().unwrap().join("../meshes/finger.stl"),
-        box_stl_mm(0.08, 0.08, 0.12),
-    )
-    .unwrap();
     let extra = r#"
   <link name="finger">
     <inertial><origin xyz="0 0 0.06"/><mass value="0.2"/><inertia ixx="0.001" iyy="0.001" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -260,12 +270,8 @@ fn a_prismatic_finger_is_felt_a_bare_link_is_unobservable_and_the_tree_is_exact(
   <joint name="tilt" type="revolute">
     <parent link="upper"/><child link="sensor_mount"/><origin xyz="0.06 0 0.2"/><axis xyz="0 1 0"/>
     <limit lower="-0.5" upper="0.5" effort="1" velocity="1.0"/>
-  </joint>
-</robot>"#;
-    std::fs::write(&urdf, URDF.replace("</robot>", extra)).unwrap();
-    let (code, out, err) = run(&["explore", "--robot"], &urdf);
-    assert_eq!(code, 0, "{err}");
-    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+  </joint>"#;
+    let (root, v, _) = explore_extended("prismatic", "finger.stl", extra);
     assert_eq!(v["dof"], 4, "{v}");
     let unobservable = v["unobservable_dofs"].as_array().unwrap();
     let named: Vec<(&str, &str)> = unobservable
@@ -294,12 +300,6 @@ fn a_prismatic_finger_is_felt_a_bare_link_is_unobservable_and_the_tree_is_exact(
 /// the mimic as a DoF of its own that only follows.
 #[test]
 fn a_mimic_jaw_moves_with_its_joint_and_the_tree_is_exact() {
-    let (root, urdf) = package("mimic");
-    std::fs::write(
-        urdf.parent().unwrap().join("../meshes/jaw.stl"),
-        box_stl_mm(0.08, 0.08, 0.12),
-    )
-    .unwrap();
     let jaw = |name: &str, y: f64, mimic: &str| {
         format!(
             r#"
@@ -318,16 +318,12 @@ fn a_mimic_jaw_moves_with_its_joint_and_the_tree_is_exact() {
             "jaw_b",
             -0.05,
             r#"<mimic joint="jaw_a_joint" multiplier="-1" offset="0"/>"#,
-        )
-        + "\n</robot>";
-    std::fs::write(&urdf, URDF.replace("</robot>", &extra)).unwrap();
-    let (code, out, err) = run(&["explore", "--robot"], &urdf);
-    assert_eq!(code, 0, "{err}");
+        );
+    let (root, v, err) = explore_extended("mimic", "jaw.stl", &extra);
     assert!(
         err.contains("mimic") && err.contains("jaw_b_joint"),
         "the note: {err}"
     );
-    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["dof"], 4, "{v}");
     let unobservable = v["unobservable_dofs"].as_array().unwrap();
     assert_eq!(unobservable.len(), 1, "{v}");
