@@ -109,19 +109,22 @@ pub struct NetworkReport {
 
 /// Build and run a network from its configuration.
 pub fn run(cfg: &NetworkConfig, seed: u64) -> Result<NetworkReport, ConfigError> {
-    run_with_stop(cfg, seed, &|| false)
+    run_with_stop(cfg, seed, 1, &|| false)
 }
 
-/// [`run`], polling `stop` every 10 ms of simulated streaming: when it says so the run ends
-/// there and the report measures what ran (`stopped_at_s`).
+/// [`run`] on up to `threads` threads (the report is the same for any number), polling `stop`
+/// every 10 ms of simulated streaming: when it says so the run ends there and the report
+/// measures what ran (`stopped_at_s`).
 pub fn run_with_stop(
     cfg: &NetworkConfig,
     seed: u64,
+    threads: usize,
     stop: &dyn Fn() -> bool,
 ) -> Result<NetworkReport, ConfigError> {
     let topo = Topology::from_config(cfg, seed)?;
     validate(cfg)?;
     let mut sim = Sim::new(topo, cfg, seed);
+    sim.set_threads(threads);
     Ok(run_sim_with_stop(&mut sim, cfg, seed, stop))
 }
 
@@ -263,6 +266,7 @@ fn measure(
     end: u64,
     presses: usize,
 ) -> NetworkReport {
+    let m = sim.measurements();
     let n = sim.cells.len();
     let reach = sim.reachable();
     let depths = sim.depths();
@@ -342,39 +346,37 @@ fn measure(
     let airtime_ns = sim.airtime_ns() as f64;
     let rate = cfg.stream.rate_hz;
     let demand = max_cells_per_port as f64 * rate * airtime_ns * 1e-9;
-    let max_utilization = sim
-        .m
+    let max_utilization = m
         .interface_busy_ns
         .iter()
         .map(|&b| b as f64 / window_ns)
         .fold(0.0, f64::max);
-    let max_engine_utilization = sim
-        .m
+    let max_engine_utilization = m
         .cell_busy_ns
         .iter()
         .map(|&b| b as f64 / window_ns)
         .fold(0.0, f64::max);
     // drops
     let mut queue_drops = 0;
-    let mut dropped = sim.m.lost_in_flight;
+    let mut dropped = m.lost_in_flight;
     for c in &sim.cells {
         let s = c.stats();
         queue_drops += s.queue_drops.iter().sum::<u64>();
         dropped += s.queue_drops.iter().sum::<u64>() + s.no_route_drops + s.purged;
     }
     // queue overflow counts as overload in steady streaming, not in the burst after a fault
-    let steady_drops = sim.m.queue_drops_at_first_fault.unwrap_or(queue_drops);
-    let overloaded = demand > 1.0 + 1e-9 || steady_drops > sim.m.queue_drops_before_stream;
+    let steady_drops = m.queue_drops_at_first_fault.unwrap_or(queue_drops);
+    let overloaded = demand > 1.0 + 1e-9 || steady_drops > m.queue_drops_before_stream;
     // latency
-    let per_hop_min_us = sim.m.per_hop.min_us().unwrap_or(0.0);
+    let per_hop_min_us = m.per_hop.min_us().unwrap_or(0.0);
     let per_hop_bound_us = per_hop_min_us + (SOURCES as f64 - 1.0) * airtime_ns / 1000.0;
     let udp_us = sim.udp_ns() as f64 / 1000.0;
     let worst_case_e2e_us = max_depth as f64 * per_hop_bound_us + udp_us;
     let deadline_us = 1e6 / rate;
     // measured figures have 1 µs histogram buckets: compare with that slack
-    let per_hop_worst_us = sim.m.per_hop.max_us();
+    let per_hop_worst_us = m.per_hop.max_us();
     let bound_holds = per_hop_worst_us <= per_hop_bound_us + 1.0;
-    let e2e = sim.m.e2e.percentiles();
+    let e2e = m.e2e.percentiles();
     let deadline_met = organized
         && !overloaded
         && bound_holds
@@ -387,11 +389,10 @@ fn measure(
     let packet_rate = rate.max(cfg.stream.accel_rate_hz.unwrap_or(rate));
     let periodic_equivalent =
         (streaming_cells as f64 * packet_rate * window_ns * 1e-9).round() as u64;
-    let recovery_time_us = if sim.m.recovery_ns.is_empty() {
+    let recovery_time_us = if m.recovery_ns.is_empty() {
         None
     } else {
-        sim.m
-            .recovery_ns
+        m.recovery_ns
             .iter()
             .try_fold(0.0f64, |acc, r| r.map(|x| acc.max(x as f64 / 1000.0)))
     };
@@ -401,10 +402,9 @@ fn measure(
         organized,
         ids_unique,
         reachable_cells: (0..n).filter(|&i| powered[i] && reach[i]).count(),
-        rejoined_cells: sim.m.rejoins.iter().filter(|r| r.2.is_some()).count(),
+        rejoined_cells: m.rejoins.iter().filter(|r| r.2.is_some()).count(),
         stopped_at_s: None,
-        rejoin_time_us: sim
-            .m
+        rejoin_time_us: m
             .rejoins
             .iter()
             .try_fold(None::<u64>, |acc, r| {
@@ -426,7 +426,7 @@ fn measure(
             demand,
             max_engine_utilization,
         },
-        delivered: sim.m.delivered_data,
+        delivered: m.delivered_data,
         dropped,
         reorganizations: sim.host.reorganizations(),
         recovery_time_us,
@@ -434,25 +434,25 @@ fn measure(
         adjacency_correct,
         overloaded,
         dead_cells,
-        per_hop_p50_us: sim.m.per_hop.quantile_us(0.5),
+        per_hop_p50_us: m.per_hop.quantile_us(0.5),
         per_hop_min_us,
         per_hop_bound_us,
         worst_case_e2e_us,
         airtime_us: airtime_ns / 1000.0,
         traffic: Traffic {
             mode: cfg.stream.mode,
-            data_packets: sim.m.data_created,
+            data_packets: m.data_created,
             periodic_equivalent,
             ratio: if periodic_equivalent > 0 {
-                sim.m.data_created as f64 / periodic_equivalent as f64
+                m.data_created as f64 / periodic_equivalent as f64
             } else {
                 0.0
             },
-            selforg_packets: sim.m.selforg_transmissions,
+            selforg_packets: m.selforg_transmissions,
             presses,
         },
         trees,
-        affected_cells: sim.m.affected_cells.iter().sum(),
+        affected_cells: m.affected_cells.iter().sum(),
         sim_time_s: sim.now_ns() as f64 * 1e-9,
         events_processed: sim.events_processed(),
         seed,

@@ -42,6 +42,20 @@ impl Histogram {
         self.sum_ns += ns as u128;
     }
 
+    /// Add every duration `other` holds.
+    pub fn merge(&mut self, other: &Histogram) {
+        if other.count == 0 {
+            return;
+        }
+        for (a, b) in self.buckets.iter_mut().zip(&other.buckets) {
+            *a += b;
+        }
+        self.count += other.count;
+        self.max_ns = self.max_ns.max(other.max_ns);
+        self.min_ns = self.min_ns.min(other.min_ns);
+        self.sum_ns += other.sum_ns;
+    }
+
     pub fn count(&self) -> u64 {
         self.count
     }
@@ -100,5 +114,28 @@ mod tests {
         assert_eq!(h.quantile_us(0.5), 50.0);
         assert_eq!(h.quantile_us(0.99), 99.0);
         assert_eq!(h.max_us(), 99.5);
+    }
+
+    #[test]
+    fn merged_halves_equal_the_whole() {
+        let (mut whole, mut a, mut b) = (
+            Histogram::default(),
+            Histogram::default(),
+            Histogram::default(),
+        );
+        for ns in (0..5_000u64).map(|i| i * 7_919 % 90_000) {
+            whole.record(ns);
+            if ns % 3 == 0 {
+                a.record(ns)
+            } else {
+                b.record(ns)
+            }
+        }
+        a.merge(&b);
+        assert_eq!(a.percentiles(), whole.percentiles());
+        assert_eq!(
+            (a.count(), a.min_us(), a.mean_us()),
+            (whole.count(), whole.min_us(), whole.mean_us())
+        );
     }
 }

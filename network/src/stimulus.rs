@@ -11,14 +11,34 @@ use crate::topology::{Peer, Topology};
 /// Where a runtime gets each cell's physical input at a sampling instant.
 pub trait StimulusSource {
     fn stimulus(&mut self, cell: u32, now_ns: u64) -> Stimulus;
+
+    /// The same source, if it can be read from several threads at once (it keeps no state
+    /// between calls): then the sim may run the skin's patches in parallel.
+    fn shared(&self) -> Option<&dyn SharedStimulus> {
+        None
+    }
+}
+
+/// A stimulus source that is a pure function of cell and time, readable from any thread.
+pub trait SharedStimulus: Sync {
+    fn stimulus_at(&self, cell: u32, now_ns: u64) -> Stimulus;
 }
 
 /// Every cell at rest, nothing touching.
 pub struct AtRest;
 
-impl StimulusSource for AtRest {
-    fn stimulus(&mut self, _cell: u32, _now_ns: u64) -> Stimulus {
+impl SharedStimulus for AtRest {
+    fn stimulus_at(&self, _cell: u32, _now_ns: u64) -> Stimulus {
         Stimulus::at_rest()
+    }
+}
+
+impl StimulusSource for AtRest {
+    fn stimulus(&mut self, cell: u32, now_ns: u64) -> Stimulus {
+        self.stimulus_at(cell, now_ns)
+    }
+    fn shared(&self) -> Option<&dyn SharedStimulus> {
+        Some(self)
     }
 }
 
@@ -91,6 +111,15 @@ impl ScriptedPresses {
 
 impl StimulusSource for ScriptedPresses {
     fn stimulus(&mut self, cell: u32, now_ns: u64) -> Stimulus {
+        self.stimulus_at(cell, now_ns)
+    }
+    fn shared(&self) -> Option<&dyn SharedStimulus> {
+        Some(self)
+    }
+}
+
+impl SharedStimulus for ScriptedPresses {
+    fn stimulus_at(&self, cell: u32, now_ns: u64) -> Stimulus {
         let mut s = Stimulus::at_rest();
         let mut nearest: Option<f64> = None;
         for (p, w) in self

@@ -149,7 +149,7 @@ fn reorganization_keeps_ids_and_recovers() {
     }
     assert!(sim.host.reorganizations() >= 1);
     assert!(
-        sim.m.recovery_ns[0].is_some(),
+        sim.measurements().recovery_ns[0].is_some(),
         "every affected reachable cell delivered again"
     );
 }

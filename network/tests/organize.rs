@@ -89,7 +89,7 @@ fn power_cycled_cells_come_back_with_their_ids() {
     assert!(rejoin_us > 0.0 && rejoin_us < 100_000.0, "{rejoin_us} µs");
     // the IDs came from NVM: the host assigned one per cell, once
     assert_eq!(sim.host.stats().ids_assigned, 48, "{r:?}");
-    for (id, _, _) in &sim.m.rejoins {
+    for (id, _, _) in &sim.measurements().rejoins {
         assert!(killed.iter().any(|&c| sim.cells[c as usize].id() == *id));
     }
     assert!(r.ids_unique && r.adjacency_correct, "{r:?}");

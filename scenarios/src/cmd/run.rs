@@ -140,6 +140,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     };
     let sim_s = cosim.world.time_s();
     let host = cosim.sim.host.stats();
+    let m = cosim.sim.measurements();
     // the host's view is complete when every ID it handed out reported; a cell cut off from
     // every interface never got one, so the report (ground truth) counts those too
     let cells_without_id = cosim
@@ -168,13 +169,13 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             "decode_errors": host.decode_errors,
         },
         "traffic": {
-            "transmissions": cosim.sim.m.transmissions,
-            "selforg_transmissions": cosim.sim.m.selforg_transmissions,
-            "e2e_latency_us": cosim.sim.m.e2e.percentiles(),
-            "per_hop_worst_us": cosim.sim.m.per_hop.max_us(),
+            "transmissions": m.transmissions,
+            "selforg_transmissions": m.selforg_transmissions,
+            "e2e_latency_us": m.e2e.percentiles(),
+            "per_hop_worst_us": m.per_hop.max_us(),
             "sim_events": cosim.sim.events_processed(),
             "sim_events_pending_at_end": cosim.sim.pending_events(),
-            "sim_stale_wakes": cosim.sim.m.stale_wakes,
+            "sim_stale_wakes": m.stale_wakes,
         },
         "observations": {
             "packets": counter.packets, "samples": counter.samples, "events": counter.events,

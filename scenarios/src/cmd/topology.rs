@@ -48,6 +48,10 @@ pub struct Args {
     /// differ between runs, so the report is then no longer byte-identical for a seed.
     #[arg(long)]
     pub timing: bool,
+    /// Threads the sim runs the skin's patches on (default: every core, fewer for a skin under
+    /// 1,000 cells per core). The report is the same for any number.
+    #[arg(long)]
+    pub threads: Option<i64>,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -211,13 +215,22 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             "{from}: faults are not supported by the actors runtime; use --runtime sim"
         )));
     }
+    let threads = match args.threads {
+        Some(n) if n < 1 => {
+            return Err(CliError::input(format!(
+                "--threads {n}: must be at least 1"
+            )));
+        }
+        Some(n) => n as usize,
+        None => 0,
+    };
     let wall = std::time::Instant::now();
     let cpu0 = crate::progress::cpu_time_s();
     let (mut json, report) = match args.runtime {
         Runtime::Sim => {
             // Ctrl-C / SIGTERM end the streaming at the next 10 ms; the report covers what ran
             let stop = || files::interrupt::requested().is_some();
-            let report = network::run_with_stop(&cfg, common.seed, &stop)
+            let report = network::run_with_stop(&cfg, common.seed, threads, &stop)
                 .map_err(|e| config_error(e, &loaded))?;
             (
                 serde_json::to_value(&report).map_err(|e| CliError::runtime(e.to_string()))?,
