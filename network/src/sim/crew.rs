@@ -71,6 +71,10 @@ impl Group<'_> {
         let lo = self.parts.first().map_or(0, |p| p.lo);
         let mut next: Option<u64> = None;
         for part in self.parts.iter_mut() {
+            if !part.due(w.end_ns, w.streaming_from_ns) {
+                next = min_opt(next, part.next_event_ns());
+                continue;
+            }
             let cells = &mut self.cells[(part.lo - lo) as usize..(part.hi - lo) as usize];
             let mut run = Run {
                 part,
@@ -79,11 +83,16 @@ impl Group<'_> {
                 lane: &mut *self.lane,
             };
             run.serve(w.end_ns, src);
-            if let Some(t) = part.next_event_ns() {
-                next = Some(next.map_or(t, |n| n.min(t)));
-            }
+            next = min_opt(next, part.next_event_ns());
         }
         next
+    }
+}
+
+pub(crate) fn min_opt(a: Option<u64>, b: Option<u64>) -> Option<u64> {
+    match (a, b) {
+        (Some(x), Some(y)) => Some(x.min(y)),
+        (x, y) => x.or(y),
     }
 }
 

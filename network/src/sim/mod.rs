@@ -44,7 +44,7 @@ use crate::queue::EventQueue;
 use crate::stats::Histogram;
 use crate::stimulus::{SharedStimulus, StimulusSource};
 use crate::topology::{Peer, PortAt, Topology};
-use crew::{Crew, Group, Inbound, Window};
+use crew::{Crew, Group, Inbound, Window, min_opt};
 use part::{CellEv, Context, Lane, Part, Run, Stimuli, ToHost};
 
 /// Events the host side serves.
@@ -354,6 +354,7 @@ impl Sim {
             cx: &cx,
             lane,
         });
+        part.refresh_next();
         let mut out = std::mem::take(&mut self.lanes[0].outbox);
         self.hand_to_host(&mut out);
         self.lanes[0].outbox = out;
@@ -955,13 +956,6 @@ impl Sim {
             body,
             Body::Sample(_) | Body::Event { .. } | Body::Sync { .. } | Body::Start { .. }
         )
-    }
-}
-
-fn min_opt(a: Option<u64>, b: Option<u64>) -> Option<u64> {
-    match (a, b) {
-        (Some(x), Some(y)) => Some(x.min(y)),
-        (x, y) => x.or(y),
     }
 }
 

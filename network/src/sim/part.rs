@@ -158,6 +158,9 @@ struct Slot {
 /// Cells `lo..hi` and their events.
 #[derive(Debug, Clone)]
 pub(crate) struct Part {
+    /// The time of the earliest event in `queue` (u64::MAX: none), kept beside it so that a
+    /// window passes over idle parts without looking into their queues.
+    next_ns: u64,
     pub lo: u32,
     pub hi: u32,
     queue: EventQueue<CellEv>,
@@ -177,6 +180,7 @@ impl Part {
             busy_ns: 0,
         };
         Part {
+            next_ns: u64::MAX,
             lo,
             hi,
             queue: EventQueue::new(),
@@ -191,7 +195,19 @@ impl Part {
     }
 
     pub fn next_event_ns(&self) -> Option<u64> {
-        self.queue.peek_t()
+        (self.next_ns != u64::MAX).then_some(self.next_ns)
+    }
+
+    /// Whether the part has something to do in a window ending at `end_ns` with the host's
+    /// start `streaming_from_ns`: an event, or its count of drops at the start.
+    pub fn due(&self, end_ns: u64, streaming_from_ns: Option<u64>) -> bool {
+        self.next_ns <= end_ns
+            || (self.drops_at_stream.is_none() && streaming_from_ns.is_some_and(|f| f <= end_ns))
+    }
+
+    /// Re-read the earliest event after the queue was served or pushed to from a [`Run`].
+    pub fn refresh_next(&mut self) {
+        self.next_ns = self.queue.peek_t().unwrap_or(u64::MAX);
     }
 
     pub fn pending_events(&self) -> usize {
@@ -200,6 +216,7 @@ impl Part {
 
     pub fn push(&mut self, t_ns: u64, ev: CellEv) {
         self.queue.push(t_ns, ev);
+        self.next_ns = self.next_ns.min(t_ns);
     }
 
     fn slot(&self, cell: u32) -> &Slot {
@@ -288,6 +305,7 @@ impl Run<'_> {
         if self.cx.streaming_from_ns.is_some_and(|f| f <= until_ns) {
             self.note_stream_start();
         }
+        self.part.refresh_next();
     }
 
     /// Count the queue drops so far, once, when the part passes the host's start.
