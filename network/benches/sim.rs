@@ -1,6 +1,7 @@
 //! Speed of the discrete-event runtime: simulated hop events per wall second, and the real-time
-//! factor of periodic streaming at 250 Hz for 1,000 and 10,000 cells (organization done once in
-//! setup, outside the measurement). Run: `cargo bench -p network --bench sim`.
+//! factor of periodic streaming at 250 Hz for 1,000 and 10,000 cells on one and two threads
+//! (organization done once in setup, outside the measurement). Run: `cargo bench -p network
+//! --bench sim`; ids are `stream_250hz/CELLS/THREADS`.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use network::config::*;
@@ -49,17 +50,24 @@ fn streaming(c: &mut Criterion) {
         base.run_until(start + 4_000_000, &mut AtRest);
         let slice_ns = 20_000_000; // 20 ms of simulated time per iteration
         g.throughput(Throughput::Elements(slice_ns / 1000)); // simulated µs per iteration
-        g.bench_with_input(BenchmarkId::from_parameter(cells), &cells, |b, _| {
-            b.iter_batched(
-                || base.clone(),
-                |mut sim| {
-                    let t = sim.now_ns();
-                    sim.run_until(t + slice_ns, &mut AtRest);
-                    sim.events_processed()
-                },
-                criterion::BatchSize::LargeInput,
-            )
-        });
+        for threads in [1usize, 2] {
+            let id = BenchmarkId::new(cells.to_string(), threads);
+            g.bench_with_input(id, &threads, |b, &threads| {
+                b.iter_batched(
+                    || {
+                        let mut sim = base.clone();
+                        sim.set_threads(threads);
+                        sim
+                    },
+                    |mut sim| {
+                        let t = sim.now_ns();
+                        sim.run_until(t + slice_ns, &mut AtRest);
+                        sim.events_processed()
+                    },
+                    criterion::BatchSize::LargeInput,
+                )
+            });
+        }
     }
     g.finish();
 }

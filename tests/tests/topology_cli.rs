@@ -162,6 +162,39 @@ fn same_seed_same_bytes() {
     assert_eq!(run("7"), run("7"));
 }
 
+/// Six patches on one, two and three threads: the same report, byte for byte.
+#[test]
+fn any_number_of_threads_same_bytes() {
+    let run = |threads: &str| {
+        let out = bin()
+            .args([
+                "topology",
+                "--cells",
+                "300",
+                "--patch-cells",
+                "50",
+                "--fail-links",
+                "0.03",
+                "--duration",
+                "0.06",
+                "--json",
+                "--threads",
+                threads,
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        out.stdout
+    };
+    let one = run("1");
+    assert_eq!(run("2"), one);
+    assert_eq!(run("3"), one);
+}
+
 fn expect_error(args: &[&str], needle: &str) {
     let out = bin().args(args).output().unwrap();
     assert_eq!(
@@ -227,6 +260,10 @@ fn bad_input_is_a_one_line_error() {
         "/nonexistent/skin.toml",
     );
     expect_error(&["topology", "--cells", "0"], "--cells");
+    expect_error(
+        &["topology", "--cells", "10", "--threads", "0"],
+        "--threads",
+    );
     expect_error(
         &["topology", "--cells", "10", "--fail-links", "2"],
         "--fail-links",
