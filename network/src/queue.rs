@@ -34,6 +34,8 @@ use std::collections::BinaryHeap;
 /// 2^16 ns = 65.536 µs per slot (about one hop).
 const SLOT_BITS: u32 = 16;
 const WHEEL: usize = 64;
+/// Entries a slot may keep spare without being shrunk (see `pop_at_most`).
+const SPARE_ENTRIES: usize = 8;
 // one occupancy word: bit k is slot k
 const _: () = assert!(WHEEL == 64);
 
@@ -197,7 +199,14 @@ impl<E: Copy> EventQueue<E> {
                 }
                 slot.head += 1;
                 if slot.head == slot.entries.len() {
+                    let used = slot.entries.len();
                     slot.entries.clear();
+                    // A burst (every cell of a patch booting or answering at once) leaves a slot
+                    // with room for it; give that back once the slot's next turn needs far less,
+                    // so that spare room does not add up over every slot of every part.
+                    if slot.entries.capacity() > 4 * used.max(SPARE_ENTRIES) {
+                        slot.entries.shrink_to(2 * used.max(SPARE_ENTRIES));
+                    }
                     slot.head = 0;
                     self.occupied &= !(1 << k);
                 }
