@@ -83,3 +83,38 @@ fn presses_in_event_mode_are_the_same_on_any_number_of_threads() {
     // and a different seed is a different run, so the comparison can fail
     assert_ne!(run(&c, 6, 2).0, one.0);
 }
+
+/// Panics when the last cell samples: a fault in the firmware's input, on a worker thread.
+struct BreaksAtLastCell(u32);
+
+impl network::stimulus::SharedStimulus for BreaksAtLastCell {
+    fn stimulus_at(&self, cell: u32, _now_ns: u64) -> cells::Stimulus {
+        assert!(cell != self.0, "stimulus of cell {cell} cannot be computed");
+        cells::Stimulus::at_rest()
+    }
+}
+
+impl network::stimulus::StimulusSource for BreaksAtLastCell {
+    fn stimulus(&mut self, cell: u32, now_ns: u64) -> cells::Stimulus {
+        network::stimulus::SharedStimulus::stimulus_at(self, cell, now_ns)
+    }
+    fn shared(&self) -> Option<&dyn network::stimulus::SharedStimulus> {
+        Some(self)
+    }
+}
+
+/// A panic on a worker thread reaches the caller as a panic; the run does not hang waiting for
+/// the window that thread never finished.
+#[test]
+fn a_panic_on_a_worker_thread_ends_the_run() {
+    let c = skin(cells::Mode::Periodic);
+    let topo = network::Topology::from_config(&c, 3).unwrap();
+    let last = topo.cell_count() as u32 - 1;
+    let mut sim = network::Sim::new(topo, &c, 3);
+    sim.set_threads(2);
+    sim.boot();
+    let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        sim.run_until(50_000_000, &mut BreaksAtLastCell(last));
+    }));
+    assert!(run.is_err(), "the panic was not passed on");
+}

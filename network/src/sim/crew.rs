@@ -113,6 +113,8 @@ pub(crate) struct Crew {
     since_ns: AtomicU64,
     from_ns: AtomicU64,
     faults_possible: AtomicBool,
+    /// A worker thread panicked: the coordinator stops waiting and panics too.
+    failed: AtomicBool,
     /// One per worker thread (the coordinator's own group has none).
     pub mail: Vec<Mutex<Mail>>,
 }
@@ -129,6 +131,7 @@ impl Crew {
             since_ns: AtomicU64::new(NONE),
             from_ns: AtomicU64::new(NONE),
             faults_possible: AtomicBool::new(false),
+            failed: AtomicBool::new(false),
             mail: (0..workers).map(|_| Mutex::new(Mail::default())).collect(),
         }
     }
@@ -146,10 +149,17 @@ impl Crew {
         self.epoch.fetch_add(1, Ordering::Release);
     }
 
-    /// Wait until every worker has finished the window started last.
+    /// Wait until every worker has finished the window started last. Panics when a worker did
+    /// (its thread is gone; waiting would never end).
     pub fn wait(&self) {
         let n = self.mail.len();
-        spin_until(|| self.done.load(Ordering::Acquire) == n);
+        spin_until(|| {
+            self.done.load(Ordering::Acquire) == n || self.failed.load(Ordering::Acquire)
+        });
+        assert!(
+            !self.failed.load(Ordering::Acquire),
+            "a sim worker thread panicked"
+        );
     }
 
     /// Tell the workers to return (after the current window).
@@ -177,6 +187,7 @@ impl Crew {
         airtime_ns: u64,
         src: &dyn SharedStimulus,
     ) {
+        let _report = ReportPanic(self);
         let mut seen = 0;
         loop {
             spin_until(|| self.epoch.load(Ordering::Acquire) != seen);
@@ -194,6 +205,28 @@ impl Crew {
             drop(mail);
             self.done.fetch_add(1, Ordering::Release);
         }
+    }
+}
+
+/// Marks the crew failed if its worker thread unwinds, so that the coordinator does not wait for
+/// a window that will never be reported.
+struct ReportPanic<'a>(&'a Crew);
+
+impl Drop for ReportPanic<'_> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            self.0.failed.store(true, Ordering::Release);
+        }
+    }
+}
+
+/// Tells the workers to return when the coordinator leaves its loop, also by a panic (the scope
+/// that joins them would otherwise wait forever).
+pub(crate) struct FinishOnDrop<'a>(pub &'a Crew);
+
+impl Drop for FinishOnDrop<'_> {
+    fn drop(&mut self) {
+        self.0.finish();
     }
 }
 

@@ -550,8 +550,8 @@ impl Sim {
                 let crew = &crew;
                 scope.spawn(move || crew.work(i, g, peers, airtime_ns, src));
             }
+            let _finish = crew::FinishOnDrop(&crew);
             self.coordinate(&crew, &mut mine, &firsts, next, segment_end, src);
-            crew.finish();
         });
         self.parts = parts;
         self.cells = cells;
