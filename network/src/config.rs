@@ -44,6 +44,20 @@ pub struct PatchConfig {
     pub holes: Vec<[i32; 2]>,
 }
 
+impl PatchConfig {
+    /// A `rows` × `cols` rectangle without holes.
+    pub fn rect(name: &str, rows: i64, cols: i64) -> Self {
+        PatchConfig {
+            name: name.into(),
+            shape: PatchShape::Rect,
+            rows: Some(rows),
+            cols: Some(cols),
+            cells: None,
+            holes: vec![],
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum PatchShape {

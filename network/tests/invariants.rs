@@ -8,12 +8,8 @@ use proptest::prelude::*;
 
 fn patch(name: &str, rows: i64, cols: i64, holes: Vec<[i32; 2]>) -> PatchConfig {
     PatchConfig {
-        name: name.into(),
-        shape: PatchShape::Rect,
-        rows: Some(rows),
-        cols: Some(cols),
-        cells: None,
         holes,
+        ..PatchConfig::rect(name, rows, cols)
     }
 }
 

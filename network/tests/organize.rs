@@ -4,14 +4,7 @@ use network::config::*;
 
 pub fn rect(rows: i64, cols: i64, auto: i64) -> NetworkConfig {
     NetworkConfig {
-        patches: vec![PatchConfig {
-            name: "p".into(),
-            shape: PatchShape::Rect,
-            rows: Some(rows),
-            cols: Some(cols),
-            cells: None,
-            holes: vec![],
-        }],
+        patches: vec![PatchConfig::rect("p", rows, cols)],
         joins: vec![],
         interfaces: InterfacesConfig {
             ports: vec![],

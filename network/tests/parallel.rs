@@ -3,26 +3,15 @@
 
 use network::config::*;
 
-fn patch(name: &str, rows: i64, cols: i64) -> PatchConfig {
-    PatchConfig {
-        name: name.into(),
-        shape: PatchShape::Rect,
-        rows: Some(rows),
-        cols: Some(cols),
-        cells: None,
-        holes: vec![],
-    }
-}
-
 /// Five patches of different sizes (so that the groups are uneven), two interfaces each.
 fn skin(mode: cells::Mode) -> NetworkConfig {
     NetworkConfig {
         patches: vec![
-            patch("a", 6, 7),
-            patch("b", 3, 4),
-            patch("c", 8, 5),
-            patch("d", 2, 2),
-            patch("e", 5, 6),
+            PatchConfig::rect("a", 6, 7),
+            PatchConfig::rect("b", 3, 4),
+            PatchConfig::rect("c", 8, 5),
+            PatchConfig::rect("d", 2, 2),
+            PatchConfig::rect("e", 5, 6),
         ],
         joins: vec![],
         interfaces: InterfacesConfig {

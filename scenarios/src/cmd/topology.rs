@@ -143,14 +143,7 @@ pub fn network_config(args: &Args) -> Result<(NetworkConfig, Option<scenario::Lo
             )));
         }
         n_cells = Some(((r * c) + 63) / 64);
-        cfg.patches = vec![PatchConfig {
-            name: "skin".into(),
-            shape: PatchShape::Rect,
-            rows: Some(r),
-            cols: Some(c),
-            cells: None,
-            holes: vec![],
-        }];
+        cfg.patches = vec![PatchConfig::rect("skin", r, c)];
         cfg.joins.clear();
         cfg.interfaces.ports.clear();
     }
