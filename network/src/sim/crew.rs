@@ -17,7 +17,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 
 use cells::Cell;
 
-use super::part::{CellEv, Context, Lane, Part, Run, Stimuli, ToHost};
+use super::part::{CellEv, Context, HostView, Lane, Part, Run, Stimuli, ToHost};
 use crate::stimulus::SharedStimulus;
 use crate::topology::Peer;
 
@@ -33,9 +33,7 @@ pub(crate) struct Inbound {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Window {
     pub end_ns: u64,
-    pub streaming_since: Option<u64>,
-    pub streaming_from_ns: Option<u64>,
-    pub faults_possible: bool,
+    pub host: HostView,
 }
 
 /// Parts `first_part..` with their cells (`cells[0]` is cell `parts[0].lo`) and the lane they
@@ -64,14 +62,12 @@ impl Group<'_> {
         let cx = Context {
             peers,
             airtime_ns,
-            streaming_since: w.streaming_since,
-            streaming_from_ns: w.streaming_from_ns,
-            faults_possible: w.faults_possible,
+            host: w.host,
         };
         let lo = self.parts.first().map_or(0, |p| p.lo);
         let mut next: Option<u64> = None;
         for part in self.parts.iter_mut() {
-            if !part.due(w.end_ns, w.streaming_from_ns) {
+            if !part.due(w.end_ns, w.host.streaming_from_ns) {
                 next = min_opt(next, part.next_event_ns());
                 continue;
             }
@@ -140,11 +136,11 @@ impl Crew {
     pub fn start(&self, w: &Window) {
         self.end_ns.store(w.end_ns, Ordering::Relaxed);
         self.since_ns
-            .store(w.streaming_since.unwrap_or(NONE), Ordering::Relaxed);
+            .store(w.host.streaming_since.unwrap_or(NONE), Ordering::Relaxed);
         self.from_ns
-            .store(w.streaming_from_ns.unwrap_or(NONE), Ordering::Relaxed);
+            .store(w.host.streaming_from_ns.unwrap_or(NONE), Ordering::Relaxed);
         self.faults_possible
-            .store(w.faults_possible, Ordering::Relaxed);
+            .store(w.host.faults_possible, Ordering::Relaxed);
         self.done.store(0, Ordering::Relaxed);
         self.epoch.fetch_add(1, Ordering::Release);
     }
@@ -172,9 +168,11 @@ impl Crew {
         let opt = |v: u64| (v != NONE).then_some(v);
         Window {
             end_ns: self.end_ns.load(Ordering::Relaxed),
-            streaming_since: opt(self.since_ns.load(Ordering::Relaxed)),
-            streaming_from_ns: opt(self.from_ns.load(Ordering::Relaxed)),
-            faults_possible: self.faults_possible.load(Ordering::Relaxed),
+            host: HostView {
+                streaming_since: opt(self.since_ns.load(Ordering::Relaxed)),
+                streaming_from_ns: opt(self.from_ns.load(Ordering::Relaxed)),
+                faults_possible: self.faults_possible.load(Ordering::Relaxed),
+            },
         }
     }
 

@@ -45,7 +45,7 @@ use crate::stats::Histogram;
 use crate::stimulus::{SharedStimulus, StimulusSource};
 use crate::topology::{Peer, PortAt, Topology};
 use crew::{Crew, Group, Inbound, Window, min_opt};
-use part::{CellEv, Context, Lane, Part, Run, Stimuli, ToHost};
+use part::{CellEv, Context, HostView, Lane, Part, Run, Stimuli, ToHost};
 
 /// Events the host side serves.
 #[derive(Debug, Clone, Copy)]
@@ -325,9 +325,8 @@ impl Sim {
         m
     }
 
-    fn context(&self) -> Window {
-        Window {
-            end_ns: 0,
+    fn host_view(&self) -> HostView {
+        HostView {
             streaming_since: self.streaming_since,
             streaming_from_ns: self.streaming_from_ns,
             faults_possible: !self.topo.faults.is_empty(),
@@ -337,13 +336,10 @@ impl Sim {
     /// Let cell `c`'s part act on it between windows (booting, faults): `f` gets the part at
     /// work; what it sends to an interface goes to the host's queue.
     fn with_cell_run(&mut self, c: u32, f: impl FnOnce(&mut Run)) {
-        let w = self.context();
         let cx = Context {
             peers: &self.topo.peers,
             airtime_ns: self.airtime_ns,
-            streaming_since: w.streaming_since,
-            streaming_from_ns: w.streaming_from_ns,
-            faults_possible: w.faults_possible,
+            host: self.host_view(),
         };
         let part = &mut self.parts[self.part_of[c as usize] as usize];
         let cells = &mut self.cells[part.cells()];
@@ -491,7 +487,7 @@ impl Sim {
         let t = [next_ns, self.hq.peek_t()].into_iter().flatten().min()?;
         (t <= end).then(|| Window {
             end_ns: end.min(t + self.airtime_ns - 1),
-            ..self.context()
+            host: self.host_view(),
         })
     }
 
@@ -655,8 +651,7 @@ impl Sim {
             }
             if was_started.is_none() && self.host.started_ns().is_some() {
                 self.on_host_start(t);
-                w.streaming_since = self.streaming_since;
-                w.streaming_from_ns = self.streaming_from_ns;
+                w.host = self.host_view();
                 if let Some(g) = self.gq.peek_t() {
                     w.end_ns = w.end_ns.min(g.saturating_sub(1).max(t));
                 }

@@ -62,11 +62,9 @@ impl Stimuli<'_> {
     }
 }
 
-/// What every part reads and nobody writes during a window.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Context<'a> {
-    pub peers: &'a [[Peer; 4]],
-    pub airtime_ns: u64,
+/// What the parts know of the host during a window (it changes only between windows).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct HostView {
     /// The host's start of streaming: packets born from then on are data the run measures.
     pub streaming_since: Option<u64>,
     /// The instant the host started (the event that started it, which may be a little before
@@ -77,15 +75,23 @@ pub(crate) struct Context<'a> {
     pub faults_possible: bool,
 }
 
+/// What every part reads and nobody writes during a window.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Context<'a> {
+    pub peers: &'a [[Peer; 4]],
+    pub airtime_ns: u64,
+    pub host: HostView,
+}
+
 impl Context<'_> {
     fn streaming(&self, now_ns: u64) -> bool {
-        self.streaming_from_ns.is_some_and(|f| now_ns >= f)
+        self.host.streaming_from_ns.is_some_and(|f| now_ns >= f)
     }
     /// Whether a cell may commit its next transmission ahead (`Cell::commit_transmit`): not
     /// while faults may strike nor before streaming (the counters split self-organization from
     /// streaming by send time).
     fn commit_ahead(&self, now_ns: u64) -> bool {
-        !self.faults_possible && self.streaming(now_ns)
+        !self.host.faults_possible && self.streaming(now_ns)
     }
 }
 
@@ -260,7 +266,7 @@ impl Run<'_> {
     /// Serve the part's events up to `until_ns` (inclusive).
     pub fn serve(&mut self, until_ns: u64, src: &mut Stimuli) {
         while let Some((t, ev)) = self.part.queue.pop_at_most(until_ns) {
-            if self.cx.streaming_from_ns.is_some_and(|f| t > f) {
+            if self.cx.host.streaming_from_ns.is_some_and(|f| t > f) {
                 self.note_stream_start();
             }
             self.part.c.events += 1;
@@ -302,7 +308,12 @@ impl Run<'_> {
                 }
             }
         }
-        if self.cx.streaming_from_ns.is_some_and(|f| f <= until_ns) {
+        if self
+            .cx
+            .host
+            .streaming_from_ns
+            .is_some_and(|f| f <= until_ns)
+        {
             self.note_stream_start();
         }
         self.part.refresh_next();
@@ -420,7 +431,7 @@ pub(crate) fn is_data(wire: &Wire) -> bool {
 
 /// Per-hop delay of a data packet born while streaming.
 pub(crate) fn record_hop(h: &mut Histogram, cx: &Context, now: u64, wire: &Wire, trace: &Trace) {
-    if cx.streaming_since.is_some_and(|s| trace.born_ns >= s) && is_data(wire) {
+    if cx.host.streaming_since.is_some_and(|s| trace.born_ns >= s) && is_data(wire) {
         h.record(now - trace.hop_start_ns);
     }
 }
