@@ -136,28 +136,34 @@ fn faults_reorganize_and_recover() {
     assert_eq!(r["adjacency_correct"], true);
 }
 
+/// The report bytes of a run that must succeed.
+fn report_bytes(args: &[&str]) -> Vec<u8> {
+    let out = bin().args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out.stdout
+}
+
 #[test]
 fn same_seed_same_bytes() {
     let run = |seed: &str| {
-        let out = bin()
-            .args([
-                "topology",
-                "--rows",
-                "4",
-                "--cols",
-                "4",
-                "--fail-links",
-                "0.1",
-                "--duration",
-                "0.1",
-                "--json",
-                "--seed",
-                seed,
-            ])
-            .output()
-            .unwrap();
-        assert!(out.status.success());
-        out.stdout
+        report_bytes(&[
+            "topology",
+            "--rows",
+            "4",
+            "--cols",
+            "4",
+            "--fail-links",
+            "0.1",
+            "--duration",
+            "0.1",
+            "--json",
+            "--seed",
+            seed,
+        ])
     };
     assert_eq!(run("7"), run("7"));
 }
@@ -166,29 +172,20 @@ fn same_seed_same_bytes() {
 #[test]
 fn any_number_of_threads_same_bytes() {
     let run = |threads: &str| {
-        let out = bin()
-            .args([
-                "topology",
-                "--cells",
-                "300",
-                "--patch-cells",
-                "50",
-                "--fail-links",
-                "0.03",
-                "--duration",
-                "0.06",
-                "--json",
-                "--threads",
-                threads,
-            ])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        out.stdout
+        report_bytes(&[
+            "topology",
+            "--cells",
+            "300",
+            "--patch-cells",
+            "50",
+            "--fail-links",
+            "0.03",
+            "--duration",
+            "0.06",
+            "--json",
+            "--threads",
+            threads,
+        ])
     };
     let one = run("1");
     assert_eq!(run("2"), one);
