@@ -1,7 +1,8 @@
 //! The MCAP recorder (docs/RECORDING.md): every observation of a run into one `.mcap` file that Foxglove
 //! opens, with `log_time` = `publish_time` = simulated time in nanoseconds.
 //!
-//! Channels (all `json` messages with `jsonschema` schemas; see `docs/RECORDING.md`):
+//! Channels (`json` messages with `jsonschema` schemas, but `/tf` and `/scene`: `protobuf`
+//! messages with the Foxglove SDK's schemas, see [`crate::scene`]; `docs/RECORDING.md`):
 //!
 //! | topic | schema | what |
 //! |---|---|---|
@@ -24,8 +25,9 @@
 //!
 //! Determinism: nothing here reads a clock. The MCAP header's library field is fixed, zstd runs
 //! single-threaded (its output then depends only on its input), channel and schema IDs are
-//! assigned in a fixed order, and schema texts are written with sorted keys — so the same
-//! observations give the same bytes.
+//! assigned in a fixed order, schema texts are written with sorted keys and protobuf fields in
+//! tag order — so the same observations give the same bytes. The SDK's own MCAP writer is not
+//! used: it adds a channel only with its first message (docs/RECORDING.md measures it).
 //!
 //! Nothing of a run is lost on the way out. While the run lasts the file is `NAME.partial.mcap`
 //! beside the target (visible, not hidden; an existing target stays untouched until the new
@@ -44,7 +46,8 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use serde_json::{Value, json};
 
-use engine::observe::{Observation, ObservationSink, RawPacket, WorldState};
+use crate::scene;
+use engine::observe::{Observation, ObservationSink, RawPacket};
 use files::CliError;
 
 /// Topic names.
@@ -159,8 +162,161 @@ pub fn partial_path(target: &Path) -> PathBuf {
 /// A chunk is closed and flushed to disk at least this often in the messages' (simulated) time.
 pub const FLUSH_PERIOD_NS: u64 = 1_000_000_000;
 
+/// Where [`Encoder::encode`] puts a message: `(channel index, time ns, bytes)`.
+pub type Emit<'a> = dyn FnMut(usize, u64, &[u8]) -> Result<(), CliError> + 'a;
+
+/// Turns observations into the messages of the [`CHANNELS`]: `(channel index, time ns, JSON
+/// bytes)`, decimating world states to [`RecordOptions::world_period_ns`]. The recorder and the
+/// live view ([`crate::live`]) share it, so a live client sees the bytes a recording holds.
+#[derive(Debug, Clone)]
+pub struct Encoder {
+    options: RecordOptions,
+    last_world_ns: Option<u64>,
+    skipped_world: u64,
+}
+
+impl Encoder {
+    pub fn new(options: RecordOptions) -> Result<Self, CliError> {
+        if !(options.force_full_scale_n > 0.0 && options.proximity_range_m > 0.0) {
+            return Err(CliError::input(
+                "recording: force_full_scale_n and proximity_range_m must be positive",
+            ));
+        }
+        Ok(Self {
+            options,
+            last_world_ns: None,
+            skipped_world: 0,
+        })
+    }
+
+    pub fn options(&self) -> &RecordOptions {
+        &self.options
+    }
+
+    /// World states not encoded because of decimation.
+    pub fn skipped_world_states(&self) -> u64 {
+        self.skipped_world
+    }
+
+    /// Hand `emit` the messages of `o`, on the channels `wanted` accepts (the others are not
+    /// serialized; decimation advances all the same, so what is kept never depends on who
+    /// listens).
+    pub fn encode(
+        &mut self,
+        o: &Observation,
+        wanted: &dyn Fn(usize) -> bool,
+        emit: &mut Emit<'_>,
+    ) -> Result<(), CliError> {
+        let mut json = |channel: usize, t_ns: u64, x: &dyn erased::Json| {
+            if !wanted(channel) {
+                return Ok(());
+            }
+            let data = x.to_json()?;
+            emit(channel, t_ns, &data)
+        };
+        match o {
+            Observation::Packet(p) => json(PACKETS, p.t_ns, &PacketRecord::new(p)),
+            Observation::Sample(s) => json(SAMPLES, s.t_ns, s),
+            Observation::Event(e) => json(EVENTS, e.t_ns, e),
+            Observation::Topology(t) => json(TOPOLOGY, t.t_ns, t),
+            Observation::State(s) => json(STATE, s.t_ns, s),
+            Observation::Contacts(c) => json(CONTACTS, c.t_ns, c),
+            Observation::Symbol(x) => json(SYMBOLS, x.t_ns, x),
+            Observation::Button(b) => json(BUTTONS, b.t_ns, b),
+            Observation::World(w) => {
+                if let Some(last) = self.last_world_ns
+                    && w.t_ns.saturating_sub(last) < self.options.world_period_ns
+                {
+                    self.skipped_world += 1;
+                    return Ok(());
+                }
+                self.last_world_ns = Some(w.t_ns);
+                json(WORLD, w.t_ns, w)?;
+                if wanted(TF) {
+                    emit(TF, w.t_ns, &scene::encode(&scene::frame_transforms(w))?)?;
+                }
+                if wanted(SCENE) {
+                    let update = scene::scene_update(w, &self.options);
+                    emit(SCENE, w.t_ns, &scene::encode(&update)?)?;
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+/// `serde_json::to_vec` behind a trait object, so one closure serializes every message type.
+mod erased {
+    use files::CliError;
+
+    pub trait Json {
+        fn to_json(&self) -> Result<Vec<u8>, CliError>;
+    }
+
+    impl<T: serde::Serialize> Json for T {
+        fn to_json(&self) -> Result<Vec<u8>, CliError> {
+            serde_json::to_vec(self)
+                .map_err(|e| CliError::runtime(format!("cannot encode a message: {e}")))
+        }
+    }
+}
+
+/// One channel as a recording and the live view declare it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelSpec {
+    pub topic: &'static str,
+    pub schema_name: &'static str,
+    /// `jsonschema` or `protobuf`.
+    pub schema_encoding: &'static str,
+    /// The schema: JSON text with sorted keys, or a protobuf `FileDescriptorSet`.
+    pub schema: Vec<u8>,
+    /// `json` or `protobuf`.
+    pub message_encoding: &'static str,
+}
+
+/// Every channel, in [`CHANNELS`] order: hexskin's own as `json` with `jsonschema` schemas,
+/// `/tf` and `/scene` as `protobuf` with the Foxglove SDK's schemas.
+pub fn channel_schemas() -> Vec<ChannelSpec> {
+    CHANNELS
+        .iter()
+        .zip(schemas())
+        .map(|(&(topic, schema_name), json)| match json {
+            Some(schema) => ChannelSpec {
+                topic,
+                schema_name,
+                schema_encoding: "jsonschema",
+                schema: canonical_json(&schema).into_bytes(),
+                message_encoding: "json",
+            },
+            None => {
+                let sdk = match topic {
+                    topics::TF => {
+                        <foxglove::messages::FrameTransforms as foxglove::Encode>::get_schema()
+                    }
+                    _ => <foxglove::messages::SceneUpdate as foxglove::Encode>::get_schema(),
+                }
+                .expect("the SDK's well-known messages have schemas");
+                debug_assert_eq!(sdk.name, schema_name);
+                ChannelSpec {
+                    topic,
+                    schema_name,
+                    schema_encoding: "protobuf",
+                    schema: sdk.data.into_owned(),
+                    message_encoding: "protobuf",
+                }
+            }
+        })
+        .collect()
+}
+
 /// Writes observations to an MCAP file. See the module documentation.
 pub struct McapRecorder {
+    encoder: Encoder,
+    file: McapFile,
+}
+
+/// The file side of a recording: the MCAP writer and where it goes.
+struct McapFile {
     path: PathBuf,
     /// Where the recording is written until it is finished.
     partial: PathBuf,
@@ -169,9 +325,6 @@ pub struct McapRecorder {
     flushed_ns: u64,
     channel_ids: [u16; N_CHANNELS],
     counts: [u64; N_CHANNELS],
-    options: RecordOptions,
-    last_world_ns: Option<u64>,
-    skipped_world: u64,
     finished: bool,
 }
 
@@ -180,9 +333,12 @@ impl McapRecorder {
     /// at `path` is replaced then). A path whose directory does not exist or cannot be written is
     /// bad input.
     pub fn create(path: &Path, options: RecordOptions) -> Result<Self, CliError> {
-        let name = path
-            .file_name()
-            .ok_or_else(|| CliError::input(format!("{}: not a file path", path.display())))?;
+        if path.file_name().is_none() {
+            return Err(CliError::input(format!(
+                "{}: not a file path",
+                path.display()
+            )));
+        }
         let dir = path
             .parent()
             .filter(|p| !p.as_os_str().is_empty())
@@ -200,65 +356,58 @@ impl McapRecorder {
                 path.display()
             )));
         }
-        if !(options.force_full_scale_n > 0.0 && options.proximity_range_m > 0.0) {
-            return Err(CliError::input(
-                "recording: force_full_scale_n and proximity_range_m must be positive",
-            ));
-        }
-        let _ = name;
+        let encoder = Encoder::new(options)?;
         let partial = partial_path(path);
         let file = File::create(&partial).map_err(|e| {
             CliError::input(format!("{}: cannot create recording: {e}", path.display()))
         })?;
-        let mut rec = Self {
+        let mut out = McapFile {
             path: path.to_path_buf(),
             partial,
             writer: None,
             flushed_ns: 0,
             channel_ids: [0; N_CHANNELS],
             counts: [0; N_CHANNELS],
-            options,
-            last_world_ns: None,
-            skipped_world: 0,
             finished: false,
         };
-        let opts = write_options(rec.options.compress);
+        let opts = write_options(encoder.options().compress);
         let mut writer = opts
             .create(BufWriter::new(file))
-            .map_err(|e| rec.write_error(e))?;
+            .map_err(|e| out.write_error(e))?;
         let no_metadata = BTreeMap::new();
-        for (i, ((topic, schema_name), schema)) in CHANNELS.iter().zip(schemas()).enumerate() {
-            let text = canonical_json(&schema);
+        for (i, c) in channel_schemas().into_iter().enumerate() {
             let schema_id = writer
-                .add_schema(schema_name, "jsonschema", text.as_bytes())
-                .map_err(|e| rec.write_error(e))?;
-            rec.channel_ids[i] = writer
-                .add_channel(schema_id, topic, "json", &no_metadata)
-                .map_err(|e| rec.write_error(e))?;
+                .add_schema(c.schema_name, c.schema_encoding, &c.schema)
+                .map_err(|e| out.write_error(e))?;
+            out.channel_ids[i] = writer
+                .add_channel(schema_id, c.topic, c.message_encoding, &no_metadata)
+                .map_err(|e| out.write_error(e))?;
         }
-        rec.writer = Some(writer);
-        Ok(rec)
+        out.writer = Some(writer);
+        Ok(Self { encoder, file: out })
     }
 
     /// The target path (where `finish` puts the file).
     pub fn path(&self) -> &Path {
-        &self.path
+        &self.file.path
     }
 
     /// Messages written so far per topic.
     pub fn counts(&self) -> BTreeMap<&'static str, u64> {
         CHANNELS
             .iter()
-            .zip(self.counts)
+            .zip(self.file.counts)
             .map(|((t, _), n)| (*t, n))
             .collect()
     }
 
     /// World states not recorded because of decimation.
     pub fn skipped_world_states(&self) -> u64 {
-        self.skipped_world
+        self.encoder.skipped_world_states()
     }
+}
 
+impl McapFile {
     fn write_error(&self, e: impl std::fmt::Display) -> CliError {
         CliError::runtime(format!(
             "{}: cannot write recording: {e}",
@@ -290,47 +439,6 @@ impl McapRecorder {
         Ok(())
     }
 
-    fn write_json<T: Serialize>(
-        &mut self,
-        channel: usize,
-        t_ns: u64,
-        x: &T,
-    ) -> Result<(), CliError> {
-        let data = serde_json::to_vec(x).map_err(|e| self.write_error(e))?;
-        self.write(channel, t_ns, &data)
-    }
-
-    fn world(&mut self, w: &WorldState) -> Result<(), CliError> {
-        if let Some(last) = self.last_world_ns
-            && w.t_ns.saturating_sub(last) < self.options.world_period_ns
-        {
-            self.skipped_world += 1;
-            return Ok(());
-        }
-        self.last_world_ns = Some(w.t_ns);
-        self.write_json(WORLD, w.t_ns, w)?;
-        let tf = frame_transforms(w);
-        self.write_json(TF, w.t_ns, &tf)?;
-        let scene = scene_update(w, &self.options);
-        self.write_json(SCENE, w.t_ns, &scene)
-    }
-}
-
-impl ObservationSink for McapRecorder {
-    fn observe(&mut self, o: &Observation) -> Result<(), CliError> {
-        match o {
-            Observation::Packet(p) => self.write_json(PACKETS, p.t_ns, &PacketRecord::new(p)),
-            Observation::Sample(s) => self.write_json(SAMPLES, s.t_ns, s),
-            Observation::Event(e) => self.write_json(EVENTS, e.t_ns, e),
-            Observation::Topology(t) => self.write_json(TOPOLOGY, t.t_ns, t),
-            Observation::State(s) => self.write_json(STATE, s.t_ns, s),
-            Observation::World(w) => self.world(w),
-            Observation::Contacts(c) => self.write_json(CONTACTS, c.t_ns, c),
-            Observation::Symbol(x) => self.write_json(SYMBOLS, x.t_ns, x),
-            Observation::Button(b) => self.write_json(BUTTONS, b.t_ns, b),
-        }
-    }
-
     /// Close the MCAP (summary, footer), sync it and rename it to the target. Calling it again
     /// does nothing.
     fn finish(&mut self) -> Result<(), CliError> {
@@ -360,9 +468,7 @@ impl ObservationSink for McapRecorder {
         }
         Ok(())
     }
-}
 
-impl McapRecorder {
     fn kept_line(&self) -> String {
         format!(
             "{} ({} messages, up to where the run stopped)",
@@ -372,7 +478,21 @@ impl McapRecorder {
     }
 }
 
-impl Drop for McapRecorder {
+impl ObservationSink for McapRecorder {
+    fn observe(&mut self, o: &Observation) -> Result<(), CliError> {
+        let file = &mut self.file;
+        self.encoder
+            .encode(o, &|_| true, &mut |c, t_ns, data| file.write(c, t_ns, data))
+    }
+
+    /// Close the MCAP (summary, footer), sync it and rename it to the target. Calling it again
+    /// does nothing.
+    fn finish(&mut self) -> Result<(), CliError> {
+        self.file.finish()
+    }
+}
+
+impl Drop for McapFile {
     fn drop(&mut self) {
         // a run that failed or was interrupted: keep what it recorded, as a complete file
         if !self.finished
@@ -445,425 +565,6 @@ impl PacketRecord {
     }
 }
 
-/// Foxglove `time`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Time {
-    pub sec: u64,
-    pub nsec: u32,
-}
-
-impl Time {
-    pub fn from_ns(t_ns: u64) -> Self {
-        Self {
-            sec: t_ns / 1_000_000_000,
-            nsec: (t_ns % 1_000_000_000) as u32,
-        }
-    }
-}
-
-/// Foxglove `duration`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Duration {
-    pub sec: i64,
-    pub nsec: u32,
-}
-
-/// `foxglove.Vector3`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Vector3 {
-    pub x: f64,
-    pub y: f64,
-    pub z: f64,
-}
-
-impl Vector3 {
-    fn from(a: [f64; 3]) -> Self {
-        Self {
-            x: a[0],
-            y: a[1],
-            z: a[2],
-        }
-    }
-}
-
-/// `foxglove.Quaternion`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Quaternion {
-    pub x: f64,
-    pub y: f64,
-    pub z: f64,
-    pub w: f64,
-}
-
-impl Quaternion {
-    fn from(q: [f64; 4]) -> Self {
-        Self {
-            x: q[0],
-            y: q[1],
-            z: q[2],
-            w: q[3],
-        }
-    }
-}
-
-/// `foxglove.FrameTransform`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct FrameTransform {
-    pub timestamp: Time,
-    pub parent_frame_id: String,
-    pub child_frame_id: String,
-    pub translation: Vector3,
-    pub rotation: Quaternion,
-}
-
-/// `foxglove.FrameTransforms`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct FrameTransforms {
-    pub transforms: Vec<FrameTransform>,
-}
-
-/// `foxglove.Pose`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct FoxPose {
-    pub position: Vector3,
-    pub orientation: Quaternion,
-}
-
-impl FoxPose {
-    fn from(p: &engine::observe::Pose) -> Self {
-        Self {
-            position: Vector3::from(p.position),
-            orientation: Quaternion::from(p.orientation),
-        }
-    }
-}
-
-/// `foxglove.Color`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Color {
-    pub r: f64,
-    pub g: f64,
-    pub b: f64,
-    pub a: f64,
-}
-
-/// `foxglove.KeyValuePair`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct KeyValuePair {
-    pub key: String,
-    pub value: String,
-}
-
-/// `foxglove.ArrowPrimitive`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct ArrowPrimitive {
-    pub pose: FoxPose,
-    pub shaft_length: f64,
-    pub shaft_diameter: f64,
-    pub head_length: f64,
-    pub head_diameter: f64,
-    pub color: Color,
-}
-
-/// `foxglove.CubePrimitive`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct CubePrimitive {
-    pub pose: FoxPose,
-    pub size: Vector3,
-    pub color: Color,
-}
-
-/// `foxglove.SpherePrimitive`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct SpherePrimitive {
-    pub pose: FoxPose,
-    pub size: Vector3,
-    pub color: Color,
-}
-
-/// `foxglove.CylinderPrimitive` (flat faces perpendicular to the pose's z axis).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct CylinderPrimitive {
-    pub pose: FoxPose,
-    pub size: Vector3,
-    pub bottom_scale: f64,
-    pub top_scale: f64,
-    pub color: Color,
-}
-
-/// `foxglove.SceneEntity`. Primitive kinds this recorder does not draw (lines, triangles,
-/// texts, models) are written as empty arrays.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct SceneEntity {
-    pub timestamp: Time,
-    pub frame_id: String,
-    pub id: String,
-    pub lifetime: Duration,
-    pub frame_locked: bool,
-    pub metadata: Vec<KeyValuePair>,
-    pub arrows: Vec<ArrowPrimitive>,
-    pub cubes: Vec<CubePrimitive>,
-    pub spheres: Vec<SpherePrimitive>,
-    pub cylinders: Vec<CylinderPrimitive>,
-    pub lines: Vec<Value>,
-    pub triangles: Vec<Value>,
-    pub texts: Vec<Value>,
-    pub models: Vec<Value>,
-}
-
-impl SceneEntity {
-    fn new(t_ns: u64, id: String) -> Self {
-        Self {
-            timestamp: Time::from_ns(t_ns),
-            frame_id: "world".into(),
-            id,
-            lifetime: Duration { sec: 0, nsec: 0 },
-            frame_locked: false,
-            metadata: Vec::new(),
-            arrows: Vec::new(),
-            cubes: Vec::new(),
-            spheres: Vec::new(),
-            cylinders: Vec::new(),
-            lines: Vec::new(),
-            triangles: Vec::new(),
-            texts: Vec::new(),
-            models: Vec::new(),
-        }
-    }
-}
-
-/// `foxglove.SceneEntityDeletion` (never emitted: entities are replaced by ID).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct SceneEntityDeletion {
-    pub timestamp: Time,
-    #[serde(rename = "type")]
-    pub kind: u8,
-    pub id: String,
-}
-
-/// `foxglove.SceneUpdate`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct SceneUpdate {
-    pub deletions: Vec<SceneEntityDeletion>,
-    pub entities: Vec<SceneEntity>,
-}
-
-/// `/tf`: one transform per link, parent `world`, child the link's name.
-pub fn frame_transforms(w: &WorldState) -> FrameTransforms {
-    let timestamp = Time::from_ns(w.t_ns);
-    let transforms = w
-        .link_names
-        .iter()
-        .zip(&w.link_poses)
-        .map(|(name, pose)| FrameTransform {
-            timestamp,
-            parent_frame_id: "world".into(),
-            child_frame_id: name.clone(),
-            translation: Vector3::from(pose.position),
-            rotation: Quaternion::from(pose.orientation),
-        })
-        .collect();
-    FrameTransforms { transforms }
-}
-
-/// Colour of a cell: grey when untouched, towards red with force, towards blue as an object
-/// comes near.
-pub fn cell_color(force_n: f64, proximity_m: Option<f64>, o: &RecordOptions) -> Color {
-    let f = clamp01(force_n / o.force_full_scale_n);
-    let p = proximity_m.map_or(0.0, |d| clamp01(1.0 - d / o.proximity_range_m));
-    let base = 0.35;
-    Color {
-        r: base + (1.0 - base) * f,
-        g: base * (1.0 - f.max(p)),
-        b: base + (1.0 - base) * p * (1.0 - f),
-        a: 1.0,
-    }
-}
-
-fn clamp01(x: f64) -> f64 {
-    if x.is_nan() { 0.0 } else { x.clamp(0.0, 1.0) }
-}
-
-/// `/scene`: entity `cell/<index>` per cell (a flat cylinder at the cell pose), `object/<name>`
-/// per object (one primitive per convex part, see [`add_part`]), and `contacts` (one arrow per contact,
-/// ending at the contact point, along the force on the robot). All in frame `world`.
-pub fn scene_update(w: &WorldState, o: &RecordOptions) -> SceneUpdate {
-    let mut entities = Vec::with_capacity(w.cell_poses.len() + w.objects.len() + 1);
-    for (i, pose) in w.cell_poses.iter().enumerate() {
-        let force = w.cell_force_n.get(i).copied().unwrap_or(0.0);
-        let prox = w.cell_proximity_m.get(i).copied().flatten();
-        let mut e = SceneEntity::new(w.t_ns, format!("cell/{i}"));
-        e.metadata = vec![
-            KeyValuePair {
-                key: "force_n".into(),
-                value: format!("{force}"),
-            },
-            KeyValuePair {
-                key: "proximity_m".into(),
-                value: prox.map_or_else(|| "none".to_string(), |d| format!("{d}")),
-            },
-        ];
-        e.cylinders.push(CylinderPrimitive {
-            pose: FoxPose::from(pose),
-            size: Vector3 {
-                x: o.cell_diameter_m,
-                y: o.cell_diameter_m,
-                z: o.cell_thickness_m,
-            },
-            bottom_scale: 1.0,
-            top_scale: 1.0,
-            color: cell_color(force, prox, o),
-        });
-        entities.push(e);
-    }
-    for obj in &w.objects {
-        let mut e = SceneEntity::new(w.t_ns, format!("object/{}", obj.name));
-        e.metadata = vec![KeyValuePair {
-            key: "kind".into(),
-            value: obj.kind.clone(),
-        }];
-        let color = object_color(&obj.kind);
-        for part in &obj.parts {
-            add_part(&mut e, part, color);
-        }
-        entities.push(e);
-    }
-    let mut contacts = SceneEntity::new(w.t_ns, "contacts".into());
-    for c in &w.contacts {
-        let f = nalgebra::Vector3::from(c.force_n);
-        let mag = f.norm();
-        // no arrow for a vanishing force, nor for a NaN one
-        if mag.is_nan() || mag <= 1e-9 {
-            continue;
-        }
-        let dir = f / mag;
-        let len = (mag * o.contact_arrow_m_per_n).clamp(0.01, 0.3);
-        let rot = nalgebra::UnitQuaternion::rotation_between(&nalgebra::Vector3::x(), &dir)
-            .unwrap_or_else(|| {
-                nalgebra::UnitQuaternion::from_axis_angle(
-                    &nalgebra::Vector3::z_axis(),
-                    std::f64::consts::PI,
-                )
-            });
-        let tail = nalgebra::Vector3::from(c.point_m) - dir * len;
-        let q = rot.coords;
-        let head = (0.3 * len).min(0.02);
-        contacts.arrows.push(ArrowPrimitive {
-            pose: FoxPose {
-                position: Vector3 {
-                    x: tail.x,
-                    y: tail.y,
-                    z: tail.z,
-                },
-                orientation: Quaternion {
-                    x: q.x,
-                    y: q.y,
-                    z: q.z,
-                    w: q.w,
-                },
-            },
-            shaft_length: len - head,
-            shaft_diameter: 0.004,
-            head_length: head,
-            head_diameter: 0.01,
-            color: Color {
-                r: 1.0,
-                g: 0.85,
-                b: 0.1,
-                a: 1.0,
-            },
-        });
-        contacts.metadata.push(KeyValuePair {
-            key: format!("contact/{}", contacts.arrows.len() - 1),
-            value: c.link.clone(),
-        });
-    }
-    entities.push(contacts);
-    SceneUpdate {
-        deletions: Vec::new(),
-        entities,
-    }
-}
-
-/// Colour of an object by its kind: people skin-toned, tables brown, other objects grey-green;
-/// all translucent so the cells behind stay visible.
-pub fn object_color(kind: &str) -> Color {
-    match kind {
-        "human" => Color {
-            r: 0.9,
-            g: 0.7,
-            b: 0.55,
-            a: 0.6,
-        },
-        "table" => Color {
-            r: 0.55,
-            g: 0.4,
-            b: 0.25,
-            a: 0.6,
-        },
-        _ => Color {
-            r: 0.55,
-            g: 0.6,
-            b: 0.55,
-            a: 0.6,
-        },
-    }
-}
-
-/// One primitive per part (box → cube, sphere → sphere, cylinder → cylinder), a capsule as a
-/// cylinder and its two end spheres; an unknown shape is drawn as a box of its extents.
-pub fn add_part(e: &mut SceneEntity, part: &engine::observe::PartState, color: Color) {
-    let pose = FoxPose::from(&part.pose);
-    let [a, b, c] = part.size_m;
-    let size = Vector3 { x: a, y: b, z: c };
-    match part.shape.as_str() {
-        "sphere" => e.spheres.push(SpherePrimitive { pose, size, color }),
-        "cylinder" => e.cylinders.push(CylinderPrimitive {
-            pose,
-            size,
-            bottom_scale: 1.0,
-            top_scale: 1.0,
-            color,
-        }),
-        "capsule" => {
-            let d = a.max(b);
-            let body = (c - d).max(0.0);
-            e.cylinders.push(CylinderPrimitive {
-                pose,
-                size: Vector3 {
-                    x: a,
-                    y: b,
-                    z: body,
-                },
-                bottom_scale: 1.0,
-                top_scale: 1.0,
-                color,
-            });
-            let [qx, qy, qz, qw] = part.pose.orientation;
-            let rot = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-                qw, qx, qy, qz,
-            ));
-            let axis = rot * nalgebra::Vector3::z();
-            for sign in [-1.0, 1.0] {
-                let p = nalgebra::Vector3::from(part.pose.position) + axis * (sign * body / 2.0);
-                e.spheres.push(SpherePrimitive {
-                    pose: FoxPose {
-                        position: Vector3 {
-                            x: p.x,
-                            y: p.y,
-                            z: p.z,
-                        },
-                        orientation: pose.orientation,
-                    },
-                    size: Vector3 { x: d, y: d, z: d },
-                    color,
-                });
-            }
-        }
-        _ => e.cubes.push(CubePrimitive { pose, size, color }),
-    }
-}
-
 // ---------------------------------------------------------------------------------------------
 // Schemas
 
@@ -903,20 +604,21 @@ pub fn canonical_json(v: &Value) -> String {
     out
 }
 
-/// The JSON schemas of the channels, in [`CHANNELS`] order.
-pub fn schemas() -> Vec<Value> {
+/// The JSON schema of each channel, in [`CHANNELS`] order; `None` for the two Foxglove
+/// channels, whose protobuf schemas come from the SDK ([`channel_schemas`]).
+pub fn schemas() -> Vec<Option<Value>> {
     vec![
-        raw_packet_schema(),
-        cell_sample_schema(),
-        tactile_event_schema(),
-        topology_schema(),
-        state_change_schema(),
-        world_state_schema(),
-        frame_transforms_schema(),
-        scene_update_schema(),
-        contact_estimates_schema(),
-        recognized_symbol_schema(),
-        button_event_schema(),
+        Some(raw_packet_schema()),
+        Some(cell_sample_schema()),
+        Some(tactile_event_schema()),
+        Some(topology_schema()),
+        Some(state_change_schema()),
+        Some(world_state_schema()),
+        None,
+        None,
+        Some(contact_estimates_schema()),
+        Some(recognized_symbol_schema()),
+        Some(button_event_schema()),
     ]
 }
 
@@ -1248,431 +950,6 @@ fn world_state_schema() -> Value {
     )
 }
 
-// Foxglove's well-known schemas (foxglove/schemas, `schemas/jsonschema/`): same structure, field
-// names, types and descriptions; no field is required there.
-
-fn fox_time(description: &str) -> Value {
-    json!({
-        "type": "object",
-        "title": "time",
-        "properties": {
-            "sec": {"type": "integer", "minimum": 0},
-            "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999},
-        },
-        "description": description,
-    })
-}
-
-fn fox_duration(description: &str) -> Value {
-    json!({
-        "type": "object",
-        "title": "duration",
-        "properties": {
-            "sec": {"type": "integer"},
-            "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999},
-        },
-        "description": description,
-    })
-}
-
-fn fox_object(title: &str, description: &str, props: Vec<(&str, Value)>) -> Value {
-    let properties: serde_json::Map<String, Value> =
-        props.into_iter().map(|(k, v)| (k.to_string(), v)).collect();
-    json!({"title": title, "description": description, "type": "object", "properties": properties})
-}
-
-fn fox_vector3(description: &str) -> Value {
-    fox_object(
-        "foxglove.Vector3",
-        description,
-        vec![
-            ("x", number("x coordinate length")),
-            ("y", number("y coordinate length")),
-            ("z", number("z coordinate length")),
-        ],
-    )
-}
-
-fn fox_point3() -> Value {
-    fox_object(
-        "foxglove.Point3",
-        "A point representing a position in 3D space",
-        vec![
-            ("x", number("x coordinate position")),
-            ("y", number("y coordinate position")),
-            ("z", number("z coordinate position")),
-        ],
-    )
-}
-
-fn fox_quaternion(description: &str) -> Value {
-    fox_object(
-        "foxglove.Quaternion",
-        description,
-        vec![
-            ("x", number("x value")),
-            ("y", number("y value")),
-            ("z", number("z value")),
-            ("w", number("w value")),
-        ],
-    )
-}
-
-fn fox_pose(description: &str) -> Value {
-    fox_object(
-        "foxglove.Pose",
-        description,
-        vec![
-            (
-                "position",
-                fox_vector3("Point denoting position in 3D space"),
-            ),
-            (
-                "orientation",
-                fox_quaternion("Quaternion denoting orientation in 3D space"),
-            ),
-        ],
-    )
-}
-
-fn fox_color(description: &str) -> Value {
-    fox_object(
-        "foxglove.Color",
-        description,
-        vec![
-            ("r", number("Red value between 0 and 1")),
-            ("g", number("Green value between 0 and 1")),
-            ("b", number("Blue value between 0 and 1")),
-            ("a", number("Alpha value between 0 and 1")),
-        ],
-    )
-}
-
-fn frame_transforms_schema() -> Value {
-    let transform = fox_object(
-        "foxglove.FrameTransform",
-        "A transform between two reference frames in 3D space",
-        vec![
-            ("timestamp", fox_time("Timestamp of transform")),
-            ("parent_frame_id", string("Name of the parent frame")),
-            ("child_frame_id", string("Name of the child frame")),
-            (
-                "translation",
-                fox_vector3("Translation component of the transform"),
-            ),
-            (
-                "rotation",
-                fox_quaternion("Rotation component of the transform"),
-            ),
-        ],
-    );
-    fox_object(
-        "foxglove.FrameTransforms",
-        "An array of FrameTransform messages",
-        vec![("transforms", array(transform, "Array of transforms"))],
-    )
-}
-
-fn scene_update_schema() -> Value {
-    let deletion = fox_object(
-        "foxglove.SceneEntityDeletion",
-        "Command to remove previously published entities",
-        vec![
-            (
-                "timestamp",
-                fox_time(
-                    "Timestamp of the deletion. Only matching entities earlier than this timestamp will be deleted.",
-                ),
-            ),
-            (
-                "type",
-                json!({
-                    "title": "foxglove.SceneEntityDeletionType",
-                    "description": "Type of deletion action to perform",
-                    "oneOf": [
-                        {"title": "MATCHING_ID", "const": 0,
-                         "description": "Delete the existing entity on the same topic that has the provided `id`"},
-                        {"title": "ALL", "const": 1,
-                         "description": "Delete all existing entities on the same topic"},
-                    ],
-                }),
-            ),
-            (
-                "id",
-                string("Identifier which must match if `type` is `MATCHING_ID`."),
-            ),
-        ],
-    );
-    let key_value = fox_object(
-        "foxglove.KeyValuePair",
-        "A key with its associated value",
-        vec![("key", string("Key")), ("value", string("Value"))],
-    );
-    let arrow = fox_object(
-        "foxglove.ArrowPrimitive",
-        "A primitive representing an arrow",
-        vec![
-            (
-                "pose",
-                fox_pose(
-                    "Position of the arrow's tail and orientation of the arrow. Identity orientation means the arrow points in the +x direction.",
-                ),
-            ),
-            ("shaft_length", number("Length of the arrow shaft")),
-            ("shaft_diameter", number("Diameter of the arrow shaft")),
-            ("head_length", number("Length of the arrow head")),
-            ("head_diameter", number("Diameter of the arrow head")),
-            ("color", fox_color("Color of the arrow")),
-        ],
-    );
-    let cube = fox_object(
-        "foxglove.CubePrimitive",
-        "A primitive representing a cube or rectangular prism",
-        vec![
-            (
-                "pose",
-                fox_pose("Position of the center of the cube and orientation of the cube"),
-            ),
-            ("size", fox_vector3("Size of the cube along each axis")),
-            ("color", fox_color("Color of the cube")),
-        ],
-    );
-    let sphere = fox_object(
-        "foxglove.SpherePrimitive",
-        "A primitive representing a sphere or ellipsoid",
-        vec![
-            (
-                "pose",
-                fox_pose("Position of the center of the sphere and orientation of the sphere"),
-            ),
-            (
-                "size",
-                fox_vector3("Size (diameter) of the sphere along each axis"),
-            ),
-            ("color", fox_color("Color of the sphere")),
-        ],
-    );
-    let cylinder = fox_object(
-        "foxglove.CylinderPrimitive",
-        "A primitive representing a cylinder, elliptic cylinder, or truncated cone",
-        vec![
-            (
-                "pose",
-                fox_pose(
-                    "Position of the center of the cylinder and orientation of the cylinder. The flat face(s) are perpendicular to the z-axis.",
-                ),
-            ),
-            ("size", fox_vector3("Size of the cylinder's bounding box")),
-            (
-                "bottom_scale",
-                number(
-                    "0-1, ratio of the diameter of the cylinder's bottom face (min z) to the bottom of the bounding box",
-                ),
-            ),
-            (
-                "top_scale",
-                number(
-                    "0-1, ratio of the diameter of the cylinder's top face (max z) to the top of the bounding box",
-                ),
-            ),
-            ("color", fox_color("Color of the cylinder")),
-        ],
-    );
-    let indices = json!({
-        "type": "array",
-        "items": {"type": "integer", "minimum": 0},
-        "description": "Indices into the `points` and `colors` attribute arrays, which can be used to avoid duplicating attribute data.\n\nIf omitted or empty, indexing will not be used. This default behavior is equivalent to specifying [0, 1, ..., N-1] for the indices (where N is the number of `points` provided).",
-    });
-    let line = fox_object(
-        "foxglove.LinePrimitive",
-        "A primitive representing a series of points connected by lines",
-        vec![
-            (
-                "type",
-                json!({
-                    "title": "foxglove.LineType",
-                    "description": "Drawing primitive to use for lines",
-                    "oneOf": [
-                        {"title": "LINE_STRIP", "const": 0,
-                         "description": "Connected line segments: 0-1, 1-2, ..., (n-1)-n"},
-                        {"title": "LINE_LOOP", "const": 1,
-                         "description": "Closed polygon: 0-1, 1-2, ..., (n-1)-n, n-0"},
-                        {"title": "LINE_LIST", "const": 2,
-                         "description": "Individual line segments: 0-1, 2-3, 4-5, ..."},
-                    ],
-                }),
-            ),
-            (
-                "pose",
-                fox_pose("Origin of lines relative to reference frame"),
-            ),
-            ("thickness", number("Line thickness")),
-            (
-                "scale_invariant",
-                json!({"type": "boolean", "description": "Indicates whether `thickness` is a fixed size in screen pixels (true), or specified in world coordinates and scales with distance from the camera (false)"}),
-            ),
-            ("points", array(fox_point3(), "Points along the line")),
-            (
-                "color",
-                fox_color(
-                    "Solid color to use for the whole line. One of `color` or `colors` must be provided.",
-                ),
-            ),
-            (
-                "colors",
-                array(
-                    fox_color("A color in RGBA format"),
-                    "Per-point colors (if specified, must have the same length as `points`). One of `color` or `colors` must be provided.",
-                ),
-            ),
-            ("indices", indices.clone()),
-        ],
-    );
-    let triangles = fox_object(
-        "foxglove.TriangleListPrimitive",
-        "A primitive representing a set of triangles or a surface tiled by triangles",
-        vec![
-            (
-                "pose",
-                fox_pose("Origin of triangles relative to reference frame"),
-            ),
-            (
-                "points",
-                array(
-                    fox_point3(),
-                    "Vertices to use for triangles, interpreted as a list of triples (0-1-2, 3-4-5, ...)",
-                ),
-            ),
-            (
-                "color",
-                fox_color(
-                    "Solid color to use for the whole shape. One of `color` or `colors` must be provided.",
-                ),
-            ),
-            (
-                "colors",
-                array(
-                    fox_color("A color in RGBA format"),
-                    "Per-vertex colors (if specified, must have the same length as `points`). One of `color` or `colors` must be provided.",
-                ),
-            ),
-            ("indices", indices),
-        ],
-    );
-    let text = fox_object(
-        "foxglove.TextPrimitive",
-        "A primitive representing a text label",
-        vec![
-            (
-                "pose",
-                fox_pose(
-                    "Position of the center of the text box and orientation of the text. Identity orientation means the text is oriented in the xy-plane and flows from -x to +x.",
-                ),
-            ),
-            (
-                "billboard",
-                json!({"type": "boolean", "description": "Whether the text should respect `pose.orientation` (false) or always face the camera (true)"}),
-            ),
-            (
-                "font_size",
-                number("Font size (height of one line of text)"),
-            ),
-            (
-                "scale_invariant",
-                json!({"type": "boolean", "description": "Indicates whether `font_size` is a fixed size in screen pixels (true), or specified in world coordinates and scales with distance from the camera (false)"}),
-            ),
-            ("color", fox_color("Color of the text")),
-            ("text", string("Text")),
-        ],
-    );
-    let model = fox_object(
-        "foxglove.ModelPrimitive",
-        "A primitive representing a 3D model file loaded from an external URL or embedded data",
-        vec![
-            (
-                "pose",
-                fox_pose("Origin of model relative to reference frame"),
-            ),
-            (
-                "scale",
-                fox_vector3("Scale factor to apply to the model along each axis"),
-            ),
-            (
-                "color",
-                fox_color("Solid color to use for the whole model if `override_color` is true."),
-            ),
-            (
-                "override_color",
-                json!({"type": "boolean", "description": "Whether to use the color specified in `color` instead of any materials embedded in the original model."}),
-            ),
-            (
-                "url",
-                string("URL pointing to model file. One of `url` or `data` should be provided."),
-            ),
-            (
-                "media_type",
-                string(
-                    "[Media type](https://developer.mozilla.org/en-US/docs/Web/HTTP/Basics_of_HTTP/MIME_types) of embedded model (e.g. `model/gltf-binary`). Required if `data` is provided instead of `url`. Overrides the inferred media type if `url` is provided.",
-                ),
-            ),
-            (
-                "data",
-                json!({"type": "string", "contentEncoding": "base64", "description": "Embedded model. One of `url` or `data` should be provided. If `data` is provided, `media_type` must be set to indicate the type of the data."}),
-            ),
-        ],
-    );
-    let entity = fox_object(
-        "foxglove.SceneEntity",
-        "A visual element in a 3D scene. An entity may be composed of multiple primitives which all share the same frame of reference.",
-        vec![
-            ("timestamp", fox_time("Timestamp of the entity")),
-            ("frame_id", string("Frame of reference")),
-            (
-                "id",
-                string(
-                    "Identifier for the entity. A entity will replace any prior entity on the same topic with the same `id`.",
-                ),
-            ),
-            (
-                "lifetime",
-                fox_duration(
-                    "Length of time (relative to `timestamp`) after which the entity should be automatically removed. Zero value indicates the entity should remain visible until it is replaced or deleted.",
-                ),
-            ),
-            (
-                "frame_locked",
-                json!({"type": "boolean", "description": "Whether the entity should keep its location in the fixed frame (false) or follow the frame specified in `frame_id` as it moves relative to the fixed frame (true)"}),
-            ),
-            (
-                "metadata",
-                array(
-                    key_value,
-                    "Additional user-provided metadata associated with the entity. Keys must be unique.",
-                ),
-            ),
-            ("arrows", array(arrow, "Arrow primitives")),
-            ("cubes", array(cube, "Cube primitives")),
-            ("spheres", array(sphere, "Sphere primitives")),
-            ("cylinders", array(cylinder, "Cylinder primitives")),
-            ("lines", array(line, "Line primitives")),
-            ("triangles", array(triangles, "Triangle list primitives")),
-            ("texts", array(text, "Text primitives")),
-            ("models", array(model, "Model primitives")),
-        ],
-    );
-    fox_object(
-        "foxglove.SceneUpdate",
-        "An update to the entities displayed in a 3D scene",
-        vec![
-            ("deletions", array(deletion, "Scene entities to delete")),
-            (
-                "entities",
-                array(entity, "Scene entities to add or replace"),
-            ),
-        ],
-    )
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1718,23 +995,6 @@ mod tests {
             (None, None, "0102")
         );
         assert!(!short.valid);
-    }
-
-    #[test]
-    fn cell_color_turns_red_with_force_and_blue_with_proximity() {
-        let o = RecordOptions::default();
-        let idle = cell_color(0.0, None, &o);
-        let pressed = cell_color(10.0, None, &o);
-        let near = cell_color(0.0, Some(0.0), &o);
-        assert!(pressed.r > idle.r + 0.5 && pressed.b <= idle.b);
-        assert!(near.b > idle.b + 0.5 && near.r <= idle.r);
-        let far = cell_color(0.0, Some(1.0), &o);
-        assert_eq!(far, idle);
-    }
-
-    #[test]
-    fn time_splits_seconds_and_nanoseconds() {
-        assert_eq!(Time::from_ns(3_000_000_007), Time { sec: 3, nsec: 7 });
     }
 }
 

@@ -1,11 +1,13 @@
 #!/usr/bin/env python3
-"""External reader of hexskin MCAP recordings (docs/RECORDING.md), with the PyPI packages `mcap` and
-`jsonschema` only (see tests/requirements.txt).
+"""External reader of hexskin MCAP recordings (docs/RECORDING.md), with the PyPI packages `mcap`,
+`jsonschema` and `protobuf` only (see tests/requirements.txt).
 
     python3 tests/python/read_mcap.py FILE.mcap
 
 Opens the recording, validates every message of every channel against the channel's schema
-(message encoding `json`, schema encoding `jsonschema`), and prints one JSON object on stdout:
+(message encoding `json` with a `jsonschema` schema; or `protobuf` with a `protobuf` schema, a
+FileDescriptorSet: the message must decode and encode back to the same bytes, so nothing in it is
+unknown or malformed), and prints one JSON object on stdout:
 
     {"file": ..., "profile": ..., "library": ..., "messages": N, "start_time": ns, "end_time": ns,
      "channels": [{"id", "topic", "schema", "schema_encoding", "message_encoding", "messages"}],
@@ -21,6 +23,7 @@ import sys
 
 try:
     import jsonschema
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
     from mcap.reader import make_reader
 except ImportError as e:  # pragma: no cover - depends on the environment
     print(
@@ -31,6 +34,29 @@ except ImportError as e:  # pragma: no cover - depends on the environment
     sys.exit(3)
 
 MAX_ERRORS = 20
+
+
+def protobuf_class(schema):
+    """The message class a `protobuf` schema (a FileDescriptorSet) names."""
+    files = descriptor_pb2.FileDescriptorSet.FromString(schema.data).file
+    pool = descriptor_pool.DescriptorPool()
+    pending = list(files)
+    while pending:  # add each file after the files it imports
+        added = [f for f in pending if all(_has(pool, d) for d in f.dependency)]
+        if not added:
+            raise ValueError("unresolvable imports: " + ", ".join(f.name for f in pending))
+        for f in added:
+            pool.Add(f)
+            pending.remove(f)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
+
+
+def _has(pool, name):
+    try:
+        pool.FindFileByName(name)
+        return True
+    except KeyError:
+        return False
 
 
 def main() -> int:
@@ -62,9 +88,16 @@ def main() -> int:
                 channels, schemas = summary.channels, summary.schemas
 
             validators = {}
+            protobufs = {}
             for sid, schema in sorted(schemas.items()):
+                if schema.encoding == "protobuf":
+                    try:
+                        protobufs[sid] = protobuf_class(schema)
+                    except Exception as e:  # noqa: BLE001 - any failure is a report line
+                        fail(f"schema {schema.name}: not a usable protobuf schema: {e}")
+                    continue
                 if schema.encoding != "jsonschema":
-                    fail(f"schema {schema.name}: encoding {schema.encoding!r}, not jsonschema")
+                    fail(f"schema {schema.name}: encoding {schema.encoding!r}")
                     continue
                 try:
                     doc = json.loads(schema.data)
@@ -83,8 +116,21 @@ def main() -> int:
                 start = message.log_time if start is None else min(start, message.log_time)
                 end = message.log_time if end is None else max(end, message.log_time)
                 where = f"{channel.topic} #{message.sequence} @ {message.log_time}"
+                if channel.message_encoding == "protobuf":
+                    cls = protobufs.get(schema.id) if schema is not None else None
+                    if cls is None:
+                        fail(f"{where}: no usable protobuf schema")
+                        continue
+                    try:
+                        decoded = cls.FromString(message.data)
+                    except Exception as e:  # noqa: BLE001 - any failure is a report line
+                        fail(f"{where}: not a {schema.name}: {e}")
+                        continue
+                    if decoded.SerializeToString() != message.data:
+                        fail(f"{where}: does not encode back to its bytes")
+                    continue
                 if channel.message_encoding != "json":
-                    fail(f"{where}: message encoding {channel.message_encoding!r}, not json")
+                    fail(f"{where}: message encoding {channel.message_encoding!r}")
                     continue
                 try:
                     value = json.loads(message.data)

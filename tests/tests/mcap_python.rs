@@ -1,5 +1,5 @@
-//! The external Python reader (`tests/python/read_mcap.py`, PyPI `mcap` + `jsonschema`) opens our
-//! recordings and validates every message against its channel's schema. Needs python3 with the
+//! The external Python reader (`tests/python/read_mcap.py`, PyPI `mcap`, `jsonschema` and
+//! `protobuf`) opens our recordings and validates every message against its channel's schema. Needs python3 with the
 //! packages of `tests/requirements.txt`; without them these tests fail, saying so.
 
 use std::collections::BTreeMap;
@@ -193,8 +193,14 @@ fn check_report(report: &Value, counts: &BTreeMap<String, u64>) {
         .collect();
     assert_eq!(listed, want);
     for c in channels {
-        assert_eq!(c["message_encoding"], "json");
-        assert_eq!(c["schema_encoding"], "jsonschema");
+        let foxglove = c["schema"].as_str().unwrap().starts_with("foxglove.");
+        let (message, schema) = if foxglove {
+            ("protobuf", "protobuf")
+        } else {
+            ("json", "jsonschema")
+        };
+        assert_eq!(c["message_encoding"], message);
+        assert_eq!(c["schema_encoding"], schema);
         let topic = c["topic"].as_str().unwrap();
         assert_eq!(
             c["messages"].as_u64(),
@@ -254,7 +260,7 @@ fn python_reader_fails_on_a_message_its_schema_rejects_and_on_a_broken_file() {
             std::fs::File::create(&file).unwrap(),
         ))
         .unwrap();
-        let schema = canonical_json(&schemas()[4]);
+        let schema = canonical_json(schemas()[4].as_ref().unwrap());
         let sid = w
             .add_schema("hexskin.StateChange", "jsonschema", schema.as_bytes())
             .unwrap();
@@ -278,6 +284,45 @@ fn python_reader_fails_on_a_message_its_schema_rejects_and_on_a_broken_file() {
     assert_eq!(code, 1, "a missing required field must fail: {report}");
     assert_eq!(report["error_count"], 1);
     assert!(stderr.contains("state"), "{stderr}");
+
+    // A protobuf channel with the SDK's SceneUpdate schema: an empty update decodes, bytes that
+    // are not a SceneUpdate do not.
+    let scene = adapters::record::channel_schemas()
+        .into_iter()
+        .find(|c| c.topic == "/scene")
+        .unwrap();
+    let file = dir.join("bad_scene.mcap");
+    {
+        let mut w = mcap::Writer::new(std::io::BufWriter::new(
+            std::fs::File::create(&file).unwrap(),
+        ))
+        .unwrap();
+        let sid = w
+            .add_schema(scene.schema_name, scene.schema_encoding, &scene.schema)
+            .unwrap();
+        let cid = w
+            .add_channel(sid, scene.topic, scene.message_encoding, &BTreeMap::new())
+            .unwrap();
+        // field 2 (entities) as a length-delimited record that runs past the end
+        let garbage = [0x12, 0x7f, 0x01];
+        for (i, data) in [&[][..], &garbage[..]].into_iter().enumerate() {
+            let header = mcap::records::MessageHeader {
+                channel_id: cid,
+                sequence: i as u32,
+                log_time: i as u64 + 1,
+                publish_time: i as u64 + 1,
+            };
+            w.write_to_known_channel(&header, data).unwrap();
+        }
+        w.finish().unwrap();
+    }
+    let (code, report, stderr) = read_mcap(&file);
+    assert_eq!(
+        code, 1,
+        "an undecodable protobuf message must fail: {report}"
+    );
+    assert_eq!(report["error_count"], 1, "{stderr}");
+    assert!(stderr.contains("/scene"), "{stderr}");
 
     // A truncated recording fails too.
     let good = dir.join("good.mcap");

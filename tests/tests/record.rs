@@ -197,8 +197,11 @@ fn read_back(bytes: &[u8]) -> BTreeMap<String, Vec<(u64, u64, Value)>> {
     let mut out: BTreeMap<String, Vec<(u64, u64, Value)>> = BTreeMap::new();
     for m in mcap::MessageStream::new(bytes).unwrap() {
         let m = m.unwrap();
-        let v: Value = serde_json::from_slice(&m.data)
-            .unwrap_or_else(|e| panic!("{}: not JSON: {e}", m.channel.topic));
+        let v: Value = match m.channel.message_encoding.as_str() {
+            "protobuf" => foxglove_as_json(&m.channel.topic, &m.data),
+            _ => serde_json::from_slice(&m.data)
+                .unwrap_or_else(|e| panic!("{}: not JSON: {e}", m.channel.topic)),
+        };
         out.entry(m.channel.topic.clone())
             .or_default()
             .push((m.log_time, m.publish_time, v));
@@ -206,7 +209,20 @@ fn read_back(bytes: &[u8]) -> BTreeMap<String, Vec<(u64, u64, Value)>> {
     out
 }
 
-/// The schema of each topic, parsed.
+/// A `/tf` or `/scene` message decoded with the Foxglove SDK's types, as JSON (field names as in
+/// Foxglove's schemas), so the checks below read every channel alike.
+fn foxglove_as_json(topic: &str, data: &[u8]) -> Value {
+    use foxglove::Decode;
+    use foxglove::messages::{FrameTransforms, SceneUpdate};
+    match topic {
+        topics::TF => serde_json::to_value(FrameTransforms::decode(data).unwrap()).unwrap(),
+        topics::SCENE => serde_json::to_value(SceneUpdate::decode(data).unwrap()).unwrap(),
+        other => panic!("{other}: not a protobuf channel"),
+    }
+}
+
+/// The schema of each topic: JSON schemas parsed, the SDK's protobuf schemas as `null` (checked
+/// to be the SDK's own bytes).
 fn schemas_of(bytes: &[u8]) -> BTreeMap<String, (String, Value)> {
     let summary = mcap::Summary::read(bytes)
         .unwrap()
@@ -216,6 +232,16 @@ fn schemas_of(bytes: &[u8]) -> BTreeMap<String, (String, Value)> {
         .values()
         .map(|c| {
             let s = c.schema.as_ref().expect("every channel has a schema");
+            if s.name.starts_with("foxglove.") {
+                assert_eq!(s.encoding, "protobuf", "{}", c.topic);
+                assert_eq!(c.message_encoding, "protobuf", "{}", c.topic);
+                let sdk = adapters::record::channel_schemas()
+                    .into_iter()
+                    .find(|x| x.topic == c.topic)
+                    .unwrap();
+                assert_eq!(&s.data[..], &sdk.schema[..], "{}", c.topic);
+                return (c.topic.clone(), (s.name.clone(), Value::Null));
+            }
             assert_eq!(s.encoding, "jsonschema", "{}", c.topic);
             assert_eq!(c.message_encoding, "json", "{}", c.topic);
             (
@@ -340,7 +366,7 @@ fn same_observations_give_identical_bytes_and_different_ones_do_not() {
     assert!(d1 == d2);
     assert!(
         d1.len() > a.len(),
-        "zstd should shrink JSON: {} vs {}",
+        "zstd should shrink the messages: {} vs {}",
         d1.len(),
         a.len()
     );
@@ -467,6 +493,9 @@ fn every_message_matches_its_schema_and_the_serde_encoding() {
     let mut errors = Vec::new();
     for (topic, list) in &msgs {
         let (_, schema) = &schemas[topic];
+        if schema.is_null() {
+            continue; // protobuf: decoding it (read_back) is the check
+        }
         for (i, (_, _, v)) in list.iter().enumerate() {
             check(schema, v, &format!("{topic}#{i}"), &mut errors);
         }
@@ -784,5 +813,86 @@ fn an_unfinished_run_keeps_its_recording_and_finish_leaves_only_the_file() {
     let bytes = std::fs::read(&target).unwrap();
     assert_eq!(&bytes[..8], b"\x89MCAP0\r\n");
     assert_eq!(read_back(&bytes)[topics::STATE].len(), 1);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Why the recorder keeps its own writer rather than the Foxglove SDK's `McapWriter`
+/// (docs/RECORDING.md, "Typed Foxglove messages"): fed the same messages through SDK channels,
+/// the SDK's writer is byte-deterministic too and holds the same messages — but it adds a
+/// channel only with its first message (so channel IDs follow message order and a channel that
+/// stayed silent is missing from the file), and its header names the SDK's version.
+#[test]
+fn the_sdk_mcap_writer_is_deterministic_but_lists_only_channels_that_spoke() {
+    use adapters::record::{Encoder, channel_schemas};
+    use foxglove::{ChannelBuilder, Context, McapWriter, PartialMetadata, Schema};
+    let sdk = |obs: &[Observation]| -> Vec<u8> {
+        let ctx = Context::new();
+        let channels: Vec<_> = channel_schemas()
+            .into_iter()
+            .map(|c| {
+                ChannelBuilder::new(c.topic)
+                    .context(&ctx)
+                    .message_encoding(c.message_encoding)
+                    .schema(Schema::new(c.schema_name, c.schema_encoding, c.schema))
+                    .build_raw()
+                    .unwrap()
+            })
+            .collect();
+        let options = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_threads(0);
+        let writer = McapWriter::with_options(options)
+            .context(&ctx)
+            .create(std::io::Cursor::new(Vec::new()))
+            .unwrap();
+        let mut encoder = Encoder::new(RecordOptions::default()).unwrap();
+        for o in obs {
+            encoder
+                .encode(o, &|_| true, &mut |c, t_ns, data| {
+                    channels[c].log_with_meta(data, PartialMetadata::with_log_time(t_ns));
+                    Ok(())
+                })
+                .unwrap();
+        }
+        writer.close().unwrap().into_inner()
+    };
+    let dir = scratch("sdk");
+    let obs = synthetic(7);
+    let a = sdk(&obs);
+    assert!(a == sdk(&obs), "the SDK writer gave two different files");
+    let ours = record(&dir.join("r.mcap"), &obs, RecordOptions::default());
+
+    // the same messages, byte for byte, at the same times
+    let messages = |bytes: &[u8]| {
+        let mut out: BTreeMap<String, Vec<(u64, Vec<u8>)>> = BTreeMap::new();
+        for m in mcap::MessageStream::new(bytes).unwrap() {
+            let m = m.unwrap();
+            out.entry(m.channel.topic.clone())
+                .or_default()
+                .push((m.log_time, m.data.to_vec()));
+        }
+        out
+    };
+    assert_eq!(messages(&a), messages(&ours));
+    // but only the channels that had a message, and a versioned header
+    let listed = |bytes: &[u8]| -> Vec<String> {
+        let summary = mcap::Summary::read(bytes).unwrap().unwrap();
+        summary.channels.values().map(|c| c.topic.clone()).collect()
+    };
+    let spoke = messages(&ours).len();
+    assert!(
+        spoke < CHANNELS.len(),
+        "the synthetic run must leave a channel silent"
+    );
+    assert_eq!(listed(&ours).len(), CHANNELS.len());
+    assert_eq!(listed(&a).len(), spoke);
+    let library = mcap::read::LinearReader::new(&a)
+        .unwrap()
+        .find_map(|r| match r.unwrap() {
+            mcap::records::Record::Header(h) => Some(h.library),
+            _ => None,
+        })
+        .unwrap();
+    assert!(library.contains("foxglove"), "{library}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
