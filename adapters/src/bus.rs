@@ -926,6 +926,8 @@ pub struct BusArgs {
     /// With --connect: seconds the first publish waits for a peer.
     #[arg(long, value_name = "S", default_value_t = 5.0)]
     pub zenoh_wait: f64,
+    #[command(flatten)]
+    pub live: crate::live::LiveArgs,
 }
 
 impl Default for BusArgs {
@@ -939,6 +941,7 @@ impl Default for BusArgs {
             bus_robot: None,
             bus_raw: false,
             zenoh_wait: 5.0,
+            live: crate::live::LiveArgs::default(),
         }
     }
 }

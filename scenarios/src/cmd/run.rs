@@ -1,6 +1,6 @@
 //! `hexskin run FILE.toml`: any scenario described by a file — robot, skin, network, world, touches —
-//! run as one co-simulation; reports what the host received, and optionally publishes on zenoh and
-//! records MCAP (docs/RECORDING.md).
+//! run as one co-simulation; reports what the host received, and optionally publishes on zenoh,
+//! records MCAP and serves the run live to Foxglove (docs/RECORDING.md).
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -90,21 +90,9 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let zero = vec![0.0; dof];
     let steps = (duration_s * 1e9 / cosim.step_ns() as f64).round() as u64;
     let mut counter = Counter::default();
-    let mut recorder = match &args.record {
-        Some(path) => Some(adapters::record::McapRecorder::create(
-            path,
-            adapters::record::RecordOptions::default(),
-        )?),
-        None => None,
-    };
-    let mut bus = args.bus.open_for(&cosim.robot)?;
-    let mut sinks: Vec<&mut dyn ObservationSink> = vec![&mut counter];
-    if let Some(r) = recorder.as_mut() {
-        sinks.push(r);
-    }
-    if let Some(b) = bus.as_mut() {
-        sinks.push(b);
-    }
+    let mut outputs =
+        adapters::outputs::Outputs::open(args.record.as_deref(), &args.bus, &cosim.robot)?;
+    let sinks: Vec<&mut dyn ObservationSink> = vec![&mut counter, &mut outputs];
     let mut fan = engine::observe::Fanout(sinks);
     let bar = progress::bar(steps, "simulating", common.json);
     let wall = Instant::now();
@@ -150,7 +138,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         .filter(|c| c.id() == cells::packet::ID_NONE)
         .count();
     let organized = cosim.sim.host.view_complete() && cells_without_id == 0;
-    let report = json!({
+    let mut report = json!({
         "scenario": loaded.file.name.clone().unwrap_or_else(|| args.file.display().to_string()),
         "robot": cosim.robot,
         "dof": dof,
@@ -190,6 +178,9 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         "real_time_factor_cpu": cpu_s.filter(|&c| c > 0.0).map(|c| sim_s / c),
         "seed": common.seed,
     });
+    if let Some(live) = outputs.live_stats() {
+        report["foxglove"] = json!(live);
+    }
     let human = format!(
         "{}: robot {} ({} DoF), {} cells, {} interfaces, organized {}\nreceived {} samples, {} events ({} force, {} proximity), {} packets\nsimulated {:.2} s in {:.2} s wall: {:.1} × real time\n",
         report["scenario"].as_str().unwrap_or(""),

@@ -57,7 +57,12 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         }
         None => None,
     };
-    let mut outputs = Outputs::open(args.record.as_deref(), &BusArgs::default(), &robot)?;
+    // the zenoh flags serve the world here, not a bus of observations; --foxglove still applies
+    let outputs_flags = BusArgs {
+        live: args.bus.live.clone(),
+        ..BusArgs::default()
+    };
+    let mut outputs = Outputs::open(args.record.as_deref(), &outputs_flags, &robot)?;
     let opts = bus::ZenohOptions {
         default_connect: false,
         ..args.bus.zenoh_options()?
