@@ -228,7 +228,7 @@ impl Drop for LiveView {
     }
 }
 
-/// The live-view flags of a command that observes a run (flattened into [`crate::bus::BusArgs`],
+/// The live-view flags of a command that observes a run (flattened into the bus flags, `BusArgs`,
 /// so every command with `--zenoh` has them).
 #[derive(Debug, Clone, PartialEq, Default, clap::Args)]
 pub struct LiveArgs {

@@ -102,17 +102,8 @@ pub struct RecordOptions {
     /// a world state is kept when at least this much time has passed since the last kept one.
     /// 0 keeps every one. Default 20 ms (50 Hz).
     pub world_period_ns: u64,
-    /// Force (N) drawn as full red on a cell in `/scene`. Default 10 N (the force sensors' range).
-    pub force_full_scale_n: f64,
-    /// Proximity distance (m) at which a cell starts turning blue in `/scene`; full blue at
-    /// contact. Default 0.2 m (the proximity sensor's range).
-    pub proximity_range_m: f64,
-    /// Diameter (m) of the flat cylinder drawn per cell. Default 28 mm.
-    pub cell_diameter_m: f64,
-    /// Thickness (m) of the flat cylinder drawn per cell. Default 3.3 mm.
-    pub cell_thickness_m: f64,
-    /// Length (m) per newton of the arrows drawn for contacts. Default 1 cm/N.
-    pub contact_arrow_m_per_n: f64,
+    /// How `/scene` draws cells and contacts.
+    pub style: scene::Style,
     /// Compress chunks with zstd (single-threaded, deterministic). Default on.
     pub compress: bool,
 }
@@ -121,11 +112,7 @@ impl Default for RecordOptions {
     fn default() -> Self {
         Self {
             world_period_ns: 20_000_000,
-            force_full_scale_n: 10.0,
-            proximity_range_m: 0.2,
-            cell_diameter_m: 0.028,
-            cell_thickness_m: 0.0033,
-            contact_arrow_m_per_n: 0.01,
+            style: scene::Style::default(),
             compress: true,
         }
     }
@@ -167,7 +154,7 @@ pub type Emit<'a> = dyn FnMut(usize, u64, &[u8]) -> Result<(), CliError> + 'a;
 
 /// Turns observations into the messages of the [`CHANNELS`]: `(channel index, time ns, JSON
 /// bytes)`, decimating world states to [`RecordOptions::world_period_ns`]. The recorder and the
-/// live view ([`crate::live`]) share it, so a live client sees the bytes a recording holds.
+/// live view (`live`) share it, so a live client sees the bytes a recording holds.
 #[derive(Debug, Clone)]
 pub struct Encoder {
     options: RecordOptions,
@@ -177,7 +164,8 @@ pub struct Encoder {
 
 impl Encoder {
     pub fn new(options: RecordOptions) -> Result<Self, CliError> {
-        if !(options.force_full_scale_n > 0.0 && options.proximity_range_m > 0.0) {
+        let style = &options.style;
+        if !(style.force_full_scale_n > 0.0 && style.proximity_range_m > 0.0) {
             return Err(CliError::input(
                 "recording: force_full_scale_n and proximity_range_m must be positive",
             ));
@@ -236,7 +224,7 @@ impl Encoder {
                     emit(TF, w.t_ns, &scene::encode(&scene::frame_transforms(w))?)?;
                 }
                 if wanted(SCENE) {
-                    let update = scene::scene_update(w, &self.options);
+                    let update = scene::scene_update(w, &self.options.style);
                     emit(SCENE, w.t_ns, &scene::encode(&update)?)?;
                 }
                 Ok(())

@@ -14,8 +14,35 @@ use foxglove::messages::{
     Timestamp, Vector3,
 };
 
-use crate::record::RecordOptions;
 use engine::observe::WorldState;
+
+/// How `/scene` draws cells and contacts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Style {
+    /// Force (N) drawn as full red on a cell. Default 10 N (the force sensors' range).
+    pub force_full_scale_n: f64,
+    /// Proximity distance (m) at which a cell starts turning blue; full blue at contact.
+    /// Default 0.2 m (the proximity sensor's range).
+    pub proximity_range_m: f64,
+    /// Diameter (m) of the flat cylinder drawn per cell. Default 28 mm.
+    pub cell_diameter_m: f64,
+    /// Thickness (m) of the flat cylinder drawn per cell. Default 3.3 mm.
+    pub cell_thickness_m: f64,
+    /// Length (m) per newton of the arrows drawn for contacts. Default 1 cm/N.
+    pub contact_arrow_m_per_n: f64,
+}
+
+impl Default for Style {
+    fn default() -> Self {
+        Self {
+            force_full_scale_n: 10.0,
+            proximity_range_m: 0.2,
+            cell_diameter_m: 0.028,
+            cell_thickness_m: 0.0033,
+            contact_arrow_m_per_n: 0.01,
+        }
+    }
+}
 
 /// Simulated time as a Foxglove timestamp (the file's clock starts at 0, not at a date).
 pub fn timestamp(t_ns: u64) -> Timestamp {
@@ -80,7 +107,7 @@ pub fn frame_transforms(w: &WorldState) -> FrameTransforms {
 
 /// Colour of a cell: grey when untouched, towards red with force, towards blue as an object
 /// comes near.
-pub fn cell_color(force_n: f64, proximity_m: Option<f64>, o: &RecordOptions) -> Color {
+pub fn cell_color(force_n: f64, proximity_m: Option<f64>, o: &Style) -> Color {
     let f = clamp01(force_n / o.force_full_scale_n);
     let p = proximity_m.map_or(0.0, |d| clamp01(1.0 - d / o.proximity_range_m));
     let base = 0.35;
@@ -110,7 +137,7 @@ fn entity(t_ns: u64, id: String) -> SceneEntity {
 /// `/scene`: entity `cell/<index>` per cell (a flat cylinder at the cell pose), `object/<name>`
 /// per object (one primitive per convex part, see [`add_part`]), and `contacts` (one arrow per
 /// contact, ending at the contact point, along the force on the robot). All in frame `world`.
-pub fn scene_update(w: &WorldState, o: &RecordOptions) -> SceneUpdate {
+pub fn scene_update(w: &WorldState, o: &Style) -> SceneUpdate {
     let mut entities = Vec::with_capacity(w.cell_poses.len() + w.objects.len() + 1);
     for (i, p) in w.cell_poses.iter().enumerate() {
         let force = w.cell_force_n.get(i).copied().unwrap_or(0.0);
@@ -154,7 +181,7 @@ pub fn scene_update(w: &WorldState, o: &RecordOptions) -> SceneUpdate {
 
 /// Entity `contacts`: one arrow per contact, ending at the contact point, along the force on
 /// the robot; its metadata names each contact's link.
-fn contact_arrows(w: &WorldState, o: &RecordOptions) -> SceneEntity {
+fn contact_arrows(w: &WorldState, o: &Style) -> SceneEntity {
     let mut contacts = entity(w.t_ns, "contacts".into());
     for c in &w.contacts {
         let f = nalgebra::Vector3::from(c.force_n);
@@ -277,7 +304,7 @@ mod tests {
 
     #[test]
     fn cell_color_turns_red_with_force_and_blue_with_proximity() {
-        let o = RecordOptions::default();
+        let o = Style::default();
         let idle = cell_color(0.0, None, &o);
         let pressed = cell_color(10.0, None, &o);
         let near = cell_color(0.0, Some(0.0), &o);
