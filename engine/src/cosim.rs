@@ -15,7 +15,7 @@ use cells::sensors::{
     AccelRange, accel_from_code, force_from_code, proximity_from_code, temperature_from_code,
 };
 use network::host::HostOutput;
-use network::stimulus::StimulusSource;
+use network::stimulus::{SharedStimulus, StimulusSource};
 use network::topology::{PortAt, Site, Topology};
 use network::{NetworkConfig, Sim};
 use serde::Serialize;
@@ -107,19 +107,30 @@ pub fn skin_topology(skin: &SkinLayout) -> Result<Topology, network::ConfigError
 
 /// Cell stimuli of the current world step, as the firmware's sensors see them, computed only for
 /// the cells that sample during the step (a cell at 250 Hz on a 1 kHz world samples every fourth
-/// step) and remembered for the rest of it.
+/// step) and remembered for the rest of it. Readable from several threads at once (the cache
+/// keeps a lock per cluster of cells), so the sim may run the skin's patches in parallel; a
+/// cell's stimulus is the same whichever thread asks first.
 struct Held<'a> {
     world: &'a World,
-    cache: &'a mut StimulusCache,
+    cache: &'a StimulusCache,
 }
 
-impl StimulusSource for Held<'_> {
-    fn stimulus(&mut self, cell: u32, _now_ns: u64) -> Stimulus {
+impl SharedStimulus for Held<'_> {
+    fn stimulus_at(&self, cell: u32, _now_ns: u64) -> Stimulus {
         // (`cell_poses` is one per cell; `skin().cell_count()` would sum over the patches.)
         if cell as usize >= self.world.cell_poses().len() {
             return Stimulus::at_rest();
         }
-        to_cell_stimulus(&self.world.cached_stimulus(self.cache, cell as usize))
+        to_cell_stimulus(&self.world.cached_stimulus_shared(self.cache, cell as usize))
+    }
+}
+
+impl StimulusSource for Held<'_> {
+    fn stimulus(&mut self, cell: u32, now_ns: u64) -> Stimulus {
+        self.stimulus_at(cell, now_ns)
+    }
+    fn shared(&self) -> Option<&dyn SharedStimulus> {
+        Some(self)
     }
 }
 
@@ -285,12 +296,13 @@ impl CoSim {
             .step(dt, joint_velocity_cmd_rad_s)
             .map_err(|e| CliError::runtime(e.to_string()))?;
         self.cache.invalidate();
+        self.world.prepare_stimulus_cache(&mut self.cache);
         let t = self.time_ns();
         self.sim.run_until(
             t,
             &mut Held {
                 world: &self.world,
-                cache: &mut self.cache,
+                cache: &self.cache,
             },
         );
         self.sim.host.drain_outputs_into(&mut self.outputs);

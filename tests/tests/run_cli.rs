@@ -208,3 +208,65 @@ fn a_urdf_robot_without_a_skin_gets_one_cell_per_link_at_least_and_runs() {
     }
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// The report without its wall-clock fields, which differ from run to run.
+fn report_without_timing(out: &Output) -> serde_json::Value {
+    let mut v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("a JSON report");
+    let o = v.as_object_mut().unwrap();
+    for k in [
+        "wall_time_s",
+        "real_time_factor",
+        "cpu_time_s",
+        "real_time_factor_cpu",
+    ] {
+        o.remove(k);
+    }
+    v
+}
+
+/// `hexskin run --threads N`: the skin's seven patches (hrp2-upper) on one thread or on three
+/// give the same report and the same recording, byte for byte — while a finger presses both
+/// upper arms, so the patches' stimuli come from the shared world during the run.
+#[test]
+fn any_number_of_threads_same_report_and_recording() {
+    let dir = scratch("threads");
+    let scenario =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenarios/configs/hrp2_touch.toml");
+    let mut runs = Vec::new();
+    for threads in ["1", "3"] {
+        let file = dir.join(format!("t{threads}.mcap"));
+        let out = run(
+            &scenario,
+            &[
+                "--duration",
+                "2.3",
+                "--seed",
+                "4",
+                "--json",
+                "--threads",
+                threads,
+                "--record",
+                file.to_str().unwrap(),
+            ],
+        );
+        assert!(
+            out.status.success(),
+            "--threads {threads}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        runs.push((report_without_timing(&out), std::fs::read(&file).unwrap()));
+    }
+    let (one, three) = (&runs[0], &runs[1]);
+    assert!(
+        one.0["received"]["force_events"].as_u64().unwrap() > 0,
+        "{}",
+        one.0
+    );
+    assert_eq!(one.0, three.0, "the reports differ");
+    assert!(one.1 == three.1, "the recordings differ");
+    let bad = run(&scenario, &["--threads", "0"]);
+    assert_eq!(bad.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("--threads 0: must be at least 1"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

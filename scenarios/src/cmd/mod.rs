@@ -32,6 +32,18 @@ pub fn at_most(flag: &str, v: usize, max: usize) -> Result<(), crate::CliError> 
     Ok(())
 }
 
+/// `--threads N` for the sim's patches: N ≥ 1 threads, or 0 (every core, fewer for a small
+/// skin) when the flag is absent. 0 or less given is a one-line error.
+pub fn threads(flag: Option<i64>) -> Result<usize, crate::CliError> {
+    match flag {
+        Some(n) if n < 1 => Err(crate::CliError::input(format!(
+            "--threads {n}: must be at least 1"
+        ))),
+        Some(n) => Ok(n as usize),
+        None => Ok(0),
+    }
+}
+
 /// What an app on the robot's side of the line (`grasp`, `buttons`) takes besides its scenario:
 /// the skin calibration it knows its cells by, and optionally a world in another process.
 #[derive(Debug, Clone, clap::Args)]

@@ -40,6 +40,11 @@ pub struct Args {
         requires = "serve_robot"
     )]
     pub robot_timeout: f64,
+    /// Threads the network simulation runs the skin's patches on (default: every core, fewer
+    /// for a skin under 1,000 cells per core). The report and the recording are the same for
+    /// any number.
+    #[arg(long)]
+    pub threads: Option<i64>,
     #[command(flatten)]
     pub bus: adapters::bus::BusArgs,
 }
@@ -75,7 +80,9 @@ impl ObservationSink for Counter {
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let loaded = scenario::load(&args.file)?;
+    let threads = super::threads(args.threads)?;
     let mut cosim = CoSim::from_scenario(&loaded, common.seed)?;
+    cosim.sim.set_threads(threads);
     let mut duration_s = loaded.file.run.unwrap_or_default().duration_s;
     if let Some(d) = args.duration {
         if !(d.is_finite() && d > 0.0 && d <= engine::cosim::MAX_DURATION_S) {

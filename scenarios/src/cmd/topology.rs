@@ -208,15 +208,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             "{from}: faults are not supported by the actors runtime; use --runtime sim"
         )));
     }
-    let threads = match args.threads {
-        Some(n) if n < 1 => {
-            return Err(CliError::input(format!(
-                "--threads {n}: must be at least 1"
-            )));
-        }
-        Some(n) => n as usize,
-        None => 0,
-    };
+    let threads = super::threads(args.threads)?;
     let wall = std::time::Instant::now();
     let cpu0 = crate::progress::cpu_time_s();
     let (mut json, report) = match args.runtime {

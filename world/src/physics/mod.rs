@@ -26,6 +26,7 @@
 pub mod sensors;
 pub mod touch;
 
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use nalgebra::{Isometry3, Point3, Vector3};
@@ -142,6 +143,9 @@ struct Finger {
 }
 
 /// The simulated world: one robot with its skin, bodies and touches, in simulated time.
+///
+/// `Sync`: the skin's patches, run on several threads, read their cells' stimuli from one world
+/// at once ([`World::cached_stimulus_shared`]).
 #[derive(Debug, Clone)]
 pub struct World {
     robot: Robot,
@@ -187,8 +191,6 @@ pub struct World {
     link_blind: Vec<bool>,
     /// Self parts a cell does not see because it starts inside or against them.
     cell_blind_parts: Vec<Vec<usize>>,
-    /// Reused lists of parts near a cluster (so reading stimuli does not allocate).
-    stimuli_scratch: std::cell::RefCell<(Vec<usize>, Vec<usize>)>,
     candidates: Vec<usize>,
     /// The (q, q̇, q̈, base pose) the link poses, motions and cell frames were computed for.
     kinematics_of: Option<KinematicsKey>,
@@ -255,13 +257,28 @@ type KinematicsKey = (Vec<f64>, Vec<f64>, Vec<f64>, Isometry3<f64>);
 
 /// Per-step memory of [`World::cached_stimulus`]: call [`StimulusCache::invalidate`] after every
 /// [`World::step`] (or any change of the world). A cache belongs to one world.
-#[derive(Debug, Clone, Default)]
+///
+/// Its memory is kept per cluster of cells (the cells of one link), each behind its own lock, so
+/// that after [`World::prepare_stimulus_cache`] threads can read stimuli through a shared
+/// reference ([`World::cached_stimulus_shared`]): the skin's patches run in parallel, and a
+/// cluster's lock is only ever contended by two patches on one link. What a cell gets never
+/// depends on who asked first — the memories are exact (tests/stimuli.rs).
+#[derive(Debug, Default)]
 pub struct StimulusCache {
     generation: u64,
+    /// Per cell: its cluster (`usize::MAX` for none) and its index there.
+    cell_slot: Vec<(usize, usize)>,
+    sets: Vec<Mutex<SetSlot>>,
+}
+
+/// One cluster's share of a [`StimulusCache`].
+#[derive(Debug, Default)]
+struct SetSlot {
+    cull: SetCache,
+    /// Per cell of the cluster: its stimulus this generation.
     cells: Vec<(u64, Option<CellStimulus>)>,
-    sets: Vec<SetCache>,
-    cell_set: Vec<usize>,
-    /// Per cell: proximity and acceleration, valid while the world's geometry generation holds.
+    /// Per cell of the cluster: proximity and acceleration, valid while the world's geometry
+    /// generation holds.
     geometry: Vec<Option<GeometryMemo>>,
 }
 
@@ -293,6 +310,13 @@ impl StimulusCache {
         self.generation += 1;
     }
 }
+
+// The parallel co-simulation shares a world and a stimulus cache between threads.
+const _: () = {
+    const fn shared<T: Sync>() {}
+    shared::<World>();
+    shared::<StimulusCache>();
+};
 
 /// Source of [`World`]'s kinematics generations (compared for equality only; never in an output).
 static KINEMATICS_GENERATIONS: AtomicU64 = AtomicU64::new(1);
@@ -533,7 +557,6 @@ impl World {
             self_parts: Vec::new(),
             link_blind,
             cell_blind_parts: vec![Vec::new(); nc],
-            stimuli_scratch: std::cell::RefCell::new((Vec::new(), Vec::new())),
             candidates: Vec::new(),
             kinematics_of: None,
             kinematics_generation: 0,
@@ -1130,8 +1153,7 @@ impl World {
         };
         out.clear();
         out.resize(self.cell_link.len(), blank);
-        let mut scratch = self.stimuli_scratch.borrow_mut();
-        let (near, near_self) = &mut *scratch;
+        let (mut near, mut near_self) = (Vec::new(), Vec::new());
         for (set, &centre) in self.links.iter().zip(&self.set_centres) {
             if set.cells.is_empty() {
                 continue;
@@ -1163,25 +1185,54 @@ impl World {
     /// stimulus. Gives exactly what `cell_stimuli` gives for that cell. For drivers whose cells
     /// sample less often than the world steps (force at 250 Hz on a 1 kHz world).
     pub fn cached_stimulus(&self, cache: &mut StimulusCache, c: usize) -> CellStimulus {
-        if cache.cells.len() != self.cell_link.len() || cache.sets.len() != self.links.len() {
-            cache.cells = vec![(0, None); self.cell_link.len()];
-            cache.sets = vec![SetCache::default(); self.links.len()];
-            cache.cell_set = vec![usize::MAX; self.cell_link.len()];
-            cache.geometry = vec![None; self.cell_link.len()];
-            for (si, set) in self.links.iter().enumerate() {
-                for &cc in &set.cells {
-                    cache.cell_set[cc] = si;
-                }
-            }
-            cache.generation += 1;
+        self.prepare_stimulus_cache(cache);
+        self.cached_stimulus_shared(cache, c)
+    }
+
+    /// Size `cache` for this world (once; a cache met with another world's shape starts over),
+    /// so that [`Self::cached_stimulus_shared`] can read through it.
+    pub fn prepare_stimulus_cache(&self, cache: &mut StimulusCache) {
+        if cache.cell_slot.len() == self.cell_link.len() && cache.sets.len() == self.links.len() {
+            return;
         }
+        cache.cell_slot = vec![(usize::MAX, 0); self.cell_link.len()];
+        cache.sets = self
+            .links
+            .iter()
+            .enumerate()
+            .map(|(si, set)| {
+                for (k, &cc) in set.cells.iter().enumerate() {
+                    cache.cell_slot[cc] = (si, k);
+                }
+                Mutex::new(SetSlot {
+                    cull: SetCache::default(),
+                    cells: vec![(0, None); set.cells.len()],
+                    geometry: vec![None; set.cells.len()],
+                })
+            })
+            .collect();
+        cache.generation += 1;
+    }
+
+    /// [`Self::cached_stimulus`] through a shared cache, prepared for this world with
+    /// [`Self::prepare_stimulus_cache`] (else the cell is computed without memory). Threads may
+    /// ask at once; each cluster's memory has its own lock.
+    pub fn cached_stimulus_shared(&self, cache: &StimulusCache, c: usize) -> CellStimulus {
+        let Some(&(si, k)) = cache.cell_slot.get(c).filter(|(si, _)| *si != usize::MAX) else {
+            return self.cell_stimulus(c);
+        };
+        let Some(slot) = cache.sets.get(si) else {
+            return self.cell_stimulus(c);
+        };
+        // a panic while holding the lock leaves only memories, which are checked before use
+        let mut slot = slot.lock().unwrap_or_else(|e| e.into_inner());
         let g = cache.generation;
-        if let (cg, Some(s)) = &cache.cells[c]
+        if let (cg, Some(s)) = &slot.cells[k]
             && *cg == g
         {
             return *s;
         }
-        if let Some(m) = cache.geometry[c].filter(|m| m.generation == self.geometry_generation) {
+        if let Some(m) = slot.geometry[k].filter(|m| m.generation == self.geometry_generation) {
             // Nothing moved since this cell's proximity and acceleration were computed.
             let s = CellStimulus {
                 force_n: self.cell_force[c],
@@ -1190,11 +1241,12 @@ impl World {
                 accel_mps2: m.accel_mps2,
                 temperature_c: self.cell_temp_c[c],
             };
-            cache.cells[c] = (g, Some(s));
+            slot.cells[k] = (g, Some(s));
             return s;
         }
-        let s = self.cached_stimulus_computed(cache, c);
-        cache.geometry[c] = Some(GeometryMemo {
+        let s = self.cached_stimulus_computed(&mut slot, g, si, c);
+        slot.cells[k] = (g, Some(s));
+        slot.geometry[k] = Some(GeometryMemo {
             generation: self.geometry_generation,
             proximity_m: s.proximity_m,
             proximity_signal: s.proximity_signal,
@@ -1205,16 +1257,15 @@ impl World {
 
     /// [`Self::cached_stimulus`] past its memories: cull (or reuse the cluster's culling) and
     /// compute.
-    fn cached_stimulus_computed(&self, cache: &mut StimulusCache, c: usize) -> CellStimulus {
-        let g = cache.generation;
-        let si = cache.cell_set[c];
-        if si == usize::MAX {
-            let s = self.cell_stimulus(c);
-            cache.cells[c] = (g, Some(s));
-            return s;
-        }
+    fn cached_stimulus_computed(
+        &self,
+        slot: &mut SetSlot,
+        g: u64,
+        si: usize,
+        c: usize,
+    ) -> CellStimulus {
         let set = &self.links[si];
-        let entry = &mut cache.sets[si];
+        let entry = &mut slot.cull;
         if entry.generation != g {
             let centre = self.set_centres[si];
             entry.generation = g;
@@ -1241,9 +1292,7 @@ impl World {
             .iter()
             .filter(|i| !self.cell_blind_parts[c].contains(i))
             .map(|&i| &self.self_parts[i]);
-        let s = self.stimulus_with(c, near.iter().map(|&i| &self.parts[i]).chain(own));
-        cache.cells[c] = (g, Some(s));
-        s
+        self.stimulus_with(c, near.iter().map(|&i| &self.parts[i]).chain(own))
     }
 
     /// The stimulus of one cell now.
