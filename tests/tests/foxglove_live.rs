@@ -399,3 +399,85 @@ fn the_layout_names_only_served_channels_and_fields() {
         layout["configById"].as_object().unwrap().len()
     );
 }
+
+/// The live view as a library, without a run: a channel nobody subscribed to is not served (not
+/// even serialized), a client gets exactly the messages of the channel it subscribed to, in
+/// order and with their times, and garbage from a client neither stops nor breaks the view.
+#[test]
+fn a_view_serves_exactly_what_was_subscribed_and_shrugs_off_garbage() {
+    use adapters::live::{LiveOptions, LiveView};
+    use engine::observe::{Observation, ObservationSink, StateChange};
+    let state = |t_ns: u64, s: &str| {
+        Observation::State(StateChange {
+            t_ns,
+            source: "test".into(),
+            state: s.into(),
+            detail: String::new(),
+        })
+    };
+    let mut view = LiveView::start(
+        "127.0.0.1:0".parse().unwrap(),
+        LiveOptions {
+            hold: Duration::from_secs(60),
+            ..LiveOptions::default()
+        },
+    )
+    .unwrap();
+    view.observe(&state(1, "before anyone listens")).unwrap();
+    assert_eq!(view.stats().messages, 0);
+
+    let mut ws = connect(&view.addr().to_string());
+    let (_, channels) = advertised(&mut ws, adapters::record::N_CHANNELS);
+    let (&id, _) = channels
+        .iter()
+        .find(|(_, c)| c.topic == "/control/state")
+        .unwrap();
+    // garbage first: not JSON, an unknown op, a binary frame of nothing known
+    ws.send(Message::text("{not json")).unwrap();
+    ws.send(Message::text(r#"{"op":"no such op"}"#)).unwrap();
+    ws.send(Message::binary(vec![0xff, 1, 2, 3])).unwrap();
+    ws.send(Message::text(
+        json!({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": id}]}).to_string(),
+    ))
+    .unwrap();
+    assert!(view.wait_for_subscriber(PATIENCE));
+    let sent = ["a", "b", "c"];
+    for (i, s) in sent.iter().enumerate() {
+        view.observe(&state(10 + i as u64, s)).unwrap();
+    }
+    // a sample nobody subscribed to is not served
+    view.observe(&Observation::Sample(engine::observe::CellSample {
+        t_ns: 11,
+        cell_id: 1,
+        fresh: 1,
+        force_n: [0.0; 3],
+        proximity: 0.0,
+        accel_mps2: [0.0; 3],
+        temperature_c: 25.0,
+    }))
+    .unwrap();
+    assert_eq!(view.stats().messages, 3);
+    assert_eq!(view.stats().subscriptions, 1);
+
+    let mut got = Vec::new();
+    while got.len() < sent.len() {
+        if let Message::Binary(b) = ws.read().unwrap()
+            && b[0] == 0x01
+        {
+            assert_eq!(u32::from_le_bytes(b[1..5].try_into().unwrap()), 7);
+            let t_ns = u64::from_le_bytes(b[5..13].try_into().unwrap());
+            let v: Value = serde_json::from_slice(&b[13..]).unwrap();
+            got.push((t_ns, v["state"].as_str().unwrap().to_string()));
+        }
+    }
+    let want: Vec<(u64, String)> = sent
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (10 + i as u64, s.to_string()))
+        .collect();
+    assert_eq!(got, want);
+    // the client leaves; finish does not wait out its hold
+    ws.close(None).unwrap();
+    while ws.read().is_ok() {}
+    view.finish().unwrap();
+}
