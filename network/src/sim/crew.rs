@@ -228,12 +228,19 @@ impl Drop for FinishOnDrop<'_> {
     }
 }
 
-/// Busy-wait briefly (a window is tens of microseconds of work), then yield the core so that a
-/// loaded machine still makes progress.
+/// Pause instructions a waiting thread spins through before it starts yielding its core. A
+/// handshake between two running cores completes within a few of them; when the other thread is
+/// not running — the scheduler put both on one core, or the machine is loaded — spinning only
+/// delays it, so the budget stays short (a few microseconds), and yielding does the rest.
+/// Measured on the 2-core VM (docs/BENCHMARKS.md): 4,000 made hrp2_touch on two threads 4–8× slower
+/// than 200, and 200 left the 10,000-cell topology run and the 5,119-cell skin unchanged.
+const SPINS: u32 = 200;
+
+/// Busy-wait briefly, then yield the core so that the other thread, if it shares the core, runs.
 fn spin_until(mut ready: impl FnMut() -> bool) {
     let mut i = 0u32;
     while !ready() {
-        if i < 4_000 {
+        if i < SPINS {
             std::hint::spin_loop();
             i += 1;
         } else {
