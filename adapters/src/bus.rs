@@ -1083,6 +1083,14 @@ mod tests {
                     position: [1.0, 2.0, 3.0],
                     orientation: [0.0, 0.0, 0.0, 1.0],
                 }],
+                link_parts: vec![vec![PartState {
+                    pose: Pose {
+                        position: [1.0, 2.0, 3.1],
+                        orientation: [0.0, 0.0, 0.0, 1.0],
+                    },
+                    shape: "box".into(),
+                    size_m: [0.1, 0.2, 0.3],
+                }]],
                 cell_poses: vec![],
                 cell_force_n: vec![0.0, 2.5],
                 cell_proximity_m: vec![None, Some(0.02)],

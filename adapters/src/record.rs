@@ -866,7 +866,7 @@ fn pose_schema(description: &str) -> Value {
 fn world_state_schema() -> Value {
     let part = strict(
         None,
-        "One convex part of an object",
+        "One convex part of an object or of the robot",
         vec![
             (
                 "pose",
@@ -889,7 +889,10 @@ fn world_state_schema() -> Value {
             ("name", string("Object name")),
             ("kind", string("`object`, `human` or `table`")),
             ("pose", pose_schema("World pose of the body frame")),
-            ("parts", array(part, "The convex parts it is made of")),
+            (
+                "parts",
+                array(part.clone(), "The convex parts it is made of"),
+            ),
         ],
     );
     let contact = strict(
@@ -916,6 +919,13 @@ fn world_state_schema() -> Value {
             (
                 "link_poses",
                 array(pose_schema("Link world pose"), "World pose of every link"),
+            ),
+            (
+                "link_parts",
+                array(
+                    array(part, "The link's collision shapes"),
+                    "The robot's collision geometry per link, world poses (a mesh as its bounding box)",
+                ),
             ),
             (
                 "cell_poses",

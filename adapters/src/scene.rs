@@ -134,11 +134,24 @@ fn entity(t_ns: u64, id: String) -> SceneEntity {
     }
 }
 
-/// `/scene`: entity `cell/<index>` per cell (a flat cylinder at the cell pose), `object/<name>`
-/// per object (one primitive per convex part, see [`add_part`]), and `contacts` (one arrow per
-/// contact, ending at the contact point, along the force on the robot). All in frame `world`.
+/// `/scene`: entity `link/<name>` per link with collision geometry (one primitive per shape, see
+/// [`add_part`]; translucent grey, so the cells on it stay visible), `cell/<index>` per cell (a
+/// flat cylinder at the cell pose), `object/<name>` per object (one primitive per convex part),
+/// and `contacts` (one arrow per contact, ending at the contact point, along the force on the
+/// robot). All in frame `world`.
 pub fn scene_update(w: &WorldState, o: &Style) -> SceneUpdate {
-    let mut entities = Vec::with_capacity(w.cell_poses.len() + w.objects.len() + 1);
+    let mut entities =
+        Vec::with_capacity(w.link_parts.len() + w.cell_poses.len() + w.objects.len() + 1);
+    for (name, parts) in w.link_names.iter().zip(&w.link_parts) {
+        if parts.is_empty() {
+            continue;
+        }
+        let mut e = entity(w.t_ns, format!("link/{name}"));
+        for part in parts {
+            add_part(&mut e, part, LINK_COLOR);
+        }
+        entities.push(e);
+    }
     for (i, p) in w.cell_poses.iter().enumerate() {
         let force = w.cell_force_n.get(i).copied().unwrap_or(0.0);
         let prox = w.cell_proximity_m.get(i).copied().flatten();
@@ -225,6 +238,14 @@ fn contact_arrows(w: &WorldState, o: &Style) -> SceneEntity {
     }
     contacts
 }
+
+/// The robot's links: light grey, translucent.
+const LINK_COLOR: Color = Color {
+    r: 0.78,
+    g: 0.78,
+    b: 0.8,
+    a: 0.35,
+};
 
 /// Colour of an object by its kind: people skin-toned, tables brown, other objects grey-green;
 /// all translucent so the cells behind stay visible.

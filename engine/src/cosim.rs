@@ -431,6 +431,7 @@ impl CoSim {
             qd_rad_s: w.qd().to_vec(),
             link_names: robot.links.iter().map(|l| l.name.clone()).collect(),
             link_poses: poses.iter().map(Pose::from_isometry).collect(),
+            link_parts: crate::observe::link_parts(robot, poses),
             cell_poses: w.cell_poses().iter().map(Pose::from_isometry).collect(),
             cell_force_n: stimuli.iter().map(|s| s.total_force_n()).collect(),
             cell_proximity_m: stimuli.iter().map(|s| s.proximity_m).collect(),

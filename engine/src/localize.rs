@@ -391,6 +391,7 @@ impl<'a> Decimator<'a> {
             qd_rad_s: p.qd_rad_s.clone(),
             link_names: self.link_names.clone(),
             link_poses: poses.iter().map(Pose::from_isometry).collect(),
+            link_parts: crate::observe::link_parts(&self.robot, &poses),
             cell_poses: Vec::new(),
             cell_force_n: Vec::new(),
             cell_proximity_m: Vec::new(),

@@ -53,6 +53,9 @@ pub struct WorldState {
     /// World pose of every link, with link names (parent frame `world`).
     pub link_names: Vec<String>,
     pub link_poses: Vec<Pose>,
+    /// The robot's collision geometry, per link (in `link_names` order): one part per shape, in
+    /// world pose; a mesh as the box that bounds it.
+    pub link_parts: Vec<Vec<PartState>>,
     /// World pose of every cell, by cell index (the co-simulation's index, not the network ID).
     pub cell_poses: Vec<Pose>,
     /// Total normal force per cell (N) and proximity distance (m, or null beyond range), ground truth.
@@ -85,6 +88,62 @@ pub struct PartState {
     /// Full extents: box [x, y, z]; cylinder and capsule [diameter, diameter, length (capsule: with
     /// its caps)]; sphere [diameter, diameter, diameter].
     pub size_m: [f64; 3],
+}
+
+/// The collision geometry of a robot posed at `link_poses` (one entry per link, in link order),
+/// for [`WorldState::link_parts`].
+pub fn link_parts(
+    robot: &body::robot::Robot,
+    link_poses: &[nalgebra::Isometry3<f64>],
+) -> Vec<Vec<PartState>> {
+    robot
+        .links
+        .iter()
+        .zip(link_poses)
+        .map(|(link, pose)| {
+            link.collision
+                .iter()
+                .map(|g| geometry_part(&(pose * g.origin), &g.shape))
+                .collect()
+        })
+        .collect()
+}
+
+/// One shape at world pose `at` as a drawable part.
+fn geometry_part(at: &nalgebra::Isometry3<f64>, shape: &body::robot::Shape) -> PartState {
+    use body::robot::Shape;
+    let part = |shape: &str, size_m: [f64; 3], at: &nalgebra::Isometry3<f64>| PartState {
+        pose: Pose::from_isometry(at),
+        shape: shape.into(),
+        size_m,
+    };
+    match shape {
+        Shape::Box { half_extents_m: h } => part("box", [2.0 * h.x, 2.0 * h.y, 2.0 * h.z], at),
+        Shape::Cylinder { radius_m, length_m } => {
+            part("cylinder", [2.0 * radius_m, 2.0 * radius_m, *length_m], at)
+        }
+        Shape::Capsule { radius_m, length_m } => part(
+            "capsule",
+            [2.0 * radius_m, 2.0 * radius_m, length_m + 2.0 * radius_m],
+            at,
+        ),
+        Shape::Sphere { radius_m } => part("sphere", [2.0 * radius_m; 3], at),
+        Shape::Mesh { vertices_m, .. } => {
+            let (lo, hi) = vertices_m.iter().fold(
+                (
+                    nalgebra::Vector3::repeat(f64::INFINITY),
+                    nalgebra::Vector3::repeat(f64::NEG_INFINITY),
+                ),
+                |(lo, hi), v| (lo.inf(&v.coords), hi.sup(&v.coords)),
+            );
+            if vertices_m.is_empty() {
+                return part("box", [0.0; 3], at);
+            }
+            let centre = nalgebra::Translation3::from((lo + hi) / 2.0);
+            let e = hi - lo;
+            part("box", [e.x, e.y, e.z], &(at * centre))
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -175,5 +234,49 @@ impl ObservationSink for Fanout<'_> {
             s.finish()?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use body::robot::{Geometry, Shape};
+    use nalgebra::{Isometry3, Point3, Translation3, Vector3};
+
+    /// Shapes become parts at link pose × shape origin, with full extents; a mesh becomes the
+    /// box around its vertices, centred on them.
+    #[test]
+    fn link_parts_place_every_shape_and_bound_a_mesh() {
+        let mut robot = body::builtin::builtin("hrp2-upper").unwrap();
+        let link = &mut robot.links[0];
+        link.collision = vec![
+            Geometry {
+                origin: Isometry3::translation(0.0, 0.0, 0.1),
+                shape: Shape::Capsule {
+                    radius_m: 0.05,
+                    length_m: 0.2,
+                },
+            },
+            Geometry {
+                origin: Isometry3::identity(),
+                shape: Shape::Mesh {
+                    vertices_m: vec![Point3::new(0.0, 0.0, 0.0), Point3::new(0.2, 0.4, 0.6)],
+                    triangles: vec![],
+                },
+            },
+        ];
+        let mut poses = vec![Isometry3::identity(); robot.links.len()];
+        poses[0] = Isometry3::from_parts(Translation3::new(1.0, 0.0, 0.0), Default::default());
+        let parts = link_parts(&robot, &poses);
+        assert_eq!(parts.len(), robot.links.len());
+        let [capsule, mesh] = &parts[0][..] else {
+            panic!("{:?}", parts[0])
+        };
+        assert_eq!(capsule.shape, "capsule");
+        assert!((Vector3::from(capsule.size_m) - Vector3::new(0.1, 0.1, 0.3)).norm() < 1e-12);
+        assert_eq!(capsule.pose.position, [1.0, 0.0, 0.1]);
+        assert_eq!(mesh.shape, "box");
+        assert!((Vector3::from(mesh.size_m) - Vector3::new(0.2, 0.4, 0.6)).norm() < 1e-12);
+        assert!((Vector3::from(mesh.pose.position) - Vector3::new(1.1, 0.2, 0.3)).norm() < 1e-12);
     }
 }

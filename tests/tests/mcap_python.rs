@@ -153,6 +153,14 @@ fn synthetic() -> Vec<Observation> {
             qd_rad_s: vec![1.0],
             link_names: vec!["arm/base".into(), "arm/link1".into()],
             link_poses: vec![pose(0.0, 0.0, 0.0), pose(0.0, 0.0, 0.2)],
+            link_parts: vec![
+                vec![],
+                vec![PartState {
+                    pose: pose(0.0, 0.0, 0.3),
+                    shape: "cylinder".into(),
+                    size_m: [0.08, 0.08, 0.3],
+                }],
+            ],
             cell_poses: vec![pose(0.03, 0.0, 0.2), pose(0.03, 0.03, 0.2)],
             cell_force_n: vec![10.0 * x, 0.0],
             cell_proximity_m: vec![Some(0.01), None],

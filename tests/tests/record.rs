@@ -115,6 +115,11 @@ fn synthetic(seed: u64) -> Vec<Observation> {
             qd_rad_s: vec![0.1, -0.1],
             link_names: vec!["arm/base".into(), "arm/link1".into()],
             link_poses: vec![pose(0.0, 0.0, 0.0), pose(0.0, 0.0, 0.3 + 0.01 * s)],
+            // the base has no geometry; link1 is a capsule
+            link_parts: vec![
+                vec![],
+                vec![part("capsule", pose(0.0, 0.0, 0.3), [0.08, 0.08, 0.3])],
+            ],
             cell_poses: vec![
                 pose(0.05, 0.0, 0.3),
                 pose(0.05, 0.03, 0.3),
@@ -662,7 +667,12 @@ fn tf_and_scene_draw_links_cells_objects_and_contacts() {
     };
     let before = &msgs[topics::SCENE][0].2; // t = 0: nothing pressed
     let after = &msgs[topics::SCENE].last().unwrap().2; // t = 80 ms: cell 0 pressed with 4 N
-    assert_eq!(before["entities"].as_array().unwrap().len(), 3 + 4 + 1); // cells, objects, contacts
+    // link1 (the base has no geometry), cells, objects, contacts
+    assert_eq!(before["entities"].as_array().unwrap().len(), 1 + 3 + 4 + 1);
+    let link = entity(before, "link/arm/link1");
+    assert_eq!(link["cylinders"].as_array().unwrap().len(), 1, "{link}");
+    assert_eq!(link["spheres"].as_array().unwrap().len(), 2, "{link}");
+    assert!(link["cylinders"][0]["color"]["a"].as_f64().unwrap() < 0.5);
     for e in before["entities"].as_array().unwrap() {
         assert_eq!(e["frame_id"], "world");
     }

@@ -63,6 +63,7 @@ fn observations(n_samples: u16) -> Vec<Observation> {
         qd_rad_s: vec![0.0, 0.0],
         link_names: vec![],
         link_poses: vec![],
+        link_parts: vec![],
         cell_poses: vec![Pose {
             position: [0.0, 0.1, 0.2],
             orientation: [0.0, 0.0, 0.0, 1.0],
