@@ -154,6 +154,10 @@ pub struct ContactState {
 }
 
 /// One observation.
+// A world state's twelve vectors make its variant the largest (~260 bytes inline). Observations
+// go to the sinks by reference, one at a time, and world states come at most once a world step,
+// so boxing it would buy nothing but an allocation per world state.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum Observation {
     Packet(RawPacket),
