@@ -294,32 +294,34 @@ fn a_websocket_client_sees_the_recorded_channels_live() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-#[test]
-fn only_loopback_is_served() {
+/// `hexskin run hrp2_touch.toml ARGS` fails with one line on stderr containing `needle`.
+fn refused(args: &[&str], needle: &str) {
     let out = Command::new(env!("CARGO_BIN_EXE_hexskin-e2e"))
         .arg("run")
         .arg(root().join("scenarios/configs/hrp2_touch.toml"))
-        .args(["--duration", "0.01", "--foxglove", "0.0.0.0:0"])
+        .args(args)
         .output()
         .unwrap();
-    assert!(!out.status.success());
+    assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("not a loopback address"), "{err}");
+    assert!(err.contains(needle), "{err}");
     assert_eq!(err.trim().lines().count(), 1, "{err}");
 }
 
 #[test]
+fn only_loopback_is_served() {
+    refused(
+        &["--duration", "0.01", "--foxglove", "0.0.0.0:0"],
+        "not a loopback address",
+    );
+}
+
+#[test]
 fn a_bad_wait_is_refused() {
-    let out = Command::new(env!("CARGO_BIN_EXE_hexskin-e2e"))
-        .arg("run")
-        .arg(root().join("scenarios/configs/hrp2_touch.toml"))
-        .args(["--foxglove", "127.0.0.1:0", "--foxglove-wait", "nan"])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("bad --foxglove-wait NaN"), "{err}");
-    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    refused(
+        &["--foxglove", "127.0.0.1:0", "--foxglove-wait", "nan"],
+        "bad --foxglove-wait NaN",
+    );
 }
 
 /// The shipped layout (docs/foxglove/hexskin.layout.json) names only channels a run serves and

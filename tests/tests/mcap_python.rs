@@ -263,31 +263,17 @@ fn python_reader_fails_on_a_message_its_schema_rejects_and_on_a_broken_file() {
     let dir = scratch("bad");
     // A hand-written MCAP: our StateChange schema, one good and one message missing `state`.
     let file = dir.join("bad.mcap");
-    {
-        let mut w = mcap::Writer::new(std::io::BufWriter::new(
-            std::fs::File::create(&file).unwrap(),
-        ))
-        .unwrap();
-        let schema = canonical_json(schemas()[4].as_ref().unwrap());
-        let sid = w
-            .add_schema("hexskin.StateChange", "jsonschema", schema.as_bytes())
-            .unwrap();
-        let cid = w
-            .add_channel(sid, "/control/state", "json", &BTreeMap::new())
-            .unwrap();
-        let good = br#"{"t_ns":1,"source":"a","state":"b","detail":""}"#;
-        let bad = br#"{"t_ns":2,"source":"a","detail":""}"#;
-        for (i, data) in [&good[..], &bad[..]].into_iter().enumerate() {
-            let header = mcap::records::MessageHeader {
-                channel_id: cid,
-                sequence: i as u32,
-                log_time: i as u64 + 1,
-                publish_time: i as u64 + 1,
-            };
-            w.write_to_known_channel(&header, data).unwrap();
-        }
-        w.finish().unwrap();
-    }
+    let schema = canonical_json(schemas()[4].as_ref().unwrap());
+    let good = br#"{"t_ns":1,"source":"a","state":"b","detail":""}"#;
+    let bad = br#"{"t_ns":2,"source":"a","detail":""}"#;
+    let state = adapters::record::ChannelSpec {
+        topic: "/control/state",
+        schema_name: "hexskin.StateChange",
+        schema_encoding: "jsonschema",
+        schema: schema.into_bytes(),
+        message_encoding: "json",
+    };
+    write_one_channel(&file, &state, &[&good[..], &bad[..]]);
     let (code, report, stderr) = read_mcap(&file);
     assert_eq!(code, 1, "a missing required field must fail: {report}");
     assert_eq!(report["error_count"], 1);
@@ -300,30 +286,9 @@ fn python_reader_fails_on_a_message_its_schema_rejects_and_on_a_broken_file() {
         .find(|c| c.topic == "/scene")
         .unwrap();
     let file = dir.join("bad_scene.mcap");
-    {
-        let mut w = mcap::Writer::new(std::io::BufWriter::new(
-            std::fs::File::create(&file).unwrap(),
-        ))
-        .unwrap();
-        let sid = w
-            .add_schema(scene.schema_name, scene.schema_encoding, &scene.schema)
-            .unwrap();
-        let cid = w
-            .add_channel(sid, scene.topic, scene.message_encoding, &BTreeMap::new())
-            .unwrap();
-        // field 2 (entities) as a length-delimited record that runs past the end
-        let garbage = [0x12, 0x7f, 0x01];
-        for (i, data) in [&[][..], &garbage[..]].into_iter().enumerate() {
-            let header = mcap::records::MessageHeader {
-                channel_id: cid,
-                sequence: i as u32,
-                log_time: i as u64 + 1,
-                publish_time: i as u64 + 1,
-            };
-            w.write_to_known_channel(&header, data).unwrap();
-        }
-        w.finish().unwrap();
-    }
+    // field 2 (entities) as a length-delimited record that runs past the end
+    let garbage = [0x12, 0x7f, 0x01];
+    write_one_channel(&file, &scene, &[&[][..], &garbage[..]]);
     let (code, report, stderr) = read_mcap(&file);
     assert_eq!(
         code, 1,
@@ -345,6 +310,30 @@ fn python_reader_fails_on_a_message_its_schema_rejects_and_on_a_broken_file() {
     let (code, report, _) = read_mcap(&cut);
     assert_ne!(code, 0, "a truncated file must fail: {report}");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A hand-written MCAP: one channel, its messages at log times 1, 2, …
+fn write_one_channel(file: &Path, c: &adapters::record::ChannelSpec, messages: &[&[u8]]) {
+    let mut w = mcap::Writer::new(std::io::BufWriter::new(
+        std::fs::File::create(file).unwrap(),
+    ))
+    .unwrap();
+    let sid = w
+        .add_schema(c.schema_name, c.schema_encoding, &c.schema)
+        .unwrap();
+    let cid = w
+        .add_channel(sid, c.topic, c.message_encoding, &BTreeMap::new())
+        .unwrap();
+    for (i, data) in messages.iter().enumerate() {
+        let header = mcap::records::MessageHeader {
+            channel_id: cid,
+            sequence: i as u32,
+            log_time: i as u64 + 1,
+            publish_time: i as u64 + 1,
+        };
+        w.write_to_known_channel(&header, data).unwrap();
+    }
+    w.finish().unwrap();
 }
 
 /// The documented command (README.md): `hexskin run FILE.toml --record OUT.mcap`.
