@@ -55,6 +55,22 @@ impl Default for LiveOptions {
     }
 }
 
+/// The eleven channels of a recording as SDK channels of `context`, in [`crate::record::CHANNELS`]
+/// order, with the recording's encodings and schemas.
+pub fn sdk_channels(context: &Arc<Context>) -> Result<Vec<Arc<RawChannel>>, CliError> {
+    channel_schemas()
+        .into_iter()
+        .map(|c| {
+            ChannelBuilder::new(c.topic)
+                .context(context)
+                .message_encoding(c.message_encoding)
+                .schema(Schema::new(c.schema_name, c.schema_encoding, c.schema))
+                .build_raw()
+                .map_err(|e| CliError::runtime(format!("--foxglove: channel {}: {e}", c.topic)))
+        })
+        .collect()
+}
+
 /// Counts subscriptions, so a run can wait for its viewer.
 #[derive(Default)]
 struct Subscriptions {
@@ -104,17 +120,7 @@ impl LiveView {
             .build()
             .map_err(|e| CliError::runtime(format!("--foxglove: cannot start a runtime: {e}")))?;
         let context = Context::new();
-        let channels = channel_schemas()
-            .into_iter()
-            .map(|c| {
-                ChannelBuilder::new(c.topic)
-                    .context(&context)
-                    .message_encoding(c.message_encoding)
-                    .schema(Schema::new(c.schema_name, c.schema_encoding, c.schema))
-                    .build_raw()
-                    .map_err(|e| CliError::runtime(format!("--foxglove: channel {}: {e}", c.topic)))
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+        let channels = sdk_channels(&context)?;
         debug_assert_eq!(channels.len(), N_CHANNELS);
         let subscriptions = Arc::new(Subscriptions::default());
         let server = runtime

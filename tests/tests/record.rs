@@ -833,21 +833,11 @@ fn an_unfinished_run_keeps_its_recording_and_finish_leaves_only_the_file() {
 /// stayed silent is missing from the file), and its header names the SDK's version.
 #[test]
 fn the_sdk_mcap_writer_is_deterministic_but_lists_only_channels_that_spoke() {
-    use adapters::record::{Encoder, channel_schemas};
-    use foxglove::{ChannelBuilder, Context, McapWriter, PartialMetadata, Schema};
+    use adapters::record::Encoder;
+    use foxglove::{Context, McapWriter, PartialMetadata};
     let sdk = |obs: &[Observation]| -> Vec<u8> {
         let ctx = Context::new();
-        let channels: Vec<_> = channel_schemas()
-            .into_iter()
-            .map(|c| {
-                ChannelBuilder::new(c.topic)
-                    .context(&ctx)
-                    .message_encoding(c.message_encoding)
-                    .schema(Schema::new(c.schema_name, c.schema_encoding, c.schema))
-                    .build_raw()
-                    .unwrap()
-            })
-            .collect();
+        let channels = adapters::live::sdk_channels(&ctx).unwrap();
         let options = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .compression_threads(0);
