@@ -177,7 +177,7 @@ pub struct CellStats {
 }
 
 /// One skin cell.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Cell {
     cfg: CellConfig,
     nvm: Nvm,

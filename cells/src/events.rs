@@ -24,7 +24,7 @@ pub const FORCE_LEVELS: [&str; 5] = ["no", "low", "medium", "high", "pain"];
 pub const PROXIMITY_LEVELS: [&str; 5] = ["none", "far", "medium", "near", "close"];
 
 /// A level tracker with hysteresis for one modality.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LevelTracker {
     thresholds: [f64; 4],
     level: u8,

@@ -19,7 +19,7 @@ pub const OWN: usize = 4;
 
 /// Instrumentation carried beside a packet through the emulation (not on the wire): lets the
 /// runtime measure per-hop and end-to-end delays without changing the cell's behaviour.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Trace {
     /// When the packet was created by its originating cell or the host.
     pub born_ns: u64,
@@ -30,7 +30,7 @@ pub struct Trace {
 }
 
 /// A packet waiting in a queue.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Queued {
     pub wire: Wire,
     /// Bit mask of the ports to send it on.
@@ -40,7 +40,7 @@ pub struct Queued {
 }
 
 /// Round-robin arbiter over five bounded FIFO queues.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct RoundRobin {
     queues: [VecDeque<Queued>; SOURCES],
     /// Bit `s` set: `queues[s]` is not empty (the engine looks only at those).

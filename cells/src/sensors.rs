@@ -198,7 +198,7 @@ pub struct Calibration {
 }
 
 /// Raw codes of one conversion.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct Codes {
     pub force: [u16; 3],
     pub proximity: u16,
@@ -207,7 +207,7 @@ pub struct Codes {
 }
 
 /// The analog front end of one cell: fixed per-cell offsets (manufacturing spread), noise, ADC.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Adc {
     pub noise: NoiseConfig,
     pub accel_range: AccelRange,

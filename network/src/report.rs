@@ -252,6 +252,8 @@ pub fn run_sim_with_stop(
         sim.run_until(t, src);
     }
     sim.finish_recovery();
+    // a lost shard stopped the run; the caller reads `Sim::shard_lost`
+    let _ = sim.finish_shards();
     let end = stopped_at.unwrap_or(end).max(start + 1);
     let mut r = measure(sim, cfg, seed, start, end, n_presses);
     r.stopped_at_s = stopped_at.map(|t| t as f64 * 1e-9);

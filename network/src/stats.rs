@@ -1,9 +1,9 @@
 //! Latency histograms and counters.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// A histogram of durations with 1 µs buckets up to 65.5 ms (exact maximum kept aside).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Histogram {
     buckets: Vec<u64>,
     count: u64,
@@ -43,6 +43,18 @@ impl Histogram {
     }
 
     /// Add every duration `other` holds.
+    /// Whether a histogram that came over the network can be merged and read: the bucket count
+    /// of ours, and buckets that add up to its count.
+    pub fn well_formed(&self) -> bool {
+        let sum = self
+            .buckets
+            .iter()
+            .try_fold(0u64, |acc, &b| acc.checked_add(b));
+        self.buckets.len() == Histogram::default().buckets.len()
+            && sum == Some(self.count)
+            && (self.count == 0 || self.min_ns <= self.max_ns)
+    }
+
     pub fn merge(&mut self, other: &Histogram) {
         if other.count == 0 {
             return;

@@ -5,6 +5,7 @@
 use cells::Stimulus;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
 
 use crate::topology::{Peer, Topology};
 
@@ -17,6 +18,36 @@ pub trait StimulusSource {
     fn shared(&self) -> Option<&dyn SharedStimulus> {
         None
     }
+
+    /// What another process needs to give the same stimuli ([`crate::sim::shard`]): a
+    /// description to rebuild the source from, or [`StimulusSpec::PerStep`] for a source only
+    /// this process can evaluate. `None`: the run cannot be split over processes.
+    fn describe(&self) -> Option<StimulusSpec> {
+        None
+    }
+}
+
+/// A stimulus source as it crosses to a shard.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum StimulusSpec {
+    /// [`AtRest`].
+    AtRest,
+    /// [`ScriptedPresses`] with these parameters (the shard rebuilds it from its own topology).
+    Presses(PressPlan),
+    /// A function of the cell alone until the next `run_until` (the co-simulation's world
+    /// step, sample-and-hold): the shard asks the coordinator for the cells it needs.
+    PerStep,
+}
+
+/// The parameters [`ScriptedPresses::new`] draws its presses from.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PressPlan {
+    pub seed: u64,
+    pub rate_per_s: f64,
+    pub duration_s: f64,
+    pub force_n: f64,
+    pub from_ns: u64,
+    pub to_ns: u64,
 }
 
 /// A stimulus source that is a pure function of cell and time, readable from any thread.
@@ -40,6 +71,9 @@ impl StimulusSource for AtRest {
     fn shared(&self) -> Option<&dyn SharedStimulus> {
         Some(self)
     }
+    fn describe(&self) -> Option<StimulusSpec> {
+        Some(StimulusSpec::AtRest)
+    }
 }
 
 /// One scripted press: a finger approaches a cell over 200 ms, presses for `duration`, and leaves.
@@ -56,6 +90,7 @@ const APPROACH_NS: u64 = 200_000_000;
 /// Seeded random presses over a topology; neighbours of the pressed cell feel half the force.
 pub struct ScriptedPresses {
     by_cell: Vec<Vec<(Press, f64)>>,
+    plan: PressPlan,
 }
 
 impl ScriptedPresses {
@@ -69,11 +104,19 @@ impl ScriptedPresses {
         from_ns: u64,
         to_ns: u64,
     ) -> Self {
+        let plan = PressPlan {
+            seed,
+            rate_per_s,
+            duration_s,
+            force_n,
+            from_ns,
+            to_ns,
+        };
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x7077);
         let n = topo.cell_count() as u32;
         let mut by_cell = vec![Vec::new(); n as usize];
         if n == 0 || rate_per_s <= 0.0 {
-            return Self { by_cell };
+            return Self { by_cell, plan };
         }
         let mut t = from_ns as f64;
         loop {
@@ -97,7 +140,20 @@ impl ScriptedPresses {
                 }
             }
         }
-        Self { by_cell }
+        Self { by_cell, plan }
+    }
+
+    /// The same presses over `topo`, from their parameters.
+    pub fn from_plan(topo: &Topology, p: &PressPlan) -> Self {
+        Self::new(
+            topo,
+            p.seed,
+            p.rate_per_s,
+            p.duration_s,
+            p.force_n,
+            p.from_ns,
+            p.to_ns,
+        )
     }
 
     pub fn presses(&self) -> usize {
@@ -115,6 +171,9 @@ impl StimulusSource for ScriptedPresses {
     }
     fn shared(&self) -> Option<&dyn SharedStimulus> {
         Some(self)
+    }
+    fn describe(&self) -> Option<StimulusSpec> {
+        Some(StimulusSpec::Presses(self.plan))
     }
 }
 

@@ -22,7 +22,7 @@ use crate::stimulus::SharedStimulus;
 use crate::topology::Peer;
 
 /// An arrival for a part's cell, scheduled by the host (`part` is the part's index).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub(crate) struct Inbound {
     pub part: u32,
     pub t_ns: u64,

@@ -29,6 +29,7 @@
 
 mod crew;
 mod part;
+pub mod shard;
 
 use std::collections::{HashMap, VecDeque};
 
@@ -160,7 +161,7 @@ pub fn host_config(cfg: &NetworkConfig) -> HostConfig {
 /// work for a few hundred cells is a few microseconds, no more than synchronizing costs.
 const MIN_CELLS_PER_THREAD: usize = 1_000;
 
-/// The simulated network.
+/// The simulated network. A clone of a sharded one panics (its parts are in other processes).
 #[derive(Clone)]
 pub struct Sim {
     pub topo: Topology,
@@ -199,6 +200,9 @@ pub struct Sim {
     /// Events served by the host and between windows.
     host_events: u64,
     windows: u64,
+    /// The parts run in other processes ([`shard`]); this process's copies of them are stale
+    /// until [`Sim::finish_shards`].
+    remote: shard::RemoteSlot,
 }
 
 impl Sim {
@@ -244,6 +248,7 @@ impl Sim {
             },
             host_events: 0,
             windows: 0,
+            remote: shard::RemoteSlot(None),
             topo,
         }
     }
@@ -273,8 +278,12 @@ impl Sim {
         self.streaming_since
     }
     /// Events scheduled and not yet served.
+    /// Sharded, the shards' queues count only once they finished ([`Sim::finish_shards`]).
     pub fn pending_events(&self) -> usize {
-        let parts: usize = self.parts.iter().map(Part::pending_events).sum();
+        let parts: usize = match &self.remote.0 {
+            Some(r) => r.pending as usize + r.inbox.iter().map(Vec::len).sum::<usize>(),
+            None => self.parts.iter().map(Part::pending_events).sum(),
+        };
         parts + self.hq.len() + self.gq.len() + self.to_parts.len()
     }
     pub fn events_processed(&self) -> u64 {
@@ -445,11 +454,21 @@ impl Sim {
 
     /// The earliest pending event of the parts (host arrivals handed over already).
     fn parts_next_ns(&self) -> Option<u64> {
-        self.parts.iter().filter_map(Part::next_event_ns).min()
+        match &self.remote.0 {
+            Some(r) => r.next_ns(),
+            None => self.parts.iter().filter_map(Part::next_event_ns).min(),
+        }
     }
 
     /// Process events until simulated time `until_ns` (inclusive) or until nothing is left.
     pub fn run_until(&mut self, until_ns: u64, src: &mut dyn StimulusSource) {
+        if let Some(r) = self.remote.as_mut() {
+            if r.lost.is_some() || r.finished {
+                return;
+            }
+            r.step += 1;
+        }
+        self.prime_shards();
         self.flush_to_parts();
         loop {
             let next = [self.parts_next_ns(), self.hq.peek_t(), self.gq.peek_t()]
@@ -470,6 +489,12 @@ impl Sim {
                 continue;
             }
             let segment_end = until_ns.min(self.gq.peek_t().map_or(u64::MAX, |g| g - 1));
+            if self.remote.is_some() {
+                if !self.run_sharded(segment_end, src, until_ns) {
+                    return;
+                }
+                continue;
+            }
             match (self.workers(), src.shared()) {
                 (w, Some(shared)) if w > 1 => self.run_parallel(segment_end, shared, w),
                 _ => self.run_serial(segment_end, &mut Stimuli::Exclusive(src)),
@@ -519,8 +544,33 @@ impl Sim {
         }
     }
 
-    /// Hand what the host sent to the parts' queues, in the order it was sent.
+    /// One segment with the parts in shards; false when a shard is lost (the run stops).
+    fn run_sharded(&mut self, segment_end: u64, src: &dyn StimulusSource, until_ns: u64) -> bool {
+        match (src.shared(), src.describe()) {
+            (Some(shared), Some(spec)) => self.run_remote(segment_end, shared, spec, until_ns),
+            _ => {
+                if let Some(r) = self.remote.as_mut() {
+                    r.lost = Some(shard::ShardLost {
+                        shard: 0,
+                        why: "this run's stimulus source cannot cross to a shard".into(),
+                    });
+                }
+            }
+        }
+        self.remote.as_ref().is_some_and(|r| r.lost.is_none())
+    }
+
+    /// Hand what the host sent to the parts' queues (the shards' inboxes), in the order it was
+    /// sent.
     fn flush_to_parts(&mut self) {
+        if let Some(r) = self.remote.as_mut() {
+            for a in self.to_parts.drain(..) {
+                let k = r.shard_of(a.part);
+                r.next_ns[k] = min_opt(r.next_ns[k], Some(a.t_ns));
+                r.inbox[k].push(a);
+            }
+            return;
+        }
         for a in self.to_parts.drain(..) {
             self.parts[a.part as usize].push(a.t_ns, a.ev);
         }

@@ -13,13 +13,14 @@ use cells::scheduler::Trace;
 use cells::{Cell, Input};
 
 use cells::Stimulus;
+use serde::{Deserialize, Serialize};
 
 use crate::queue::EventQueue;
 use crate::stats::Histogram;
 use crate::topology::Peer;
 
 /// Events a part serves. Cells are named by their global index.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 pub(crate) enum CellEv {
     Wake(u32),
     Arrive {
@@ -36,7 +37,7 @@ pub(crate) enum CellEv {
 }
 
 /// A packet whose last bit reaches interface `iface` at `t_ns`.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 pub(crate) struct ToHost {
     pub t_ns: u64,
     pub iface: u16,
@@ -63,7 +64,7 @@ impl Stimuli<'_> {
 }
 
 /// What the parts know of the host during a window (it changes only between windows).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub(crate) struct HostView {
     /// The host's start of streaming: packets born from then on are data the run measures.
     pub streaming_since: Option<u64>,
@@ -104,7 +105,7 @@ pub(crate) struct Lane {
 }
 
 /// Counters a part keeps (summed over parts for the measurements).
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
 pub(crate) struct Counters {
     pub transmissions: u64,
     pub selforg_transmissions: u64,
@@ -246,6 +247,12 @@ impl Part {
     }
     pub fn busy_ns(&self, cell: u32) -> u64 {
         self.slot(cell).busy_ns
+    }
+    /// Busy times of the part's cells, in order (as a shard measured them).
+    pub fn set_busy_ns(&mut self, busy: &[u64]) {
+        for (s, &b) in self.slots.iter_mut().zip(busy) {
+            s.busy_ns = b;
+        }
     }
 }
 
