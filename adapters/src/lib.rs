@@ -10,4 +10,5 @@ pub mod outputs;
 pub mod record;
 pub mod remote;
 pub mod scene;
+pub mod shards;
 pub mod web;

@@ -132,6 +132,11 @@ impl StimulusSource for Held<'_> {
     fn shared(&self) -> Option<&dyn SharedStimulus> {
         Some(self)
     }
+    /// The world's stimuli are one world step's, whatever the instant in it: a shard fetches
+    /// them per step.
+    fn describe(&self) -> Option<network::stimulus::StimulusSpec> {
+        Some(network::stimulus::StimulusSpec::PerStep)
+    }
 }
 
 fn to_cell_stimulus(b: &world::physics::CellStimulus) -> Stimulus {

@@ -49,6 +49,8 @@ enum Command {
     Watch(cmd::watch::Args),
     /// Run a scenario file: robot, skin, network and world in one co-simulation.
     Run(cmd::run::Args),
+    /// Run one share of a skin's patches for a coordinator (`run`/`topology` with --shards).
+    Shard(cmd::shard::Args),
     /// Read symbols written on the robot surface (touch trajectory files).
     Recognize(cmd::recognize::Args),
     /// Train the recognition networks from data (MNIST digits + synthetic letters).
@@ -165,6 +167,7 @@ fn dispatch(cli: &Cli) -> Result<Output, CliError> {
         Command::Watch(a) => cmd::watch::run(a, &cli.common),
         Command::Run(a) if a.serve_robot => cmd::serve_robot::run(a, &cli.common),
         Command::Run(a) => cmd::run::run(a, &cli.common),
+        Command::Shard(a) => cmd::shard::run(a, &cli.common),
         Command::Recognize(a) => cmd::recognize::run(a, &cli.common),
         Command::Train(a) => cmd::train::run(a, &cli.common),
         Command::Explore(a) => cmd::explore::run(a, &cli.common),

@@ -297,6 +297,10 @@ impl Sim {
     pub fn part_count(&self) -> usize {
         self.parts.len()
     }
+    /// The network settings the simulation was built with.
+    pub fn config(&self) -> &NetworkConfig {
+        &self.cfg
+    }
     pub fn airtime_ns(&self) -> u64 {
         self.airtime_ns
     }

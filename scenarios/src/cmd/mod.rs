@@ -13,6 +13,7 @@ pub mod recover;
 pub mod run;
 pub mod scenarios;
 pub mod serve_robot;
+pub mod shard;
 pub mod skin;
 pub mod teach;
 pub mod teach_poses;

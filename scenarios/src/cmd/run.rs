@@ -45,8 +45,24 @@ pub struct Args {
     /// any number.
     #[arg(long)]
     pub threads: Option<i64>,
+    /// Run the skin's patches in N shard processes (`hexskin shard --scenario FILE --shard K/N
+    /// --connect EP`, started separately) that connect to --listen (default
+    /// tcp/127.0.0.1:7447); the host, the world and the controller stay here. The report and
+    /// the recording are those of one process.
+    #[arg(long, value_name = "N", conflicts_with_all = ["serve_robot", "zenoh"])]
+    pub shards: Option<i64>,
+    /// With --shards: seconds to wait for the shards to join, and for each reply.
+    #[arg(long, value_name = "S", default_value_t = 60.0)]
+    pub shard_timeout: f64,
     #[command(flatten)]
     pub bus: adapters::bus::BusArgs,
+}
+
+/// How far a `--realtime` run fell behind the wall clock.
+#[derive(Default)]
+struct Lateness {
+    steps: u64,
+    max_s: f64,
 }
 
 /// Counts observations by kind (for the report).
@@ -83,6 +99,27 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let threads = super::threads(args.threads)?;
     let mut cosim = CoSim::from_scenario(&loaded, common.seed)?;
     cosim.sim.set_threads(threads);
+    let shards = match args.shards {
+        Some(n) => {
+            let n = super::shard::check_count(n)?;
+            let opts = adapters::bus::ZenohOptions {
+                listen: args.bus.listen.clone(),
+                config_file: args.bus.zenoh_config.clone(),
+                ..Default::default()
+            };
+            let name = super::shard::run_name(Some(&loaded));
+            let stats = super::shard::coordinate(
+                &mut cosim.sim,
+                n,
+                &name,
+                common.seed,
+                &opts,
+                args.shard_timeout,
+            )?;
+            Some((n, stats))
+        }
+        None => None,
+    };
     let mut duration_s = loaded.file.run.unwrap_or_default().duration_s;
     if let Some(d) = args.duration {
         if !(d.is_finite() && d > 0.0 && d <= engine::cosim::MAX_DURATION_S) {
@@ -97,11 +134,20 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let zero = vec![0.0; dof];
     let steps = (duration_s * 1e9 / cosim.step_ns() as f64).round() as u64;
     let mut counter = Counter::default();
-    let mut outputs =
-        adapters::outputs::Outputs::open(args.record.as_deref(), &args.bus, &cosim.robot)?;
+    // with --shards, --listen and --zenoh-config were the shards' (and --zenoh is refused)
+    let bus = match shards {
+        Some(_) => adapters::bus::BusArgs {
+            listen: Vec::new(),
+            zenoh_config: None,
+            ..args.bus.clone()
+        },
+        None => args.bus.clone(),
+    };
+    let mut outputs = adapters::outputs::Outputs::open(args.record.as_deref(), &bus, &cosim.robot)?;
     let sinks: Vec<&mut dyn ObservationSink> = vec![&mut counter, &mut outputs];
     let mut fan = engine::observe::Fanout(sinks);
     let bar = progress::bar(steps, "simulating", common.json);
+    let mut late = Lateness::default();
     let wall = Instant::now();
     let cpu0 = progress::cpu_time_s();
     for k in 0..steps {
@@ -115,10 +161,17 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             ));
         }
         cosim.step(&zero, &mut fan)?;
+        if cosim.sim.shard_lost().is_some() {
+            break;
+        }
         if args.realtime {
             let target = Duration::from_nanos((k + 1) * cosim.step_ns());
-            if let Some(wait) = target.checked_sub(wall.elapsed()) {
-                std::thread::sleep(wait);
+            match target.checked_sub(wall.elapsed()) {
+                Some(wait) => std::thread::sleep(wait),
+                None => {
+                    late.steps += 1;
+                    late.max_s = late.max_s.max((wall.elapsed() - target).as_secs_f64());
+                }
             }
         }
         if k % 100 == 0 {
@@ -128,6 +181,17 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     bar.finish_and_clear();
     fan.finish()?;
     drop(fan);
+    if let Some((n, _)) = &shards {
+        let kept = if args.record.is_some() {
+            "; the recording up to then is kept"
+        } else {
+            ""
+        };
+        let _ = cosim.sim.finish_shards();
+        if let Some(e) = super::shard::lost_error(&cosim.sim, *n, kept) {
+            return Err(e);
+        }
+    }
     let wall_s = wall.elapsed().as_secs_f64();
     let cpu_s = match (cpu0, progress::cpu_time_s()) {
         (Some(a), Some(b)) => Some(b - a),
@@ -187,6 +251,14 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     });
     if let Some(live) = outputs.live_stats() {
         report["foxglove"] = json!(live);
+    }
+    if let Some((n, stats)) = &shards {
+        report["shards"] = stats.to_json();
+        report["shards"]["count"] = json!(n);
+    }
+    if args.realtime {
+        // steps the wall clock had passed already when they were done
+        report["realtime"] = json!({"late_steps": late.steps, "max_late_s": late.max_s});
     }
     let human = format!(
         "{}: robot {} ({} DoF), {} cells, {} interfaces, organized {}\nreceived {} samples, {} events ({} force, {} proximity), {} packets\nsimulated {:.2} s in {:.2} s wall: {:.1} × real time\n",

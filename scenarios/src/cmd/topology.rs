@@ -56,6 +56,46 @@ pub struct Args {
     /// 1,000 cells per core). The report is the same for any number.
     #[arg(long)]
     pub threads: Option<i64>,
+    /// Run the patches in N shard processes (`hexskin shard --scenario FILE --shard K/N
+    /// --connect EP`, started separately); this process keeps the host and waits for all N.
+    /// The report is the one of a single process.
+    #[arg(long, value_name = "N", conflicts_with = "runtime")]
+    pub shards: Option<i64>,
+    /// With --shards: the zenoh endpoint the shards connect to (loopback only unless
+    /// --zenoh-config; default tcp/127.0.0.1:7447).
+    #[arg(long, value_name = "ENDPOINT", requires = "shards")]
+    pub listen: Vec<String>,
+    /// With --shards: a standard zenoh JSON5 config file (for shards on other hosts).
+    #[arg(long, value_name = "FILE", requires = "shards")]
+    pub zenoh_config: Option<PathBuf>,
+    /// With --shards: seconds to wait for the shards to join, and for each reply.
+    #[arg(long, value_name = "S", default_value_t = 60.0)]
+    pub shard_timeout: f64,
+}
+
+impl Default for Args {
+    fn default() -> Self {
+        Self {
+            file: None,
+            cells: None,
+            patch_cells: 64,
+            rows: None,
+            cols: None,
+            interfaces: None,
+            rate: None,
+            mode: None,
+            duration: None,
+            fail_links: None,
+            runtime: Runtime::Sim,
+            time_scale: 1.0,
+            timing: false,
+            threads: None,
+            shards: None,
+            listen: Vec::new(),
+            zenoh_config: None,
+            shard_timeout: 60.0,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -192,7 +232,7 @@ pub fn network_config(args: &Args) -> Result<(NetworkConfig, Option<scenario::Lo
     Ok((cfg, loaded))
 }
 
-fn config_error(e: network::ConfigError, loaded: &Option<scenario::Loaded>) -> CliError {
+pub fn config_error(e: network::ConfigError, loaded: &Option<scenario::Loaded>) -> CliError {
     match loaded {
         Some(l) => l.field_error(&format!("network.{}", e.path), &e.msg),
         None => CliError::input(format!("{}: {}", e.path, e.msg)),
@@ -217,6 +257,13 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let wall = std::time::Instant::now();
     let cpu0 = crate::progress::cpu_time_s();
     let (mut json, report) = match args.runtime {
+        Runtime::Sim if args.shards.is_some() => {
+            let (report, stats) = run_sharded(args, &cfg, &loaded, common.seed)?;
+            let mut json =
+                serde_json::to_value(&report).map_err(|e| CliError::runtime(e.to_string()))?;
+            json["shards"] = stats;
+            (json, Some(report))
+        }
         Runtime::Sim => {
             // Ctrl-C / SIGTERM end the streaming at the next 10 ms; the report covers what ran
             let stop = || files::interrupt::requested().is_some();
@@ -276,6 +323,35 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         return Err(files::interrupt::interrupted_error(sig, at));
     }
     Ok(Output { json, human })
+}
+
+/// The sim with its patches in `--shards N` processes; the report and the shard counters.
+fn run_sharded(
+    args: &Args,
+    cfg: &NetworkConfig,
+    loaded: &Option<scenario::Loaded>,
+    seed: u64,
+) -> Result<(NetworkReport, serde_json::Value), CliError> {
+    use super::shard;
+    let n = shard::check_count(args.shards.unwrap_or(1))?;
+    let topo = network::Topology::from_config(cfg, seed).map_err(|e| config_error(e, loaded))?;
+    network::validate(cfg).map_err(|e| config_error(e, loaded))?;
+    let mut sim = network::Sim::new(topo, cfg, seed);
+    let opts = adapters::bus::ZenohOptions {
+        listen: args.listen.clone(),
+        config_file: args.zenoh_config.clone(),
+        ..Default::default()
+    };
+    let name = shard::run_name(loaded.as_ref());
+    let stats = shard::coordinate(&mut sim, n, &name, seed, &opts, args.shard_timeout)?;
+    let stop = || files::interrupt::requested().is_some();
+    let report = network::report::run_sim_with_stop(&mut sim, cfg, seed, &stop);
+    if let Some(e) = shard::lost_error(&sim, n, "") {
+        return Err(e);
+    }
+    let mut json = stats.to_json();
+    json["count"] = serde_json::json!(n);
+    Ok((report, json))
 }
 
 fn human_table(r: &NetworkReport, json: &serde_json::Value) -> String {

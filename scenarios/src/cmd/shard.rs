@@ -1,0 +1,204 @@
+//! `hexskin shard --scenario FILE --shard K/N --connect EP`: the K-th of N shares of a skin's
+//! patches, run in this process for a coordinator (`hexskin run FILE --shards N`, or `hexskin
+//! topology FILE --shards N`) that keeps the host, the world and the controller
+//! (`adapters::shards`, docs/NETWORK.md "Shards").
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+use adapters::bus::{DEFAULT_ENDPOINT, ZenohOptions};
+use adapters::shards::{self, ShardKeys, ShardStats, ZenohShards};
+use network::Sim;
+use network::sim::shard::ShardSide;
+
+use crate::{CliError, Common, Output};
+use engine::scenario;
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// The coordinator's scenario file: a co-simulation (with `[robot]`) or a network.
+    #[arg(long, value_name = "FILE", required_unless_present_any = ["cells", "rows"])]
+    pub scenario: Option<PathBuf>,
+    /// Which share this process runs: K/N, K from 1 to N.
+    #[arg(long, value_name = "K/N")]
+    pub shard: String,
+    /// The coordinator's zenoh endpoint (loopback only unless --zenoh-config).
+    #[arg(long, value_name = "ENDPOINT", default_value = DEFAULT_ENDPOINT)]
+    pub connect: String,
+    /// A standard zenoh JSON5 config file (to reach a coordinator on another host).
+    #[arg(long, value_name = "FILE")]
+    pub zenoh_config: Option<PathBuf>,
+    /// Seconds to wait for the coordinator: its welcome, and each next message.
+    #[arg(long, value_name = "S", default_value_t = 60.0)]
+    pub timeout: f64,
+    /// For a network: the same `--cells`, `--patch-cells`, `--rows`/`--cols`, `--interfaces`,
+    /// `--rate` and `--mode` the coordinator's `hexskin topology` got.
+    #[arg(long)]
+    pub cells: Option<i64>,
+    #[arg(long, default_value_t = 64)]
+    pub patch_cells: i64,
+    #[arg(long, requires = "cols", conflicts_with = "cells")]
+    pub rows: Option<i64>,
+    #[arg(long, requires = "rows")]
+    pub cols: Option<i64>,
+    #[arg(long)]
+    pub interfaces: Option<i64>,
+    #[arg(long)]
+    pub rate: Option<f64>,
+    #[arg(long, value_enum)]
+    pub mode: Option<super::topology::ModeArg>,
+}
+
+/// `K/N` with 1 ≤ K ≤ N ≤ 64, as (K − 1, N).
+pub fn parse_share(s: &str) -> Result<(usize, usize), CliError> {
+    let bad = || CliError::input(format!("--shard {s:?}: expected K/N with 1 ≤ K ≤ N ≤ 64"));
+    let (k, n) = s.split_once('/').ok_or_else(bad)?;
+    let (k, n): (usize, usize) = (
+        k.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
+    if k == 0 || k > n || n > 64 {
+        return Err(bad());
+    }
+    Ok((k - 1, n))
+}
+
+/// `--shards N` of a coordinator: 1 to 64.
+pub fn check_count(n: i64) -> Result<usize, CliError> {
+    if !(1..=64).contains(&n) {
+        return Err(CliError::input(format!(
+            "--shards {n}: give 1 to 64 shard processes"
+        )));
+    }
+    Ok(n as usize)
+}
+
+/// The keys' name for a run: the scenario's `name`, the file's stem, or `generated`.
+pub fn run_name(loaded: Option<&scenario::Loaded>) -> String {
+    loaded
+        .map(|l| {
+            l.file.name.clone().unwrap_or_else(|| {
+                std::path::Path::new(&l.origin)
+                    .file_stem()
+                    .map_or("scenario".into(), |s| s.to_string_lossy().into_owned())
+            })
+        })
+        .unwrap_or_else(|| "generated".into())
+}
+
+fn seconds(flag: &str, s: f64) -> Result<Duration, CliError> {
+    if !(s.is_finite() && s > 0.0 && s <= 86_400.0) {
+        return Err(CliError::input(format!(
+            "--{flag} {s}: seconds in (0, 86400]"
+        )));
+    }
+    Ok(Duration::from_secs_f64(s))
+}
+
+/// Put `sim`'s parts in `n` shard processes: listen, wait for them all, attach. Returns the
+/// counters of the shard traffic for the report.
+pub fn coordinate(
+    sim: &mut Sim,
+    n: usize,
+    name: &str,
+    seed: u64,
+    opts: &ZenohOptions,
+    timeout_s: f64,
+) -> Result<Arc<ShardStats>, CliError> {
+    let timeout = seconds("shard-timeout", timeout_s)?;
+    let shares = network::sim::shard::shares(sim, n)
+        .map_err(|e| CliError::input(format!("--shards: {e}")))?;
+    if !sim.topo.faults.is_empty() {
+        return Err(CliError::input(format!(
+            "--shards: {}",
+            "a run with faults cannot be split into shards (they touch every part at once)"
+        )));
+    }
+    let hash = shards::run_hash(&sim.topo, sim.config(), seed, n);
+    let keys = ShardKeys::new(name)?;
+    let cells = shares.iter().map(|s| s.cells.clone()).collect();
+    let link = ZenohShards::open(opts, &keys, &hash, cells, timeout)?;
+    let stats = link.stats();
+    sim.attach_shards(shares, Box::new(link))
+        .map_err(CliError::runtime)?;
+    Ok(stats)
+}
+
+/// Why a sharded run ended early, naming the shard and its patches.
+pub fn lost_error(sim: &Sim, n: usize, note: &str) -> Option<CliError> {
+    let lost = sim.shard_lost()?;
+    Some(CliError::runtime(format!(
+        "shard {}/{n} (patches {}) was lost at {:.3} s: {}; the run ended there{note}",
+        lost.shard + 1,
+        sim.shard_patches(lost.shard).join(", "),
+        sim.now_ns() as f64 * 1e-9,
+        lost.why
+    )))
+}
+
+pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
+    let (k, n) = parse_share(&args.shard)?;
+    let timeout = seconds("timeout", args.timeout)?;
+    let (sim, loaded) = build(args, common.seed)?;
+    let name = run_name(loaded.as_ref());
+    let hash = shards::run_hash(&sim.topo, sim.config(), common.seed, n);
+    let topo = sim.topo.clone();
+    let shares = network::sim::shard::shares(&sim, n)
+        .map_err(|e| CliError::input(format!("--shard: {e}")))?;
+    let side =
+        ShardSide::new(sim, &shares, k).map_err(|e| CliError::input(format!("--shard: {e}")))?;
+    let opts = ZenohOptions {
+        connect: vec![args.connect.clone()],
+        config_file: args.zenoh_config.clone(),
+        default_listen: false,
+        ..ZenohOptions::default()
+    };
+    let keys = ShardKeys::new(&name)?;
+    let report = shards::serve_shard(&opts, &keys, &hash, (k, n), side, &topo, timeout)?;
+    let json = serde_json::to_value(&report).map_err(|e| CliError::runtime(e.to_string()))?;
+    let human = format!(
+        "shard {}/{}: {} cells in {} parts, {} windows, {} stimuli fetched ({} missed by the \
+         prefetch), {} garbage messages, {:.2} s\n",
+        report.shard,
+        report.of,
+        report.cells,
+        report.parts,
+        report.windows,
+        report.stimuli_fetched,
+        report.stimulus_misses,
+        report.garbage,
+        report.wall_time_s
+    );
+    Ok(Output { json, human })
+}
+
+/// The simulation the coordinator builds, booted: the co-simulation's network for a scenario
+/// with a robot, else the network `hexskin topology` would run.
+fn build(args: &Args, seed: u64) -> Result<(Sim, Option<scenario::Loaded>), CliError> {
+    if let Some(path) = &args.scenario {
+        let loaded = scenario::load(path)?;
+        if loaded.file.robot.is_some() {
+            let cosim = engine::cosim::CoSim::from_scenario(&loaded, seed)?;
+            return Ok((cosim.sim, Some(loaded)));
+        }
+    }
+    let targs = super::topology::Args {
+        file: args.scenario.clone(),
+        cells: args.cells,
+        patch_cells: args.patch_cells,
+        rows: args.rows,
+        cols: args.cols,
+        interfaces: args.interfaces,
+        rate: args.rate,
+        mode: args.mode,
+        ..super::topology::Args::default()
+    };
+    let (cfg, loaded) = super::topology::network_config(&targs)?;
+    let topo = network::Topology::from_config(&cfg, seed)
+        .map_err(|e| super::topology::config_error(e, &loaded))?;
+    network::validate(&cfg).map_err(|e| super::topology::config_error(e, &loaded))?;
+    let mut sim = Sim::new(topo, &cfg, seed);
+    sim.boot();
+    Ok((sim, loaded))
+}
