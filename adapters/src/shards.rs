@@ -561,17 +561,36 @@ fn down_name(m: &Down) -> &'static str {
     }
 }
 
-/// Run shard `k` (0-based) of `n` of the run `hash` until the coordinator says finish: the
-/// handshake, then one window per message. `topo` rebuilds scripted stimuli.
+/// Which shard a process runs, and how patiently.
+#[derive(Debug, Clone)]
+pub struct ShardJob {
+    pub keys: ShardKeys,
+    /// [`run_hash`] of the run this shard belongs to.
+    pub hash: String,
+    /// 0-based.
+    pub k: usize,
+    pub n: usize,
+    pub timeout: Duration,
+    /// For tests: exit abruptly (code 3) after this many windows.
+    pub crash_after_windows: Option<u64>,
+}
+
+/// Run `job`'s shard until the coordinator says finish: the handshake, then one window per
+/// message. `topo` rebuilds scripted stimuli.
 pub fn serve_shard(
     opts: &ZenohOptions,
-    keys: &ShardKeys,
-    hash: &str,
-    (k, n): (usize, usize),
+    job: &ShardJob,
     mut side: ShardSide,
     topo: &Topology,
-    timeout: Duration,
 ) -> Result<ShardReport, CliError> {
+    let ShardJob {
+        keys,
+        hash,
+        k,
+        n,
+        timeout,
+        crash_after_windows,
+    } = job.clone();
     let t0 = Instant::now();
     let session = bus::open_session(opts)?;
     wait_for_peer(&session, opts);
@@ -607,7 +626,7 @@ pub fn serve_shard(
         timeout,
         fetched: AtomicU64::new(0),
     };
-    hello(&end, (k, n), hash, timeout)?;
+    hello(&end, (k, n), &hash, timeout)?;
     let mut report = ShardReport {
         shard: k + 1,
         of: n,
@@ -629,6 +648,9 @@ pub fn serve_shard(
                     )));
                 }
                 report.windows += 1;
+                if crash_after_windows.is_some_and(|n| report.windows > n) {
+                    std::process::exit(3);
+                }
                 let done = match w.stimulus {
                     StimulusSpec::AtRest => side.run(w, &AtRest),
                     StimulusSpec::Presses(p) => {

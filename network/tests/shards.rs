@@ -182,7 +182,7 @@ fn a_lost_shard_stops_the_run_and_says_which() {
 fn more_shards_than_parts_or_faults_are_refused() {
     let mut c = skin(cells::Mode::Periodic);
     let sim = booted(&c, 1);
-    assert!(shard::shares(&sim, 6).unwrap_err().contains("5 parts"));
+    assert!(shard::shares(&sim, 6).unwrap_err().contains("5 part(s)"));
     assert!(shard::shares(&sim, 0).is_err());
     c.faults.push(FaultConfig {
         at_s: 0.02,

@@ -62,7 +62,7 @@ pub fn shares(sim: &Sim, n: usize) -> Result<Vec<Share>, String> {
     let parts = &sim.parts;
     if n == 0 || n > parts.len() {
         return Err(format!(
-            "{n} shards for a skin of {} parts (patches that no wire joins): give 1 to {}",
+            "{n} shards for a skin of {} part(s) (runs of patches that no wire joins): give 1 to {}",
             parts.len(),
             parts.len()
         ));

@@ -104,7 +104,9 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             let n = super::shard::check_count(n)?;
             let opts = adapters::bus::ZenohOptions {
                 listen: args.bus.listen.clone(),
+                connect: args.bus.connect.clone(),
                 config_file: args.bus.zenoh_config.clone(),
+                default_listen: true,
                 ..Default::default()
             };
             let name = super::shard::run_name(Some(&loaded));
@@ -138,6 +140,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let bus = match shards {
         Some(_) => adapters::bus::BusArgs {
             listen: Vec::new(),
+            connect: Vec::new(),
             zenoh_config: None,
             ..args.bus.clone()
         },

@@ -48,6 +48,10 @@ pub struct Args {
     pub rate: Option<f64>,
     #[arg(long, value_enum)]
     pub mode: Option<super::topology::ModeArg>,
+    /// For tests of a coordinator's recovery: the process exits abruptly (exit code 3, its
+    /// session not closed) after this many windows, as a crashed shard would.
+    #[arg(long, value_name = "N", hide = true)]
+    pub crash_after_windows: Option<u64>,
 }
 
 /// `K/N` with 1 ≤ K ≤ N ≤ 64, as (K − 1, N).
@@ -107,14 +111,14 @@ pub fn coordinate(
     timeout_s: f64,
 ) -> Result<Arc<ShardStats>, CliError> {
     let timeout = seconds("shard-timeout", timeout_s)?;
+    if !sim.topo.faults.is_empty() {
+        return Err(CliError::input(
+            "--shards: a run with faults cannot be split into shards (they touch every part at \
+             once)",
+        ));
+    }
     let shares = network::sim::shard::shares(sim, n)
         .map_err(|e| CliError::input(format!("--shards: {e}")))?;
-    if !sim.topo.faults.is_empty() {
-        return Err(CliError::input(format!(
-            "--shards: {}",
-            "a run with faults cannot be split into shards (they touch every part at once)"
-        )));
-    }
     let hash = shards::run_hash(&sim.topo, sim.config(), seed, n);
     let keys = ShardKeys::new(name)?;
     let cells = shares.iter().map(|s| s.cells.clone()).collect();
@@ -154,8 +158,15 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         default_listen: false,
         ..ZenohOptions::default()
     };
-    let keys = ShardKeys::new(&name)?;
-    let report = shards::serve_shard(&opts, &keys, &hash, (k, n), side, &topo, timeout)?;
+    let job = shards::ShardJob {
+        keys: ShardKeys::new(&name)?,
+        hash,
+        k,
+        n,
+        timeout,
+        crash_after_windows: args.crash_after_windows,
+    };
+    let report = shards::serve_shard(&opts, &job, side, &topo)?;
     let json = serde_json::to_value(&report).map_err(|e| CliError::runtime(e.to_string()))?;
     let human = format!(
         "shard {}/{}: {} cells in {} parts, {} windows, {} stimuli fetched ({} missed by the \
