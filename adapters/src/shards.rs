@@ -71,8 +71,14 @@ pub enum Down {
     Welcome,
     Refused(String),
     Window(WindowMsg),
-    Stimuli { step: u64, values: Vec<Stimulus> },
+    Stimuli {
+        step: u64,
+        values: Vec<Stimulus>,
+    },
     Finish,
+    /// The final state arrived: the shard may close its session (before this, its liveliness
+    /// token could vanish ahead of a large final message still in flight).
+    Bye,
 }
 
 fn encode<T: Serialize>(v: &T) -> Result<Vec<u8>, String> {
@@ -480,6 +486,10 @@ impl ShardLink for ZenohShards {
                 }
             }
         }
+        for k in 0..n {
+            // a shard that does not hear this leaves after its own timeout anyway
+            let _ = self.send_to(k, &Down::Bye);
+        }
         Ok(finals.into_iter().flatten().collect())
     }
 }
@@ -539,7 +549,7 @@ impl ShardEnd {
                         .fetch_add(cells.len() as u64, Ordering::Relaxed);
                     return Ok(values);
                 }
-                Down::Stimuli { .. } | Down::Welcome => {}
+                Down::Stimuli { .. } | Down::Welcome | Down::Bye => {}
                 other => {
                     return Err(CliError::runtime(format!(
                         "the coordinator sent {} while stimuli were due",
@@ -558,6 +568,7 @@ fn down_name(m: &Down) -> &'static str {
         Down::Window(_) => "a window",
         Down::Stimuli { .. } => "stimuli",
         Down::Finish => "finish",
+        Down::Bye => "bye",
     }
 }
 
@@ -672,7 +683,8 @@ pub fn serve_shard(
             }
             Down::Finish => {
                 end.send(&Up::Final(Box::new(side.finish())))?;
-                // let zenoh flush the final state before the session closes
+                // the session stays open until the coordinator has the final state
+                while !matches!(end.recv(), Ok(Down::Bye) | Err(_)) {}
                 let _ = session.close().wait();
                 report.stimuli_fetched = end.fetched.load(Ordering::Relaxed);
                 report.stimulus_misses = table.misses();
@@ -680,7 +692,7 @@ pub fn serve_shard(
                 report.wall_time_s = t0.elapsed().as_secs_f64();
                 return Ok(report);
             }
-            Down::Welcome | Down::Stimuli { .. } => {}
+            Down::Welcome | Down::Stimuli { .. } | Down::Bye => {}
             Down::Refused(why) => {
                 return Err(CliError::input(format!(
                     "shard {}/{n} refused by the coordinator: {why}",

@@ -258,7 +258,10 @@ fn bad_shard_flags_are_one_line_errors() {
             ],
             "--timeout",
         ),
-        (&["shard", "--scenario", SCENE, "--shard", "1/40"], "part(s)"),
+        (
+            &["shard", "--scenario", SCENE, "--shard", "1/40"],
+            "part(s)",
+        ),
         (&["run", SCENE, "--shards", "0"], "--shards 0"),
         (&["run", SCENE, "--shards", "40"], "part(s)"),
         (

@@ -135,10 +135,21 @@ pub fn lost_error(sim: &Sim, n: usize, note: &str) -> Option<CliError> {
     Some(CliError::runtime(format!(
         "shard {}/{n} (patches {}) was lost at {:.3} s: {}; the run ended there{note}",
         lost.shard + 1,
-        sim.shard_patches(lost.shard).join(", "),
+        patch_list(&sim.shard_patches(lost.shard)),
         sim.now_ns() as f64 * 1e-9,
         lost.why
     )))
+}
+
+/// Patch names for a message: all of a few, else the first and last of many.
+fn patch_list(names: &[String]) -> String {
+    match names {
+        [] => "none".into(),
+        [a, b, c, .., z] if names.len() > 4 => {
+            format!("{a}, {b}, {c} … {z}: {} patches", names.len())
+        }
+        _ => names.join(", "),
+    }
 }
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
