@@ -26,7 +26,7 @@ fn hrp2_touch(c: &mut Criterion) {
                 for _ in 0..steps {
                     cosim.step(&zero, &mut NullSink).expect("steps");
                 }
-                cosim.received.samples
+                cosim.received().samples
             },
             criterion::BatchSize::LargeInput,
         )

@@ -139,7 +139,7 @@ impl StimulusSource for Held<'_> {
     }
 }
 
-fn to_cell_stimulus(b: &world::physics::CellStimulus) -> Stimulus {
+pub(crate) fn to_cell_stimulus(b: &world::physics::CellStimulus) -> Stimulus {
     Stimulus {
         force_n: b.force_n,
         proximity_signal: b.proximity_signal,
@@ -170,6 +170,122 @@ pub struct PerCell {
     pub max_proximity: f64,
 }
 
+/// Turns the host's decoded output into observations and counts them: the co-simulation's, and
+/// the live runtime's (`crate::live`).
+#[derive(Debug, Clone)]
+pub struct HostObserver {
+    pub received: Received,
+    /// Indexed by cell ID (grown on demand); `samples + events == 0` means "not heard from".
+    per_cell: Vec<PerCell>,
+    accel_range: AccelRange,
+    /// The buffer raw packets are handed to the sink in, reused (one allocation, not one per
+    /// packet).
+    packet_bytes: Vec<u8>,
+}
+
+impl Default for HostObserver {
+    fn default() -> Self {
+        Self {
+            received: Received::default(),
+            per_cell: Vec::new(),
+            accel_range: AccelRange::G2,
+            packet_bytes: Vec::new(),
+        }
+    }
+}
+
+impl HostObserver {
+    /// The observation a host output is, counted.
+    pub fn observe(&mut self, o: &HostOutput) -> Option<Observation> {
+        match *o {
+            HostOutput::Raw { t_ns, iface, wire } => {
+                self.received.packets += 1;
+                let mut bytes = std::mem::take(&mut self.packet_bytes);
+                bytes.clear();
+                bytes.extend_from_slice(&wire);
+                Some(Observation::Packet(RawPacket {
+                    t_ns,
+                    interface: iface,
+                    bytes,
+                }))
+            }
+            HostOutput::Sample { id, t_ns, sample } => {
+                self.received.samples += 1;
+                let force_n = sample.force.map(force_from_code);
+                let proximity = proximity_from_code(sample.proximity);
+                let pc = self.per_cell_entry(id);
+                pc.samples += 1;
+                pc.max_force_n = pc.max_force_n.max(force_n.iter().sum());
+                pc.max_proximity = pc.max_proximity.max(proximity);
+                Some(Observation::Sample(CellSample {
+                    t_ns,
+                    cell_id: id,
+                    fresh: sample.fresh,
+                    force_n,
+                    proximity,
+                    accel_mps2: sample.accel.map(|a| accel_from_code(a, self.accel_range)),
+                    temperature_c: temperature_from_code(sample.temperature),
+                }))
+            }
+            HostOutput::Event {
+                id,
+                t_ns,
+                modality,
+                level,
+                value,
+            } => {
+                self.received.events += 1;
+                let pc = self.per_cell_entry(id);
+                pc.events += 1;
+                let (name, levels, rho) = if modality == 0 {
+                    self.received.force_events += 1;
+                    ("force", &FORCE_LEVELS, value as f64 / 65535.0)
+                } else {
+                    self.received.proximity_events += 1;
+                    ("proximity", &PROXIMITY_LEVELS, value as f64 / 65535.0)
+                };
+                Some(Observation::Event(TactileEvent {
+                    t_ns,
+                    cell_id: id,
+                    modality: name.to_string(),
+                    level,
+                    level_name: levels.get(level as usize).unwrap_or(&"?").to_string(),
+                    value: rho,
+                }))
+            }
+            HostOutput::Topology { .. } => None,
+        }
+    }
+
+    /// Give back a raw packet's buffer for the next one.
+    pub fn reuse(&mut self, o: Observation) {
+        if let Observation::Packet(p) = o {
+            self.packet_bytes = p.bytes;
+        }
+    }
+
+    fn per_cell_entry(&mut self, id: u16) -> &mut PerCell {
+        let i = id as usize;
+        if self.per_cell.len() <= i {
+            let from = self.per_cell.len();
+            self.per_cell.extend((from..=i).map(|k| PerCell {
+                cell_id: k as u16,
+                ..Default::default()
+            }));
+        }
+        &mut self.per_cell[i]
+    }
+
+    /// Per-cell counters of every cell heard from, sorted by cell ID.
+    pub fn per_cell(&self) -> Vec<PerCell> {
+        self.per_cell
+            .iter()
+            .filter(|p| p.samples + p.events > 0)
+            .cloned()
+            .collect()
+    }
+}
+
 /// A running co-simulation.
 pub struct CoSim {
     pub world: World,
@@ -178,16 +294,10 @@ pub struct CoSim {
     step_ns: u64,
     cache: StimulusCache,
     outputs: Vec<HostOutput>,
-    accel_range: AccelRange,
     next_world_state_ns: u64,
     world_state_period_ns: u64,
     topology_emitted_at: Option<u64>,
-    pub received: Received,
-    /// Indexed by cell ID (grown on demand); `samples + events == 0` means "not heard from".
-    per_cell: Vec<PerCell>,
-    /// The buffer raw packets are handed to the sink in, reused (one allocation, not one per
-    /// packet).
-    packet_bytes: Vec<u8>,
+    obs: HostObserver,
 }
 
 /// The rate every cell streams at, for placing interfaces: the periodic stream's, or 250 Hz for
@@ -267,13 +377,10 @@ impl CoSim {
             sim,
             step_ns,
             outputs: Vec::new(),
-            accel_range: AccelRange::G2,
             next_world_state_ns: 0,
             world_state_period_ns: (world_state_period_s * 1e9).round().max(1.0) as u64,
             topology_emitted_at: None,
-            received: Received::default(),
-            per_cell: Vec::new(),
-            packet_bytes: Vec::new(),
+            obs: HostObserver::default(),
         })
     }
 
@@ -313,11 +420,9 @@ impl CoSim {
         self.sim.host.drain_outputs_into(&mut self.outputs);
         let outputs = std::mem::take(&mut self.outputs);
         for o in &outputs {
-            if let Some(obs) = self.observe_output(o) {
+            if let Some(obs) = self.obs.observe(o) {
                 let done = sink.observe(&obs);
-                if let Observation::Packet(p) = obs {
-                    self.packet_bytes = p.bytes;
-                }
+                self.obs.reuse(obs);
                 done?;
             }
         }
@@ -337,67 +442,6 @@ impl CoSim {
             sink.observe(&Observation::World(self.world_state(t)))?;
         }
         Ok(())
-    }
-
-    fn observe_output(&mut self, o: &HostOutput) -> Option<Observation> {
-        match *o {
-            HostOutput::Raw { t_ns, iface, wire } => {
-                self.received.packets += 1;
-                let mut bytes = std::mem::take(&mut self.packet_bytes);
-                bytes.clear();
-                bytes.extend_from_slice(&wire);
-                Some(Observation::Packet(RawPacket {
-                    t_ns,
-                    interface: iface,
-                    bytes,
-                }))
-            }
-            HostOutput::Sample { id, t_ns, sample } => {
-                self.received.samples += 1;
-                let force_n = sample.force.map(force_from_code);
-                let proximity = proximity_from_code(sample.proximity);
-                let pc = self.per_cell_entry(id);
-                pc.samples += 1;
-                pc.max_force_n = pc.max_force_n.max(force_n.iter().sum());
-                pc.max_proximity = pc.max_proximity.max(proximity);
-                Some(Observation::Sample(CellSample {
-                    t_ns,
-                    cell_id: id,
-                    fresh: sample.fresh,
-                    force_n,
-                    proximity,
-                    accel_mps2: sample.accel.map(|a| accel_from_code(a, self.accel_range)),
-                    temperature_c: temperature_from_code(sample.temperature),
-                }))
-            }
-            HostOutput::Event {
-                id,
-                t_ns,
-                modality,
-                level,
-                value,
-            } => {
-                self.received.events += 1;
-                let pc = self.per_cell_entry(id);
-                pc.events += 1;
-                let (name, levels, rho) = if modality == 0 {
-                    self.received.force_events += 1;
-                    ("force", &FORCE_LEVELS, value as f64 / 65535.0)
-                } else {
-                    self.received.proximity_events += 1;
-                    ("proximity", &PROXIMITY_LEVELS, value as f64 / 65535.0)
-                };
-                Some(Observation::Event(TactileEvent {
-                    t_ns,
-                    cell_id: id,
-                    modality: name.to_string(),
-                    level,
-                    level_name: levels.get(level as usize).unwrap_or(&"?").to_string(),
-                    value: rho,
-                }))
-            }
-            HostOutput::Topology { .. } => None,
-        }
     }
 
     /// The host's neighbour map now.
@@ -457,25 +501,14 @@ impl CoSim {
         }
     }
 
-    fn per_cell_entry(&mut self, id: u16) -> &mut PerCell {
-        let i = id as usize;
-        if self.per_cell.len() <= i {
-            let from = self.per_cell.len();
-            self.per_cell.extend((from..=i).map(|k| PerCell {
-                cell_id: k as u16,
-                ..Default::default()
-            }));
-        }
-        &mut self.per_cell[i]
-    }
-
     /// Per-cell counters of every cell heard from, sorted by cell ID.
     pub fn per_cell(&self) -> Vec<PerCell> {
-        self.per_cell
-            .iter()
-            .filter(|p| p.samples + p.events > 0)
-            .cloned()
-            .collect()
+        self.obs.per_cell()
+    }
+
+    /// What the host received so far.
+    pub fn received(&self) -> &Received {
+        &self.obs.received
     }
 }
 
@@ -593,7 +626,7 @@ mod tests {
             })
             .collect();
         assert!(packets.len() > 100, "{} packets", packets.len());
-        assert_eq!(packets.len() as u64, cosim.received.packets);
+        assert_eq!(packets.len() as u64, cosim.received().packets);
         let mut distinct = std::collections::HashSet::new();
         for p in &packets {
             let wire: [u8; 20] = p.bytes.as_slice().try_into().expect("20 bytes");

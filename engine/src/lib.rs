@@ -19,6 +19,7 @@ pub mod grasp;
 pub mod keypose_plan;
 pub mod keypose_teach;
 pub mod link;
+pub mod live;
 pub mod localize;
 pub mod observe;
 pub mod scenario;

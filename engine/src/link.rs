@@ -154,7 +154,7 @@ impl EngineLink {
             tick: cmd.tick,
             ..Default::default()
         };
-        let errors_before = self.cosim.received.decode_errors;
+        let errors_before = self.cosim.received().decode_errors;
         for _ in 0..self.steps_per_tick {
             agent
                 .before_step(&mut self.cosim)
@@ -174,7 +174,7 @@ impl EngineLink {
             cells_reporting: c.sim.host.reports().len() as u32,
             epoch: c.sim.host.epoch(),
         };
-        input.skin.decode_errors = c.received.decode_errors - errors_before;
+        input.skin.decode_errors = c.received().decode_errors - errors_before;
         input.encoders.q_rad = c.world.q().to_vec();
         input.encoders.qd_rad_s = c.world.qd().to_vec();
         if let Some(sensor) = self.torque.as_mut() {

@@ -33,6 +33,7 @@ use crate::config::NetworkConfig;
 use crate::host::Host;
 use crate::sim::{build_cells, host_config, min_opt};
 use crate::stats::Histogram;
+use crate::stimulus::SharedStimulus;
 use crate::topology::{Peer, Topology};
 
 /// How a live run keeps time.
@@ -46,6 +47,19 @@ impl Default for ActorsOptions {
     fn default() -> Self {
         Self { time_scale: 1.0 }
     }
+}
+
+/// What a live run takes from outside the network (a co-simulation's world, `engine::live`),
+/// and where its host's decoded output goes.
+#[derive(Clone, Default)]
+pub struct Live {
+    /// The cells' stimuli; at rest when `None`.
+    pub stimuli: Option<Arc<dyn SharedStimulus + Send + Sync>>,
+    /// Every output of the host, as it decodes it.
+    pub outputs: Option<std::sync::mpsc::Sender<crate::host::HostOutput>>,
+    /// The wall instant simulated time 0 is (so that a world stepping beside the run shares its
+    /// clock); default: shortly after the tasks are spawned.
+    pub start: Option<std::time::Instant>,
 }
 
 /// Longest wall time a live run streams (the configured duration over the time scale, capped).
@@ -277,6 +291,7 @@ struct CellShared {
     airtime_ns: u64,
     streaming_since: Arc<AtomicU64>,
     lines: Arc<Lines>,
+    stimuli: Option<Arc<dyn SharedStimulus + Send + Sync>>,
 }
 
 /// A cell's next event of its own (a timer, a sampling instant, a fault's notice).
@@ -341,7 +356,11 @@ async fn cell_task(
                 cell.handle(t, input);
             } else {
                 if cell.next_sample_ns().is_some_and(|s| s <= t) {
-                    cell.handle(t, Input::Sense(&rest));
+                    let s = sh
+                        .stimuli
+                        .as_ref()
+                        .map_or(rest, |w| w.stimulus_at(me as u32, t));
+                    cell.handle(t, Input::Sense(&s));
                 }
                 cell.handle(t, Input::Timer);
             }
@@ -414,6 +433,7 @@ impl InterfaceLinks {
 }
 
 struct HostTask {
+    outputs: Option<std::sync::mpsc::Sender<crate::host::HostOutput>>,
     started: tokio::sync::watch::Sender<bool>,
     streaming_since: Arc<AtomicU64>,
     clock: Clock,
@@ -438,6 +458,8 @@ async fn host_task(
         free_at_ns: vec![0; interfaces.len()],
         airtime_ns: h.airtime_ns,
     };
+    let mut out = Vec::new();
+    host.set_collect_outputs(h.outputs.is_some());
     tokio::time::sleep_until(h.clock.start).await;
     host.boot(0);
     loop {
@@ -477,6 +499,12 @@ async fn host_task(
                 }
             }
             links.kick(t, &interfaces);
+        }
+        if let Some(tx) = &h.outputs {
+            host.drain_outputs_into(&mut out);
+            for o in out.drain(..) {
+                let _ = tx.send(o);
+            }
         }
         let next = min_opt(
             min_opt(host.poll_timeout(), pending.peek().map(|Reverse(e)| e.0)),
@@ -639,6 +667,17 @@ pub async fn run(
     seed: u64,
     opts: ActorsOptions,
 ) -> ActorsReport {
+    run_live(topo, cfg, seed, opts, Live::default()).await
+}
+
+/// [`run`] with stimuli from outside and the host's output handed on ([`Live`]).
+pub async fn run_live(
+    topo: Topology,
+    cfg: &NetworkConfig,
+    seed: u64,
+    opts: ActorsOptions,
+    live: Live,
+) -> ActorsReport {
     let n = topo.cell_count();
     let k = topo.interfaces.len();
     let cells = build_cells(n, cfg, seed);
@@ -651,7 +690,9 @@ pub async fn run(
     let lines = Arc::new(Lines::new(n));
     // every task is spawned and waiting before the clock starts: none boots late
     let clock = Clock {
-        start: Instant::now() + Duration::from_millis(20) + Duration::from_micros(50 * n as u64),
+        start: live.start.map(Instant::from_std).unwrap_or_else(|| {
+            Instant::now() + Duration::from_millis(20) + Duration::from_micros(50 * n as u64)
+        }),
         scale: opts.time_scale,
     };
     let shared = Arc::new(CellShared {
@@ -659,6 +700,7 @@ pub async fn run(
         airtime_ns,
         streaming_since: streaming_since.clone(),
         lines: lines.clone(),
+        stimuli: live.stimuli.clone(),
     });
     let mut handles = Vec::with_capacity(n);
     for (i, (cell, rx)) in cells.into_iter().zip(cell_rx).enumerate() {
@@ -688,6 +730,7 @@ pub async fn run(
         host_rx,
         ifaces,
         HostTask {
+            outputs: live.outputs.clone(),
             started: started_tx,
             streaming_since: streaming_since.clone(),
             clock,
@@ -851,6 +894,17 @@ pub fn run_blocking(
     seed: u64,
     opts: ActorsOptions,
 ) -> Result<ActorsReport, String> {
+    run_live_blocking(topo, cfg, seed, opts, Live::default())
+}
+
+/// [`run_live`] on a fresh multi-thread tokio runtime.
+pub fn run_live_blocking(
+    topo: Topology,
+    cfg: &NetworkConfig,
+    seed: u64,
+    opts: ActorsOptions,
+    live: Live,
+) -> Result<ActorsReport, String> {
     if !(opts.time_scale.is_finite() && opts.time_scale > 0.0 && opts.time_scale <= 1.0) {
         return Err(format!(
             "time scale {}: simulated seconds per wall second in (0, 1]",
@@ -862,7 +916,7 @@ pub fn run_blocking(
         .enable_time()
         .build()
         .map_err(|e| format!("cannot start the tokio runtime: {e}"))?;
-    Ok(rt.block_on(run(topo, cfg, seed, opts)))
+    Ok(rt.block_on(run_live(topo, cfg, seed, opts, live)))
 }
 
 /// The cells an intact path of lines joins to an interface.

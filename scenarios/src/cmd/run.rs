@@ -3,6 +3,7 @@
 //! records MCAP and serves the run live to Foxglove (docs/RECORDING.md).
 
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use serde_json::json;
@@ -54,6 +55,14 @@ pub struct Args {
     /// With --shards: seconds to wait for the shards to join, and for each reply.
     #[arg(long, value_name = "S", default_value_t = 60.0)]
     pub shard_timeout: f64,
+    /// sim: the deterministic co-simulation; actors: the skin's cells as tokio tasks on the
+    /// wall clock, the world stepping beside them on its own thread (docs/NETWORK.md, "The live
+    /// runtime"). Not reproducible.
+    #[arg(long, value_enum, default_value = "sim", conflicts_with_all = ["shards", "serve_robot", "threads"])]
+    pub runtime: super::topology::Runtime,
+    /// With --runtime actors: simulated seconds per wall second, in (0, 1].
+    #[arg(long, value_name = "S", default_value_t = 1.0)]
+    pub time_scale: f64,
     #[command(flatten)]
     pub bus: adapters::bus::BusArgs,
 }
@@ -96,6 +105,14 @@ impl ObservationSink for Counter {
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let loaded = scenario::load(&args.file)?;
+    if args.runtime == super::topology::Runtime::Actors {
+        return run_live(args, common, &loaded);
+    }
+    if args.time_scale != 1.0 {
+        return Err(CliError::input(
+            "--time-scale paces the live runtime: use it with --runtime actors",
+        ));
+    }
     let threads = super::threads(args.threads)?;
     let mut cosim = CoSim::from_scenario(&loaded, common.seed)?;
     cosim.sim.set_threads(threads);
@@ -223,11 +240,11 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         "cells_without_id": cells_without_id,
         "organize_time_us": cosim.sim.host.organized_ns().map(|t| t as f64 / 1000.0),
         "received": {
-            "packets": cosim.received.packets,
-            "samples": cosim.received.samples,
-            "events": cosim.received.events,
-            "force_events": cosim.received.force_events,
-            "proximity_events": cosim.received.proximity_events,
+            "packets": cosim.received().packets,
+            "samples": cosim.received().samples,
+            "events": cosim.received().events,
+            "force_events": cosim.received().force_events,
+            "proximity_events": cosim.received().proximity_events,
             "decode_errors": host.decode_errors,
         },
         "traffic": {
@@ -271,11 +288,11 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         report["cells"],
         report["interfaces"],
         if organized { "yes" } else { "NO" },
-        cosim.received.samples,
-        cosim.received.events,
-        cosim.received.force_events,
-        cosim.received.proximity_events,
-        cosim.received.packets,
+        cosim.received().samples,
+        cosim.received().events,
+        cosim.received().force_events,
+        cosim.received().proximity_events,
+        cosim.received().packets,
         sim_s,
         wall_s,
         report["real_time_factor"].as_f64().unwrap_or(0.0),
@@ -284,4 +301,115 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         json: report,
         human,
     })
+}
+
+/// `--duration`, else the scenario's `[run] duration_s`.
+fn duration_of(args: &Args, loaded: &scenario::Loaded) -> Result<f64, CliError> {
+    match args.duration {
+        Some(d) if !(d.is_finite() && d > 0.0 && d <= engine::cosim::MAX_DURATION_S) => {
+            Err(CliError::input(format!(
+                "--duration: seconds in (0, {}], got {d}",
+                engine::cosim::MAX_DURATION_S
+            )))
+        }
+        Some(d) => Ok(d),
+        None => Ok(loaded.file.run.unwrap_or_default().duration_s),
+    }
+}
+
+/// `--runtime actors`: the cells as tasks on the (scaled) wall clock, the world on a thread of
+/// its own, the host's output observed, counted and recorded as it comes.
+fn run_live(args: &Args, common: &Common, loaded: &scenario::Loaded) -> Result<Output, CliError> {
+    use engine::live::{WorldFeed, WorldThread};
+    use network::actors::{ActorsOptions, Live};
+    let scale = args.time_scale;
+    if !(scale.is_finite() && scale > 0.0 && scale <= 1.0) {
+        return Err(CliError::input(format!(
+            "bad --time-scale {scale}: simulated seconds per wall second in (0, 1]"
+        )));
+    }
+    let duration_s = duration_of(args, loaded)?;
+    let cosim = CoSim::from_scenario(loaded, common.seed)?;
+    let robot = cosim.robot.clone();
+    let dof = cosim.world.robot().dof();
+    let CoSim { world, sim, .. } = cosim;
+    let topo = sim.topo.clone();
+    let mut cfg = sim.config().clone();
+    cfg.stream.duration_s = duration_s;
+    let feed = Arc::new(WorldFeed::new(world.cell_poses().len()));
+    // every task and the world thread are ready before simulated time 0
+    let start = Instant::now() + Duration::from_millis(200);
+    let bus = args.bus.clone();
+    let mut outputs = adapters::outputs::Outputs::open(args.record.as_deref(), &bus, &robot)?;
+    let world_thread = WorldThread::spawn(world, feed.clone(), start, scale);
+    let (tx, rx) = std::sync::mpsc::channel();
+    let live = Live {
+        stimuli: Some(feed),
+        outputs: Some(tx),
+        start: Some(start),
+    };
+    let seed = common.seed;
+    let net = std::thread::spawn(move || {
+        network::actors::run_live_blocking(
+            topo,
+            &cfg,
+            seed,
+            ActorsOptions { time_scale: scale },
+            live,
+        )
+    });
+    let mut counter = Counter::default();
+    let mut observer = engine::cosim::HostObserver::default();
+    {
+        let sinks: Vec<&mut dyn ObservationSink> = vec![&mut counter, &mut outputs];
+        let mut fan = engine::observe::Fanout(sinks);
+        for o in rx {
+            if let Some(obs) = observer.observe(&o) {
+                fan.observe(&obs)?;
+                observer.reuse(obs);
+            }
+        }
+        fan.finish()?;
+    }
+    let report = net
+        .join()
+        .map_err(|_| CliError::runtime("the live runtime panicked"))?
+        .map_err(CliError::runtime)?;
+    let (_, pace) = world_thread.finish().map_err(CliError::runtime)?;
+    let mut json = serde_json::to_value(&report).map_err(|e| CliError::runtime(e.to_string()))?;
+    let r = &observer.received;
+    json["scenario"] = json!(
+        loaded
+            .file
+            .name
+            .clone()
+            .unwrap_or_else(|| args.file.display().to_string())
+    );
+    json["robot"] = json!(robot);
+    json["dof"] = json!(dof);
+    json["received"] = json!({
+        "packets": r.packets, "samples": r.samples, "events": r.events,
+        "force_events": r.force_events, "proximity_events": r.proximity_events,
+    });
+    json["observations"] = json!({
+        "packets": counter.packets, "samples": counter.samples, "events": counter.events,
+    });
+    json["per_cell"] = json!(observer.per_cell());
+    json["world"] = json!(pace);
+    json["seed"] = json!(seed);
+    if let Some(live) = outputs.live_stats() {
+        json["foxglove"] = json!(live);
+    }
+    let human = format!(
+        "{}: robot {robot}, live (actors, time scale {scale}): organized {}\nreceived {} samples, {} events ({} force, {} proximity); world {} steps, {} late\n",
+        json["scenario"].as_str().unwrap_or(""),
+        if report.organized { "yes" } else { "NO" },
+        r.samples,
+        r.events,
+        r.force_events,
+        r.proximity_events,
+        pace.steps,
+        pace.late_steps,
+    );
+    Ok(Output { json, human })
 }
