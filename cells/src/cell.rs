@@ -814,6 +814,11 @@ impl Cell {
         temp_rate_hz: u8,
         accel_rate_hz: u16,
     ) {
+        // the host repeats its start after a reorganization, for cells that booted again; a
+        // cell already streaming keeps its sampling phase
+        if self.mode == Some(mode) && self.next_sample_ns.is_some() {
+            return;
+        }
         self.mode = Some(mode);
         self.refresh_due_ns = None;
         let drift = 1.0 + self.cfg.drift_ppm * 1e-6;

@@ -98,6 +98,8 @@ enum ToHost {
         iface: u16,
         wire: Wire,
         arrive_ns: u64,
+        /// When the packet was created (its trace's), for recovery and rejoin times.
+        born_ns: u64,
     },
     InterfaceDown {
         iface: u16,
@@ -163,6 +165,20 @@ pub struct ActorsReport {
     pub lost_in_flight: u64,
     /// Times the host found the skin changed and organized it again.
     pub reorganizations: u32,
+    /// Faults: the longest time from a fault until every cell still powered and reachable had
+    /// been heard from with a packet created after it (µs). `sim` counts only the cells whose
+    /// way to an interface went through the failure, so this is at least `sim`'s figure (the
+    /// others report within a sampling period); `None` without faults or when a cell never was.
+    pub recovery_time_us: Option<f64>,
+    /// Power cycles: cells switched off and on again that the host heard from again (any
+    /// upward packet, as `sim` counts them).
+    pub rejoined_cells: usize,
+    /// Power cycles: cells switched off and on again whose samples or events reached the host
+    /// again.
+    pub rejoined_streaming: usize,
+    /// Power cycles: the longest time from switching a cell on to its first packet at the host
+    /// (µs), as `sim` measures it; `None` when a cycled cell was never heard from.
+    pub rejoin_time_us: Option<f64>,
     /// Powered cells no intact path joins to an interface (after faults).
     pub unreachable_cells: usize,
     /// Cells a fault switched off (and no power-on brought back).
@@ -279,6 +295,7 @@ fn send(cell: &mut Cell, me: usize, t: u64, sh: &CellShared, w: &Wiring) {
                     iface: *iface,
                     wire: tx.wire,
                     arrive_ns,
+                    born_ns: tx.trace.born_ns,
                 });
             }
         }
@@ -433,6 +450,8 @@ impl InterfaceLinks {
 }
 
 struct HostTask {
+    /// Fault instants, then power-on instants (see [`fault_instants`]), relative to the start.
+    instants: Vec<u64>,
     outputs: Option<std::sync::mpsc::Sender<crate::host::HostOutput>>,
     started: tokio::sync::watch::Sender<bool>,
     streaming_since: Arc<AtomicU64>,
@@ -446,10 +465,11 @@ async fn host_task(
     mut rx: mpsc::UnboundedReceiver<ToHost>,
     interfaces: Vec<(mpsc::UnboundedSender<ToCell>, u8)>,
     h: HostTask,
-) -> (Host, u64) {
+) -> (Host, u64, FirstData) {
     let mut late = 0;
     // arrivals by the instant the host handles them (last bit + the interface's UDP time)
-    let mut pending: BinaryHeap<Reverse<(u64, u64, u16, Wire)>> = BinaryHeap::new();
+    let mut pending: BinaryHeap<Reverse<(u64, u64, u16, Wire, u64)>> = BinaryHeap::new();
+    let mut firsts = FirstData::new(&h.instants);
     let mut seq = 0u64;
     let mut t_host = 0;
     let mut downs: Vec<(u64, u16)> = Vec::new();
@@ -479,8 +499,9 @@ async fn host_task(
                 let (_, k) = downs.swap_remove(i);
                 host.handle_interface_link(t, k, false);
             } else if arrival.is_some_and(|a| a <= t) {
-                let Reverse((a, _, iface, w)) = pending.pop().expect("peeked");
+                let Reverse((a, _, iface, w, born)) = pending.pop().expect("peeked");
                 late += u64::from(a < t_host);
+                firsts.note(host.started_ns(), &w, born, t);
                 host.handle_packet(t, iface, &w);
                 host.handle_timer(t);
             } else if host.poll_timeout().is_some_and(|p| p <= t) {
@@ -513,9 +534,9 @@ async fn host_task(
         let deadline = h.clock.wall_at(next.unwrap_or(now + 1_000_000_000));
         tokio::select! {
             msg = rx.recv() => match msg {
-                Some(ToHost::Packet { iface, wire, arrive_ns }) => {
+                Some(ToHost::Packet { iface, wire, arrive_ns, born_ns }) => {
                     seq += 1;
-                    pending.push(Reverse((arrive_ns + h.udp_ns, seq, iface, wire)));
+                    pending.push(Reverse((arrive_ns + h.udp_ns, seq, iface, wire, born_ns)));
                 }
                 Some(ToHost::InterfaceDown { iface, at_ns }) => downs.push((at_ns, iface)),
                 Some(ToHost::Stop) | None => break,
@@ -523,7 +544,55 @@ async fn host_task(
             _ = tokio::time::sleep_until(deadline) => {}
         }
     }
-    (host, late)
+    (host, late, firsts)
+}
+
+/// Per fault and power-on instant (relative to the host's start), for every cell ID: when the
+/// first packet it created at or after the instant reached the host — any upward packet (what
+/// `sim` measures recovery and rejoins by), and a data packet (sample or event).
+struct FirstData {
+    instants_rel: Vec<u64>,
+    upward: Vec<std::collections::HashMap<u16, u64>>,
+    data: Vec<std::collections::HashMap<u16, u64>>,
+}
+
+impl FirstData {
+    fn new(instants_rel: &[u64]) -> Self {
+        Self {
+            instants_rel: instants_rel.to_vec(),
+            upward: vec![Default::default(); instants_rel.len()],
+            data: vec![Default::default(); instants_rel.len()],
+        }
+    }
+
+    fn note(&mut self, started: Option<u64>, wire: &Wire, born_ns: u64, t: u64) {
+        let Some(s) = started else {
+            return;
+        };
+        let id = u16::from_le_bytes([wire[1], wire[2]]);
+        if id == ID_NONE || !crate::sim::is_upward(wire) {
+            return;
+        }
+        let data = crate::sim::is_data(wire);
+        for (k, rel) in self.instants_rel.iter().enumerate() {
+            if born_ns >= s + rel {
+                self.upward[k].entry(id).or_insert(t);
+                if data {
+                    self.data[k].entry(id).or_insert(t);
+                }
+            }
+        }
+    }
+
+    /// The longest wait from instant `k` until each of `ids` was heard from (`data`: sent data);
+    /// `None` if one was not.
+    fn longest(&self, started: Option<u64>, k: usize, ids: &[u16], data: bool) -> Option<u64> {
+        let at = started? + self.instants_rel[k];
+        let map = if data { &self.data[k] } else { &self.upward[k] };
+        ids.iter().try_fold(0, |acc, id| {
+            map.get(id).map(|&t| acc.max(t.saturating_sub(at)))
+        })
+    }
 }
 
 /// Where the fault task sends its notices.
@@ -730,6 +799,7 @@ pub async fn run_live(
         host_rx,
         ifaces,
         HostTask {
+            instants: fault_instants(&topo).concat(),
             outputs: live.outputs.clone(),
             started: started_tx,
             streaming_since: streaming_since.clone(),
@@ -774,9 +844,9 @@ pub async fn run_live(
             per_hop.merge(&d.per_hop);
         }
     }
-    let (host, host_late) = match host_handle.await {
+    let (host, host_late, firsts) = match host_handle.await {
         Ok(x) => x,
-        Err(_) => (Host::new(host_config(cfg), k), 0),
+        Err(_) => (Host::new(host_config(cfg), k), 0, FirstData::new(&[])),
     };
     let wall_time_s = Instant::now()
         .saturating_duration_since(clock.start)
@@ -787,8 +857,21 @@ pub async fn run_live(
         late_arrivals: late + host_late,
         lost_in_flight: lost,
         per_hop,
+        firsts,
     };
     report(&topo, &cells, &host, &lines, &measured)
+}
+
+/// The faults' instants and the power-on instants of those that switch cells on again,
+/// relative to the host's start.
+fn fault_instants(topo: &Topology) -> [Vec<u64>; 2] {
+    let faults = topo.faults.iter().map(|f| f.at_ns).collect();
+    let power_ons = topo
+        .faults
+        .iter()
+        .filter_map(|f| f.power_on_after_ns.map(|a| f.at_ns + a))
+        .collect();
+    [faults, power_ons]
 }
 
 /// What the tasks measured while the run went on.
@@ -798,6 +881,63 @@ struct Measured {
     late_arrivals: u64,
     lost_in_flight: u64,
     per_hop: Histogram,
+    firsts: FirstData,
+}
+
+/// `recovery_time_us`, `rejoined_cells`, `rejoin_time_us` (see [`ActorsReport`]).
+fn recovery_figures(
+    topo: &Topology,
+    ids: &[u16],
+    alive: &[bool],
+    host: &Host,
+    firsts: &FirstData,
+) -> RecoveryFigures {
+    let started = host.started_ns();
+    let us = |ns: u64| ns as f64 / 1000.0;
+    let faults = topo.faults.len();
+    // the cells a fault switched off are not waited for (`sim` neither): they rejoin instead
+    let alive_ids = |k: usize| -> Vec<u16> {
+        let killed = &topo.faults[k].kill_cells;
+        (0..ids.len())
+            .filter(|&i| alive[i] && !killed.contains(&(i as u32)))
+            .map(|i| ids[i])
+            .collect()
+    };
+    let recovery = (0..faults)
+        .map(|k| firsts.longest(started, k, &alive_ids(k), false))
+        .try_fold(None::<u64>, |acc, r| {
+            r.map(|t| Some(acc.map_or(t, |a| a.max(t))))
+        })
+        .flatten();
+    let (mut rejoined, mut streaming) = (0, 0);
+    let mut rejoin: Option<Option<u64>> = None;
+    let cycled = topo.faults.iter().filter(|f| f.power_on_after_ns.is_some());
+    for (j, f) in cycled.enumerate() {
+        for &c in &f.kill_cells {
+            let id = [ids[c as usize]];
+            let w = firsts.longest(started, faults + j, &id, false);
+            rejoined += usize::from(w.is_some());
+            streaming += usize::from(firsts.longest(started, faults + j, &id, true).is_some());
+            rejoin = Some(match (rejoin, w) {
+                (Some(None), _) | (_, None) => None,
+                (Some(Some(a)), Some(b)) => Some(a.max(b)),
+                (None, Some(b)) => Some(b),
+            });
+        }
+    }
+    RecoveryFigures {
+        recovery_time_us: recovery.map(us),
+        rejoined_cells: rejoined,
+        rejoined_streaming: streaming,
+        rejoin_time_us: rejoin.flatten().map(us),
+    }
+}
+
+struct RecoveryFigures {
+    recovery_time_us: Option<f64>,
+    rejoined_cells: usize,
+    rejoined_streaming: usize,
+    rejoin_time_us: Option<f64>,
 }
 
 fn report(
@@ -852,6 +992,8 @@ fn report(
         .iter()
         .map(|c| c.stats().queue_drops.iter().sum::<u64>())
         .sum();
+    let alive: Vec<bool> = (0..n).map(|i| lines.is_powered(i) && reach[i]).collect();
+    let rec = recovery_figures(topo, &ids, &alive, host, &m.firsts);
     ActorsReport {
         runtime: "actors",
         cells: n,
@@ -877,6 +1019,10 @@ fn report(
         late_arrivals: m.late_arrivals,
         lost_in_flight: m.lost_in_flight,
         reorganizations: host.reorganizations(),
+        recovery_time_us: rec.recovery_time_us,
+        rejoined_cells: rec.rejoined_cells,
+        rejoined_streaming: rec.rejoined_streaming,
+        rejoin_time_us: rec.rejoin_time_us,
         per_hop_min_us: hops.and_then(Histogram::min_us),
         per_hop_p50_us: hops.map(|h| h.quantile_us(0.5)),
         per_hop_worst_us: hops.map(Histogram::max_us),

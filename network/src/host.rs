@@ -119,6 +119,8 @@ pub struct Host {
     reorg_due_ns: Option<u64>,
     next_sync_ns: Option<u64>,
     reorganizations: u32,
+    /// Start broadcasts repeated after a reorganization (see [`Host::restarts`]).
+    restarts: u32,
     reorg_holdoff_until_ns: u64,
     last_repair_ns: u64,
     outputs: Vec<HostOutput>,
@@ -151,6 +153,7 @@ impl Host {
             reorg_due_ns: None,
             next_sync_ns: None,
             reorganizations: 0,
+            restarts: 0,
             reorg_holdoff_until_ns: 0,
             last_repair_ns: 0,
             outputs: Vec::new(),
@@ -164,6 +167,12 @@ impl Host {
     pub fn epoch(&self) -> u16 {
         self.epoch
     }
+    /// Start broadcasts repeated when the map was whole again after a reorganization, so that
+    /// cells that booted again (a power cycle) stream too.
+    pub fn restarts(&self) -> u32 {
+        self.restarts
+    }
+
     pub fn started_ns(&self) -> Option<u64> {
         self.started_ns
     }
@@ -489,6 +498,11 @@ impl Host {
                     if self.organized_ns.is_none() {
                         self.organized_ns = Some(self.last_view_change_ns);
                     }
+                    // whole again after a reorganization: a cell that booted again (power
+                    // cycled) has no mode until it hears a start; the others ignore it
+                    if self.started_ns.is_some() {
+                        self.restart(now_ns);
+                    }
                 }
                 if self.started_ns.is_none() {
                     self.check_due_ns = Some(self.last_view_change_ns + self.cfg.start_quiet_ns);
@@ -547,6 +561,14 @@ impl Host {
     /// Boot: make sure the organization check runs even if no cell ever reports.
     pub fn boot(&mut self, now_ns: u64) {
         self.check_due_ns = Some(now_ns + self.cfg.organize_timeout_ns);
+    }
+
+    /// Broadcast the start again (streaming cells ignore it).
+    fn restart(&mut self, now_ns: u64) {
+        let (started, sync) = (self.started_ns, self.next_sync_ns);
+        self.start(now_ns);
+        (self.started_ns, self.next_sync_ns) = (started, sync);
+        self.restarts += 1;
     }
 
     fn start(&mut self, now_ns: u64) {

@@ -83,8 +83,12 @@ pub struct NetworkReport {
     /// Demand above capacity, or queues overflowing in steady streaming (before any fault).
     pub overloaded: bool,
     pub dead_cells: usize,
-    /// Cells switched off and on again (`power_on_after_s`) whose data reached the host again.
+    /// Cells switched off and on again (`power_on_after_s`) the host heard from again (any
+    /// packet towards it: an ID request, a neighbour report, data).
     pub rejoined_cells: usize,
+    /// Of those, the cells whose samples or events reached the host again (the host repeats its
+    /// start when the map is whole again, for cells that booted without a mode).
+    pub rejoined_streaming: usize,
     /// The run was stopped from outside at this simulated time (s); the figures cover what ran.
     pub stopped_at_s: Option<f64>,
     /// Power cycles: the longest time from switching a cell on to its first data at the host
@@ -405,6 +409,7 @@ fn measure(
         ids_unique,
         reachable_cells: (0..n).filter(|&i| powered[i] && reach[i]).count(),
         rejoined_cells: m.rejoins.iter().filter(|r| r.2.is_some()).count(),
+        rejoined_streaming: m.rejoins_streaming.iter().filter(|r| r.2.is_some()).count(),
         stopped_at_s: None,
         rejoin_time_us: m
             .rejoins

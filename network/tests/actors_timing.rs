@@ -108,6 +108,11 @@ fn actors_cut_links_as_sim_does() {
     assert!(live.ids_unique && live.adjacency_correct, "{live:?}");
     assert!(r.ids_unique && r.adjacency_correct);
     assert_eq!(live.organized, r.organized);
+    let (a, b) = (live.recovery_time_us.unwrap(), r.recovery_time_us.unwrap());
+    assert!(
+        a >= 0.75 * b && a <= b + 4_000.0 + 0.25 * b,
+        "live {a} µs, sim {b} µs"
+    );
 }
 
 /// Cells killed while streaming and switched on again: the live run sees what `sim` sees — the
@@ -139,4 +144,18 @@ fn actors_kill_and_power_cycle_cells_as_sim_does() {
     );
     assert_eq!((r.dead_cells, r.unreachable_cells), (0, 0));
     assert_eq!(live.organized, r.organized, "sim {r:?}\nactors {live:?}");
+    // heard from again, as sim counts them, after about as long
+    assert_eq!(live.rejoined_cells, r.rejoined_cells);
+    assert_eq!(live.rejoined_cells, topo.faults[0].kill_cells.len());
+    let (a, b) = (live.rejoin_time_us.unwrap(), r.rejoin_time_us.unwrap());
+    assert!((a - b).abs() <= 0.25 * b, "rejoin live {a} µs, sim {b} µs");
+    // the others' recovery: live waits for every cell, sim for the affected ones
+    let (a, b) = (live.recovery_time_us.unwrap(), r.recovery_time_us.unwrap());
+    assert!(
+        a >= 0.75 * b && a <= b + 4_000.0 + 0.25 * b,
+        "live {a} µs, sim {b} µs"
+    );
+    // and streaming again, after the host's repeated start
+    assert_eq!(live.rejoined_streaming, live.rejoined_cells, "{live:?}");
+    assert_eq!(r.rejoined_streaming, r.rejoined_cells, "{r:?}");
 }

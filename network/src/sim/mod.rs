@@ -105,6 +105,8 @@ pub struct Measurements {
     pub affected_cells: Vec<usize>,
     /// Per power-cycled cell: (ID, switched on at, first data from it at the host after that).
     pub rejoins: Vec<(u16, u64, Option<u64>)>,
+    /// Per power-cycled cell, as `rejoins`: its first sample or event at the host after that.
+    pub rejoins_streaming: Vec<(u16, u64, Option<u64>)>,
     /// Wake-ups served after a newer one replaced them (the queue's overhead, for profiling).
     pub stale_wakes: u64,
 }
@@ -763,6 +765,13 @@ impl Sim {
                 r.2 = Some(host_t - r.1);
             }
         }
+        if part::is_data(wire) {
+            for r in self.m.rejoins_streaming.iter_mut() {
+                if r.0 == id && r.2.is_none() && trace.born_ns >= r.1 {
+                    r.2 = Some(host_t - r.1);
+                }
+            }
+        }
         for (fi, map) in self.affected_first_delivery.iter_mut().enumerate() {
             let tf = self.fault_times[fi];
             if trace.born_ns < tf {
@@ -941,6 +950,9 @@ impl Sim {
             }
             self.cells[ci].boot(now);
             self.m.rejoins.push((self.cells[ci].id(), now, None));
+            self.m
+                .rejoins_streaming
+                .push((self.cells[ci].id(), now, None));
             for p in 0..4u8 {
                 let Peer::Cell { cell, port } = self.topo.peers[ci][p as usize] else {
                     continue;
@@ -1044,6 +1056,12 @@ fn split_groups<'a>(
         cells = crest;
     }
     groups
+}
+
+/// Packets a cell sends towards the host (ID requests, neighbour reports, samples, events): the
+/// ones that show a cell is heard from.
+pub(crate) fn is_upward(wire: &Wire) -> bool {
+    Kind::from_wire_is_upward(wire)
 }
 
 /// Small extension so the sim can classify raw bytes cheaply.
