@@ -468,7 +468,7 @@ async fn host_task(
 ) -> (Host, u64, FirstData) {
     let mut late = 0;
     // arrivals by the instant the host handles them (last bit + the interface's UDP time)
-    let mut pending: BinaryHeap<Reverse<(u64, u64, u16, Wire, u64)>> = BinaryHeap::new();
+    let mut pending: BinaryHeap<Reverse<HostArrival>> = BinaryHeap::new();
     let mut firsts = FirstData::new(&h.instants);
     let mut seq = 0u64;
     let mut t_host = 0;
@@ -546,6 +546,9 @@ async fn host_task(
     }
     (host, late, firsts)
 }
+
+/// A packet for the host: (instant it handles it, order it came, interface, packet, created at).
+type HostArrival = (u64, u64, u16, Wire, u64);
 
 /// Per fault and power-on instant (relative to the host's start), for every cell ID: when the
 /// first packet it created at or after the instant reached the host — any upward packet (what
