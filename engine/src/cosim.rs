@@ -171,7 +171,7 @@ pub struct PerCell {
 }
 
 /// Turns the host's decoded output into observations and counts them: the co-simulation's, and
-/// the live runtime's (`crate::live`).
+/// the live runtime's (`hexskin run --runtime actors`).
 #[derive(Debug, Clone)]
 pub struct HostObserver {
     pub received: Received,

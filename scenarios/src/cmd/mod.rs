@@ -14,6 +14,7 @@ pub mod run;
 pub mod scenarios;
 pub mod serve_robot;
 pub mod shard;
+pub mod sharding;
 pub mod skin;
 pub mod teach;
 pub mod teach_poses;

@@ -118,7 +118,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     cosim.sim.set_threads(threads);
     let shards = match args.shards {
         Some(n) => {
-            let n = super::shard::check_count(n)?;
+            let n = super::sharding::check_count(n)?;
             let opts = adapters::bus::ZenohOptions {
                 listen: args.bus.listen.clone(),
                 connect: args.bus.connect.clone(),
@@ -126,8 +126,8 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
                 default_listen: true,
                 ..Default::default()
             };
-            let name = super::shard::run_name(Some(&loaded));
-            let stats = super::shard::coordinate(
+            let name = super::sharding::run_name(Some(&loaded));
+            let stats = super::sharding::coordinate(
                 &mut cosim.sim,
                 n,
                 &name,
@@ -208,7 +208,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             ""
         };
         let _ = cosim.sim.finish_shards();
-        if let Some(e) = super::shard::lost_error(&cosim.sim, *n, kept) {
+        if let Some(e) = super::sharding::lost_error(&cosim.sim, *n, kept) {
             return Err(e);
         }
     }

@@ -332,7 +332,7 @@ fn run_sharded(
     loaded: &Option<scenario::Loaded>,
     seed: u64,
 ) -> Result<(NetworkReport, serde_json::Value), CliError> {
-    use super::shard;
+    use super::sharding as shard;
     let n = shard::check_count(args.shards.unwrap_or(1))?;
     let topo = network::Topology::from_config(cfg, seed).map_err(|e| config_error(e, loaded))?;
     network::validate(cfg).map_err(|e| config_error(e, loaded))?;
