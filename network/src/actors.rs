@@ -188,6 +188,9 @@ pub struct ActorsReport {
     pub per_hop_min_us: Option<f64>,
     pub per_hop_p50_us: Option<f64>,
     pub per_hop_worst_us: Option<f64>,
+    /// Creation to the host of data packets created while streaming (µs), as `sim`'s
+    /// `e2e_latency_us`.
+    pub e2e_latency_us: crate::stats::Percentiles,
     /// Simulated time the run covered, and the wall time it took.
     pub sim_time_s: f64,
     pub wall_time_s: f64,
@@ -502,6 +505,10 @@ async fn host_task(
                 let Reverse((a, _, iface, w, born)) = pending.pop().expect("peeked");
                 late += u64::from(a < t_host);
                 firsts.note(host.started_ns(), &w, born, t);
+                if host.started_ns().is_some_and(|s| born >= s) && crate::sim::is_data(&w) {
+                    // creation to the host, the interface's UDP time included, as `sim` has it
+                    firsts.e2e.record(t.saturating_sub(born));
+                }
                 host.handle_packet(t, iface, &w);
                 host.handle_timer(t);
             } else if host.poll_timeout().is_some_and(|p| p <= t) {
@@ -554,6 +561,8 @@ type HostArrival = (u64, u64, u16, Wire, u64);
 /// first packet it created at or after the instant reached the host — any upward packet (what
 /// `sim` measures recovery and rejoins by), and a data packet (sample or event).
 struct FirstData {
+    /// Creation to the host of every data packet created while streaming.
+    e2e: Histogram,
     instants_rel: Vec<u64>,
     upward: Vec<std::collections::HashMap<u16, u64>>,
     data: Vec<std::collections::HashMap<u16, u64>>,
@@ -562,6 +571,7 @@ struct FirstData {
 impl FirstData {
     fn new(instants_rel: &[u64]) -> Self {
         Self {
+            e2e: Histogram::default(),
             instants_rel: instants_rel.to_vec(),
             upward: vec![Default::default(); instants_rel.len()],
             data: vec![Default::default(); instants_rel.len()],
@@ -1029,6 +1039,7 @@ fn report(
         per_hop_min_us: hops.and_then(Histogram::min_us),
         per_hop_p50_us: hops.map(|h| h.quantile_us(0.5)),
         per_hop_worst_us: hops.map(Histogram::max_us),
+        e2e_latency_us: m.firsts.e2e.percentiles(),
         sim_time_s: m.wall_time_s * m.time_scale,
         wall_time_s: m.wall_time_s,
         ids,

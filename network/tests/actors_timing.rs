@@ -73,6 +73,16 @@ fn actors_at_a_slow_time_scale_agree_with_sim() {
     assert_eq!(live.per_hop_min_us, Some(r.per_hop_min_us));
     let p50 = (live.per_hop_p50_us.unwrap(), r.per_hop_p50_us);
     assert!((p50.0 - p50.1).abs() <= 0.05 * p50.1, "hop p50 {p50:?} µs");
+    // end to end: creation to the host, within 10 % at the median, 25 % at the 99th percentile
+    let (e, f) = (live.e2e_latency_us, r.e2e_latency_us);
+    assert!(
+        (e.p50 - f.p50).abs() <= 0.10 * f.p50,
+        "e2e p50 live {e:?} sim {f:?}"
+    );
+    assert!(
+        (e.p99 - f.p99).abs() <= 0.25 * f.p99,
+        "e2e p99 live {e:?} sim {f:?}"
+    );
     let organize = (live.organize_time_us.unwrap(), r.organize_time_us.unwrap());
     assert!(
         (organize.0 - organize.1).abs() <= 0.15 * organize.1,
