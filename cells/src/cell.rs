@@ -295,6 +295,12 @@ impl Cell {
     pub fn id(&self) -> u16 {
         self.nvm.id
     }
+    /// Store `id` in non-volatile memory, as an earlier self-organization did (a skin that was
+    /// organized and calibrated before keeps its IDs): the cell asks the host for it at boot, and
+    /// a host that has not given it to another cell confirms it.
+    pub fn remember_id(&mut self, id: u16) {
+        self.nvm.id = id;
+    }
     pub fn master(&self) -> Option<u8> {
         self.master
     }

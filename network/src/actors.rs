@@ -60,6 +60,9 @@ pub struct Live {
     /// The wall instant simulated time 0 is (so that a world stepping beside the run shares its
     /// clock); default: shortly after the tasks are spawned.
     pub start: Option<std::time::Instant>,
+    /// IDs the cells keep in non-volatile memory from an earlier organization, by cell index
+    /// (`Cell::remember_id`); default: blank, the host hands IDs out as requests arrive.
+    pub ids: Option<Vec<u16>>,
 }
 
 /// Longest wall time a live run streams (the configured duration over the time scale, capped).
@@ -762,7 +765,12 @@ pub async fn run_live(
 ) -> ActorsReport {
     let n = topo.cell_count();
     let k = topo.interfaces.len();
-    let cells = build_cells(n, cfg, seed);
+    let mut cells = build_cells(n, cfg, seed);
+    if let Some(ids) = &live.ids {
+        for (c, &id) in cells.iter_mut().zip(ids) {
+            c.remember_id(id);
+        }
+    }
     let host = Host::new(host_config(cfg), k);
     let airtime_ns = cfg.link.airtime_ns();
     let (cell_tx, cell_rx): (Vec<_>, Vec<_>) =

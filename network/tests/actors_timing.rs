@@ -169,3 +169,31 @@ fn actors_kill_and_power_cycle_cells_as_sim_does() {
     assert_eq!(live.rejoined_streaming, live.rejoined_cells, "{live:?}");
     assert_eq!(r.rejoined_streaming, r.rejoined_cells, "{r:?}");
 }
+
+/// A skin organized before keeps its IDs: live cells booted with the IDs a `sim` organization of
+/// the same seed gave them get the same IDs again, and the same neighbour map.
+#[test]
+fn actors_with_remembered_ids_keep_sims_ids() {
+    let c = hundred_cells();
+    let topo = network::Topology::from_config(&c, 4).unwrap();
+    let mut sim = network::Sim::new(topo.clone(), &c, 4);
+    let r = network::report::run_sim(&mut sim, &c, 4);
+    assert!(r.organized);
+    let ids: Vec<u16> = sim.cells.iter().map(|c| c.id()).collect();
+    let live = network::actors::run_live_blocking(
+        topo,
+        &c,
+        4,
+        network::actors::ActorsOptions { time_scale: 0.05 },
+        network::actors::Live {
+            ids: Some(ids.clone()),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(live.organized, "{live:?}");
+    assert_eq!(live.ids, ids);
+    for (i, id) in ids.iter().enumerate() {
+        assert_eq!(live.reported_neighbors[i], sim.host.reports()[id].neighbors);
+    }
+}

@@ -38,6 +38,32 @@ fn the_live_runtime_feels_the_worlds_touches() {
         .fold(0.0, f64::max);
     assert!((3.0..5.0).contains(&max_force), "{max_force} N: {r}");
     assert!(r["world"]["steps"].as_u64() > Some(1000), "{r}");
+    // the cells keep the IDs of a first organization, so the pressed cell is the one the
+    // co-simulation names
+    let sim = succeeded(
+        hexskin()
+            .args([
+                "run",
+                "scenarios/configs/hrp2_touch.toml",
+                "--duration",
+                "1.3",
+                "--json",
+            ])
+            .output()
+            .unwrap(),
+    );
+    let s: serde_json::Value = serde_json::from_slice(&sim.stdout).unwrap();
+    let pressed = |r: &serde_json::Value| -> Vec<u64> {
+        r["per_cell"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|c| c["max_force_n"].as_f64() > Some(1.0))
+            .map(|c| c["cell_id"].as_u64().unwrap())
+            .collect()
+    };
+    assert!(!pressed(&s).is_empty(), "{s}");
+    assert_eq!(pressed(&r), pressed(&s));
 }
 
 #[test]

@@ -63,6 +63,12 @@ pub struct Args {
     /// With --runtime actors: simulated seconds per wall second, in (0, 1].
     #[arg(long, value_name = "S", default_value_t = 1.0)]
     pub time_scale: f64,
+    /// With --runtime actors: boot every cell without an ID, as a skin never organized. By
+    /// default the cells keep the IDs a first organization gives them (the same as the
+    /// co-simulation's and a calibration's for the seed), as an organized skin keeps them in
+    /// non-volatile memory.
+    #[arg(long)]
+    pub blank_ids: bool,
     #[command(flatten)]
     pub bus: adapters::bus::BusArgs,
 }
@@ -332,9 +338,16 @@ fn run_live(args: &Args, common: &Common, loaded: &scenario::Loaded) -> Result<O
     let cosim = CoSim::from_scenario(loaded, common.seed)?;
     let robot = cosim.robot.clone();
     let dof = cosim.world.robot().dof();
-    let CoSim { world, sim, .. } = cosim;
+    let CoSim { world, mut sim, .. } = cosim;
     let topo = sim.topo.clone();
     let mut cfg = sim.config().clone();
+    let ids = if args.blank_ids {
+        None
+    } else {
+        // the skin's first organization, at rest (what a calibration of this seed saw)
+        sim.organize((cfg.stream.organize_timeout_s * 1e9) as u64 + 10_000_000);
+        Some(sim.cells.iter().map(|c| c.id()).collect())
+    };
     cfg.stream.duration_s = duration_s;
     let feed = Arc::new(WorldFeed::new(world.cell_poses().len()));
     // every task and the world thread are ready before simulated time 0
@@ -347,6 +360,7 @@ fn run_live(args: &Args, common: &Common, loaded: &scenario::Loaded) -> Result<O
         stimuli: Some(feed),
         outputs: Some(tx),
         start: Some(start),
+        ids,
     };
     let seed = common.seed;
     let net = std::thread::spawn(move || {
