@@ -79,28 +79,32 @@ pub struct GraspTruth {
 }
 
 impl GraspTruth {
-    fn object_pos(&self, c: &CoSim) -> Option<Vector3<f64>> {
+    fn object_pos(&self, w: &world::physics::World) -> Option<Vector3<f64>> {
         let n = self.object.as_ref()?;
-        c.world
-            .bodies()
+        w.bodies()
             .iter()
             .find(|b| &b.name == n)
             .map(|b| b.world_pose().translation.vector)
     }
 
     pub fn probe(&mut self, c: &CoSim) {
-        c.world.cell_stimuli(&mut self.stimuli);
+        self.probe_world(&c.world);
+    }
+
+    /// [`Self::probe`] on the world alone (the live runtime's world thread has no `CoSim`).
+    pub fn probe_world(&mut self, w: &world::physics::World) {
+        w.cell_stimuli(&mut self.stimuli);
         for s in &self.stimuli {
             self.max_cell_force_n = self.max_cell_force_n.max(s.total_force_n());
         }
         let trace = tracing::enabled!(target: "hexskin::grasp::contacts", tracing::Level::DEBUG);
-        let (links, poses) = (&c.world.robot().links, c.world.link_poses());
-        let bodies = c.world.bodies();
+        let (links, poses) = (&w.robot().links, w.link_poses());
+        let bodies = w.bodies();
         let on_object = |src: world::ContactSource| match (src, &self.object) {
             (world::ContactSource::Body(i), Some(n)) => bodies.get(i).is_some_and(|b| &b.name == n),
             _ => false,
         };
-        for ct in c.world.contacts() {
+        for ct in w.contacts() {
             let f = ct.force_n.norm();
             self.max_link_force_n = self.max_link_force_n.max(f);
             if on_object(ct.source) {
@@ -111,7 +115,7 @@ impl GraspTruth {
                 tracing::debug!(
                     target: "hexskin::grasp::contacts",
                     "t {:.3} contact {} {:?} at {:.3?} (link frame {:.3?}) {:.2} N",
-                    c.world.time_s(),
+                    w.time_s(),
                     links[ct.link].name,
                     ct.source,
                     ct.point_m.coords.as_slice(),
@@ -120,7 +124,7 @@ impl GraspTruth {
                 );
             }
         }
-        self.end_pos = self.object_pos(c);
+        self.end_pos = self.object_pos(w);
     }
 }
 
@@ -234,6 +238,35 @@ pub fn run_grasp(
     Ok(truth.report(side, g.damage_bound_n))
 }
 
+/// [`run_grasp`] on the live runtime ([`crate::live_link`]): the world and the skin on the
+/// scaled wall clock, the truth probed after every world step. Also what the live run measured.
+pub fn run_grasp_live(
+    l: &Loaded,
+    seed: u64,
+    time_scale: f64,
+    sink: &mut dyn ObservationSink,
+    calibration: Option<&SkinCalibration>,
+    explored: Option<&Path>,
+) -> Result<(GraspReport, crate::live_link::LiveStats), CliError> {
+    let setup = grasp_setup(l, seed, calibration, explored)?;
+    let g = l.grasp_section()?;
+    let truth = std::sync::Arc::new(std::sync::Mutex::new(GraspTruth::for_scenario(l, g, seed)?));
+    let t = truth.clone();
+    let probe: crate::live_link::LiveProbe =
+        std::sync::Arc::new(std::sync::Mutex::new(move |w: &world::physics::World| {
+            t.lock().unwrap_or_else(|e| e.into_inner()).probe_world(w);
+        }));
+    let mut link = crate::live_link::LiveLink::new(l, seed, ServeConfig::of(l)?, time_scale, sink)
+        .with_probe(probe);
+    let side = grasp_robot(&mut link, setup);
+    link.end_stage()?;
+    let side = side?;
+    let stats = std::mem::take(&mut link.stats);
+    drop(link);
+    let truth = truth.lock().unwrap_or_else(|e| e.into_inner());
+    Ok((truth.report(side, g.damage_bound_n), stats))
+}
+
 impl GraspTruth {
     /// The truth a grasp scenario is judged by: which body's displacement, from where.
     pub fn for_scenario(l: &Loaded, g: &GraspSection, seed: u64) -> Result<Self, CliError> {
@@ -249,7 +282,7 @@ impl GraspTruth {
             }),
             ..Default::default()
         };
-        truth.start_pos = truth.object_pos(&cosim);
+        truth.start_pos = truth.object_pos(&cosim.world);
         if let (Some(n), None) = (&g.object, truth.start_pos) {
             return Err(l.field_error("grasp.object", &format!("no body named \"{n}\" in [world]")));
         }

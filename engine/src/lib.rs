@@ -20,6 +20,7 @@ pub mod keypose_plan;
 pub mod keypose_teach;
 pub mod link;
 pub mod live;
+pub mod live_link;
 pub mod localize;
 pub mod observe;
 pub mod scenario;

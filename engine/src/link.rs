@@ -52,6 +52,23 @@ impl WorldAgent for NoAgent {
     }
 }
 
+/// The robot a co-simulation's world has, controlled every `tick_s` (rounded to whole world
+/// steps, at least one): its description and the world steps per tick.
+pub fn robot_info(cosim: &CoSim, tick_s: f64) -> (RobotInfo, u64) {
+    let step_ns = cosim.step_ns();
+    // callers check their rates; the clamp keeps a bad one from overflowing the period
+    let steps_per_tick = ((tick_s * 1e9) / step_ns as f64).round().clamp(1.0, 1e6) as u64;
+    let robot = cosim.world.robot();
+    let info = RobotInfo {
+        robot: robot.name.clone(),
+        dof: robot.dof(),
+        joint_names: robot.dof_names().iter().map(|s| s.to_string()).collect(),
+        tick_ns: steps_per_tick * step_ns,
+        force_sensors: vec![],
+    };
+    (info, steps_per_tick)
+}
+
 /// One co-simulation seen from the robot side.
 pub struct EngineLink {
     cosim: CoSim,
@@ -66,18 +83,8 @@ pub struct EngineLink {
 impl EngineLink {
     /// A link whose control period is `tick_s` (rounded to whole world steps, at least one).
     pub fn new(cosim: CoSim, tick_s: f64) -> Self {
-        let step_ns = cosim.step_ns();
-        // callers check their rates; the clamp keeps a bad one from overflowing the period
-        let steps_per_tick = ((tick_s * 1e9) / step_ns as f64).round().clamp(1.0, 1e6) as u64;
-        let robot = cosim.world.robot();
-        let info = RobotInfo {
-            robot: robot.name.clone(),
-            dof: robot.dof(),
-            joint_names: robot.dof_names().iter().map(|s| s.to_string()).collect(),
-            tick_ns: steps_per_tick * step_ns,
-            force_sensors: vec![],
-        };
-        let standing = robot.base_pose;
+        let (info, steps_per_tick) = robot_info(&cosim, tick_s);
+        let standing = cosim.world.robot().base_pose;
         let dof = info.dof;
         Self {
             cosim,

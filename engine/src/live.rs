@@ -10,7 +10,7 @@
 //! are what the wall clock allowed.
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, RwLock};
+use std::sync::{Arc, Mutex, RwLock};
 use std::time::{Duration, Instant};
 
 use cells::Stimulus;
@@ -58,17 +58,34 @@ pub struct WorldPace {
     pub sim_time_s: f64,
 }
 
-/// Step `world` with zero joint velocities from `start` on, step k at `start + k·dt/scale`,
-/// publishing into `feed`, until `stop` is set. Returns the world and its pace.
+/// What drives the world's joints, and what sees it after every step.
+pub struct Drive {
+    /// Joint velocity commands (rad/s), read before every step; zero when `None`.
+    pub velocity: Option<Arc<Mutex<Vec<f64>>>>,
+    /// Called after every step, on the world thread (a robot's encoders, a report's truth).
+    pub after_step: Box<dyn FnMut(&World) + Send>,
+}
+
+impl Default for Drive {
+    fn default() -> Self {
+        Self {
+            velocity: None,
+            after_step: Box::new(|_| {}),
+        }
+    }
+}
+
+/// Step `world` from `start` on, step k at `start + k·dt/scale`, with `drive`'s joint
+/// velocities, publishing into `feed`, until `stop` is set. Returns the world and its pace.
 pub fn step_world(
     mut world: World,
     feed: &WorldFeed,
-    start: Instant,
-    time_scale: f64,
+    (start, time_scale): (Instant, f64),
     stop: &AtomicBool,
+    drive: &mut Drive,
 ) -> Result<(World, WorldPace), String> {
     let dt = world.config().step_s;
-    let zero = vec![0.0; world.robot().dof()];
+    let mut cmd = vec![0.0; world.robot().dof()];
     let mut cache = StimulusCache::new();
     let mut pace = WorldPace::default();
     let n = world.cell_poses().len();
@@ -87,13 +104,20 @@ pub fn step_world(
         if Instant::now() < due {
             continue;
         }
-        world.step(dt, &zero).map_err(|e| e.to_string())?;
+        if let Some(v) = &drive.velocity {
+            let v = v.lock().unwrap_or_else(|e| e.into_inner());
+            if v.len() == cmd.len() {
+                cmd.copy_from_slice(&v);
+            }
+        }
+        world.step(dt, &cmd).map_err(|e| e.to_string())?;
         cache.invalidate();
         world.prepare_stimulus_cache(&mut cache);
         let v = (0..n)
             .map(|c| to_cell_stimulus(&world.cached_stimulus_shared(&cache, c)))
             .collect();
         feed.publish(v);
+        (drive.after_step)(&world);
         pace.steps += 1;
     }
     pace.sim_time_s = world.time_s();
@@ -108,9 +132,19 @@ pub struct WorldThread {
 
 impl WorldThread {
     pub fn spawn(world: World, feed: Arc<WorldFeed>, start: Instant, time_scale: f64) -> Self {
+        Self::spawn_driven(world, feed, (start, time_scale), Drive::default())
+    }
+
+    /// [`Self::spawn`] with joint commands and a hook after every step.
+    pub fn spawn_driven(
+        world: World,
+        feed: Arc<WorldFeed>,
+        clock: (Instant, f64),
+        mut drive: Drive,
+    ) -> Self {
         let stop = Arc::new(AtomicBool::new(false));
         let s = stop.clone();
-        let handle = std::thread::spawn(move || step_world(world, &feed, start, time_scale, &s));
+        let handle = std::thread::spawn(move || step_world(world, &feed, clock, &s, &mut drive));
         Self { stop, handle }
     }
 

@@ -63,6 +63,25 @@ pub struct Live {
     /// IDs the cells keep in non-volatile memory from an earlier organization, by cell index
     /// (`Cell::remember_id`); default: blank, the host hands IDs out as requests arrive.
     pub ids: Option<Vec<u16>>,
+    /// Run until this is set (at most the configured streaming duration, without the
+    /// [`MAX_STREAM_WALL_S`] cap), instead of organizing and then streaming for the duration.
+    pub stop: Option<Arc<AtomicBool>>,
+    /// Kept up to date with what the host knows of the skin, for a robot side reading it live.
+    pub host_view: Option<Arc<std::sync::Mutex<HostSnapshot>>>,
+}
+
+/// What the live host knows of its skin: its map and its state.
+#[derive(Debug, Clone, Default)]
+pub struct HostSnapshot {
+    /// The host has started streaming.
+    pub started: bool,
+    pub view_complete: bool,
+    pub epoch: u16,
+    /// Raised at every change of the map (or of `started`, `view_complete`, `epoch`).
+    pub version: u64,
+    /// The simulated instant of the last change.
+    pub changed_ns: u64,
+    pub reports: std::collections::BTreeMap<u16, crate::host::Report>,
 }
 
 /// Longest wall time a live run streams (the configured duration over the time scale, capped).
@@ -456,6 +475,7 @@ impl InterfaceLinks {
 }
 
 struct HostTask {
+    view: Option<Arc<std::sync::Mutex<HostSnapshot>>>,
     /// Fault instants, then power-on instants (see [`fault_instants`]), relative to the start.
     instants: Vec<u64>,
     outputs: Option<std::sync::mpsc::Sender<crate::host::HostOutput>>,
@@ -537,6 +557,9 @@ async fn host_task(
                 let _ = tx.send(o);
             }
         }
+        if let Some(v) = &h.view {
+            share_view(&host, v);
+        }
         let next = min_opt(
             min_opt(host.poll_timeout(), pending.peek().map(|Reverse(e)| e.0)),
             min_opt(links.next_ns(), downs.iter().map(|d| d.0).min()),
@@ -555,6 +578,29 @@ async fn host_task(
         }
     }
     (host, late, firsts)
+}
+
+/// Update `view` when the host's map or state changed.
+fn share_view(host: &Host, view: &std::sync::Mutex<HostSnapshot>) {
+    let mut v = view.lock().unwrap_or_else(|e| e.into_inner());
+    let (started, complete, epoch) = (
+        host.started_ns().is_some(),
+        host.view_complete(),
+        host.epoch(),
+    );
+    let changed = host.last_view_change_ns();
+    if (v.started, v.view_complete, v.epoch) == (started, complete, epoch)
+        && v.changed_ns == changed
+        && v.version > 0
+    {
+        return;
+    }
+    v.started = started;
+    v.view_complete = complete;
+    v.epoch = epoch;
+    v.changed_ns = changed;
+    v.reports = host.reports().clone();
+    v.version += 1;
 }
 
 /// A packet for the host: (instant it handles it, order it came, interface, packet, created at).
@@ -820,6 +866,7 @@ pub async fn run_live(
         host_rx,
         ifaces,
         HostTask {
+            view: live.host_view.clone(),
             instants: fault_instants(&topo).concat(),
             outputs: live.outputs.clone(),
             started: started_tx,
@@ -845,11 +892,22 @@ pub async fn run_live(
     // wait until the host starts streaming (organized, or its organize timeout), then stream
     let wall = |sim_s: f64| Duration::from_secs_f64((sim_s / opts.time_scale).min(3600.0));
     let timeout = wall(cfg.stream.organize_timeout_s.clamp(0.001, 30.0)) + Duration::from_secs(1);
-    let _ = tokio::time::timeout(timeout, started_rx.wait_for(|s| *s)).await;
-    tokio::time::sleep(
-        wall(cfg.stream.duration_s.max(0.0)).min(Duration::from_secs_f64(MAX_STREAM_WALL_S)),
-    )
-    .await;
+    match &live.stop {
+        Some(stop) => {
+            let until = Instant::now() + wall(cfg.stream.duration_s.max(0.0)) + timeout;
+            while !stop.load(Ordering::Relaxed) && Instant::now() < until {
+                tokio::time::sleep(Duration::from_millis(5)).await;
+            }
+        }
+        None => {
+            let _ = tokio::time::timeout(timeout, started_rx.wait_for(|s| *s)).await;
+            tokio::time::sleep(
+                wall(cfg.stream.duration_s.max(0.0))
+                    .min(Duration::from_secs_f64(MAX_STREAM_WALL_S)),
+            )
+            .await;
+        }
+    }
     for tx in &cell_tx {
         let _ = tx.send(ToCell::Stop);
     }

@@ -83,3 +83,83 @@ fn time_scale_without_the_live_runtime_is_refused() {
         assert!(err.contains("--time-scale"), "{err}");
     }
 }
+
+/// `hexskin explore --save` in the grasp machine's key poses, into `dir`.
+fn explored_body(dir: &std::path::Path) -> std::path::PathBuf {
+    let machine = tests::workspace().join("scenarios/configs/grasp/machine.toml");
+    let table: toml::Table = toml::from_str(&std::fs::read_to_string(machine).unwrap()).unwrap();
+    let mut poses = toml::Table::new();
+    poses.insert("key_poses".into(), table["key_poses"].clone());
+    let poses_file = dir.join("poses.toml");
+    std::fs::write(&poses_file, toml::to_string(&poses).unwrap()).unwrap();
+    let body = dir.join("body.json");
+    succeeded(
+        hexskin()
+            .args(["explore", "--robot", "hrp2-upper", "--poses"])
+            .arg(&poses_file)
+            .arg("--save")
+            .arg(&body)
+            .output()
+            .unwrap(),
+    );
+    body
+}
+
+/// The grasp driven live: the controller's commands hold for their tick of the wall clock, the
+/// skin runs as tasks. On the scene without an object it goes through the co-simulation's
+/// states to the co-simulation's outcome, each transition within 0.1 s of the simulated one.
+#[test]
+fn the_grasp_runs_live_through_the_co_simulations_states() {
+    let dir = std::env::temp_dir().join(format!("hexskin-live-grasp-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let body = explored_body(&dir);
+    let grasp = |extra: &[&str]| -> serde_json::Value {
+        let out = succeeded(
+            hexskin()
+                .args(["grasp", "--object", "none", "--json", "--explored"])
+                .arg(&body)
+                .args(extra)
+                .output()
+                .unwrap(),
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let sim = grasp(&[]);
+    let live = grasp(&["--runtime", "actors"]);
+    assert_eq!(live["outcome"], sim["outcome"], "sim {sim}\nlive {live}");
+    assert_eq!(
+        live["reason_code"], sim["reason_code"],
+        "sim {sim}\nlive {live}"
+    );
+    let states = |r: &serde_json::Value| -> Vec<(String, f64)> {
+        r["states"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| {
+                (
+                    s["state"].as_str().unwrap().to_string(),
+                    s["t"].as_f64().unwrap(),
+                )
+            })
+            .collect()
+    };
+    let (a, b) = (states(&sim), states(&live));
+    assert!(a.len() >= 3, "{sim}");
+    assert_eq!(
+        a.iter().map(|s| &s.0).collect::<Vec<_>>(),
+        b.iter().map(|s| &s.0).collect::<Vec<_>>()
+    );
+    for (x, y) in a.iter().zip(&b) {
+        assert!(
+            (x.1 - y.1).abs() <= 0.1,
+            "{} at {} s in sim, {} s live",
+            x.0,
+            x.1,
+            y.1
+        );
+    }
+    assert!(live["live"]["ticks"].as_u64() > Some(1000), "{live}");
+    assert_eq!(live["live"]["network"][0]["organized"], true, "{live}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

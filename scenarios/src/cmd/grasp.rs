@@ -69,6 +69,13 @@ pub struct Args {
     /// Record every raw packet, event, state change and the world's ground truth to MCAP.
     #[arg(long, value_name = "OUT.mcap")]
     pub record: Option<PathBuf>,
+    /// sim: the deterministic co-simulation; actors: the grasp live, its world on a thread at
+    /// the wall clock and its skin as tokio tasks (docs/GRASP.md, "Live"). Not reproducible.
+    #[arg(long, value_enum, default_value = "sim", conflicts_with_all = ["trials", "world"])]
+    pub runtime: super::topology::Runtime,
+    /// With --runtime actors: simulated seconds per wall second, in (0, 1].
+    #[arg(long, value_name = "S", default_value_t = 1.0)]
+    pub time_scale: f64,
     #[command(flatten)]
     pub robot_side: crate::cmd::RobotSideArgs,
     #[command(flatten)]
@@ -230,13 +237,39 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let mut fan = Outputs::open(args.record.as_deref(), &args.bus, &robot)?;
     let wall = std::time::Instant::now();
     let cal = crate::cmd::calibrate::load_opt(args.robot_side.calibration.as_deref())?;
-    let r = run_grasp(
-        &loaded,
-        common.seed,
-        &mut fan,
-        cal.as_ref(),
-        args.explored.as_deref(),
-    )?;
+    let live = args.runtime == super::topology::Runtime::Actors;
+    if !live && args.time_scale != 1.0 {
+        return Err(CliError::input(
+            "--time-scale paces the live runtime: use it with --runtime actors",
+        ));
+    }
+    if !(args.time_scale.is_finite() && args.time_scale > 0.0 && args.time_scale <= 1.0) {
+        return Err(CliError::input(format!(
+            "bad --time-scale {}: simulated seconds per wall second in (0, 1]",
+            args.time_scale
+        )));
+    }
+    let mut live_stats = None;
+    let r = if live {
+        let (r, stats) = engine::grasp::run_grasp_live(
+            &loaded,
+            common.seed,
+            args.time_scale,
+            &mut fan,
+            cal.as_ref(),
+            args.explored.as_deref(),
+        )?;
+        live_stats = Some(stats);
+        r
+    } else {
+        run_grasp(
+            &loaded,
+            common.seed,
+            &mut fan,
+            cal.as_ref(),
+            args.explored.as_deref(),
+        )?
+    };
     fan.finish()?;
     drop(fan);
     let name = loaded
@@ -256,6 +289,9 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         "seed": common.seed,
     });
     merge(&mut report, extra);
+    if let Some(s) = live_stats {
+        report["live"] = serde_json::to_value(&s).map_err(|e| CliError::runtime(e.to_string()))?;
+    }
     let human = run_text(&name, &r, damage_force_n);
     Ok(Output {
         json: report,

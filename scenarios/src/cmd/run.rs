@@ -361,6 +361,7 @@ fn run_live(args: &Args, common: &Common, loaded: &scenario::Loaded) -> Result<O
         outputs: Some(tx),
         start: Some(start),
         ids,
+        ..Default::default()
     };
     let seed = common.seed;
     let net = std::thread::spawn(move || {
