@@ -64,6 +64,9 @@ pub struct Drive {
     pub velocity: Option<Arc<Mutex<Vec<f64>>>>,
     /// Called after every step, on the world thread (a robot's encoders, a report's truth).
     pub after_step: Box<dyn FnMut(&World) + Send>,
+    /// A base pose to put the robot in before the next step (an operator laying it down or
+    /// standing it up), taken when applied.
+    pub base_pose: Option<Arc<Mutex<Option<nalgebra::Isometry3<f64>>>>>,
 }
 
 impl Default for Drive {
@@ -71,6 +74,7 @@ impl Default for Drive {
         Self {
             velocity: None,
             after_step: Box::new(|_| {}),
+            base_pose: None,
         }
     }
 }
@@ -103,6 +107,11 @@ pub fn step_world(
         }
         if Instant::now() < due {
             continue;
+        }
+        if let Some(p) = &drive.base_pose
+            && let Some(pose) = p.lock().unwrap_or_else(|e| e.into_inner()).take()
+        {
+            world.set_base_pose(pose);
         }
         if let Some(v) = &drive.velocity {
             let v = v.lock().unwrap_or_else(|e| e.into_inner());

@@ -19,15 +19,15 @@ use network::actors::{ActorsOptions, ActorsReport, HostSnapshot, Live};
 use network::host::HostOutput;
 use robot::link::check_command;
 use robot::{
-    CellNeighbors, HostStatus, JointTarget, LinkError, RobotCommand, RobotInfo, RobotInput,
-    RobotLink, RobotOutput, Stage, TopologySnapshot, TorqueSample,
+    CellNeighbors, HostStatus, JointTarget, LinkError, OperatorRequest, RobotCommand, RobotInfo,
+    RobotInput, RobotLink, RobotOutput, Stage, TopologySnapshot, TorqueSample,
 };
 use serde::Serialize;
 use world::physics::World;
 
 use crate::CliError;
 use crate::cosim::{CoSim, HostObserver};
-use crate::link::{ServeConfig, robot_info};
+use crate::link::{ServeConfig, lying_pose, robot_info};
 use crate::live::{Drive, WorldFeed, WorldPace, WorldThread};
 use crate::observe::{Observation, ObservationSink};
 use crate::scenario::Loaded;
@@ -60,6 +60,8 @@ struct LiveRun {
     host_view: Arc<Mutex<HostSnapshot>>,
     seen_view: u64,
     max_velocity: Vec<f64>,
+    standing: nalgebra::Isometry3<f64>,
+    base_pose: Arc<Mutex<Option<nalgebra::Isometry3<f64>>>>,
 }
 
 /// What a live run of a controller measured, per stage.
@@ -145,6 +147,8 @@ impl<'a> LiveLink<'a> {
             .map(|d| cosim.world.robot().limits(d).max_velocity_rad_s)
             .collect();
         let duration_s = self.l.file.run.unwrap_or_default().duration_s;
+        let standing = cosim.world.robot().base_pose;
+        let base_pose = Arc::new(Mutex::new(None));
         let CoSim { world, mut sim, .. } = cosim;
         let mut cfg = sim.config().clone();
         // the controller decides when the stage ends; this is only the longest it may take
@@ -181,6 +185,7 @@ impl<'a> LiveLink<'a> {
         let drive = Drive {
             velocity: Some(velocity.clone()),
             after_step,
+            base_pose: Some(base_pose.clone()),
         };
         let world = WorldThread::spawn_driven(world, feed.clone(), (start, scale), drive);
         let (tx, rx) = std::sync::mpsc::channel();
@@ -214,6 +219,8 @@ impl<'a> LiveLink<'a> {
             host_view,
             seen_view: 0,
             max_velocity,
+            standing,
+            base_pose,
         });
         Ok(info)
     }
@@ -225,10 +232,14 @@ impl<'a> LiveLink<'a> {
             return Err(LinkError::BadCommand("no stage started".into()));
         };
         check_command(&run.info, run.next_tick, cmd)?;
-        if cmd.operator.is_some() {
-            return Err(LinkError::BadCommand(
-                "the live runtime has no operator to lay the robot down or stand it up".into(),
-            ));
+        // the operator acts at once, as in the co-simulation
+        let pose = match cmd.operator {
+            Some(OperatorRequest::LayDown) => Some(lying_pose(&run.standing)),
+            Some(OperatorRequest::StandUp) => Some(run.standing),
+            None => None,
+        };
+        if pose.is_some() {
+            *run.base_pose.lock().unwrap_or_else(|e| e.into_inner()) = pose;
         }
         let period_s = run.info.tick_ns as f64 * 1e-9;
         let q_now = run
