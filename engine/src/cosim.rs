@@ -286,6 +286,41 @@ impl HostObserver {
     }
 }
 
+/// Ground truth of a world at `t_ns`, as the recorder takes it.
+pub fn world_state(w: &World, t_ns: u64) -> WorldState {
+    let robot = w.robot();
+    let poses = w.link_poses();
+    let mut stimuli = Vec::with_capacity(w.skin().cell_count());
+    w.cell_stimuli(&mut stimuli);
+    WorldState {
+        t_ns,
+        robot: robot.name.clone(),
+        joint_names: robot.dof_names().iter().map(|s| s.to_string()).collect(),
+        q_rad: w.q().to_vec(),
+        qd_rad_s: w.qd().to_vec(),
+        link_names: robot.links.iter().map(|l| l.name.clone()).collect(),
+        link_poses: poses.iter().map(Pose::from_isometry).collect(),
+        link_parts: crate::observe::link_parts(robot, poses),
+        cell_poses: w.cell_poses().iter().map(Pose::from_isometry).collect(),
+        cell_force_n: stimuli.iter().map(|s| s.total_force_n()).collect(),
+        cell_proximity_m: stimuli.iter().map(|s| s.proximity_m).collect(),
+        objects: object_states(w),
+        contacts: w
+            .contacts()
+            .iter()
+            .map(|c| ContactState {
+                link: robot
+                    .links
+                    .get(c.link)
+                    .map(|l| l.name.clone())
+                    .unwrap_or_default(),
+                point_m: [c.point_m.x, c.point_m.y, c.point_m.z],
+                force_n: [c.force_n.x, c.force_n.y, c.force_n.z],
+            })
+            .collect(),
+    }
+}
+
 /// A running co-simulation.
 pub struct CoSim {
     pub world: World,
@@ -467,38 +502,7 @@ impl CoSim {
 
     /// Ground truth of the world now.
     pub fn world_state(&self, t_ns: u64) -> WorldState {
-        let w = &self.world;
-        let robot = w.robot();
-        let poses = w.link_poses();
-        let mut stimuli = Vec::with_capacity(w.skin().cell_count());
-        w.cell_stimuli(&mut stimuli);
-        WorldState {
-            t_ns,
-            robot: robot.name.clone(),
-            joint_names: robot.dof_names().iter().map(|s| s.to_string()).collect(),
-            q_rad: w.q().to_vec(),
-            qd_rad_s: w.qd().to_vec(),
-            link_names: robot.links.iter().map(|l| l.name.clone()).collect(),
-            link_poses: poses.iter().map(Pose::from_isometry).collect(),
-            link_parts: crate::observe::link_parts(robot, poses),
-            cell_poses: w.cell_poses().iter().map(Pose::from_isometry).collect(),
-            cell_force_n: stimuli.iter().map(|s| s.total_force_n()).collect(),
-            cell_proximity_m: stimuli.iter().map(|s| s.proximity_m).collect(),
-            objects: object_states(w),
-            contacts: w
-                .contacts()
-                .iter()
-                .map(|c| ContactState {
-                    link: robot
-                        .links
-                        .get(c.link)
-                        .map(|l| l.name.clone())
-                        .unwrap_or_default(),
-                    point_m: [c.point_m.x, c.point_m.y, c.point_m.z],
-                    force_n: [c.force_n.x, c.force_n.y, c.force_n.z],
-                })
-                .collect(),
-        }
+        world_state(&self.world, t_ns)
     }
 
     /// Per-cell counters of every cell heard from, sorted by cell ID.

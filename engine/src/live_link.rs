@@ -45,6 +45,51 @@ struct Joints {
     tau_nm: Option<Vec<f64>>,
 }
 
+/// The host's map as the robot side and the recorder take it.
+pub fn topology_of(view: &HostSnapshot, t_ns: u64) -> TopologySnapshot {
+    TopologySnapshot {
+        t_ns,
+        epoch: view.epoch,
+        organized: view.view_complete,
+        cells: view
+            .reports
+            .iter()
+            .map(|(&id, r)| CellNeighbors {
+                cell_id: id,
+                neighbors: r.neighbors,
+                hops: r.hops,
+                interface: r.interface,
+            })
+            .collect(),
+    }
+}
+
+/// Sends the world's ground truth every `period_ns` of simulated time (for recordings).
+pub struct WorldStates {
+    tx: std::sync::mpsc::Sender<crate::observe::WorldState>,
+    period_ns: u64,
+    next_ns: u64,
+}
+
+impl WorldStates {
+    pub fn new(tx: std::sync::mpsc::Sender<crate::observe::WorldState>, period_s: f64) -> Self {
+        Self {
+            tx,
+            period_ns: (period_s * 1e9).round().max(1.0) as u64,
+            next_ns: 0,
+        }
+    }
+
+    /// After a world step: the state, if one is due.
+    pub fn after_step(&mut self, w: &World) {
+        let t = (w.time_s() * 1e9).round() as u64;
+        if t >= self.next_ns {
+            self.next_ns = t + self.period_ns;
+            let _ = self.tx.send(crate::cosim::world_state(w, t));
+        }
+    }
+}
+
 /// One stage at work.
 struct LiveRun {
     info: RobotInfo,
@@ -59,6 +104,7 @@ struct LiveRun {
     joints: Arc<Mutex<Joints>>,
     host_view: Arc<Mutex<HostSnapshot>>,
     seen_view: u64,
+    world_states: Receiver<crate::observe::WorldState>,
     max_velocity: Vec<f64>,
     standing: nalgebra::Isometry3<f64>,
     base_pose: Arc<Mutex<Option<nalgebra::Isometry3<f64>>>>,
@@ -171,7 +217,13 @@ impl<'a> LiveLink<'a> {
             None
         };
         let j = joints.clone();
+        let (ws_tx, world_states) = std::sync::mpsc::channel();
+        let period = self.l.file.run.unwrap_or_default().world_state_period_s;
+        let mut states = (stage == Stage::Scene).then(|| WorldStates::new(ws_tx, period));
         let after_step = Box::new(move |w: &World| {
+            if let Some(s) = states.as_mut() {
+                s.after_step(w);
+            }
             let mut g = j.lock().unwrap_or_else(|e| e.into_inner());
             g.q_rad = w.q().to_vec();
             g.qd_rad_s = w.qd().to_vec();
@@ -218,6 +270,7 @@ impl<'a> LiveLink<'a> {
             joints,
             host_view,
             seen_view: 0,
+            world_states,
             max_velocity,
             standing,
             base_pose,
@@ -287,6 +340,12 @@ impl<'a> LiveLink<'a> {
             }
         }
         let joints = run.joints.lock().unwrap_or_else(|e| e.into_inner()).clone();
+        if scene {
+            for ws in run.world_states.try_iter() {
+                sink.observe(&Observation::World(ws))
+                    .map_err(|e| LinkError::World(e.msg))?;
+            }
+        }
         let view = run
             .host_view
             .lock()
@@ -294,21 +353,7 @@ impl<'a> LiveLink<'a> {
             .clone();
         if view.started && view.version != run.seen_view {
             run.seen_view = view.version;
-            let snap = TopologySnapshot {
-                t_ns: joints.t_ns,
-                epoch: view.epoch,
-                organized: view.view_complete,
-                cells: view
-                    .reports
-                    .iter()
-                    .map(|(&id, r)| CellNeighbors {
-                        cell_id: id,
-                        neighbors: r.neighbors,
-                        hops: r.hops,
-                        interface: r.interface,
-                    })
-                    .collect(),
-            };
+            let snap = topology_of(&view, joints.t_ns);
             if scene {
                 sink.observe(&Observation::Topology(snap.clone()))
                     .map_err(|e| LinkError::World(e.msg))?;

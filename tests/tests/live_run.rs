@@ -9,6 +9,7 @@ fn hexskin() -> std::process::Command {
 
 #[test]
 fn the_live_runtime_feels_the_worlds_touches() {
+    let rec = std::env::temp_dir().join(format!("hexskin-live-{}.mcap", std::process::id()));
     let out = succeeded(
         hexskin()
             .args([
@@ -21,10 +22,22 @@ fn the_live_runtime_feels_the_worlds_touches() {
                 "--duration",
                 "1.3",
                 "--json",
+                "--record",
             ])
+            .arg(&rec)
             .output()
             .unwrap(),
     );
+    // the recording has the world's truth and the host's map beside the skin's data
+    let bytes = std::fs::read(&rec).unwrap();
+    let mut topics = std::collections::BTreeMap::<String, usize>::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        *topics.entry(m.unwrap().channel.topic.clone()).or_default() += 1;
+    }
+    let _ = std::fs::remove_file(&rec);
+    for t in ["/world/state", "/tf", "/skin/topology", "/skin/samples", "/skin/events"] {
+        assert!(topics.get(t) > Some(&0), "{t}: {topics:?}");
+    }
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(r["organized"], true, "{r}");
     assert!(r["received"]["samples"].as_u64() > Some(1000), "{r}");

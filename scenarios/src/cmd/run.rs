@@ -354,13 +354,24 @@ fn run_live(args: &Args, common: &Common, loaded: &scenario::Loaded) -> Result<O
     let start = Instant::now() + Duration::from_millis(200);
     let bus = args.bus.clone();
     let mut outputs = adapters::outputs::Outputs::open(args.record.as_deref(), &bus, &robot)?;
-    let world_thread = WorldThread::spawn(world, feed.clone(), start, scale);
+    let (ws_tx, world_states) = std::sync::mpsc::channel();
+    let period = loaded.file.run.unwrap_or_default().world_state_period_s;
+    let mut states = engine::live_link::WorldStates::new(ws_tx, period);
+    let drive = engine::live::Drive {
+        after_step: Box::new(move |w| states.after_step(w)),
+        ..Default::default()
+    };
+    let world_thread = WorldThread::spawn_driven(world, feed.clone(), (start, scale), drive);
     let (tx, rx) = std::sync::mpsc::channel();
+    let host_view = Arc::new(std::sync::Mutex::new(
+        network::actors::HostSnapshot::default(),
+    ));
     let live = Live {
         stimuli: Some(feed),
         outputs: Some(tx),
         start: Some(start),
         ids,
+        host_view: Some(host_view.clone()),
         ..Default::default()
     };
     let seed = common.seed;
@@ -378,10 +389,30 @@ fn run_live(args: &Args, common: &Common, loaded: &scenario::Loaded) -> Result<O
     {
         let sinks: Vec<&mut dyn ObservationSink> = vec![&mut counter, &mut outputs];
         let mut fan = engine::observe::Fanout(sinks);
-        for o in rx {
-            if let Some(obs) = observer.observe(&o) {
-                fan.observe(&obs)?;
-                observer.reuse(obs);
+        let mut seen_view = 0;
+        loop {
+            let done = match rx.recv_timeout(Duration::from_millis(20)) {
+                Ok(o) => {
+                    if let Some(obs) = observer.observe(&o) {
+                        fan.observe(&obs)?;
+                        observer.reuse(obs);
+                    }
+                    false
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => false,
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => true,
+            };
+            for ws in world_states.try_iter() {
+                fan.observe(&Observation::World(ws))?;
+            }
+            let view = host_view.lock().unwrap_or_else(|e| e.into_inner()).clone();
+            if view.started && view.version != seen_view {
+                seen_view = view.version;
+                let snap = engine::live_link::topology_of(&view, view.changed_ns);
+                fan.observe(&Observation::Topology(snap))?;
+            }
+            if done {
+                break;
             }
         }
         fan.finish()?;
