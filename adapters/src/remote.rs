@@ -1,7 +1,7 @@
 //! The robot/world line over zenoh: a controller in one process, the world in another.
 //!
 //! The world side (`hexskin run FILE --serve-robot --listen EP`) answers queries on
-//! `hexskin/<robot>/robot/<verb>` with an [`EngineWorld`] of the scenario; the robot side
+//! `hexskin/<robot>/robot/<verb>` with an [`engine::link::EngineWorld`] (or the live runtime's `LiveLink`) of the scenario; the robot side
 //! ([`ZenohLink`], e.g. `hexskin grasp --object NAME --world EP`) is a [`RobotLink`] whose every
 //! call is one query. A query is a request and its reply the answer, so the two sides run in
 //! lockstep by construction: the world runs a tick only when its command has arrived, and the
@@ -41,7 +41,7 @@ use serde::de::DeserializeOwned;
 use zenoh::Wait;
 
 use crate::bus::{self, Encoding};
-use engine::link::EngineWorld;
+use engine::link::ServedWorld;
 use files::CliError;
 
 /// The keys of the robot/world line of one robot.
@@ -133,7 +133,7 @@ fn reply_err(q: &zenoh::query::Query, msg: &str) -> Result<(), CliError> {
 /// Serve `world` to one controller until it says `end`. `timeout`: how long to wait for each
 /// query (the first included).
 pub fn serve(
-    world: &mut EngineWorld,
+    world: &mut dyn ServedWorld,
     session: &zenoh::Session,
     keys: &RobotKeys,
     timeout: Duration,
@@ -178,7 +178,7 @@ pub fn serve(
 /// Answer one query; `true` when the controller said `end`. A payload that does not decode is
 /// garbage (answered with an error, counted); an engine failure is answered and ends the serve.
 fn handle(
-    world: &mut EngineWorld,
+    world: &mut dyn ServedWorld,
     q: &zenoh::query::Query,
     verb: &str,
     r: &mut ServeReport,
@@ -186,7 +186,7 @@ fn handle(
 ) -> Result<bool, CliError> {
     let enc = query_encoding(q);
     // the engine's own error (with its exit code) once the controller has been told
-    let fail = |world: &mut EngineWorld, e: LinkError| -> CliError {
+    let fail = |world: &mut dyn ServedWorld, e: LinkError| -> CliError {
         let _ = reply_err(q, &e.to_string());
         world
             .take_error()
@@ -455,7 +455,7 @@ fn declare(
 
 /// [`serve`] paced to the wall clock ([`Pacing::Realtime`]).
 fn serve_realtime(
-    world: &mut EngineWorld,
+    world: &mut dyn ServedWorld,
     session: &zenoh::Session,
     keys: &RobotKeys,
     timeout: Duration,
@@ -543,7 +543,7 @@ fn serve_realtime(
 /// A command for a paced world: checked (length, finite; not its tick), held for the next tick;
 /// the stage's first one starts the clock and is answered at once.
 fn take_command(
-    world: &mut EngineWorld,
+    world: &mut dyn ServedWorld,
     p: &mut Paced,
     q: zenoh::query::Query,
     r: &mut ServeReport,
@@ -579,7 +579,7 @@ fn take_command(
 /// One tick of a paced world with the held command; answers a waiting controller with what was
 /// sensed since its last answer.
 fn paced_tick(
-    world: &mut EngineWorld,
+    world: &mut dyn ServedWorld,
     p: &mut Paced,
     r: &mut ServeReport,
     inputs: &zenoh::pubsub::Publisher<'_>,

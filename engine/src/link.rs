@@ -43,6 +43,19 @@ pub trait WorldAgent {
     fn robot_said(&mut self, _output: &RobotOutput) {}
 }
 
+/// A world a server hands a controller in another process (`adapters::remote`): the
+/// co-simulation's [`EngineWorld`], or the live runtime's `LiveLink`.
+pub trait ServedWorld: RobotLink {
+    /// The engine error that ended the last exchange or start, with its exit code.
+    fn take_error(&mut self) -> Option<CliError>;
+}
+
+impl ServedWorld for EngineWorld<'_> {
+    fn take_error(&mut self) -> Option<CliError> {
+        EngineWorld::take_error(self)
+    }
+}
+
 /// The world without agents.
 pub struct NoAgent;
 

@@ -389,6 +389,13 @@ impl Drop for LiveLink<'_> {
     }
 }
 
+impl crate::link::ServedWorld for LiveLink<'_> {
+    fn take_error(&mut self) -> Option<CliError> {
+        // the link's errors carry their message in the `LinkError` already
+        None
+    }
+}
+
 impl RobotLink for LiveLink<'_> {
     fn start(&mut self, stage: Stage) -> Result<RobotInfo, LinkError> {
         self.begin(stage).map_err(|e| LinkError::World(e.msg))

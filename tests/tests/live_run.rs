@@ -35,7 +35,13 @@ fn the_live_runtime_feels_the_worlds_touches() {
         *topics.entry(m.unwrap().channel.topic.clone()).or_default() += 1;
     }
     let _ = std::fs::remove_file(&rec);
-    for t in ["/world/state", "/tf", "/skin/topology", "/skin/samples", "/skin/events"] {
+    for t in [
+        "/world/state",
+        "/tf",
+        "/skin/topology",
+        "/skin/samples",
+        "/skin/events",
+    ] {
         assert!(topics.get(t) > Some(&0), "{t}: {topics:?}");
     }
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -174,5 +180,67 @@ fn the_grasp_runs_live_through_the_co_simulations_states() {
     }
     assert!(live["live"]["ticks"].as_u64() > Some(1000), "{live}");
     assert_eq!(live["live"]["network"][0]["organized"], true, "{live}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `hexskin run FILE --serve-robot --runtime actors --realtime`: the live world served to a
+/// controller in another process (`hexskin grasp --world EP`), which goes through the same
+/// states as in one process.
+#[test]
+fn run_serves_the_live_world_to_a_grasp_in_another_process() {
+    let dir = std::env::temp_dir().join(format!("hexskin-live-serve-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let body = explored_body(&dir);
+    let ep = format!("tcp/127.0.0.1:{}", tests::free_port());
+    let server = hexskin()
+        .args([
+            "run",
+            "scenarios/configs/grasp/none.toml",
+            "--serve-robot",
+            "--runtime",
+        ])
+        .args(["actors", "--realtime", "--json", "--listen", &ep])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let client = succeeded(
+        hexskin()
+            .args([
+                "grasp",
+                "--object",
+                "none",
+                "--json",
+                "--world",
+                &ep,
+                "--explored",
+            ])
+            .arg(&body)
+            .output()
+            .unwrap(),
+    );
+    let served = succeeded(server.wait_with_output().unwrap());
+    let r: serde_json::Value = serde_json::from_slice(&client.stdout).unwrap();
+    let s: serde_json::Value = serde_json::from_slice(&served.stdout).unwrap();
+    let one = succeeded(
+        hexskin()
+            .args(["grasp", "--object", "none", "--json", "--explored"])
+            .arg(&body)
+            .output()
+            .unwrap(),
+    );
+    let one: serde_json::Value = serde_json::from_slice(&one.stdout).unwrap();
+    let names = |r: &serde_json::Value| -> Vec<String> {
+        r["states"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["state"].as_str().unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(r["outcome"], one["outcome"], "{r}");
+    assert_eq!(names(&r), names(&one), "{r}");
+    assert!(s["served"]["commands"].as_u64() > Some(1000), "{s}");
+    assert_eq!(s["served"]["ended"], true, "{s}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -57,8 +57,9 @@ pub struct Args {
     pub shard_timeout: f64,
     /// sim: the deterministic co-simulation; actors: the skin's cells as tokio tasks on the
     /// wall clock, the world stepping beside them on its own thread (docs/NETWORK.md, "The live
-    /// runtime"). Not reproducible.
-    #[arg(long, value_enum, default_value = "sim", conflicts_with_all = ["shards", "serve_robot", "threads"])]
+    /// runtime"); with --serve-robot, that live world is what the controller drives. Not
+    /// reproducible.
+    #[arg(long, value_enum, default_value = "sim", conflicts_with_all = ["shards", "threads"])]
     pub runtime: super::topology::Runtime,
     /// With --runtime actors: simulated seconds per wall second, in (0, 1].
     #[arg(long, value_name = "S", default_value_t = 1.0)]

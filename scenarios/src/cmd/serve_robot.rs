@@ -78,7 +78,48 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         endpoints.join(", "),
         keys.all()
     );
-    let served = {
+    let pacing = if args.realtime {
+        remote::Pacing::Realtime
+    } else {
+        remote::Pacing::Lockstep
+    };
+    let timeout = Duration::from_secs_f64(t);
+    let live = args.runtime == super::topology::Runtime::Actors;
+    if live && teacher.is_some() {
+        return Err(CliError::input(
+            "--runtime actors: a teaching scene's person acts in the co-simulation only",
+        ));
+    }
+    if !live && args.time_scale != 1.0 {
+        return Err(CliError::input(
+            "--time-scale paces the live runtime: use it with --runtime actors",
+        ));
+    }
+    let served = if live {
+        let scale = args.time_scale;
+        if !(scale.is_finite() && scale > 0.0 && scale <= 1.0) {
+            return Err(CliError::input(format!(
+                "bad --time-scale {scale}: simulated seconds per wall second in (0, 1]"
+            )));
+        }
+        // the live world steps on a thread of its own: the truth is probed there
+        let shared = std::sync::Arc::new(std::sync::Mutex::new(truth.take()));
+        let t2 = shared.clone();
+        let probe: engine::live_link::LiveProbe =
+            std::sync::Arc::new(std::sync::Mutex::new(move |w: &world::physics::World| {
+                if let Some((t, _)) = t2.lock().unwrap_or_else(|e| e.into_inner()).as_mut() {
+                    t.probe_world(w);
+                }
+            }));
+        let mut link =
+            engine::live_link::LiveLink::new(&l, common.seed, config, scale, &mut outputs)
+                .with_probe(probe);
+        let r = remote::serve(&mut link, &session, &keys, timeout, pacing);
+        let ended = link.end_stage();
+        drop(link);
+        truth = shared.lock().unwrap_or_else(|e| e.into_inner()).take();
+        ended.and(r)
+    } else {
         let mut probe = |c: &CoSim| {
             if let Some((t, _)) = truth.as_mut() {
                 t.probe(c);
@@ -89,18 +130,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         if let Some(t) = teacher.as_mut() {
             world = world.with_agent(t);
         }
-        let pacing = if args.realtime {
-            remote::Pacing::Realtime
-        } else {
-            remote::Pacing::Lockstep
-        };
-        remote::serve(
-            &mut world,
-            &session,
-            &keys,
-            Duration::from_secs_f64(t),
-            pacing,
-        )
+        remote::serve(&mut world, &session, &keys, timeout, pacing)
     };
     // the recording is finished whatever happened to the controller
     let finished = outputs.finish();
