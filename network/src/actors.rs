@@ -220,6 +220,9 @@ pub struct ActorsReport {
     pub ids: Vec<u16>,
     /// Neighbour IDs per port each cell reported to the host, by cell index.
     pub reported_neighbors: Vec<[u16; 4]>,
+    /// Each cell's hop count to its interface in its tree, and the port towards it (its
+    /// master), by cell index.
+    pub trees: Vec<(u16, Option<u8>)>,
 }
 
 /// The run's clock: simulated nanoseconds from the wall clock and back.
@@ -1108,6 +1111,7 @@ fn report(
         e2e_latency_us: m.firsts.e2e.percentiles(),
         sim_time_s: m.wall_time_s * m.time_scale,
         wall_time_s: m.wall_time_s,
+        trees: cells.iter().map(|c| (c.hops(), c.master())).collect(),
         ids,
         reported_neighbors,
     }

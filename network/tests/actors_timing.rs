@@ -181,7 +181,7 @@ fn actors_with_remembered_ids_keep_sims_ids() {
     assert!(r.organized);
     let ids: Vec<u16> = sim.cells.iter().map(|c| c.id()).collect();
     let live = network::actors::run_live_blocking(
-        topo,
+        topo.clone(),
         &c,
         4,
         network::actors::ActorsOptions { time_scale: 0.05 },
@@ -196,4 +196,31 @@ fn actors_with_remembered_ids_keep_sims_ids() {
     for (i, id) in ids.iter().enumerate() {
         assert_eq!(live.reported_neighbors[i], sim.host.reports()[id].neighbors);
     }
+    // and the same trees up to ties: every cell at the same hop count, its master a neighbour
+    // one hop nearer (which of two equally near neighbours a cell took depends on which
+    // advertisement came first, so it may differ from sim's)
+    let hops: Vec<u16> = sim.cells.iter().map(|c| c.hops()).collect();
+    let live_hops: Vec<u16> = live.trees.iter().map(|t| t.0).collect();
+    assert_eq!(live_hops, hops);
+    let mut ties = 0;
+    for (i, &(h, master)) in live.trees.iter().enumerate() {
+        let p = master.expect("every cell has a master") as usize;
+        match topo.peers[i][p] {
+            network::topology::Peer::Cell { cell, .. } => {
+                assert_eq!(
+                    hops[cell as usize] + 1,
+                    h,
+                    "cell {i}'s master is not nearer"
+                )
+            }
+            network::topology::Peer::Interface(_) => assert_eq!(h, 1),
+            network::topology::Peer::None => panic!("cell {i}'s master port leads nowhere"),
+        }
+        ties += usize::from(sim.cells[i].master() != master);
+    }
+    assert!(
+        ties < ids.len() / 2,
+        "{ties} of {} masters differ",
+        ids.len()
+    );
 }
