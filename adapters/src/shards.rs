@@ -34,7 +34,7 @@ use std::time::{Duration, Instant};
 
 use cells::Stimulus;
 use network::sim::shard::{ShardFinal, ShardLink, ShardLost, ShardSide, WindowDone, WindowMsg};
-use network::stimulus::{AtRest, PressPlan, ScriptedPresses, SharedStimulus, StimulusSpec};
+use network::stimulus::SharedStimulus;
 use network::{NetworkConfig, Topology};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -648,7 +648,7 @@ pub fn serve_shard(
     let share = side.share().clone();
     let fetch = |step: u64, cells: &[u32]| end.fetch(step, cells).ok();
     let table = network::sim::shard::StimulusTable::new(&share, &fetch);
-    let mut presses: Option<(PressPlan, ScriptedPresses)> = None;
+    let mut stimuli = network::sim::shard::ShardStimuli::default();
     loop {
         match end.recv()? {
             Down::Window(w) => {
@@ -662,23 +662,12 @@ pub fn serve_shard(
                 if crash_after_windows.is_some_and(|n| report.windows > n) {
                     std::process::exit(3);
                 }
-                let done = match w.stimulus {
-                    StimulusSpec::AtRest => side.run(w, &AtRest),
-                    StimulusSpec::Presses(p) => {
-                        if presses.as_ref().is_none_or(|(q, _)| *q != p) {
-                            presses = Some((p, ScriptedPresses::from_plan(topo, &p)));
-                        }
-                        let src = presses.as_ref().map(|(_, s)| s as &dyn SharedStimulus);
-                        side.run(w, src.unwrap_or(&AtRest))
-                    }
-                    StimulusSpec::PerStep => {
-                        if let Some(cells) = side.wanted(&w) {
-                            let values = end.fetch(w.step, &cells)?;
-                            table.fill(w.step, &cells, &values);
-                        }
-                        side.run(w, &table)
-                    }
-                };
+                if let Some(cells) = side.wanted(&w) {
+                    let values = end.fetch(w.step, &cells)?;
+                    table.fill(w.step, &cells, &values);
+                }
+                let src = stimuli.source(w.stimulus, topo, &table);
+                let done = side.run(w, src);
                 end.send(&Up::Done(done))?;
             }
             Down::Finish => {

@@ -321,6 +321,29 @@ pub fn world_state(w: &World, t_ns: u64) -> WorldState {
     }
 }
 
+/// The host's map as the robot side and the recorder take it: its reports, by cell ID.
+pub fn topology_of(
+    t_ns: u64,
+    epoch: u16,
+    organized: bool,
+    reports: &std::collections::BTreeMap<u16, network::host::Report>,
+) -> TopologySnapshot {
+    TopologySnapshot {
+        t_ns,
+        epoch,
+        organized,
+        cells: reports
+            .iter()
+            .map(|(&id, r)| CellNeighbors {
+                cell_id: id,
+                neighbors: r.neighbors,
+                hops: r.hops,
+                interface: r.interface,
+            })
+            .collect(),
+    }
+}
+
 /// A running co-simulation.
 pub struct CoSim {
     pub world: World,
@@ -481,23 +504,8 @@ impl CoSim {
 
     /// The host's neighbour map now.
     pub fn topology_snapshot(&self, t_ns: u64) -> TopologySnapshot {
-        TopologySnapshot {
-            t_ns,
-            epoch: self.sim.host.epoch(),
-            organized: self.sim.host.view_complete(),
-            cells: self
-                .sim
-                .host
-                .reports()
-                .iter()
-                .map(|(&id, r)| CellNeighbors {
-                    cell_id: id,
-                    neighbors: r.neighbors,
-                    hops: r.hops,
-                    interface: r.interface,
-                })
-                .collect(),
-        }
+        let h = &self.sim.host;
+        topology_of(t_ns, h.epoch(), h.view_complete(), h.reports())
     }
 
     /// Ground truth of the world now.

@@ -19,8 +19,8 @@ use network::actors::{ActorsOptions, ActorsReport, HostSnapshot, Live};
 use network::host::HostOutput;
 use robot::link::check_command;
 use robot::{
-    CellNeighbors, HostStatus, JointTarget, LinkError, OperatorRequest, RobotCommand, RobotInfo,
-    RobotInput, RobotLink, RobotOutput, Stage, TopologySnapshot, TorqueSample,
+    HostStatus, JointTarget, LinkError, OperatorRequest, RobotCommand, RobotInfo, RobotInput,
+    RobotLink, RobotOutput, Stage, TopologySnapshot, TorqueSample,
 };
 use serde::Serialize;
 use world::physics::World;
@@ -45,23 +45,9 @@ struct Joints {
     tau_nm: Option<Vec<f64>>,
 }
 
-/// The host's map as the robot side and the recorder take it.
+/// The live host's map as the robot side and the recorder take it.
 pub fn topology_of(view: &HostSnapshot, t_ns: u64) -> TopologySnapshot {
-    TopologySnapshot {
-        t_ns,
-        epoch: view.epoch,
-        organized: view.view_complete,
-        cells: view
-            .reports
-            .iter()
-            .map(|(&id, r)| CellNeighbors {
-                cell_id: id,
-                neighbors: r.neighbors,
-                hops: r.hops,
-                interface: r.interface,
-            })
-            .collect(),
-    }
+    crate::cosim::topology_of(t_ns, view.epoch, view.view_complete, &view.reports)
 }
 
 /// Sends the world's ground truth every `period_ns` of simulated time (for recordings).

@@ -4,9 +4,9 @@
 
 use network::config::*;
 use network::sim::shard::{
-    self, ShardFinal, ShardLink, ShardLost, ShardSide, WindowDone, WindowMsg,
+    self, ShardFinal, ShardLink, ShardLost, ShardSide, ShardStimuli, WindowDone, WindowMsg,
 };
-use network::stimulus::{AtRest, PressPlan, ScriptedPresses, SharedStimulus, StimulusSpec};
+use network::stimulus::{AtRest, SharedStimulus};
 use network::{Sim, Topology};
 
 fn skin(mode: cells::Mode) -> NetworkConfig {
@@ -39,7 +39,7 @@ struct InMemory {
     sides: Vec<Option<ShardSide>>,
     sent: Vec<(usize, WindowMsg)>,
     topo: Topology,
-    presses: Option<(PressPlan, ScriptedPresses)>,
+    stimuli: ShardStimuli,
     /// Die (answer nothing) at this shard's window number.
     dies: Option<(usize, u64)>,
 }
@@ -66,16 +66,8 @@ impl ShardLink for InMemory {
             }
             let side = self.sides[k].as_mut().unwrap();
             side.check(&w).unwrap();
-            let done = match w.stimulus {
-                StimulusSpec::AtRest => side.run(w, &AtRest),
-                StimulusSpec::PerStep => side.run(w, src),
-                StimulusSpec::Presses(p) => {
-                    if self.presses.as_ref().is_none_or(|(q, _)| *q != p) {
-                        self.presses = Some((p, ScriptedPresses::from_plan(&self.topo, &p)));
-                    }
-                    side.run(w, &self.presses.as_ref().unwrap().1)
-                }
-            };
+            let stim = self.stimuli.source(w.stimulus, &self.topo, src);
+            let done = side.run(w, stim);
             out.push(done);
         }
         Ok(out)
@@ -115,7 +107,7 @@ fn run(c: &NetworkConfig, seed: u64, n: usize, dies: Option<(usize, u64)>) -> (S
             sides,
             sent: Vec::new(),
             topo,
-            presses: None,
+            stimuli: ShardStimuli::default(),
             dies,
         };
         sim.attach_shards(shares, Box::new(link)).unwrap();
@@ -163,7 +155,7 @@ fn a_lost_shard_stops_the_run_and_says_which() {
         sides,
         sent: Vec::new(),
         topo,
-        presses: None,
+        stimuli: ShardStimuli::default(),
         dies: Some((1, 40)),
     };
     sim.attach_shards(shares, Box::new(link)).unwrap();

@@ -35,6 +35,20 @@ pub fn succeeded(out: std::process::Output) -> std::process::Output {
     out
 }
 
+/// Wait for `child` and take its output, at most `limit` (a broken test fails instead of hanging:
+/// the child is killed and the test panics).
+pub fn finish(mut child: std::process::Child, limit: std::time::Duration) -> std::process::Output {
+    let start = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            panic!("the process did not end within {limit:?}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
 /// A `Command` running the `hexskin` binary (`hexskin-e2e`) in the workspace root. A macro, not
 /// a function: `CARGO_BIN_EXE_hexskin-e2e` exists only while an integration test compiles.
 #[macro_export]

@@ -4,8 +4,8 @@
 
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
-use tests::free_port;
 use tests::workspace;
+use tests::{finish, free_port};
 
 use zenoh::Wait;
 
@@ -33,19 +33,6 @@ fn serve(file: &str, port: u16, extra: &[&str]) -> Child {
         .stderr(Stdio::piped())
         .spawn()
         .expect("hexskin runs")
-}
-
-/// Wait for `child` (at most `limit`: a broken test fails instead of hanging).
-fn finish(mut child: Child, limit: Duration) -> Output {
-    let start = Instant::now();
-    while child.try_wait().unwrap().is_none() {
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            panic!("the process did not end within {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    child.wait_with_output().unwrap()
 }
 
 fn json_of(out: &Output) -> serde_json::Value {

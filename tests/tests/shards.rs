@@ -7,7 +7,7 @@
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use tests::{free_port, succeeded};
+use tests::{finish, free_port, succeeded};
 use zenoh::Wait;
 
 const SCENE: &str = "scenarios/configs/hrp2_touch.toml";
@@ -55,19 +55,6 @@ fn shard(port: u16, k: usize, n: usize, extra: &[&str]) -> Child {
     ];
     args.extend_from_slice(extra);
     spawn(&args)
-}
-
-/// Wait for `child` (at most `limit`: a broken test fails instead of hanging).
-fn finish(mut child: Child, limit: Duration) -> Output {
-    let start = Instant::now();
-    while child.try_wait().unwrap().is_none() {
-        if start.elapsed() > limit {
-            let _ = child.kill();
-            panic!("the process did not end within {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    child.wait_with_output().unwrap()
 }
 
 fn json_of(out: &Output) -> serde_json::Value {

@@ -46,8 +46,8 @@ use super::crew::{Group, Inbound, Window};
 use super::part::{CellEv, Counters, HostView, Lane, Part, Stimuli, ToHost};
 use super::{Sim, min_opt};
 use crate::stats::Histogram;
-use crate::stimulus::{SharedStimulus, StimulusSpec};
-use crate::topology::Peer;
+use crate::stimulus::{AtRest, PressPlan, ScriptedPresses, SharedStimulus, StimulusSpec};
+use crate::topology::{Peer, Topology};
 
 /// One shard's share of a skin: parts `parts` with cells `cells`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -265,6 +265,36 @@ impl SharedStimulus for StimulusTable<'_> {
                 s
             }
             None => Stimulus::at_rest(),
+        }
+    }
+}
+
+/// The stimulus source a window names, as the shard has it: a scripted one rebuilt from its
+/// parameters (and kept while they stay the same), the world's from `per_step`.
+#[derive(Default)]
+pub struct ShardStimuli {
+    presses: Option<(PressPlan, ScriptedPresses)>,
+}
+
+impl ShardStimuli {
+    pub fn source<'a>(
+        &'a mut self,
+        spec: StimulusSpec,
+        topo: &Topology,
+        per_step: &'a dyn SharedStimulus,
+    ) -> &'a dyn SharedStimulus {
+        match spec {
+            StimulusSpec::AtRest => &AtRest,
+            StimulusSpec::PerStep => per_step,
+            StimulusSpec::Presses(p) => {
+                if self.presses.as_ref().is_none_or(|(q, _)| *q != p) {
+                    self.presses = Some((p, ScriptedPresses::from_plan(topo, &p)));
+                }
+                match &self.presses {
+                    Some((_, s)) => s,
+                    None => &AtRest,
+                }
+            }
         }
     }
 }

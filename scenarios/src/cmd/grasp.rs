@@ -238,17 +238,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let wall = std::time::Instant::now();
     let cal = crate::cmd::calibrate::load_opt(args.robot_side.calibration.as_deref())?;
     let live = args.runtime == super::topology::Runtime::Actors;
-    if !live && args.time_scale != 1.0 {
-        return Err(CliError::input(
-            "--time-scale paces the live runtime: use it with --runtime actors",
-        ));
-    }
-    if !(args.time_scale.is_finite() && args.time_scale > 0.0 && args.time_scale <= 1.0) {
-        return Err(CliError::input(format!(
-            "bad --time-scale {}: simulated seconds per wall second in (0, 1]",
-            args.time_scale
-        )));
-    }
+    super::time_scale(args.time_scale, args.runtime)?;
     let mut live_stats = None;
     let r = if live {
         let (r, stats) = engine::grasp::run_grasp_live(

@@ -34,6 +34,22 @@ pub fn at_most(flag: &str, v: usize, max: usize) -> Result<(), crate::CliError> 
     Ok(())
 }
 
+/// `--time-scale S` with `--runtime R`: S in (0, 1], and other than 1 only for the live runtime.
+pub fn time_scale(s: f64, runtime: topology::Runtime) -> Result<f64, crate::CliError> {
+    if !(s.is_finite() && s > 0.0 && s <= 1.0) {
+        return Err(crate::CliError::input(format!(
+            "bad --time-scale {s}: simulated seconds per wall second in (0, 1]"
+        )));
+    }
+    if runtime == topology::Runtime::Sim && s != 1.0 {
+        return Err(crate::CliError::input(
+            "--time-scale paces the live runtime: use it with --runtime actors (sim runs in \
+             simulated time)",
+        ));
+    }
+    Ok(s)
+}
+
 /// `--threads N` for the sim's patches: N ≥ 1 threads, or 0 (every core, fewer for a small
 /// skin) when the flag is absent. 0 or less given is a one-line error.
 pub fn threads(flag: Option<i64>) -> Result<usize, crate::CliError> {

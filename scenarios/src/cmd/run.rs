@@ -112,13 +112,9 @@ impl ObservationSink for Counter {
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let loaded = scenario::load(&args.file)?;
+    super::time_scale(args.time_scale, args.runtime)?;
     if args.runtime == super::topology::Runtime::Actors {
         return run_live(args, common, &loaded);
-    }
-    if args.time_scale != 1.0 {
-        return Err(CliError::input(
-            "--time-scale paces the live runtime: use it with --runtime actors",
-        ));
     }
     let threads = super::threads(args.threads)?;
     let mut cosim = CoSim::from_scenario(&loaded, common.seed)?;
@@ -146,16 +142,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         }
         None => None,
     };
-    let mut duration_s = loaded.file.run.unwrap_or_default().duration_s;
-    if let Some(d) = args.duration {
-        if !(d.is_finite() && d > 0.0 && d <= engine::cosim::MAX_DURATION_S) {
-            return Err(CliError::input(format!(
-                "--duration: seconds in (0, {}], got {d}",
-                engine::cosim::MAX_DURATION_S
-            )));
-        }
-        duration_s = d;
-    }
+    let duration_s = duration_of(args, &loaded)?;
     let dof = cosim.world.robot().dof();
     let zero = vec![0.0; dof];
     let steps = (duration_s * 1e9 / cosim.step_ns() as f64).round() as u64;
@@ -329,12 +316,7 @@ fn duration_of(args: &Args, loaded: &scenario::Loaded) -> Result<f64, CliError> 
 fn run_live(args: &Args, common: &Common, loaded: &scenario::Loaded) -> Result<Output, CliError> {
     use engine::live::{WorldFeed, WorldThread};
     use network::actors::{ActorsOptions, Live};
-    let scale = args.time_scale;
-    if !(scale.is_finite() && scale > 0.0 && scale <= 1.0) {
-        return Err(CliError::input(format!(
-            "bad --time-scale {scale}: simulated seconds per wall second in (0, 1]"
-        )));
-    }
+    let scale = super::time_scale(args.time_scale, args.runtime)?;
     let duration_s = duration_of(args, loaded)?;
     let cosim = CoSim::from_scenario(loaded, common.seed)?;
     let robot = cosim.robot.clone();

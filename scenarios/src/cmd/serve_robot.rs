@@ -90,18 +90,8 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             "--runtime actors: a teaching scene's person acts in the co-simulation only",
         ));
     }
-    if !live && args.time_scale != 1.0 {
-        return Err(CliError::input(
-            "--time-scale paces the live runtime: use it with --runtime actors",
-        ));
-    }
+    let scale = super::time_scale(args.time_scale, args.runtime)?;
     let served = if live {
-        let scale = args.time_scale;
-        if !(scale.is_finite() && scale > 0.0 && scale <= 1.0) {
-            return Err(CliError::input(format!(
-                "bad --time-scale {scale}: simulated seconds per wall second in (0, 1]"
-            )));
-        }
         // the live world steps on a thread of its own: the truth is probed there
         let shared = std::sync::Arc::new(std::sync::Mutex::new(truth.take()));
         let t2 = shared.clone();

@@ -241,18 +241,7 @@ pub fn config_error(e: network::ConfigError, loaded: &Option<scenario::Loaded>) 
 
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     let (cfg, loaded) = network_config(args)?;
-    if !(args.time_scale.is_finite() && args.time_scale > 0.0 && args.time_scale <= 1.0) {
-        return Err(CliError::input(format!(
-            "bad --time-scale {}: simulated seconds per wall second in (0, 1]",
-            args.time_scale
-        )));
-    }
-    if args.runtime == Runtime::Sim && args.time_scale != 1.0 {
-        return Err(CliError::input(
-            "--time-scale paces the live runtime: use it with --runtime actors (sim runs in \
-             simulated time)",
-        ));
-    }
+    super::time_scale(args.time_scale, args.runtime)?;
     let threads = super::threads(args.threads)?;
     let wall = std::time::Instant::now();
     let cpu0 = crate::progress::cpu_time_s();
