@@ -1,15 +1,22 @@
-//! The held-out synthetic test of 000's claim: symbols written on curved parts at any rotation,
-//! through the whole touch pipeline, scored per character set with a confusion matrix; and the
-//! unfolding study (Isomap versus plane projection on a cylinder and on a sphere cap).
+//! Scoring the recognizer on writing it was not trained on, split by writer model, never by
+//! random stream ([`WriterSet`]): the validation writer (training's glyphs written by rules
+//! training never uses) for every choice of architecture or training, and the held-out writer
+//! ([`super::heldout`], its own glyphs and writer model) for the figures reported against the
+//! paper's. The old in-distribution test ([`WriterSet::Legacy`]) stays for comparison, labelled
+//! as such.
 //!
-//! The test draws from seed streams that training never uses, at rotations 0–360° that training
-//! never shows, on surfaces training never sees.
+//! Each symbol goes through the whole touch pipeline: written on a cylinder or a sphere cap at a
+//! random rotation, with touch noise, then split, smoothed, unfolded and rasterized. The rotation
+//! curve ([`rotation_curve`]) turns the same flat designs through 0–345° in 15° steps and skips
+//! the surface (the unfolding fixes no orientation, so the pipeline's angle is random anyway).
+//! Also here: the unfolding study (Isomap versus plane projection on a cylinder and a sphere cap).
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use super::synth::{Part, TouchNoise, Variation, design, touch_trajectory};
+use super::heldout::{self, Writer};
+use super::synth::{Design, Part, TouchNoise, Variation, design, rotated_image, touch_trajectory};
 use super::{Charset, Recognizer, font};
 use crate::touch::unfold::{Distortion, distortion, unfold_points};
 use crate::touch::{
@@ -17,15 +24,64 @@ use crate::touch::{
     split_symbols,
 };
 
+/// Whose writing a test set holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WriterSet {
+    /// The first test: the print glyphs with the first writer model, the family training draws
+    /// from (only the random stream differs). In distribution.
+    Legacy,
+    /// Training's glyphs written by [`Variation::validation`]'s rules: for choosing.
+    Validation,
+    /// The held-out writer ([`heldout`]): for reporting.
+    Test,
+}
+
+impl WriterSet {
+    /// A design of `class` by this set's writer.
+    pub fn design(self, class: usize, rng: &mut impl Rng) -> Design {
+        match self {
+            WriterSet::Legacy => design(class, &Variation::default(), rng),
+            WriterSet::Validation => design(class, &Variation::validation(), rng),
+            WriterSet::Test => heldout::design(class, &Writer::default(), rng),
+        }
+    }
+    fn stream(self) -> u64 {
+        match self {
+            WriterSet::Legacy => 0,
+            WriterSet::Validation => 0x7661_6c69_6400_0000,
+            WriterSet::Test => 0x6865_6c64_0000_0000,
+        }
+    }
+}
+
+impl std::str::FromStr for WriterSet {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "legacy" => Ok(WriterSet::Legacy),
+            "validation" => Ok(WriterSet::Validation),
+            "test" => Ok(WriterSet::Test),
+            _ => Err(format!(
+                "unknown writer set `{s}` (validation, test or legacy)"
+            )),
+        }
+    }
+}
+
 /// The test set's shape.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TestConfig {
     pub per_class: usize,
     pub seed: u64,
+    pub set: WriterSet,
+    /// The legacy set's writer (the others have their own).
     pub variation: Variation,
     pub noise: TouchNoise,
     /// Radius range of the parts (cylinders and spheres alternate).
     pub radius_m: (f64, f64),
+    /// Threads that run the pipeline (the set does not depend on it).
+    pub threads: usize,
 }
 
 impl Default for TestConfig {
@@ -33,9 +89,11 @@ impl Default for TestConfig {
         Self {
             per_class: 60,
             seed: 1,
+            set: WriterSet::Legacy,
             variation: Variation::default(),
             noise: TouchNoise::default(),
             radius_m: (0.04, 0.06),
+            threads: 1,
         }
     }
 }
@@ -53,8 +111,72 @@ fn test_rng(seed: u64) -> ChaCha8Rng {
     ChaCha8Rng::seed_from_u64(seed ^ 0x7465_7374_0000_0000)
 }
 
+/// Write `d` on a part, at a random rotation, and run it through the recognizer's pipeline.
+fn through_pipeline(
+    cfg: &TestConfig,
+    d: &Design,
+    cylinder: bool,
+    pipeline: &Recognizer,
+    rng: &mut ChaCha8Rng,
+) -> TestSample {
+    let r = rng.random_range(cfg.radius_m.0..cfg.radius_m.1);
+    let part = if cylinder {
+        Part::Cylinder { radius_m: r }
+    } else {
+        Part::Sphere { radius_m: r }
+    };
+    let rotation = rng.random_range(0.0..std::f64::consts::TAU);
+    let touch = touch_trajectory(d, part, rotation, &cfg.noise, rng);
+    let image = pipeline
+        .images(&touch.file, &NoBuiltinLinks)
+        .ok()
+        .and_then(|v| v.into_iter().next());
+    TestSample {
+        image,
+        class: d.class,
+        cylinder,
+        rotation_deg: rotation.to_degrees(),
+    }
+}
+
 /// Generate and process the test set with the recognizer's pipeline (classes of `charset`).
 pub fn test_set(cfg: &TestConfig, charset: Charset, pipeline: &Recognizer) -> Vec<TestSample> {
+    if cfg.set == WriterSet::Legacy {
+        return legacy_set(cfg, charset, pipeline);
+    }
+    // one stream per symbol, so the set is the same for any thread count
+    let jobs: Vec<(usize, usize)> = (0..cfg.per_class)
+        .flat_map(|i| {
+            (0..font::CLASSES.len())
+                .filter(|&c| charset.allows(c))
+                .map(move |c| (i, c))
+        })
+        .collect();
+    let run = |&(i, class): &(usize, usize)| {
+        let mut rng = ChaCha8Rng::seed_from_u64(
+            cfg.seed
+                ^ cfg.set.stream()
+                ^ ((i as u64) << 8 | class as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+        );
+        let d = cfg.set.design(class, &mut rng);
+        through_pipeline(cfg, &d, i % 2 == 0, pipeline, &mut rng)
+    };
+    let threads = cfg.threads.max(1);
+    let per = jobs.len().div_ceil(threads).max(1);
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = jobs
+            .chunks(per)
+            .map(|chunk| scope.spawn(move || chunk.iter().map(run).collect::<Vec<_>>()))
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap_or_default())
+            .collect()
+    })
+}
+
+/// The first test's stream, kept as it was (one sequential stream).
+fn legacy_set(cfg: &TestConfig, charset: Charset, pipeline: &Recognizer) -> Vec<TestSample> {
     let mut rng = test_rng(cfg.seed ^ (charset as u64) << 8);
     let mut out = Vec::new();
     for i in 0..cfg.per_class {
@@ -91,31 +213,39 @@ pub struct Score {
     pub samples: usize,
     pub correct: usize,
     pub accuracy: f64,
+    /// The true class among the three best answers.
+    pub top3_accuracy: f64,
     pub accuracy_cylinder: f64,
     pub accuracy_sphere: f64,
     /// Samples the pipeline refused (counted as wrong).
     pub refused: usize,
     pub labels: Vec<String>,
+    /// Accuracy per class, in the order of `labels`.
+    pub per_class: Vec<f64>,
     /// confusion[true][predicted], in the order of `labels`.
     pub confusion: Vec<Vec<u32>>,
 }
 
+/// Score the samples of `set` whose class `charset` allows.
 pub fn score(rec: &Recognizer, set: &[TestSample], charset: Charset) -> Score {
     let classes: Vec<usize> = (0..font::CLASSES.len())
         .filter(|&c| charset.allows(c))
         .collect();
     let pos = |c: usize| classes.iter().position(|&x| x == c);
     let mut confusion = vec![vec![0u32; classes.len()]; classes.len()];
-    let (mut correct, mut refused) = (0, 0);
+    let (mut n, mut correct, mut top3, mut refused) = (0, 0, 0, 0);
     let (mut cyl, mut cyl_ok, mut sph, mut sph_ok) = (0, 0, 0, 0);
     for s in set {
         let Some(t) = pos(s.class) else { continue };
+        n += 1;
         let ok = match &s.image {
             Some(img) => {
                 let r = rec.classify(img, charset);
                 if let Some(p) = pos(r.class) {
                     confusion[t][p] += 1;
                 }
+                let label = &font::CLASSES[s.class];
+                top3 += usize::from(r.top3.iter().any(|c| c.label == *label));
                 r.class == s.class
             }
             None => {
@@ -133,11 +263,20 @@ pub fn score(rec: &Recognizer, set: &[TestSample], charset: Charset) -> Score {
         }
     }
     let frac = |a: usize, b: usize| if b > 0 { a as f64 / b as f64 } else { 0.0 };
+    let per_class = confusion
+        .iter()
+        .enumerate()
+        .map(|(i, row)| {
+            let total: u32 = row.iter().sum();
+            frac(row[i] as usize, total as usize)
+        })
+        .collect();
     Score {
         charset,
-        samples: set.len(),
+        samples: n,
         correct,
-        accuracy: frac(correct, set.len()),
+        accuracy: frac(correct, n),
+        top3_accuracy: frac(top3, n),
         accuracy_cylinder: frac(cyl_ok, cyl),
         accuracy_sphere: frac(sph_ok, sph),
         refused,
@@ -145,8 +284,71 @@ pub fn score(rec: &Recognizer, set: &[TestSample], charset: Charset) -> Score {
             .iter()
             .map(|&c| font::CLASSES[c].to_string())
             .collect(),
+        per_class,
         confusion,
     }
+}
+
+/// Accuracy at one rotation angle.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AngleRow {
+    pub angle_deg: f64,
+    pub samples: usize,
+    pub accuracy: f64,
+}
+
+/// Accuracy against rotation angle, 0–345° in 15° steps: `per_class` designs per class of the
+/// set's writer, each turned to every angle and rasterized in its own frame (no surface).
+pub fn rotation_curve(
+    rec: &Recognizer,
+    set: WriterSet,
+    charset: Charset,
+    per_class: usize,
+    seed: u64,
+) -> Vec<AngleRow> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ set.stream() ^ 0x726f_7461_7465);
+    let designs: Vec<Design> = (0..per_class)
+        .flat_map(|_| (0..font::CLASSES.len()).filter(|&c| charset.allows(c)))
+        .collect::<Vec<_>>()
+        .into_iter()
+        .map(|c| set.design(c, &mut rng))
+        .collect();
+    (0..24)
+        .map(|k| {
+            let angle = 15.0 * k as f64;
+            let ok = designs
+                .iter()
+                .filter(|d| {
+                    let img = rotated_image(d, angle.to_radians(), &rec.raster);
+                    rec.classify(&img, charset).class == d.class
+                })
+                .count();
+            AngleRow {
+                angle_deg: angle,
+                samples: designs.len(),
+                accuracy: ok as f64 / designs.len().max(1) as f64,
+            }
+        })
+        .collect()
+}
+
+/// The pairs `charset` confuses most, both directions summed: (a, b, count), largest first.
+pub fn confused_pairs(score: &Score, top: usize) -> Vec<(String, String, u32)> {
+    let n = score.labels.len();
+    let mut pairs: Vec<(String, String, u32)> = (0..n)
+        .flat_map(|i| (i + 1..n).map(move |j| (i, j)))
+        .map(|(i, j)| {
+            (
+                score.labels[i].clone(),
+                score.labels[j].clone(),
+                score.confusion[i][j] + score.confusion[j][i],
+            )
+        })
+        .filter(|p| p.2 > 0)
+        .collect();
+    pairs.sort_by(|a, b| b.2.cmp(&a.2).then(a.0.cmp(&b.0)));
+    pairs.truncate(top);
+    pairs
 }
 
 /// Mean distortion of one unfolding method on one kind of part.

@@ -39,7 +39,33 @@ fn join(mut a: Vec<Vector2<f64>>, b: Vec<Vector2<f64>>) -> Vec<Vector2<f64>> {
     a
 }
 
-/// The variants of class `class` (index into [`CLASSES`]).
+/// A family of drawings. Training draws from both; the held-out test writes with glyphs of its
+/// own ([`super::heldout`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Family {
+    /// The first drawings: two or three plain print forms per class.
+    Print,
+    /// More forms for training variety: open and closed 4s, crossed 7s and Zs, serifs, cursive
+    /// forms, one-stroke and many-stroke orders.
+    Varied,
+}
+
+/// The drawings of class `class` in the families training uses.
+pub fn training_variants(class: usize) -> Vec<Glyph> {
+    let mut v = variants(class);
+    v.extend(varied(class));
+    v
+}
+
+/// The drawings of one family.
+pub fn family_variants(family: Family, class: usize) -> Vec<Glyph> {
+    match family {
+        Family::Print => variants(class),
+        Family::Varied => varied(class),
+    }
+}
+
+/// The variants of class `class` (index into [`CLASSES`]) in [`Family::Print`].
 pub fn variants(class: usize) -> Vec<Glyph> {
     match CLASSES.get(class).copied().unwrap_or("") {
         "0" => vec![
@@ -233,6 +259,255 @@ pub fn variants(class: usize) -> Vec<Glyph> {
     }
 }
 
+/// The drawings of [`Family::Varied`]: forms the print family lacks.
+fn varied(class: usize) -> Vec<Glyph> {
+    match CLASSES.get(class).copied().unwrap_or("") {
+        "0" => vec![
+            vec![arc(0.35, 0.5, 0.33, 0.5, 90.0, -270.0)],
+            vec![arc(0.33, 0.5, 0.28, 0.5, 60.0, 440.0)],
+        ],
+        "1" => vec![
+            vec![
+                line(&[(0.2, 1.0), (0.2, 0.0)]),
+                line(&[(0.0, 0.0), (0.4, 0.0)]),
+            ],
+            vec![line(&[(0.0, 0.7), (0.25, 1.0), (0.25, 0.0)])],
+        ],
+        "2" => vec![
+            vec![line(&[
+                (0.05, 0.88),
+                (0.3, 1.0),
+                (0.6, 0.86),
+                (0.0, 0.0),
+                (0.7, 0.0),
+            ])],
+            vec![join(
+                join(
+                    arc(0.35, 0.7, 0.33, 0.3, 170.0, -40.0),
+                    line(&[(0.05, 0.08)]),
+                ),
+                join(
+                    arc(0.15, 0.08, 0.1, 0.08, 180.0, 360.0),
+                    line(&[(0.7, 0.03)]),
+                ),
+            )],
+        ],
+        "3" => vec![
+            vec![
+                arc(0.3, 0.75, 0.3, 0.25, 150.0, -90.0),
+                arc(0.3, 0.25, 0.33, 0.25, 90.0, -150.0),
+            ],
+            vec![join(
+                line(&[(0.05, 1.0), (0.65, 1.0), (0.3, 0.58)]),
+                arc(0.35, 0.3, 0.35, 0.3, 100.0, -170.0),
+            )],
+        ],
+        "4" => vec![
+            vec![
+                line(&[(0.5, 1.0), (0.0, 0.35), (0.75, 0.35)]),
+                line(&[(0.5, 1.0), (0.5, 0.0)]),
+            ],
+            vec![
+                line(&[(0.15, 1.0), (0.05, 0.35), (0.8, 0.35)]),
+                line(&[(0.6, 0.8), (0.6, 0.0)]),
+            ],
+        ],
+        "5" => vec![
+            vec![
+                line(&[
+                    (0.1, 1.0),
+                    (0.05, 0.55),
+                    (0.45, 0.6),
+                    (0.62, 0.4),
+                    (0.6, 0.15),
+                    (0.4, 0.0),
+                    (0.0, 0.08),
+                ]),
+                line(&[(0.1, 1.0), (0.62, 1.0)]),
+            ],
+            vec![join(
+                line(&[(0.62, 0.98), (0.1, 1.0), (0.06, 0.5)]),
+                arc(0.3, 0.28, 0.3, 0.28, 120.0, -170.0),
+            )],
+        ],
+        "6" => vec![
+            vec![join(
+                arc(0.4, 0.5, 0.38, 0.5, 70.0, 180.0),
+                arc(0.35, 0.3, 0.32, 0.3, 180.0, 540.0),
+            )],
+            vec![join(
+                line(&[(0.5, 1.0), (0.2, 0.6)]),
+                arc(0.33, 0.28, 0.28, 0.28, 160.0, 520.0),
+            )],
+        ],
+        "7" => vec![
+            vec![line(&[
+                (0.0, 1.0),
+                (0.7, 1.0),
+                (0.5, 0.6),
+                (0.38, 0.3),
+                (0.32, 0.0),
+            ])],
+            vec![line(&[(0.0, 0.85), (0.0, 1.0), (0.7, 1.0), (0.3, 0.0)])],
+            vec![
+                line(&[(0.25, 0.5), (0.65, 0.5)]),
+                line(&[(0.0, 1.0), (0.7, 1.0), (0.35, 0.0)]),
+            ],
+        ],
+        "8" => vec![
+            vec![
+                arc(0.35, 0.75, 0.22, 0.25, 270.0, -90.0),
+                arc(0.35, 0.27, 0.28, 0.27, 90.0, 450.0),
+            ],
+            vec![eight(-0.06)],
+        ],
+        "A" => vec![
+            vec![
+                line(&[(0.0, 0.0), (0.4, 1.0), (0.8, 0.0)]),
+                line(&[(0.22, 0.55), (0.58, 0.55)]),
+            ],
+            vec![
+                join(
+                    join(
+                        line(&[(0.05, 0.0), (0.1, 0.75)]),
+                        arc(0.4, 0.75, 0.3, 0.25, 180.0, 0.0),
+                    ),
+                    line(&[(0.7, 0.75), (0.75, 0.0)]),
+                ),
+                line(&[(0.1, 0.4), (0.72, 0.4)]),
+            ],
+        ],
+        "B" => vec![
+            vec![
+                line(&[(0.0, 1.0), (0.0, 0.0)]),
+                line(&[
+                    (0.0, 1.0),
+                    (0.45, 0.95),
+                    (0.5, 0.75),
+                    (0.4, 0.55),
+                    (0.0, 0.52),
+                    (0.55, 0.45),
+                    (0.6, 0.2),
+                    (0.45, 0.02),
+                    (0.0, 0.0),
+                ]),
+            ],
+            vec![join(
+                line(&[(0.0, 0.0), (0.0, 1.0), (0.25, 1.0)]),
+                join(
+                    arc(0.25, 0.8, 0.2, 0.2, 90.0, -90.0),
+                    join(arc(0.3, 0.3, 0.35, 0.3, 90.0, -90.0), line(&[(0.0, 0.0)])),
+                ),
+            )],
+        ],
+        "C" => vec![
+            vec![arc(0.45, 0.5, 0.45, 0.5, 300.0, 60.0)],
+            vec![arc(0.42, 0.5, 0.4, 0.5, 30.0, 320.0)],
+        ],
+        "D" => vec![
+            vec![line(&[
+                (0.0, 0.0),
+                (0.0, 1.0),
+                (0.45, 0.95),
+                (0.7, 0.7),
+                (0.7, 0.3),
+                (0.45, 0.05),
+                (0.0, 0.0),
+            ])],
+            vec![
+                line(&[(0.05, 1.0), (0.05, 0.0)]),
+                join(
+                    line(&[(-0.05, 1.0), (0.3, 1.0)]),
+                    join(arc(0.3, 0.5, 0.4, 0.5, 90.0, -90.0), line(&[(0.0, 0.0)])),
+                ),
+            ],
+        ],
+        "E" => vec![
+            vec![join(
+                arc(0.35, 0.75, 0.3, 0.23, 20.0, 270.0),
+                arc(0.35, 0.27, 0.33, 0.27, 90.0, 340.0),
+            )],
+            vec![line(&[
+                (0.6, 1.0),
+                (0.0, 1.0),
+                (0.0, 0.5),
+                (0.45, 0.5),
+                (0.0, 0.5),
+                (0.0, 0.0),
+                (0.6, 0.0),
+            ])],
+        ],
+        "F" => vec![
+            vec![
+                line(&[(0.1, 0.0), (0.1, 1.0), (0.65, 1.0)]),
+                line(&[(-0.05, 0.5), (0.45, 0.5)]),
+            ],
+            vec![
+                line(&[(0.1, 0.0), (0.12, 0.85), (0.2, 0.98), (0.65, 1.0)]),
+                line(&[(0.0, 0.45), (0.45, 0.47)]),
+            ],
+        ],
+        "G" => vec![
+            vec![
+                join(arc(0.45, 0.5, 0.45, 0.5, 50.0, 350.0), line(&[(0.9, 0.05)])),
+                line(&[(0.55, 0.42), (0.9, 0.42)]),
+            ],
+            vec![
+                arc(0.45, 0.5, 0.45, 0.5, 50.0, 360.0),
+                line(&[(0.5, 0.45), (0.95, 0.45)]),
+            ],
+        ],
+        "H" => vec![
+            vec![line(&[
+                (0.0, 1.0),
+                (0.0, 0.0),
+                (0.0, 0.5),
+                (0.65, 0.5),
+                (0.65, 1.0),
+                (0.65, 0.0),
+            ])],
+            vec![
+                line(&[(0.0, 1.0), (0.0, 0.0)]),
+                line(&[(0.65, 1.0), (0.65, 0.0)]),
+                line(&[(-0.05, 0.6), (0.7, 0.6)]),
+            ],
+        ],
+        "I" => vec![
+            vec![line(&[
+                (0.0, 1.0),
+                (0.4, 1.0),
+                (0.2, 1.0),
+                (0.2, 0.0),
+                (0.0, 0.0),
+                (0.4, 0.0),
+            ])],
+            vec![line(&[(0.0, 0.0), (0.02, 1.0)])],
+        ],
+        "Z" => vec![
+            vec![line(&[
+                (0.0, 0.85),
+                (0.02, 1.0),
+                (0.7, 1.0),
+                (0.0, 0.0),
+                (0.72, 0.0),
+            ])],
+            vec![
+                line(&[(0.0, 1.0), (0.7, 1.0), (0.0, 0.0), (0.7, 0.0)]),
+                line(&[(0.1, 0.45), (0.6, 0.55)]),
+            ],
+            vec![line(&[
+                (0.0, 1.0),
+                (0.7, 1.0),
+                (0.05, 0.02),
+                (0.3, 0.08),
+                (0.5, 0.0),
+                (0.75, 0.05),
+            ])],
+        ],
+        _ => Vec::new(),
+    }
+}
+
 /// A figure eight drawn in one stroke from the top, `lean` shifting the upper loop to the right.
 fn eight(lean: f64) -> Vec<Vector2<f64>> {
     (0..=48)
@@ -253,7 +528,8 @@ mod tests {
     #[test]
     fn every_class_has_variants_of_finite_points_in_the_box() {
         for (c, name) in CLASSES.iter().enumerate() {
-            let vs = variants(c);
+            let vs = training_variants(c);
+            assert!(varied(c).len() >= 2, "class {name}");
             assert!(!vs.is_empty(), "class {name}");
             for g in vs {
                 assert!(!g.is_empty());

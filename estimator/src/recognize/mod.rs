@@ -9,6 +9,7 @@
 pub mod eval;
 pub mod font;
 pub mod gemm;
+pub mod heldout;
 pub mod mnist;
 pub mod net;
 pub mod synth;

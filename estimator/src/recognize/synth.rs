@@ -15,19 +15,34 @@ use super::font;
 use crate::touch::raster::{Frame, frame_of, rasterize_in_frame};
 use crate::touch::{Flat2d, GreyImage, RasterParams, SurfaceMesh, TouchFile, TouchSample};
 
-/// How much a writer varies.
+/// How much a writer varies: the training generator's writer model. [`Variation::default`] is
+/// the first model (print glyphs only; the legacy in-distribution test), [`Variation::training`]
+/// the one training draws from, [`Variation::validation`] a set of rules training never uses.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Variation {
     pub height_m: (f64, f64),
+    /// Slant drawn uniformly with |slant| in `slant_min_rad..slant_rad`, either sign.
     pub slant_rad: f64,
+    pub slant_min_rad: f64,
+    /// Aspect drawn uniformly from `aspect`, or (with probability ½) from `aspect_alt` when set.
     pub aspect: (f64, f64),
+    pub aspect_alt: Option<(f64, f64)>,
     /// Wobble amplitude as a fraction of the height.
     pub wobble: f64,
+    /// Elastic distortion: a displacement field of higher spatial frequency (8–16 per height),
+    /// amplitude as a fraction of the height (0 = none).
+    pub elastic: f64,
     /// Probability to reverse a stroke and to shuffle the stroke order.
     pub reverse_p: f64,
     pub shuffle_p: f64,
     /// Writing force range.
     pub force_n: (f64, f64),
+    /// Glyph families drawn from.
+    pub families: &'static [font::Family],
+    /// Corner rounding by a moving average over this fraction of the height (0 = none).
+    pub rounding: f64,
+    /// Probability that the pen stays down from one stroke to the next (a connector is drawn).
+    pub join_p: f64,
 }
 
 impl Default for Variation {
@@ -35,11 +50,43 @@ impl Default for Variation {
         Self {
             height_m: (0.03, 0.06),
             slant_rad: 0.25,
+            slant_min_rad: 0.0,
             aspect: (0.8, 1.2),
+            aspect_alt: None,
             wobble: 0.035,
+            elastic: 0.0,
             reverse_p: 0.2,
             shuffle_p: 0.2,
             force_n: (6.0, 14.0),
+            families: &[font::Family::Print],
+            rounding: 0.0,
+            join_p: 0.0,
+        }
+    }
+}
+
+impl Variation {
+    /// What training draws from: both glyph families, a wider aspect range, elastic distortion.
+    pub fn training() -> Self {
+        Self {
+            aspect: (0.75, 1.3),
+            elastic: 0.012,
+            families: &[font::Family::Print, font::Family::Varied],
+            ..Self::default()
+        }
+    }
+
+    /// The validation writer: the training glyphs written by rules training never uses —
+    /// rounded corners, the pen kept down between strokes, a heavy slant, narrow or wide forms.
+    pub fn validation() -> Self {
+        Self {
+            slant_rad: 0.45,
+            slant_min_rad: 0.3,
+            aspect: (0.6, 0.75),
+            aspect_alt: Some((1.3, 1.45)),
+            rounding: 0.06,
+            join_p: 0.6,
+            ..Self::training()
         }
     }
 }
@@ -79,9 +126,18 @@ struct Wobble {
 
 impl Wobble {
     fn new(rng: &mut impl Rng, amplitude: f64) -> Self {
-        let terms = (0..3)
+        Self::with_frequency(rng, amplitude, 3, -6.0..6.0)
+    }
+    /// `n` sinusoids with wave numbers (rad per height) drawn from `k` on each axis.
+    fn with_frequency(
+        rng: &mut impl Rng,
+        amplitude: f64,
+        n: usize,
+        k: std::ops::Range<f64>,
+    ) -> Self {
+        let terms = (0..n)
             .map(|_| {
-                let k = Vector2::new(rng.random_range(-6.0..6.0), rng.random_range(-6.0..6.0));
+                let k = Vector2::new(rng.random_range(k.clone()), rng.random_range(k.clone()));
                 let a = Vector2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0))
                     * amplitude
                     / 1.7;
@@ -98,18 +154,67 @@ impl Wobble {
     }
 }
 
+/// Moving average over `window` points (ends kept): corners rounded as a fast pen rounds them.
+fn round_corners(pts: &[Vector2<f64>], window: usize) -> Vec<Vector2<f64>> {
+    if window < 2 || pts.len() < 3 {
+        return pts.to_vec();
+    }
+    (0..pts.len())
+        .map(|i| {
+            let h = (window / 2).min(i).min(pts.len() - 1 - i);
+            pts[i - h..=i + h].iter().sum::<Vector2<f64>>() / (2 * h + 1) as f64
+        })
+        .collect()
+}
+
+/// Keep the pen down between consecutive strokes with probability `p`: each joined pair becomes
+/// one stroke with a straight connector.
+fn join_strokes(
+    strokes: Vec<Vec<Vector2<f64>>>,
+    p: f64,
+    rng: &mut impl Rng,
+) -> Vec<Vec<Vector2<f64>>> {
+    let mut out: Vec<Vec<Vector2<f64>>> = Vec::new();
+    for s in strokes {
+        match out.last_mut() {
+            Some(prev) if rng.random_bool(p) => {
+                let from = *prev.last().unwrap_or(&s[0]);
+                prev.extend(densify(&[from, s[0]], 0.02).into_iter().skip(1));
+                prev.extend(s.into_iter().skip(1));
+            }
+            _ => out.push(s),
+        }
+    }
+    out
+}
+
 /// Draw class `class` with variation, upright, centred on the origin, in metres.
 pub fn design(class: usize, var: &Variation, rng: &mut impl Rng) -> Design {
-    let variants = font::variants(class);
+    let variants: Vec<font::Glyph> = var
+        .families
+        .iter()
+        .flat_map(|&f| font::family_variants(f, class))
+        .collect();
     let glyph = if variants.is_empty() {
         vec![vec![Vector2::zeros(), Vector2::new(0.0, 1.0)]]
     } else {
         variants[rng.random_range(0..variants.len())].clone()
     };
     let height = rng.random_range(var.height_m.0..var.height_m.1);
-    let aspect = rng.random_range(var.aspect.0..var.aspect.1);
-    let slant = rng.random_range(-var.slant_rad..var.slant_rad);
+    let aspect_range = match var.aspect_alt {
+        Some(alt) if rng.random_bool(0.5) => alt,
+        _ => var.aspect,
+    };
+    let aspect = rng.random_range(aspect_range.0..aspect_range.1);
+    let slant = if var.slant_min_rad > 0.0 {
+        let m = rng.random_range(var.slant_min_rad..var.slant_rad);
+        if rng.random_bool(0.5) { m } else { -m }
+    } else {
+        rng.random_range(-var.slant_rad..var.slant_rad)
+    };
     let wobble = Wobble::new(rng, var.wobble);
+    let elastic =
+        (var.elastic > 0.0).then(|| Wobble::with_frequency(rng, var.elastic, 6, -16.0..16.0));
     let force = rng.random_range(var.force_n.0..var.force_n.1);
     let force_wave: (f64, f64, f64) = (
         rng.random_range(0.0..0.2),
@@ -122,7 +227,8 @@ pub fn design(class: usize, var: &Variation, rng: &mut impl Rng) -> Design {
             densify(s, 0.02)
                 .into_iter()
                 .map(|p| {
-                    let q = p + wobble.at(p);
+                    let e = elastic.as_ref().map_or(Vector2::zeros(), |e| e.at(p));
+                    let q = p + wobble.at(p) + e;
                     Vector2::new((q.x + slant.tan() * (q.y - 0.5)) * aspect, q.y) * height
                 })
                 .collect()
@@ -137,6 +243,14 @@ pub fn design(class: usize, var: &Variation, rng: &mut impl Rng) -> Design {
         let i = rng.random_range(0..strokes.len());
         let j = rng.random_range(0..strokes.len());
         strokes.swap(i, j);
+    }
+    if var.join_p > 0.0 {
+        strokes = join_strokes(strokes, var.join_p, rng);
+    }
+    if var.rounding > 0.0 {
+        // densified every 0.02 of the height before scaling
+        let window = (var.rounding / 0.02).round() as usize;
+        strokes = strokes.iter().map(|s| round_corners(s, window)).collect();
     }
     // centre on the bounding box
     let (mut lo, mut hi) = (Vector2::repeat(f64::MAX), Vector2::repeat(f64::MIN));
@@ -189,6 +303,37 @@ pub fn upright_image(d: &Design, raster: &RasterParams, rng: &mut impl Rng) -> G
         side: frame.side,
     };
     rasterize_in_frame(&flat, frame, raster)
+}
+
+/// A design turned by `angle_rad` in its plane and rasterized in its own frame, as the touch
+/// pipeline frames a symbol written at that angle.
+pub fn rotated_image(d: &Design, angle_rad: f64, raster: &RasterParams) -> GreyImage {
+    let turned = Flat2d {
+        strokes: d
+            .strokes
+            .iter()
+            .map(|s| s.iter().map(|&(p, f)| (rotate(p, angle_rad), f)).collect())
+            .collect(),
+    };
+    let frame = frame_of(&turned).unwrap_or(Frame {
+        centre: Vector2::zeros(),
+        side: 0.01,
+    });
+    rasterize_in_frame(&turned, frame, raster)
+}
+
+/// A training image with its ink turned by a uniform random angle and a random pen width (the
+/// widths of `raster` scaled by 0.7–1.3): the network learns the angles between its lattice
+/// orientations from data.
+pub fn rotated_training_image(d: &Design, raster: &RasterParams, rng: &mut impl Rng) -> GreyImage {
+    let angle = rng.random_range(0.0..std::f64::consts::TAU);
+    let k = rng.random_range(0.7..1.3);
+    let raster = RasterParams {
+        width_min_px: raster.width_min_px * k,
+        width_max_px: raster.width_max_px * k,
+        ..*raster
+    };
+    rotated_image(d, angle, &raster)
 }
 
 /// The curved part a symbol is written on.

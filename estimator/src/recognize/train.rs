@@ -10,7 +10,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::mnist::Digit;
 use super::net::{Arch, Cache, Net, Rotated, cross_entropy};
-use super::synth::{Variation, design, upright_image};
+use super::synth::{Variation, design, rotated_training_image, upright_image};
 use super::{RecognizeError, font};
 use crate::touch::RasterParams;
 use crate::touch::raster::{ink_box, normalize_image};
@@ -31,6 +31,9 @@ pub struct TrainConfig {
     pub mnist_limit: Option<usize>,
     pub variation: Variation,
     pub raster: RasterParams,
+    /// Turn every training image's ink by a uniform random angle (and vary the pen width);
+    /// otherwise images stay upright.
+    pub rotate: bool,
 }
 
 impl TrainConfig {
@@ -45,8 +48,9 @@ impl TrainConfig {
             synth_letters_per_class: 300,
             synth_digits_per_class: 150,
             mnist_limit: None,
-            variation: Variation::default(),
+            variation: Variation::training(),
             raster: RasterParams::default(),
+            rotate: true,
         }
     }
 }
@@ -77,24 +81,30 @@ fn bilinear(src: &[f32], w: usize, h: usize, x: f64, y: f64) -> f32 {
 }
 
 /// An augmented MNIST digit: slant, aspect and a little thickness change on a 56 × 56 canvas,
-/// then the EMNIST normalization into the square a randomly rotated copy would get (turned back;
-/// the digit itself stays upright).
-pub fn augment_mnist(d: &Digit, var: &Variation, rng: &mut impl Rng) -> Vec<f32> {
+/// then the EMNIST normalization. With `rotate` the ink is turned by a uniform random angle and
+/// framed where it lies; without, it stays upright in the square a randomly rotated copy would
+/// get (turned back).
+pub fn augment_mnist(d: &Digit, var: &Variation, rotate: bool, rng: &mut impl Rng) -> Vec<f32> {
     let n = 56usize;
     let slant = rng.random_range(-var.slant_rad..var.slant_rad).tan();
     let aspect = rng.random_range(var.aspect.0..var.aspect.1);
+    let angle = rng.random_range(0.0..std::f64::consts::TAU);
+    let (s, c) = angle.sin_cos();
     let mut canvas = vec![0f32; n * n];
     for y in 0..n {
         for x in 0..n {
             // destination (x, y) in canvas px → source px, centre to centre (y down: slant uses −y)
-            let dx = (x as f64 + 0.5 - 28.0) / 2.0;
-            let dy = (y as f64 + 0.5 - 28.0) / 2.0;
+            let (mut dx, mut dy) = ((x as f64 + 0.5 - 28.0) / 2.0, (y as f64 + 0.5 - 28.0) / 2.0);
+            if rotate {
+                (dx, dy) = (c * dx + s * dy, -s * dx + c * dy);
+            }
             let sx = dx / aspect - slant * (-dy);
             canvas[y * n + x] = bilinear(&d.pixels, 28, 28, sx + 14.0 - 0.5, dy + 14.0 - 0.5);
         }
     }
-    let angle = rng.random_range(0.0..std::f64::consts::TAU);
-    let (s, c) = angle.sin_cos();
+    if rotate {
+        return normalize_image(&canvas, n, n, None, 2.0).to_f32();
+    }
     let (mut lo, mut hi) = (Vector2::repeat(f64::MAX), Vector2::repeat(f64::MIN));
     let max = canvas.iter().copied().fold(0f32, f32::max);
     for y in 0..n {
@@ -130,7 +140,10 @@ pub fn epoch_samples(cfg: &TrainConfig, mnist: &[Digit], epoch: usize) -> Vec<(V
         .filter(|d| (d.label as usize) < font::FIRST_LETTER)
         .take(limit)
     {
-        out.push((augment_mnist(d, &cfg.variation, &mut rng), d.label as usize));
+        out.push((
+            augment_mnist(d, &cfg.variation, cfg.rotate, &mut rng),
+            d.label as usize,
+        ));
     }
     for class in 0..font::CLASSES.len() {
         let n = if class < font::FIRST_LETTER {
@@ -140,7 +153,12 @@ pub fn epoch_samples(cfg: &TrainConfig, mnist: &[Digit], epoch: usize) -> Vec<(V
         };
         for _ in 0..n {
             let d = design(class, &cfg.variation, &mut rng);
-            out.push((upright_image(&d, &cfg.raster, &mut rng).to_f32(), class));
+            let img = if cfg.rotate {
+                rotated_training_image(&d, &cfg.raster, &mut rng)
+            } else {
+                upright_image(&d, &cfg.raster, &mut rng)
+            };
+            out.push((img.to_f32(), class));
         }
     }
     out.shuffle(&mut rng);

@@ -8,7 +8,9 @@
 
 use std::path::{Path, PathBuf};
 
-use estimator::recognize::eval::{TestConfig, distortion_study, score, test_set};
+use estimator::recognize::eval::{
+    TestConfig, WriterSet, confused_pairs, distortion_study, rotation_curve, score, test_set,
+};
 use estimator::recognize::{Charset, Recognizer};
 use estimator::touch::{NoBuiltinLinks, TouchFile};
 use serde_json::{Value, json};
@@ -55,9 +57,20 @@ pub struct Args {
     /// With --evaluate: the baseline's weights instead of the built-in plain CNN.
     #[arg(long)]
     pub baseline_weights: Option<PathBuf>,
-    /// Score both built-in networks on a held-out rotated touch test, N symbols per class.
+    /// Score both built-in networks on a rotated touch test, N symbols per class, and their
+    /// accuracy against rotation angle.
     #[arg(long)]
     pub evaluate: Option<usize>,
+    /// With --evaluate: whose writing — `test` (the held-out writer, for reporting),
+    /// `validation` (for choosing) or `legacy` (the first, in-distribution test).
+    #[arg(long, default_value = "test")]
+    pub set: String,
+    /// With --evaluate: designs per class for the accuracy-vs-angle curve (0 = skip).
+    #[arg(long, default_value_t = 20)]
+    pub curve: usize,
+    /// With --evaluate: threads for the touch pipeline (the figures do not depend on it).
+    #[arg(long, default_value_t = 2)]
+    pub threads: usize,
     /// Compare Isomap with plane projection on N noise-free symbols per part.
     #[arg(long)]
     pub distortion: Option<usize>,
@@ -121,6 +134,8 @@ pub fn load_touch(path: &Path) -> Result<TouchFile, CliError> {
 pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     crate::cmd::at_most("symbols", args.symbols, 10_000)?;
     crate::cmd::at_most("evaluate", args.evaluate.unwrap_or(0), 10_000)?;
+    crate::cmd::at_most("curve", args.curve, 10_000)?;
+    crate::cmd::at_most("threads", args.threads.max(1), 256)?;
     crate::cmd::at_most("distortion", args.distortion.unwrap_or(0), 10_000)?;
     if args.demo {
         return demo::run(args, common);
@@ -193,28 +208,64 @@ fn evaluate(args: &Args, common: &Common) -> Result<Output, CliError> {
             None => Recognizer::builtin_plain()
                 .map_err(|e| CliError::runtime(format!("built-in weights: {e}")))?,
         };
+        let set_kind: WriterSet = args.set.parse().map_err(CliError::input)?;
         let cfg = TestConfig {
             per_class: n,
             seed: common.seed,
+            set: set_kind,
+            threads: args.threads,
             ..TestConfig::default()
         };
+        human.push_str(&format!("writer set: {}\n", args.set));
         let mut results = Vec::new();
-        for cs in [Charset::Digits, Charset::Letters] {
-            // the images depend only on the pipeline, which both networks share
-            let set = test_set(&cfg, cs, &gcnn);
-            for (name, rec) in [("gcnn", &gcnn), ("cnn", &cnn)] {
+        // the images depend only on the pipeline, which both networks share
+        let set = test_set(&cfg, Charset::All, &gcnn);
+        for (name, rec) in [("gcnn", &gcnn), ("cnn", &cnn)] {
+            for cs in [Charset::Digits, Charset::Letters, Charset::All] {
                 let sc = score(rec, &set, cs);
                 human.push_str(&format!(
-                    "{name} {:?}: {:.1} % of {} (cylinder {:.1} %, sphere {:.1} %, refused {})\n",
+                    "{name} {:?}: {:.1} % of {} (top 3: {:.1} %; cylinder {:.1} %, sphere {:.1} %, refused {})\n",
                     cs,
                     100.0 * sc.accuracy,
                     sc.samples,
+                    100.0 * sc.top3_accuracy,
                     100.0 * sc.accuracy_cylinder,
                     100.0 * sc.accuracy_sphere,
                     sc.refused
                 ));
-                human.push_str(&confusion_text(&sc.labels, &sc.confusion));
-                results.push(json!({ "model": name, "score": sc }));
+                let pairs = confused_pairs(&sc, 6);
+                if cs == Charset::All {
+                    let text: Vec<String> = pairs
+                        .iter()
+                        .map(|(a, b, k)| format!("{a}/{b} {k}"))
+                        .collect();
+                    human.push_str(&format!("  most confused pairs: {}\n", text.join(", ")));
+                } else {
+                    human.push_str(&confusion_text(&sc.labels, &sc.confusion));
+                }
+                let mut r = json!({ "model": name, "score": sc, "confused_pairs": pairs });
+                if args.curve > 0 && cs != Charset::All {
+                    let curve = rotation_curve(rec, set_kind, cs, args.curve, common.seed);
+                    let acc: Vec<f64> = curve.iter().map(|a| a.accuracy).collect();
+                    let (lo, hi) = acc
+                        .iter()
+                        .fold((1f64, 0f64), |(l, h), &a| (l.min(a), h.max(a)));
+                    let text: Vec<String> = curve
+                        .iter()
+                        .map(|a| format!("{:.0}°:{:.1}", a.angle_deg, 100.0 * a.accuracy))
+                        .collect();
+                    human.push_str(&format!(
+                        "  vs angle ({} each): {:.1}–{:.1} % (spread {:.1} points): {}\n",
+                        curve.first().map_or(0, |a| a.samples),
+                        100.0 * lo,
+                        100.0 * hi,
+                        100.0 * (hi - lo),
+                        text.join(" ")
+                    ));
+                    r["rotation_curve"] = json!(curve);
+                    r["rotation_spread"] = json!(hi - lo);
+                }
+                results.push(r);
             }
         }
         out["evaluation"] = json!(results);

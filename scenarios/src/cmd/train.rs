@@ -7,7 +7,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use estimator::recognize::eval::{TestConfig, score, test_set};
+use estimator::recognize::eval::{TestConfig, WriterSet, score, test_set};
 use estimator::recognize::font::CLASSES;
 use estimator::recognize::net::Arch;
 use estimator::recognize::train::{TrainConfig, train};
@@ -56,9 +56,16 @@ pub struct Args {
     /// Use only the first N MNIST digits (quick runs).
     #[arg(long)]
     pub mnist_limit: Option<usize>,
-    /// After training, score on a held-out rotated touch test with N symbols per class (0 = skip).
+    /// After training, score on the validation writer's rotated touch test with N symbols per
+    /// class (0 = skip). Choices are made on this set, never on the held-out test.
     #[arg(long, default_value_t = 0)]
     pub eval_per_class: usize,
+    /// Train on upright images only (the first scheme) instead of ink turned at random angles.
+    #[arg(long)]
+    pub upright: bool,
+    /// The group CNN's shape as JSON (`net::Arch`'s fields), instead of the built-in one.
+    #[arg(long)]
+    pub arch: Option<String>,
     /// Add wall-clock training times to the report (then it is no longer byte-identical).
     #[arg(long)]
     pub timing: bool,
@@ -91,14 +98,21 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
     ] {
         crate::cmd::at_most(flag, v, max)?;
     }
+    let gcnn = match &args.arch {
+        Some(text) => {
+            let arch: Arch =
+                serde_json::from_str(text).map_err(|e| CliError::input(format!("--arch: {e}")))?;
+            arch.validate()
+                .map_err(|e| CliError::input(format!("--arch: {e}")))?;
+            arch
+        }
+        None => Arch::gcnn(CLASSES.len()),
+    };
     let digits = read_mnist(&args.data)?;
     let models: Vec<(&str, Arch)> = match args.model {
-        Model::Gcnn => vec![("gcnn", Arch::gcnn(CLASSES.len()))],
+        Model::Gcnn => vec![("gcnn", gcnn)],
         Model::Cnn => vec![("cnn", Arch::plain_cnn(CLASSES.len()))],
-        Model::Both => vec![
-            ("gcnn", Arch::gcnn(CLASSES.len())),
-            ("cnn", Arch::plain_cnn(CLASSES.len())),
-        ],
+        Model::Both => vec![("gcnn", gcnn), ("cnn", Arch::plain_cnn(CLASSES.len()))],
     };
     std::fs::create_dir_all(&args.out_dir).map_err(|e| {
         CliError::runtime(format!(
@@ -118,6 +132,7 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         cfg.synth_letters_per_class = args.letters_per_class;
         cfg.synth_digits_per_class = args.digits_per_class;
         cfg.mnist_limit = args.mnist_limit;
+        cfg.rotate = !args.upright;
         let bar = progress::bar(args.epochs as u64, &format!("training {name}"), common.json);
         let start = Instant::now();
         let mut epochs = Vec::new();
@@ -134,6 +149,10 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             ("epochs", args.epochs.to_string()),
             ("trained_by", "hexskin train".to_string()),
             ("mnist_digits", digits.len().to_string()),
+            (
+                "images",
+                if args.upright { "upright" } else { "rotated" }.to_string(),
+            ),
         ];
         let bytes = weights::to_safetensors(&net, &CLASSES, &info)
             .map_err(|e| CliError::runtime(e.to_string()))?;
@@ -167,21 +186,23 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
             let cfg = TestConfig {
                 per_class: args.eval_per_class,
                 seed: common.seed,
+                set: WriterSet::Validation,
+                threads: args.threads,
                 ..TestConfig::default()
             };
+            let set = test_set(&cfg, Charset::All, &rec);
             let mut scores = Vec::new();
             for cs in [Charset::Digits, Charset::Letters] {
-                let set = test_set(&cfg, cs, &rec);
                 let sc = score(&rec, &set, cs);
                 human.push_str(&format!(
-                    "  {:?}: {:.1} % of {}\n",
+                    "  validation {:?}: {:.1} % of {}\n",
                     cs,
                     100.0 * sc.accuracy,
                     sc.samples
                 ));
                 scores.push(sc);
             }
-            rep["test"] = json!(scores);
+            rep["validation"] = json!(scores);
         }
         reports.push(rep);
     }
