@@ -1,6 +1,6 @@
 //! Speed of recognition: one forward pass of the group CNN and of the plain CNN (inference per
-//! symbol), one training step (forward + backward) of each, and the touch pipeline before the
-//! network (smoothing, Isomap unfolding, rasterizing) on a synthetic symbol.
+//! symbol), one training step (forward + backward) of each, and reading one unfolded symbol with
+//! the committed weights (ink frame, raster, network).
 //! Run: `taskset -c 1 cargo bench -p estimator --bench recognize` (one core)
 
 use criterion::{Criterion, black_box, criterion_group, criterion_main};
@@ -48,5 +48,25 @@ fn nets(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, nets);
+/// What reading one unfolded symbol costs with the committed weights: the ink frame (principal
+/// axis), rasterizing to 28 × 28 and the forward pass, beside the forward pass alone.
+fn read_flat(c: &mut Criterion) {
+    use estimator::recognize::eval::WriterSet;
+    use estimator::recognize::{Charset, Recognizer};
+    let rec = Recognizer::builtin().expect("committed weights");
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let flat = WriterSet::Test.design(4, &mut rng).flat();
+    c.bench_function("gcnn_read_flat_symbol", |b| {
+        b.iter(|| {
+            let img = rec.image_of(black_box(&flat)).expect("ink");
+            black_box(rec.classify(&img, Charset::Digits))
+        })
+    });
+    let img = rec.image_of(&flat).expect("ink");
+    c.bench_function("gcnn_classify_image", |b| {
+        b.iter(|| black_box(rec.classify(black_box(&img), Charset::Digits)))
+    });
+}
+
+criterion_group!(benches, nets, read_flat);
 criterion_main!(benches);

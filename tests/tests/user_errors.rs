@@ -81,6 +81,34 @@ fn oversized_skins_and_runs_are_refused_before_they_start() {
     }
 }
 
+/// The recognition flags of issue 19 refuse a bad value in one line, before any work.
+#[test]
+fn bad_writer_sets_curves_and_shapes_are_refused() {
+    for (args, want) in [
+        (
+            vec!["recognize", "--evaluate", "1", "--set", "nobody"],
+            "unknown writer set",
+        ),
+        (
+            vec!["recognize", "--evaluate", "1", "--curve", "99999999"],
+            "at most",
+        ),
+        (vec!["train", "--arch", "{not json"], "--arch"),
+        (
+            vec![
+                "train",
+                "--arch",
+                r#"{"n_theta":8,"theta_support":9,"lift_kernel":5,"lift_channels":8,"group_layers":[[12,3]],"classes":19}"#,
+            ],
+            "theta_support",
+        ),
+    ] {
+        let (code, err) = refused(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+    }
+}
+
 /// A scenario file's network fields follow the rules the command line does: a negative or huge
 /// rate is a FILE:LINE error, not a quietly different run.
 #[test]

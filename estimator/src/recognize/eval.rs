@@ -16,7 +16,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use super::heldout::{self, Writer};
-use super::synth::{Design, Part, TouchNoise, Variation, design, rotated_image, touch_trajectory};
+use super::ink_frame::turn;
+use super::synth::{Design, Part, TouchNoise, Variation, design, touch_trajectory};
 use super::{Charset, Recognizer, font};
 use crate::touch::unfold::{Distortion, distortion, unfold_points};
 use crate::touch::{
@@ -298,7 +299,7 @@ pub struct AngleRow {
 }
 
 /// Accuracy against rotation angle, 0–345° in 15° steps: `per_class` designs per class of the
-/// set's writer, each turned to every angle and rasterized in its own frame (no surface).
+/// set's writer, each turned to every angle and rasterized as the recognizer does (no surface).
 pub fn rotation_curve(
     rec: &Recognizer,
     set: WriterSet,
@@ -319,8 +320,9 @@ pub fn rotation_curve(
             let ok = designs
                 .iter()
                 .filter(|d| {
-                    let img = rotated_image(d, angle.to_radians(), &rec.raster);
-                    rec.classify(&img, charset).class == d.class
+                    let turned = turn(&d.flat(), angle.to_radians());
+                    rec.image_of(&turned)
+                        .is_ok_and(|img| rec.classify(&img, charset).class == d.class)
                 })
                 .count();
             AngleRow {

@@ -10,6 +10,7 @@ pub mod eval;
 pub mod font;
 pub mod gemm;
 pub mod heldout;
+pub mod ink_frame;
 pub mod mnist;
 pub mod net;
 pub mod synth;
@@ -20,9 +21,10 @@ use serde::Serialize;
 use thiserror::Error;
 
 use crate::touch::{
-    GreyImage, LinkSurfaces, RasterParams, SurfaceSource, TouchError, TouchFile, TrajectoryParams,
-    UnfoldMethod, UnfoldParams, rasterize, split_symbols, unfold,
+    Flat2d, GreyImage, LinkSurfaces, RasterParams, SurfaceSource, TouchError, TouchFile,
+    TrajectoryParams, UnfoldMethod, UnfoldParams, rasterize, split_symbols, unfold,
 };
+use ink_frame::InkFrame;
 use net::Net;
 
 /// The committed weights of the group CNN.
@@ -99,6 +101,9 @@ pub struct Recognizer {
     pub unfold: UnfoldParams,
     pub raster: RasterParams,
     pub method: UnfoldMethod,
+    /// How the ink is turned before rasterizing: the network's (`Arch::ink_frame`), which it
+    /// was trained on.
+    pub ink_frame: InkFrame,
     /// The filters of `net` turned to every orientation, and the parameters they were turned
     /// from (if `net.params` changed since, [`Recognizer::classify`] turns them afresh).
     rotated: net::Rotated,
@@ -127,6 +132,7 @@ impl Recognizer {
     }
 
     pub fn new(net: Net, classes: Vec<String>) -> Self {
+        let ink_frame = net.arch.ink_frame;
         Self {
             rotated: net.rotated(),
             rotated_from: net.params.clone(),
@@ -136,7 +142,13 @@ impl Recognizer {
             unfold: UnfoldParams::default(),
             raster: RasterParams::default(),
             method: UnfoldMethod::Isomap,
+            ink_frame,
         }
+    }
+
+    /// The network's input image of an unfolded symbol: turned into the ink frame, rasterized.
+    pub fn image_of(&self, flat: &Flat2d) -> Result<GreyImage, TouchError> {
+        rasterize(&self.ink_frame.apply(flat), &self.raster)
     }
 
     /// Classify a 28 × 28 image among the classes `charset` allows.
@@ -193,7 +205,7 @@ impl Recognizer {
             .map(|s| {
                 let smooth = s.smoothed(&self.trajectory);
                 let flat = unfold(&smooth, &surface, self.method, &self.unfold)?;
-                Ok(rasterize(&flat, &self.raster)?)
+                Ok(self.image_of(&flat)?)
             })
             .collect()
     }
@@ -243,6 +255,42 @@ mod tests {
                 s.confusion
             );
         }
+    }
+
+    #[test]
+    fn symbols_turned_between_the_lattice_angles_read_as_upright() {
+        use crate::recognize::eval::WriterSet;
+        use crate::recognize::ink_frame::turn;
+        use rand::SeedableRng;
+        let rec = Recognizer::builtin().expect("committed group CNN weights");
+        // one symbol per class by the held-out writer (seed fixed before the weights were trained)
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(22);
+        let mut differ = Vec::new();
+        for class in 0..font::CLASSES.len() {
+            let d = WriterSet::Test.design(class, &mut rng);
+            let cs = if class < font::FIRST_LETTER {
+                Charset::Digits
+            } else {
+                Charset::Letters
+            };
+            let read = |deg: f64| {
+                let img = rec
+                    .image_of(&turn(&d.flat(), deg.to_radians()))
+                    .expect("ink");
+                rec.classify(&img, cs).label
+            };
+            let upright = read(0.0);
+            for deg in [22.5, 67.5] {
+                let turned = read(deg);
+                if turned != upright {
+                    differ.push(format!(
+                        "{}: upright {upright}, {deg}° {turned}",
+                        font::CLASSES[class]
+                    ));
+                }
+            }
+        }
+        assert!(differ.is_empty(), "{differ:?}");
     }
 
     #[test]

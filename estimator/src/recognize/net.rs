@@ -11,6 +11,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::gemm::{gemm_nn, gemm_nt, gemm_tn};
+use super::ink_frame::InkFrame;
 use crate::touch::IMAGE_SIDE;
 
 /// Shape of a network.
@@ -31,6 +32,14 @@ pub struct Arch {
     /// How the head becomes invariant (files without the field: [`Head::MaxFeature`]).
     #[serde(default)]
     pub head: Head,
+    /// The frame the ink is turned into before rasterizing: part of what the network was trained
+    /// on, so the recognizer takes it from here (files without the field: as written).
+    #[serde(default, skip_serializing_if = "is_as_written")]
+    pub ink_frame: InkFrame,
+}
+
+fn is_as_written(f: &InkFrame) -> bool {
+    *f == InkFrame::AsWritten
 }
 
 /// The final projection over orientations (000: "a final projection that takes the best
@@ -58,6 +67,7 @@ impl Arch {
             group_layers: vec![(12, 3), (16, 3), (24, 3)],
             classes,
             head: Head::MaxLogit,
+            ink_frame: InkFrame::PrincipalAxis,
         }
     }
     /// An ordinary CNN with about as many parameters.
@@ -70,6 +80,7 @@ impl Arch {
             group_layers: vec![(24, 3), (32, 3), (32, 3)],
             classes,
             head: Head::MaxFeature,
+            ink_frame: InkFrame::PrincipalAxis,
         }
     }
 
@@ -878,6 +889,7 @@ mod tests {
             } else {
                 Head::MaxFeature
             },
+            ink_frame: InkFrame::AsWritten,
         }
     }
 
@@ -976,6 +988,7 @@ mod tests {
             group_layers: vec![(2, 3)],
             classes: 2,
             head: Head::MaxFeature,
+            ink_frame: InkFrame::AsWritten,
         };
         let net = Net::init(arch, &mut rng);
         let img = image(6);

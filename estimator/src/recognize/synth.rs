@@ -12,6 +12,7 @@ use rand::Rng;
 use rand_distr::{Distribution, Normal};
 
 use super::font;
+use super::ink_frame::{InkFrame, turn};
 use crate::touch::raster::{Frame, frame_of, rasterize_in_frame};
 use crate::touch::{Flat2d, GreyImage, RasterParams, SurfaceMesh, TouchFile, TouchSample};
 
@@ -308,13 +309,7 @@ pub fn upright_image(d: &Design, raster: &RasterParams, rng: &mut impl Rng) -> G
 /// A design turned by `angle_rad` in its plane and rasterized in its own frame, as the touch
 /// pipeline frames a symbol written at that angle.
 pub fn rotated_image(d: &Design, angle_rad: f64, raster: &RasterParams) -> GreyImage {
-    let turned = Flat2d {
-        strokes: d
-            .strokes
-            .iter()
-            .map(|s| s.iter().map(|&(p, f)| (rotate(p, angle_rad), f)).collect())
-            .collect(),
-    };
+    let turned = turn(&d.flat(), angle_rad);
     let frame = frame_of(&turned).unwrap_or(Frame {
         centre: Vector2::zeros(),
         side: 0.01,
@@ -322,10 +317,14 @@ pub fn rotated_image(d: &Design, angle_rad: f64, raster: &RasterParams) -> GreyI
     rasterize_in_frame(&turned, frame, raster)
 }
 
-/// A training image with its ink turned by a uniform random angle and a random pen width (the
-/// widths of `raster` scaled by 0.7–1.3): the network learns the angles between its lattice
-/// orientations from data.
-pub fn rotated_training_image(d: &Design, raster: &RasterParams, rng: &mut impl Rng) -> GreyImage {
+/// A training image with its ink turned by a uniform random angle, then into `ink_frame`, with a
+/// random pen width (the widths of `raster` scaled by 0.7–1.3).
+pub fn rotated_training_image(
+    d: &Design,
+    raster: &RasterParams,
+    ink_frame: InkFrame,
+    rng: &mut impl Rng,
+) -> GreyImage {
     let angle = rng.random_range(0.0..std::f64::consts::TAU);
     let k = rng.random_range(0.7..1.3);
     let raster = RasterParams {
@@ -333,7 +332,12 @@ pub fn rotated_training_image(d: &Design, raster: &RasterParams, rng: &mut impl 
         width_max_px: raster.width_max_px * k,
         ..*raster
     };
-    rotated_image(d, angle, &raster)
+    let framed = ink_frame.apply(&turn(&d.flat(), angle));
+    let frame = frame_of(&framed).unwrap_or(Frame {
+        centre: Vector2::zeros(),
+        side: 0.01,
+    });
+    rasterize_in_frame(&framed, frame, &raster)
 }
 
 /// The curved part a symbol is written on.

@@ -8,6 +8,7 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use super::ink_frame::{InkFrame, major_axis};
 use super::mnist::Digit;
 use super::net::{Arch, Cache, Net, Rotated, cross_entropy};
 use super::synth::{Variation, design, rotated_training_image, upright_image};
@@ -84,24 +85,49 @@ fn bilinear(src: &[f32], w: usize, h: usize, x: f64, y: f64) -> f32 {
 /// then the EMNIST normalization. With `rotate` the ink is turned by a uniform random angle and
 /// framed where it lies; without, it stays upright in the square a randomly rotated copy would
 /// get (turned back).
-pub fn augment_mnist(d: &Digit, var: &Variation, rotate: bool, rng: &mut impl Rng) -> Vec<f32> {
+pub fn augment_mnist(
+    d: &Digit,
+    var: &Variation,
+    rotate: bool,
+    ink_frame: InkFrame,
+    rng: &mut impl Rng,
+) -> Vec<f32> {
     let n = 56usize;
     let slant = rng.random_range(-var.slant_rad..var.slant_rad).tan();
     let aspect = rng.random_range(var.aspect.0..var.aspect.1);
-    let angle = rng.random_range(0.0..std::f64::consts::TAU);
-    let (s, c) = angle.sin_cos();
-    let mut canvas = vec![0f32; n * n];
-    for y in 0..n {
-        for x in 0..n {
-            // destination (x, y) in canvas px → source px, centre to centre (y down: slant uses −y)
-            let (mut dx, mut dy) = ((x as f64 + 0.5 - 28.0) / 2.0, (y as f64 + 0.5 - 28.0) / 2.0);
-            if rotate {
-                (dx, dy) = (c * dx + s * dy, -s * dx + c * dy);
+    let mut angle = rng.random_range(0.0..std::f64::consts::TAU);
+    let draw = |angle: f64, rotate: bool| {
+        let (s, c) = angle.sin_cos();
+        let mut canvas = vec![0f32; n * n];
+        for y in 0..n {
+            for x in 0..n {
+                // destination (x, y) in canvas px → source px, centre to centre (y down: slant
+                // uses −y)
+                let (mut dx, mut dy) =
+                    ((x as f64 + 0.5 - 28.0) / 2.0, (y as f64 + 0.5 - 28.0) / 2.0);
+                if rotate {
+                    (dx, dy) = (c * dx + s * dy, -s * dx + c * dy);
+                }
+                let sx = dx / aspect - slant * (-dy);
+                canvas[y * n + x] = bilinear(&d.pixels, 28, 28, sx + 14.0 - 0.5, dy + 14.0 - 0.5);
             }
-            let sx = dx / aspect - slant * (-dy);
-            canvas[y * n + x] = bilinear(&d.pixels, 28, 28, sx + 14.0 - 0.5, dy + 14.0 - 0.5);
+        }
+        canvas
+    };
+    let mut canvas = draw(angle, rotate);
+    if rotate && ink_frame == InkFrame::PrincipalAxis {
+        // the frame the recognizer would give this digit: its major axis vertical (moments in
+        // y-up coordinates; a larger `angle` turns the ink clockwise on the y-down canvas)
+        let ink = (0..n * n).map(|i| {
+            let (x, y) = ((i % n) as f64, -((i / n) as f64));
+            (f64::from(canvas[i]), x, y)
+        });
+        if let Some(a) = major_axis(ink) {
+            angle += a - std::f64::consts::FRAC_PI_2;
+            canvas = draw(angle, true);
         }
     }
+    let (s, c) = angle.sin_cos();
     if rotate {
         return normalize_image(&canvas, n, n, None, 2.0).to_f32();
     }
@@ -141,7 +167,7 @@ pub fn epoch_samples(cfg: &TrainConfig, mnist: &[Digit], epoch: usize) -> Vec<(V
         .take(limit)
     {
         out.push((
-            augment_mnist(d, &cfg.variation, cfg.rotate, &mut rng),
+            augment_mnist(d, &cfg.variation, cfg.rotate, cfg.arch.ink_frame, &mut rng),
             d.label as usize,
         ));
     }
@@ -154,7 +180,7 @@ pub fn epoch_samples(cfg: &TrainConfig, mnist: &[Digit], epoch: usize) -> Vec<(V
         for _ in 0..n {
             let d = design(class, &cfg.variation, &mut rng);
             let img = if cfg.rotate {
-                rotated_training_image(&d, &cfg.raster, &mut rng)
+                rotated_training_image(&d, &cfg.raster, cfg.arch.ink_frame, &mut rng)
             } else {
                 upright_image(&d, &cfg.raster, &mut rng)
             };
@@ -315,6 +341,34 @@ mod tests {
     use super::*;
 
     #[test]
+    fn an_mnist_digit_in_the_principal_frame_has_its_major_axis_vertical() {
+        // a slanted bar: its axis is well defined
+        let mut pixels = vec![0f32; 784];
+        for i in 4..24 {
+            for w in 0..3 {
+                pixels[i * 28 + 8 + i / 2 + w] = 1.0;
+            }
+        }
+        let d = Digit { label: 1, pixels };
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        for _ in 0..5 {
+            let img = augment_mnist(
+                &d,
+                &Variation::training(),
+                true,
+                InkFrame::PrincipalAxis,
+                &mut rng,
+            );
+            let ink = (0..784).map(|i| (f64::from(img[i]), (i % 28) as f64, -((i / 28) as f64)));
+            let a = major_axis(ink).unwrap();
+            assert!(
+                (a.abs() - std::f64::consts::FRAC_PI_2).abs() < 0.05,
+                "axis at {a} rad"
+            );
+        }
+    }
+
+    #[test]
     fn a_short_training_lowers_the_loss_and_is_reproducible() {
         let arch = Arch {
             n_theta: 4,
@@ -324,6 +378,7 @@ mod tests {
             group_layers: vec![(4, 3), (6, 3)],
             classes: 19,
             head: crate::recognize::net::Head::MaxLogit,
+            ink_frame: InkFrame::PrincipalAxis,
         };
         let mut cfg = TrainConfig::new(arch);
         cfg.epochs = 3;

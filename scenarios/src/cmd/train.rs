@@ -9,6 +9,7 @@ use std::time::Instant;
 
 use estimator::recognize::eval::{TestConfig, WriterSet, score, test_set};
 use estimator::recognize::font::CLASSES;
+use estimator::recognize::ink_frame::InkFrame;
 use estimator::recognize::net::Arch;
 use estimator::recognize::train::{TrainConfig, train};
 use estimator::recognize::{Charset, Recognizer, mnist, weights};
@@ -63,6 +64,10 @@ pub struct Args {
     /// Train on upright images only (the first scheme) instead of ink turned at random angles.
     #[arg(long)]
     pub upright: bool,
+    /// Leave the ink as written instead of turning its principal axis vertical (the recognizer
+    /// then relies on the network's own invariance alone).
+    #[arg(long)]
+    pub as_written: bool,
     /// The group CNN's shape as JSON (`net::Arch`'s fields), instead of the built-in one.
     #[arg(long)]
     pub arch: Option<String>,
@@ -133,6 +138,9 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         cfg.synth_digits_per_class = args.digits_per_class;
         cfg.mnist_limit = args.mnist_limit;
         cfg.rotate = !args.upright;
+        if args.as_written || args.upright {
+            cfg.arch.ink_frame = InkFrame::AsWritten;
+        }
         let bar = progress::bar(args.epochs as u64, &format!("training {name}"), common.json);
         let start = Instant::now();
         let mut epochs = Vec::new();
@@ -160,9 +168,9 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         config::write_atomic(&path, &bytes)?;
         let mut rep = json!({
             "model": name,
-            "arch": arch,
-            "params": arch.param_count(),
-            "forward_macs": arch.forward_macs(),
+            "arch": cfg.arch,
+            "params": cfg.arch.param_count(),
+            "forward_macs": cfg.arch.forward_macs(),
             "epochs": epochs,
             "weights": path.display().to_string(),
             "bytes": bytes.len(),
@@ -182,7 +190,8 @@ pub fn run(args: &Args, common: &Common) -> Result<Output, CliError> {
         }
         human.push('\n');
         if args.eval_per_class > 0 {
-            let rec = Recognizer::new(net, CLASSES.iter().map(|s| s.to_string()).collect());
+            let rec = Recognizer::from_safetensors(&bytes)
+                .map_err(|e| CliError::runtime(e.to_string()))?;
             let cfg = TestConfig {
                 per_class: args.eval_per_class,
                 seed: common.seed,
