@@ -102,6 +102,45 @@ fn bad_input_gives_one_clear_line_and_exit_code_2() {
     }
 }
 
+/// `--evaluate` on the held-out writer, tiny: both networks, three charsets, every class scored,
+/// and the committed group CNN's accuracy the same at all 24 angles (the ink frame end to end).
+#[test]
+fn evaluate_scores_the_held_out_writer_and_the_group_cnn_is_flat_in_angle() {
+    let (code, out, err) = hexskin(&[
+        "recognize",
+        "--evaluate",
+        "1",
+        "--set",
+        "test",
+        "--curve",
+        "1",
+        "--seed",
+        "3",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let rows = v["evaluation"].as_array().unwrap();
+    assert_eq!(rows.len(), 6, "2 networks × 3 charsets");
+    for r in rows {
+        let score = &r["score"];
+        let n = score["labels"].as_array().unwrap().len();
+        assert_eq!(score["samples"], n, "one symbol per class: {score}");
+        assert_eq!(score["per_class"].as_array().unwrap().len(), n);
+        let acc = score["accuracy"].as_f64().unwrap();
+        assert!(score["top3_accuracy"].as_f64().unwrap() >= acc);
+        if score["charset"] == "all" {
+            continue;
+        }
+        let curve = r["rotation_curve"].as_array().unwrap();
+        assert_eq!(curve.len(), 24);
+        assert_eq!(curve[23]["angle_deg"], 345.0);
+        if r["model"] == "gcnn" {
+            assert_eq!(r["rotation_spread"], 0.0, "{curve:?}");
+        }
+    }
+}
+
 /// The end-to-end demo: symbols written on the simulated `sara` arm, sensed by the intrinsic sense
 /// of touch (observer + localization), turned into touch trajectories and read; recorded to MCAP.
 #[test]
