@@ -171,7 +171,7 @@ pub fn test_set(cfg: &TestConfig, charset: Charset, pipeline: &Recognizer) -> Ve
             .collect();
         handles
             .into_iter()
-            .flat_map(|h| h.join().unwrap_or_default())
+            .flat_map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
             .collect()
     })
 }
@@ -234,11 +234,13 @@ pub fn score(rec: &Recognizer, set: &[TestSample], charset: Charset) -> Score {
         .collect();
     let pos = |c: usize| classes.iter().position(|&x| x == c);
     let mut confusion = vec![vec![0u32; classes.len()]; classes.len()];
+    let mut class_n = vec![0usize; classes.len()];
     let (mut n, mut correct, mut top3, mut refused) = (0, 0, 0, 0);
     let (mut cyl, mut cyl_ok, mut sph, mut sph_ok) = (0, 0, 0, 0);
     for s in set {
         let Some(t) = pos(s.class) else { continue };
         n += 1;
+        class_n[t] += 1;
         let ok = match &s.image {
             Some(img) => {
                 let r = rec.classify(img, charset);
@@ -264,13 +266,9 @@ pub fn score(rec: &Recognizer, set: &[TestSample], charset: Charset) -> Score {
         }
     }
     let frac = |a: usize, b: usize| if b > 0 { a as f64 / b as f64 } else { 0.0 };
-    let per_class = confusion
-        .iter()
-        .enumerate()
-        .map(|(i, row)| {
-            let total: u32 = row.iter().sum();
-            frac(row[i] as usize, total as usize)
-        })
+    // refused samples count against their class, as they do in `accuracy`
+    let per_class = (0..classes.len())
+        .map(|i| frac(confusion[i][i] as usize, class_n[i]))
         .collect();
     Score {
         charset,

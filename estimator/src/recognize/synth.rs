@@ -169,10 +169,11 @@ fn round_corners(pts: &[Vector2<f64>], window: usize) -> Vec<Vector2<f64>> {
 }
 
 /// Keep the pen down between consecutive strokes with probability `p`: each joined pair becomes
-/// one stroke with a straight connector.
+/// one stroke with a straight connector, sampled every `step` (the strokes' own spacing).
 fn join_strokes(
     strokes: Vec<Vec<Vector2<f64>>>,
     p: f64,
+    step: f64,
     rng: &mut impl Rng,
 ) -> Vec<Vec<Vector2<f64>>> {
     let mut out: Vec<Vec<Vector2<f64>>> = Vec::new();
@@ -180,7 +181,7 @@ fn join_strokes(
         match out.last_mut() {
             Some(prev) if rng.random_bool(p) => {
                 let from = *prev.last().unwrap_or(&s[0]);
-                prev.extend(densify(&[from, s[0]], 0.02).into_iter().skip(1));
+                prev.extend(densify(&[from, s[0]], step).into_iter().skip(1));
                 prev.extend(s.into_iter().skip(1));
             }
             _ => out.push(s),
@@ -246,7 +247,8 @@ pub fn design(class: usize, var: &Variation, rng: &mut impl Rng) -> Design {
         strokes.swap(i, j);
     }
     if var.join_p > 0.0 {
-        strokes = join_strokes(strokes, var.join_p, rng);
+        // the glyphs were densified every 0.02 of the height before scaling to metres
+        strokes = join_strokes(strokes, var.join_p, 0.02 * height, rng);
     }
     if var.rounding > 0.0 {
         // densified every 0.02 of the height before scaling
