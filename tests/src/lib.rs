@@ -59,3 +59,26 @@ macro_rules! hexskin {
         c
     }};
 }
+
+/// `hexskin explore --robot hrp2-upper --poses P --save BODY.json` in the grasp machine's key
+/// poses (written to `dir/poses.toml` from the shipped machine file): the explored body a user
+/// keeps for later grasps. `hexskin` is the test's command for the binary.
+pub fn explored_body(mut hexskin: std::process::Command, dir: &Path) -> PathBuf {
+    let machine = workspace().join("scenarios/configs/grasp/machine.toml");
+    let table: toml::Table = toml::from_str(&std::fs::read_to_string(machine).unwrap()).unwrap();
+    let mut poses = toml::Table::new();
+    poses.insert("key_poses".into(), table["key_poses"].clone());
+    let poses_file = dir.join("poses.toml");
+    std::fs::write(&poses_file, toml::to_string(&poses).unwrap()).unwrap();
+    let body = dir.join("body.json");
+    succeeded(
+        hexskin
+            .args(["explore", "--robot", "hrp2-upper", "--poses"])
+            .arg(&poses_file)
+            .arg("--save")
+            .arg(&body)
+            .output()
+            .unwrap(),
+    );
+    body
+}

@@ -453,29 +453,6 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-/// `hexskin explore --robot hrp2-upper --poses P --save BODY.json` in the grasp machine's key
-/// poses (written to `dir/poses.toml` from the shipped machine file): the explored body a user
-/// keeps for later grasps.
-fn explored_body(dir: &Path) -> PathBuf {
-    let machine = tests::workspace().join("scenarios/configs/grasp/machine.toml");
-    let table: toml::Table = toml::from_str(&std::fs::read_to_string(machine).unwrap()).unwrap();
-    let mut poses = toml::Table::new();
-    poses.insert("key_poses".into(), table["key_poses"].clone());
-    let poses_file = dir.join("poses.toml");
-    std::fs::write(&poses_file, toml::to_string(&poses).unwrap()).unwrap();
-    let body = dir.join("body.json");
-    tests::succeeded(
-        hexskin()
-            .args(["explore", "--robot", "hrp2-upper", "--poses"])
-            .arg(&poses_file)
-            .arg("--save")
-            .arg(&body)
-            .output()
-            .unwrap(),
-    );
-    body
-}
-
 /// The shipped sponge-rock scenario with its chest and wrist areas named by explored body part
 /// (a torso cell, a cell of each hand, their IDs from the skin calibration) instead of by link;
 /// its machine path made absolute. Returns the file and the calibration.
@@ -535,7 +512,7 @@ fn body_part_scenario(dir: &Path) -> (PathBuf, PathBuf) {
 #[test]
 fn grasp_starts_from_an_explored_body_and_names_areas_by_body_part() {
     let dir = scratch("explored");
-    let body = explored_body(&dir);
+    let body = tests::explored_body(hexskin(), &dir);
     let (scenario, cal) = body_part_scenario(&dir);
     let out = tests::succeeded(
         hexskin()

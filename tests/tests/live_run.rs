@@ -103,27 +103,6 @@ fn time_scale_without_the_live_runtime_is_refused() {
     }
 }
 
-/// `hexskin explore --save` in the grasp machine's key poses, into `dir`.
-fn explored_body(dir: &std::path::Path) -> std::path::PathBuf {
-    let machine = tests::workspace().join("scenarios/configs/grasp/machine.toml");
-    let table: toml::Table = toml::from_str(&std::fs::read_to_string(machine).unwrap()).unwrap();
-    let mut poses = toml::Table::new();
-    poses.insert("key_poses".into(), table["key_poses"].clone());
-    let poses_file = dir.join("poses.toml");
-    std::fs::write(&poses_file, toml::to_string(&poses).unwrap()).unwrap();
-    let body = dir.join("body.json");
-    succeeded(
-        hexskin()
-            .args(["explore", "--robot", "hrp2-upper", "--poses"])
-            .arg(&poses_file)
-            .arg("--save")
-            .arg(&body)
-            .output()
-            .unwrap(),
-    );
-    body
-}
-
 /// The grasp driven live: the controller's commands hold for their tick of the wall clock, the
 /// skin runs as tasks. On the scene without an object it goes through the co-simulation's
 /// states to the co-simulation's outcome, each transition within 0.1 s of the simulated one.
@@ -131,7 +110,7 @@ fn explored_body(dir: &std::path::Path) -> std::path::PathBuf {
 fn the_grasp_runs_live_through_the_co_simulations_states() {
     let dir = std::env::temp_dir().join(format!("hexskin-live-grasp-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let body = explored_body(&dir);
+    let body = tests::explored_body(hexskin(), &dir);
     let grasp = |extra: &[&str]| -> serde_json::Value {
         let out = succeeded(
             hexskin()
@@ -190,7 +169,7 @@ fn the_grasp_runs_live_through_the_co_simulations_states() {
 fn run_serves_the_live_world_to_a_grasp_in_another_process() {
     let dir = std::env::temp_dir().join(format!("hexskin-live-serve-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let body = explored_body(&dir);
+    let body = tests::explored_body(hexskin(), &dir);
     let ep = format!("tcp/127.0.0.1:{}", tests::free_port());
     let server = hexskin()
         .args([
