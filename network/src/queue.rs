@@ -34,8 +34,14 @@ use std::collections::BinaryHeap;
 /// 2^16 ns = 65.536 µs per slot (about one hop).
 const SLOT_BITS: u32 = 16;
 const WHEEL: usize = 64;
-/// Entries a slot may keep spare without being shrunk (see `pop_at_most`).
-const SPARE_ENTRIES: usize = 8;
+/// Entries a slot keeps once it is served. A slot's next turn may be many turns away (a burst
+/// at boot, then nothing in that slot for a while), so room kept for the last burst is never
+/// reused and adds up over every slot of every part: at 10,000 cells (157 parts × 64 slots) a
+/// rule that shrank a slot only when its next turn needed a quarter of its room held 580,000
+/// entries of capacity (37 MB) for 44,000 live ones. Keeping at most twice this many and
+/// shrinking to it after each burst costs a few reallocations per busy turn and holds about
+/// 93,000 (6 MB).
+const SPARE_ENTRIES: usize = 4;
 // one occupancy word: bit k is slot k
 const _: () = assert!(WHEEL == 64);
 
@@ -199,13 +205,12 @@ impl<E: Copy> EventQueue<E> {
                 }
                 slot.head += 1;
                 if slot.head == slot.entries.len() {
-                    let used = slot.entries.len();
                     slot.entries.clear();
                     // A burst (every cell of a patch booting or answering at once) leaves a slot
-                    // with room for it; give that back once the slot's next turn needs far less,
-                    // so that spare room does not add up over every slot of every part.
-                    if slot.entries.capacity() > 4 * used.max(SPARE_ENTRIES) {
-                        slot.entries.shrink_to(2 * used.max(SPARE_ENTRIES));
+                    // with room for it; give that back as soon as it is served (see
+                    // `SPARE_ENTRIES`).
+                    if slot.entries.capacity() > 2 * SPARE_ENTRIES {
+                        slot.entries.shrink_to(SPARE_ENTRIES);
                     }
                     slot.head = 0;
                     self.occupied &= !(1 << k);
@@ -301,6 +306,32 @@ mod tests {
             prop_assert!(q.is_empty());
             prop_assert_eq!(q.pop(), None);
         }
+    }
+
+    /// Room a burst needed is given back once the burst is served, even if that slot is not used
+    /// again: bursts in many slots must not add up.
+    #[test]
+    fn a_served_burst_gives_its_room_back() {
+        let mut q = EventQueue::new();
+        let slot_ns = 1u64 << SLOT_BITS;
+        for k in 0..WHEEL as u64 {
+            for i in 0..1_000 {
+                q.push(k * slot_ns + i, (k, i));
+            }
+        }
+        let held: usize = q.wheel.iter().map(|s| s.entries.capacity()).sum();
+        assert!(held >= 64_000);
+        let mut n = 0;
+        while let Some((t, (k, i))) = q.pop() {
+            assert_eq!(t, k * slot_ns + i);
+            n += 1;
+        }
+        assert_eq!(n, 64_000);
+        let kept: usize = q.wheel.iter().map(|s| s.entries.capacity()).sum();
+        assert!(
+            kept <= WHEEL * 2 * SPARE_ENTRIES,
+            "{kept} entries of room kept"
+        );
     }
 
     #[test]
