@@ -1,9 +1,10 @@
 //! Scoring the recognizer on writing it was not trained on, split by writer model, never by
 //! random stream ([`WriterSet`]): the validation writer (training's glyphs written by rules
-//! training never uses) for every choice of architecture or training, and the held-out writer
-//! ([`super::heldout`], its own glyphs and writer model) for the figures reported against the
-//! paper's. The old in-distribution test ([`WriterSet::Legacy`]) stays for comparison, labelled
-//! as such.
+//! training never uses) for every choice of architecture or training; the first held-out writer
+//! ([`super::heldout`], the first round's test) for choices too, since its results guided the
+//! second round; and writer B ([`super::heldout_b`], its own glyphs and writer model) for the
+//! figures reported against the paper's. The old in-distribution test ([`WriterSet::Legacy`])
+//! stays for comparison, labelled as such.
 //!
 //! Each symbol goes through the whole touch pipeline: written on a cylinder or a sphere cap at a
 //! random rotation, with touch noise, then split, smoothed, unfolded and rasterized. The rotation
@@ -16,6 +17,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use super::heldout::{self, Writer};
+use super::heldout_b::{self, WriterB};
 use super::ink_frame::turn;
 use super::synth::{Design, Part, TouchNoise, Variation, design, touch_trajectory};
 use super::{Charset, Recognizer, font};
@@ -34,7 +36,10 @@ pub enum WriterSet {
     Legacy,
     /// Training's glyphs written by [`Variation::validation`]'s rules: for choosing.
     Validation,
-    /// The held-out writer ([`heldout`]): for reporting.
+    /// The first held-out writer ([`heldout`]): the first round's test, for choosing since.
+    #[serde(rename = "heldout-a")]
+    HeldOutA,
+    /// Writer B ([`heldout_b`]): for reporting.
     Test,
 }
 
@@ -44,14 +49,16 @@ impl WriterSet {
         match self {
             WriterSet::Legacy => design(class, &Variation::default(), rng),
             WriterSet::Validation => design(class, &Variation::validation(), rng),
-            WriterSet::Test => heldout::design(class, &Writer::default(), rng),
+            WriterSet::HeldOutA => heldout::design(class, &Writer::default(), rng),
+            WriterSet::Test => heldout_b::design(class, &WriterB::default(), rng),
         }
     }
     fn stream(self) -> u64 {
         match self {
             WriterSet::Legacy => 0,
             WriterSet::Validation => 0x7661_6c69_6400_0000,
-            WriterSet::Test => 0x6865_6c64_0000_0000,
+            WriterSet::HeldOutA => 0x6865_6c64_0000_0000,
+            WriterSet::Test => 0x7772_6974_6572_4200,
         }
     }
 }
@@ -62,9 +69,10 @@ impl std::str::FromStr for WriterSet {
         match s {
             "legacy" => Ok(WriterSet::Legacy),
             "validation" => Ok(WriterSet::Validation),
+            "heldout-a" => Ok(WriterSet::HeldOutA),
             "test" => Ok(WriterSet::Test),
             _ => Err(format!(
-                "unknown writer set `{s}` (validation, test or legacy)"
+                "unknown writer set `{s}` (validation, heldout-a, test or legacy)"
             )),
         }
     }

@@ -1,6 +1,7 @@
 //! The held-out writer: a second, independent generator of handwriting, used only for the test
-//! set ([`super::eval::WriterSet::Test`]), never for training or for any choice of architecture
-//! or training (those are made on [`super::eval::WriterSet::Validation`]).
+//! set of the first round ([`super::eval::WriterSet::HeldOutA`] since), never for training
+//! (choices were made on [`super::eval::WriterSet::Validation`]; see [`super::heldout_b`] for
+//! how it became a set for choosing).
 //!
 //! It shares nothing with the training generator ([`super::font`], [`super::synth::design`])
 //! but the class list and the output type:
@@ -232,7 +233,7 @@ fn drawings(class: usize) -> &'static [&'static [&'static str]] {
 }
 
 /// A parsed path: points along it, sampled every `step` (in box units).
-fn path_points(path: &str, step: f64) -> Vec<Vector2<f64>> {
+pub(super) fn path_points(path: &str, step: f64) -> Vec<Vector2<f64>> {
     let toks: Vec<&str> = path.split_whitespace().collect();
     let mut out: Vec<Vector2<f64>> = Vec::new();
     let mut i = 0;
@@ -280,7 +281,7 @@ fn path_points(path: &str, step: f64) -> Vec<Vector2<f64>> {
 }
 
 /// Moving average over `window` points (ends kept), which rounds corners like a fast pen.
-fn round_corners(pts: &[Vector2<f64>], window: usize) -> Vec<Vector2<f64>> {
+pub(super) fn round_corners(pts: &[Vector2<f64>], window: usize) -> Vec<Vector2<f64>> {
     if window < 2 || pts.len() < 3 {
         return pts.to_vec();
     }

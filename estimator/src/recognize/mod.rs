@@ -10,6 +10,7 @@ pub mod eval;
 pub mod font;
 pub mod gemm;
 pub mod heldout;
+pub mod heldout_b;
 pub mod ink_frame;
 pub mod mnist;
 pub mod net;
@@ -263,11 +264,12 @@ mod tests {
         use crate::recognize::ink_frame::turn;
         use rand::SeedableRng;
         let rec = Recognizer::builtin().expect("committed group CNN weights");
-        // one symbol per class by the held-out writer (seed fixed before the weights were trained)
+        // one symbol per class by the first held-out writer (seed fixed before the weights were
+        // trained)
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(22);
         let mut differ = Vec::new();
         for class in 0..font::CLASSES.len() {
-            let d = WriterSet::Test.design(class, &mut rng);
+            let d = WriterSet::HeldOutA.design(class, &mut rng);
             let cs = if class < font::FIRST_LETTER {
                 Charset::Digits
             } else {

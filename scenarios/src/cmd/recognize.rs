@@ -61,8 +61,9 @@ pub struct Args {
     /// accuracy against rotation angle.
     #[arg(long)]
     pub evaluate: Option<usize>,
-    /// With --evaluate: whose writing — `test` (the held-out writer, for reporting),
-    /// `validation` (for choosing) or `legacy` (the first, in-distribution test).
+    /// With --evaluate: whose writing — `test` (writer B, for reporting), `validation` or
+    /// `heldout-a` (the first round's test; both for choosing) or `legacy` (the first,
+    /// in-distribution test).
     #[arg(long, default_value = "test")]
     pub set: String,
     /// With --evaluate: designs per class for the accuracy-vs-angle curve (0 = skip).
