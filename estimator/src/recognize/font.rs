@@ -272,6 +272,8 @@ fn varied(class: usize) -> Vec<Glyph> {
                 line(&[(0.0, 0.0), (0.4, 0.0)]),
             ],
             vec![line(&[(0.0, 0.7), (0.25, 1.0), (0.25, 0.0)])],
+            // the continental 1: a long flag from about half height
+            vec![line(&[(0.0, 0.58), (0.36, 1.0), (0.36, 0.0)])],
         ],
         "2" => vec![
             vec![line(&[
