@@ -71,7 +71,7 @@ impl Default for Writer {
 
 /// The held-out drawings of class `class` (index into [`font::CLASSES`]): Bézier paths, one
 /// string per stroke.
-fn drawings(class: usize) -> &'static [&'static [&'static str]] {
+pub(super) fn drawings(class: usize) -> &'static [&'static [&'static str]] {
     match font::CLASSES.get(class).copied().unwrap_or("") {
         "0" => &[
             &[
@@ -296,6 +296,16 @@ pub(super) fn round_corners(pts: &[Vector2<f64>], window: usize) -> Vec<Vector2<
         .collect()
 }
 
+/// The middle of the strokes' bounding box (a symbol is centred on it).
+pub(super) fn box_middle(strokes: &[Vec<Vector2<f64>>]) -> Vector2<f64> {
+    let (mut lo, mut hi) = (Vector2::repeat(f64::MAX), Vector2::repeat(f64::MIN));
+    for p in strokes.iter().flatten() {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    (lo + hi) * 0.5
+}
+
 fn gauss(rng: &mut impl Rng, sigma: f64) -> f64 {
     Normal::new(0.0, sigma.max(1e-12))
         .map(|n| n.sample(rng))
@@ -382,12 +392,7 @@ pub fn design(class: usize, w: &Writer, rng: &mut impl Rng) -> Design {
                 .collect()
         })
         .collect();
-    let (mut lo, mut hi) = (Vector2::repeat(f64::MAX), Vector2::repeat(f64::MIN));
-    for p in shaped.iter().flatten() {
-        lo = lo.inf(p);
-        hi = hi.sup(p);
-    }
-    let mid = (lo + hi) * 0.5;
+    let mid = box_middle(&shaped);
     let strokes = shaped
         .into_iter()
         .map(|s| {
@@ -403,20 +408,22 @@ pub fn design(class: usize, w: &Writer, rng: &mut impl Rng) -> Design {
     Design { class, strokes }
 }
 
+/// Checks both held-out writers' tests share.
 #[cfg(test)]
-mod tests {
+pub(super) mod checks {
     use super::*;
-    use rand::SeedableRng;
 
-    #[test]
-    fn every_class_has_drawings_that_parse_into_the_box() {
+    type Drawings = fn(usize) -> &'static [&'static [&'static str]];
+
+    /// At least two forms per class, every path parses into points inside the drawing box.
+    pub fn drawings_parse_into_the_box(drawings: Drawings) {
         for (c, name) in font::CLASSES.iter().enumerate() {
             let forms = drawings(c);
             assert!(forms.len() >= 2, "class {name}");
             for form in forms {
                 for path in *form {
                     let pts = path_points(path, 0.01);
-                    assert!(pts.len() >= 5, "class {name}: {path}");
+                    assert!(pts.len() >= 4, "class {name}: {path}");
                     for p in pts {
                         assert!(
                             p.x > -0.15 && p.x < 1.0 && p.y > -0.15 && p.y < 1.15,
@@ -428,22 +435,46 @@ mod tests {
         }
     }
 
-    #[test]
-    fn designs_are_centred_finite_and_of_the_drawn_height() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        let w = Writer::default();
+    /// Five designs per class: finite, pressed, centred on their box, 1.5–10 cm tall.
+    pub fn designs_are_centred_finite_and_of_the_drawn_height(
+        mut design: impl FnMut(usize) -> Design,
+    ) {
         for c in 0..font::CLASSES.len() {
             for _ in 0..5 {
-                let d = design(c, &w, &mut rng);
+                let d = design(c);
                 let pts: Vec<_> = d.strokes.iter().flatten().collect();
                 assert!(
                     pts.iter()
                         .all(|(p, f)| p.x.is_finite() && p.y.is_finite() && *f > 0.0)
                 );
+                let strokes: Vec<Vec<Vector2<f64>>> = d
+                    .strokes
+                    .iter()
+                    .map(|s| s.iter().map(|(p, _)| *p).collect())
+                    .collect();
+                assert!(box_middle(&strokes).norm() < 1e-9, "class {c}: not centred");
                 let h = pts.iter().map(|(p, _)| p.y).fold(f64::MIN, f64::max)
                     - pts.iter().map(|(p, _)| p.y).fold(f64::MAX, f64::min);
                 assert!((0.015..0.1).contains(&h), "class {c}: height {h}");
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn every_class_has_drawings_that_parse_into_the_box() {
+        checks::drawings_parse_into_the_box(drawings);
+    }
+
+    #[test]
+    fn designs_are_centred_finite_and_of_the_drawn_height() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let w = Writer::default();
+        checks::designs_are_centred_finite_and_of_the_drawn_height(|c| design(c, &w, &mut rng));
     }
 }

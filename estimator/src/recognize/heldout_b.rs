@@ -28,7 +28,7 @@ use nalgebra::Vector2;
 use rand::Rng;
 
 use super::font;
-use super::heldout::{path_points, round_corners};
+use super::heldout::{box_middle, path_points, round_corners};
 use super::synth::Design;
 
 /// Writer B's variation (see the module doc).
@@ -326,12 +326,7 @@ pub fn design(class: usize, w: &WriterB, rng: &mut impl Rng) -> Design {
                 .collect()
         })
         .collect();
-    let (mut lo, mut hi) = (Vector2::repeat(f64::MAX), Vector2::repeat(f64::MIN));
-    for p in shaped.iter().flatten() {
-        lo = lo.inf(p);
-        hi = hi.sup(p);
-    }
-    let mid = (lo + hi) * 0.5;
+    let mid = box_middle(&shaped);
     let strokes = shaped
         .into_iter()
         .map(|s| {
@@ -353,50 +348,33 @@ pub fn design(class: usize, w: &WriterB, rng: &mut impl Rng) -> Design {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::recognize::heldout::{self, checks};
     use rand::SeedableRng;
 
     #[test]
     fn every_class_has_its_own_drawings_that_parse_into_the_box() {
-        for (c, name) in font::CLASSES.iter().enumerate() {
-            let forms = drawings_b(c);
-            assert!(forms.len() >= 2, "class {name}");
-            for form in forms {
-                for path in *form {
-                    let pts = path_points(path, 0.01);
-                    assert!(pts.len() >= 4, "class {name}: {path}");
-                    for p in pts {
-                        assert!(
-                            p.x > -0.15 && p.x < 1.0 && p.y > -0.15 && p.y < 1.15,
-                            "class {name}: {p:?} in {path}"
-                        );
-                    }
-                }
+        checks::drawings_parse_into_the_box(drawings_b);
+    }
+
+    /// No form (a whole glyph) is one of writer A's; single strokes may coincide (a straight
+    /// stem is a straight stem).
+    #[test]
+    fn no_form_is_one_of_writer_a() {
+        for c in 0..font::CLASSES.len() {
+            for form in drawings_b(c) {
+                assert!(
+                    !heldout::drawings(c).contains(form),
+                    "class {}: {form:?}",
+                    font::CLASSES[c]
+                );
             }
         }
     }
 
     #[test]
-    fn designs_are_centred_finite_of_the_drawn_height_and_differ_from_writer_a() {
+    fn designs_are_centred_finite_and_of_the_drawn_height() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let w = WriterB::default();
-        for c in 0..font::CLASSES.len() {
-            for _ in 0..5 {
-                let d = design(c, &w, &mut rng);
-                let pts: Vec<_> = d.strokes.iter().flatten().collect();
-                assert!(
-                    pts.iter()
-                        .all(|(p, f)| p.x.is_finite() && p.y.is_finite() && *f > 0.0)
-                );
-                let ys = pts.iter().map(|(p, _)| p.y);
-                let h = ys.clone().fold(f64::MIN, f64::max) - ys.fold(f64::MAX, f64::min);
-                assert!((0.015..0.1).contains(&h), "class {c}: height {h}");
-                let xs = pts.iter().map(|(p, _)| p.x);
-                let (x0, x1) = (
-                    xs.clone().fold(f64::MAX, f64::min),
-                    xs.fold(f64::MIN, f64::max),
-                );
-                assert!((x0 + x1).abs() < 1e-9, "class {c}: not centred");
-            }
-        }
+        checks::designs_are_centred_finite_and_of_the_drawn_height(|c| design(c, &w, &mut rng));
     }
 }
