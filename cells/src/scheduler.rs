@@ -39,27 +39,71 @@ pub struct Queued {
     pub trace: Trace,
 }
 
+/// A queued packet with the source it came from (the source fits in `Queued`'s padding, so an
+/// entry is no larger than a packet).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+struct Entry {
+    wire: Wire,
+    ports: u8,
+    source: u8,
+    eligible_ns: u64,
+    trace: Trace,
+}
+
+impl Entry {
+    fn new(source: usize, q: Queued) -> Self {
+        Self {
+            wire: q.wire,
+            ports: q.ports,
+            source: source as u8,
+            eligible_ns: q.eligible_ns,
+            trace: q.trace,
+        }
+    }
+    fn queued(self) -> Queued {
+        Queued {
+            wire: self.wire,
+            ports: self.ports,
+            eligible_ns: self.eligible_ns,
+            trace: self.trace,
+        }
+    }
+}
+
+/// Room one cell's buffer keeps once it is empty (see [`RoundRobin`]).
+const SPARE_ENTRIES: usize = 4;
+
 /// Round-robin arbiter over five bounded FIFO queues.
+///
+/// The five queues share one buffer: every packet in arrival order, tagged with its source, so a
+/// source's packets keep their order and its front is its first entry there. A cell seldom holds
+/// more than a few packets, and five buffers each kept their room once used (about 600 bytes per
+/// cell of a 10,000-cell skin); one buffer keeps one, and gives a burst's room back once it is
+/// empty. Finding the fronts is a scan of the few entries a cell holds.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct RoundRobin {
-    queues: [VecDeque<Queued>; SOURCES],
-    /// Bit `s` set: `queues[s]` is not empty (the engine looks only at those).
+    entries: VecDeque<Entry>,
+    /// Packets per source.
+    lens: [u32; SOURCES],
+    /// Bit `s` set: source `s` has packets (the engine looks only at those).
     nonempty: u8,
-    /// The earliest `eligible_ns` of the queues' fronts (`u64::MAX` when all are empty): the
+    /// The earliest `eligible_ns` of the sources' fronts (`u64::MAX` when all are empty): the
     /// driver asks for it after every packet, and a pop before it finds nothing.
     earliest_ns: u64,
-    capacity: usize,
-    next: usize,
+    capacity: u32,
+    next: u8,
     dropped: [u64; SOURCES],
 }
 
 impl RoundRobin {
     pub fn new(capacity: usize) -> Self {
         Self {
-            queues: Default::default(),
+            entries: VecDeque::new(),
+            lens: [0; SOURCES],
             nonempty: 0,
             earliest_ns: u64::MAX,
-            capacity: capacity.max(1),
+            // more than 2^32 packets would not fit in memory anyway
+            capacity: capacity.clamp(1, u32::MAX as usize) as u32,
             next: 0,
             dropped: [0; SOURCES],
         }
@@ -68,32 +112,45 @@ impl RoundRobin {
     /// Queue a packet from `source`; a full queue drops it (counted) and returns false.
     #[inline]
     pub fn push(&mut self, source: usize, q: Queued) -> bool {
-        let queue = &mut self.queues[source];
-        if queue.len() >= self.capacity {
+        if self.lens[source] >= self.capacity {
             self.dropped[source] += 1;
             return false;
         }
-        if queue.is_empty() {
+        if self.lens[source] == 0 {
             // a new front
             self.earliest_ns = self.earliest_ns.min(q.eligible_ns);
         }
-        queue.push_back(q);
+        self.entries.push_back(Entry::new(source, q));
+        self.lens[source] += 1;
         self.nonempty |= 1 << source;
         true
     }
 
-    /// The earliest `eligible_ns` of the queues' fronts, recomputed (after the fronts changed).
-    fn front_minimum(&self) -> u64 {
-        let mut mask = self.nonempty;
-        let mut best = u64::MAX;
-        while mask != 0 {
-            let s = mask.trailing_zeros() as usize;
-            mask &= mask - 1;
-            if let Some(h) = self.queues[s].front() {
-                best = best.min(h.eligible_ns);
+    /// Where each source's front is in `entries` (`usize::MAX`: the source is empty).
+    fn fronts(&self) -> [usize; SOURCES] {
+        let mut at = [usize::MAX; SOURCES];
+        let mut missing = self.nonempty;
+        for (i, e) in self.entries.iter().enumerate() {
+            if missing == 0 {
+                break;
+            }
+            let bit = 1 << e.source;
+            if missing & bit != 0 {
+                missing &= !bit;
+                at[e.source as usize] = i;
             }
         }
-        best
+        at
+    }
+
+    /// The earliest `eligible_ns` of the fronts, recomputed (after the fronts changed).
+    fn front_minimum(&self) -> u64 {
+        self.fronts()
+            .iter()
+            .filter(|&&i| i != usize::MAX)
+            .map(|&i| self.entries[i].eligible_ns)
+            .min()
+            .unwrap_or(u64::MAX)
     }
 
     /// The next packet in round-robin order whose processing is done by `now_ns`.
@@ -110,40 +167,43 @@ impl RoundRobin {
     /// [`Self::pop_eligible`] once some front is eligible by `now_ns` (`earliest_ns <= now_ns`).
     fn pop_first_eligible(&mut self, now_ns: u64) -> Option<(usize, Queued)> {
         debug_assert!(self.nonempty != 0 && self.earliest_ns <= now_ns);
-        let s = if self.nonempty.is_power_of_two() {
-            // one source (a relaying cell, mostly): its front is the earliest, so it is eligible
-            self.nonempty.trailing_zeros() as usize
+        let e = if self.nonempty.is_power_of_two() {
+            // one source (a relaying cell, mostly): every entry is its own, the first is its
+            // front and eligible, and the next one is the new front
+            let e = self.entries.pop_front()?;
+            self.earliest_ns = self.entries.front().map_or(u64::MAX, |n| n.eligible_ns);
+            e
         } else {
-            self.first_eligible_source(now_ns)?
+            let fronts = self.fronts();
+            let s = (0..SOURCES)
+                .map(|k| (self.next as usize + k) % SOURCES)
+                .find(|&s| {
+                    fronts[s] != usize::MAX && self.entries[fronts[s]].eligible_ns <= now_ns
+                })?;
+            let at = fronts[s];
+            let e = self.entries.remove(at)?;
+            // the other fronts keep their times; this source's new front is its next entry
+            let others = (0..SOURCES)
+                .filter(|&k| k != s && fronts[k] != usize::MAX)
+                .map(|k| self.entries[fronts[k] - usize::from(fronts[k] > at)].eligible_ns);
+            let own = self
+                .entries
+                .range(at..)
+                .find(|n| n.source as usize == s)
+                .map(|n| n.eligible_ns);
+            self.earliest_ns = others.chain(own).min().unwrap_or(u64::MAX);
+            e
         };
-        let queue = &mut self.queues[s];
-        let q = queue.pop_front()?;
-        if queue.is_empty() {
+        let s = e.source as usize;
+        self.lens[s] -= 1;
+        if self.lens[s] == 0 {
             self.nonempty &= !(1 << s);
         }
-        self.next = if s + 1 == SOURCES { 0 } else { s + 1 };
-        self.earliest_ns = self.front_minimum();
-        Some((s, q))
-    }
-
-    /// The first source in round-robin order from `next` whose front is eligible by `now_ns`.
-    fn first_eligible_source(&self, now_ns: u64) -> Option<usize> {
-        // the non-empty sources in round-robin order from `next`: the mask turned by `next`
-        let n = self.next as u32;
-        let m = u32::from(self.nonempty);
-        let mut turned = ((m >> n) | (m << (SOURCES as u32 - n))) & ((1 << SOURCES) - 1);
-        while turned != 0 {
-            let k = turned.trailing_zeros();
-            turned &= turned - 1;
-            let s = ((k + n) as usize) % SOURCES;
-            if self.queues[s]
-                .front()
-                .is_some_and(|q| q.eligible_ns <= now_ns)
-            {
-                return Some(s);
-            }
+        if self.entries.is_empty() && self.entries.capacity() > 2 * SPARE_ENTRIES {
+            self.entries.shrink_to(SPARE_ENTRIES);
         }
-        None
+        self.next = if s + 1 == SOURCES { 0 } else { s as u8 + 1 };
+        Some((s, e.queued()))
     }
 
     /// Earliest time a queued packet becomes eligible.
@@ -157,7 +217,7 @@ impl RoundRobin {
     }
 
     pub fn len(&self, source: usize) -> usize {
-        self.queues[source].len()
+        self.lens[source] as usize
     }
 
     /// Packets dropped per source because its queue was full.
@@ -167,10 +227,10 @@ impl RoundRobin {
 
     /// Remove every queued packet (a reset); returns how many were lost.
     pub fn clear(&mut self) -> usize {
-        let n = self.queues.iter().map(|q| q.len()).sum();
-        for q in &mut self.queues {
-            q.clear();
-        }
+        let n = self.entries.len();
+        self.entries.clear();
+        self.entries.shrink_to(SPARE_ENTRIES);
+        self.lens = [0; SOURCES];
         self.nonempty = 0;
         self.earliest_ns = u64::MAX;
         n
@@ -178,23 +238,23 @@ impl RoundRobin {
 
     /// Drop queued packets that were to go out on `port` only (the port's link is gone).
     pub fn purge_port(&mut self, port: u8) -> usize {
-        let mut n = 0;
-        for q in &mut self.queues {
-            for item in q.iter_mut() {
-                item.ports &= !(1 << port);
-            }
-            let before = q.len();
-            q.retain(|item| item.ports != 0);
-            n += before - q.len();
+        let before = self.entries.len();
+        for e in self.entries.iter_mut() {
+            e.ports &= !(1 << port);
+        }
+        self.entries.retain(|e| e.ports != 0);
+        self.lens = [0; SOURCES];
+        for e in &self.entries {
+            self.lens[e.source as usize] += 1;
         }
         self.nonempty = 0;
-        for (s, q) in self.queues.iter().enumerate() {
-            if !q.is_empty() {
+        for (s, &n) in self.lens.iter().enumerate() {
+            if n > 0 {
                 self.nonempty |= 1 << s;
             }
         }
         self.earliest_ns = self.front_minimum();
-        n
+        before - self.entries.len()
     }
 }
 
