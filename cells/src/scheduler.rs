@@ -301,63 +301,77 @@ mod tests {
         assert!(!rr.push(1, q(0)));
         assert_eq!(rr.dropped()[1], 1);
     }
-    /// The occupancy mask never disagrees with the queues: against a plain scan of all five
-    /// queues (the arbiter without the mask), random pushes, pops, purges and clears give the
-    /// same packets in the same order and the same next eligible time.
+    /// The one shared buffer never disagrees with five plain queues (the arbiter as first
+    /// written): random pushes, pops, purges and clears give the same packets in the same order,
+    /// the same next eligible time, lengths and drop counts. Phases alternate between mostly
+    /// pushing (full queues, drops, many sources) and mostly popping (one source left, the buffer
+    /// emptied and shrunk), with queues short (3) and long (12, past the buffer's kept room).
     #[test]
-    fn mask_matches_a_plain_scan() {
+    fn shared_buffer_matches_five_plain_queues() {
+        for (capacity, seed) in [(3usize, 7u64), (12, 8)] {
+            check_against_five_queues(capacity, seed);
+        }
+    }
+
+    fn check_against_five_queues(capacity: usize, seed: u64) {
         use rand::{Rng, SeedableRng};
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        let mut rr = RoundRobin::new(3);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut rr = RoundRobin::new(capacity);
         let mut model: [VecDeque<Queued>; SOURCES] = Default::default();
+        let mut dropped = [0u64; SOURCES];
         let mut next = 0usize;
         let mut now = 0u64;
-        for _ in 0..20_000 {
-            match rng.random_range(0..10) {
-                0..=4 => {
-                    let s = rng.random_range(0..SOURCES);
-                    let mut p = q(now + rng.random_range(0..100));
-                    p.ports = rng.random_range(1..16);
-                    let ok = rr.push(s, p);
-                    assert_eq!(ok, model[s].len() < 3);
-                    if ok {
-                        model[s].push_back(p);
-                    }
+        for step in 0..40_000 {
+            let popping = (step / 700) % 2 == 1;
+            let op = rng.random_range(0..10);
+            let push = if popping { op < 2 } else { op < 5 };
+            let pop = if popping {
+                (2..8).contains(&op)
+            } else {
+                (5..8).contains(&op)
+            };
+            if push {
+                let s = rng.random_range(0..SOURCES);
+                let mut p = q(now + rng.random_range(0..100));
+                p.ports = rng.random_range(1..16);
+                let ok = rr.push(s, p);
+                assert_eq!(ok, model[s].len() < capacity);
+                if ok {
+                    model[s].push_back(p);
+                } else {
+                    dropped[s] += 1;
                 }
-                5..=7 => {
-                    let want = (0..SOURCES)
-                        .map(|k| (next + k) % SOURCES)
-                        .find(|&s| model[s].front().is_some_and(|p| p.eligible_ns <= now));
-                    let got = rr.pop_eligible(now);
-                    match want {
-                        Some(s) => {
-                            next = (s + 1) % SOURCES;
-                            assert_eq!(got, model[s].pop_front().map(|p| (s, p)));
-                        }
-                        None => assert_eq!(got, None),
+            } else if pop {
+                let want = (0..SOURCES)
+                    .map(|k| (next + k) % SOURCES)
+                    .find(|&s| model[s].front().is_some_and(|p| p.eligible_ns <= now));
+                let got = rr.pop_eligible(now);
+                match want {
+                    Some(s) => {
+                        next = (s + 1) % SOURCES;
+                        assert_eq!(got, model[s].pop_front().map(|p| (s, p)));
                     }
+                    None => assert_eq!(got, None),
                 }
-                8 => {
-                    let port = rng.random_range(0..4u8);
-                    let mut n = 0;
-                    for m in &mut model {
-                        for p in m.iter_mut() {
-                            p.ports &= !(1 << port);
-                        }
-                        let before = m.len();
-                        m.retain(|p| p.ports != 0);
-                        n += before - m.len();
+            } else if op == 8 {
+                let port = rng.random_range(0..4u8);
+                let mut n = 0;
+                for m in &mut model {
+                    for p in m.iter_mut() {
+                        p.ports &= !(1 << port);
                     }
-                    assert_eq!(rr.purge_port(port), n);
+                    let before = m.len();
+                    m.retain(|p| p.ports != 0);
+                    n += before - m.len();
                 }
-                _ => {
-                    if rng.random_range(0..50) == 0 {
-                        let n: usize = model.iter().map(|m| m.len()).sum();
-                        assert_eq!(rr.clear(), n);
-                        model = Default::default();
-                    }
-                    now += rng.random_range(0..60);
+                assert_eq!(rr.purge_port(port), n);
+            } else {
+                if rng.random_range(0..50) == 0 {
+                    let n: usize = model.iter().map(|m| m.len()).sum();
+                    assert_eq!(rr.clear(), n);
+                    model = Default::default();
                 }
+                now += rng.random_range(0..60);
             }
             let want_next = model
                 .iter()
@@ -365,6 +379,10 @@ mod tests {
                 .min();
             assert_eq!(rr.next_eligible_ns(), want_next);
             assert_eq!(rr.is_empty(), model.iter().all(|m| m.is_empty()));
+            for (s, m) in model.iter().enumerate() {
+                assert_eq!(rr.len(s), m.len());
+            }
+            assert_eq!(rr.dropped(), dropped);
         }
     }
 }
