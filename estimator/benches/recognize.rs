@@ -55,7 +55,7 @@ fn read_flat(c: &mut Criterion) {
     use estimator::recognize::{Charset, Recognizer};
     let rec = Recognizer::builtin().expect("committed weights");
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    let flat = WriterSet::Test.design(4, &mut rng).flat();
+    let flat = WriterSet::HeldOutA.design(4, &mut rng).flat();
     c.bench_function("gcnn_read_flat_symbol", |b| {
         b.iter(|| {
             let img = rec.image_of(black_box(&flat)).expect("ink");

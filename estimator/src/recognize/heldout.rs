@@ -7,9 +7,10 @@
 //! but the class list and the output type:
 //!
 //! - **Glyphs** are their own drawings, written as cubic Bézier paths (`M`, `L`, `C` commands
-//!   in a box of height 1, y up) instead of arcs and polylines, with forms the training font does
-//!   not have: a one-stroke closed 4, a continental 1 with a long flag, a cursive ε-shaped E, a
-//!   G with a spur, curved 7 and Z diagonals, a looped 2, an 8 of two stacked loops, and so on.
+//!   in a box of height 1, y up) instead of arcs and polylines, with forms the training font did
+//!   not have in round 1: a one-stroke closed 4, a continental 1 with a long flag (training has
+//!   had one of its own since round 2, drawn after this writer's results), a cursive ε-shaped E,
+//!   a G with a spur, curved 7 and Z diagonals, a looped 2, an 8 of two stacked loops, and so on.
 //! - **The writer model** is its own too: every stroke gets its own small affine error (so
 //!   crossbars miss, joins gap or overlap), corners are rounded by a moving average whose length
 //!   is the writer's speed, strokes may start or end with a hook, the baseline bends, slant and

@@ -13,9 +13,10 @@
 //!   round-topped A, a B drawn as a 3 with a stem, a two-stroke C, a D with a curl, an E drawn
 //!   as a C with a bar, a curved H, a bare stroke for I, and so on.
 //! - **The writer model**: its own laws. The upper half of a symbol is wider or narrower than
-//!   the lower (a writer's proportion habit), the symbol is a trapezoid rather than a sheared
-//!   box, strokes carry a slow tremor instead of per-stroke placement errors, stroke ends
-//!   overshoot or stop short instead of hooking, slant is a writer's back-leaning habit
+//!   the lower (a writer's proportion habit; the width switches at mid-height, so a stroke that
+//!   crosses it gets a small kink), the symbol is a trapezoid rather than a sheared box, strokes
+//!   carry a slow tremor instead of per-stroke placement errors, stroke ends overshoot or stop
+//!   short (now and then both) instead of hooking, slant is a writer's back-leaning habit
 //!   (uniform, mostly to the left), and the pressure swells in a stroke's middle instead of
 //!   fading.
 //!
