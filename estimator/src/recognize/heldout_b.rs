@@ -357,17 +357,26 @@ mod tests {
         checks::drawings_parse_into_the_box(drawings_b);
     }
 
-    /// No form (a whole glyph) is one of writer A's; single strokes may coincide (a straight
-    /// stem is a straight stem).
+    /// No form (a whole glyph) is one of writer A's, and the only strokes the two writers share
+    /// are single straight lines (a straight stem is a straight stem).
     #[test]
-    fn no_form_is_one_of_writer_a() {
+    fn no_form_and_no_curved_or_bent_stroke_is_one_of_writer_a() {
+        let single_line = |path: &str| {
+            let cmds: Vec<&str> = path
+                .split_whitespace()
+                .filter(|t| t.parse::<f64>().is_err())
+                .collect();
+            cmds == ["M", "L"]
+        };
         for c in 0..font::CLASSES.len() {
+            let a = heldout::drawings(c);
             for form in drawings_b(c) {
-                assert!(
-                    !heldout::drawings(c).contains(form),
-                    "class {}: {form:?}",
-                    font::CLASSES[c]
-                );
+                let name = font::CLASSES[c];
+                assert!(!a.contains(form), "class {name}: {form:?}");
+                for path in *form {
+                    let shared = a.iter().any(|f| f.contains(path));
+                    assert!(!shared || single_line(path), "class {name}: {path}");
+                }
             }
         }
     }
